@@ -1,0 +1,435 @@
+//! The `uavsearch` command line (service spec "One binary, two commands").
+//!
+//! Each command parses its flags, calls the library and prints; errors come
+//! back as [`CliError`] with the field that is wrong.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::engine::sim::{RunOutput, Simulation};
+use crate::experiment::{self, ExperimentSpec, bench};
+use crate::mission::{Mission, MissionError, scenarios};
+
+/// What went wrong in a command.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    #[error("invalid mission: {0}")]
+    Mission(#[from] MissionError),
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("{0}")]
+    Usage(String),
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> CliError + '_ {
+    move |source| CliError::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "uavsearch",
+    version,
+    about = "Cooperative search by heterogeneous UAV fleets"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run one mission and print a summary.
+    Simulate(SimulateArgs),
+    /// Monte Carlo comparison of variants over seeds (paper Figs. 21-22).
+    Experiment(ExperimentArgs),
+    /// Decision time by horizon and jump value for both solvers (Fig. 23).
+    BenchDecision(BenchArgs),
+    /// List the built-in scenarios, or print one as JSON.
+    Scenarios { name: Option<String> },
+    /// Start the HTTP/WebSocket service (not built yet: see the README).
+    Serve,
+}
+
+/// Which mission.
+#[derive(Args, Debug, Clone)]
+#[group(required = true, multiple = false)]
+pub struct Source {
+    /// A built-in scenario.
+    #[arg(long)]
+    pub scenario: Option<String>,
+    /// A mission document (JSON).
+    #[arg(long)]
+    pub mission: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct SimulateArgs {
+    #[command(flatten)]
+    pub source: Source,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    #[arg(long)]
+    pub variant: Option<String>,
+    /// Override the mission's duration, seconds.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Write the summary, series and events as JSON.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write the per-step series as CSV.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct ExperimentArgs {
+    #[command(flatten)]
+    pub source: Source,
+    /// Comma-separated variant names (default: every variant, or the
+    /// mission itself when it has none).
+    #[arg(long, value_delimiter = ',')]
+    pub variants: Vec<String>,
+    #[arg(long, default_value_t = 10)]
+    pub runs: usize,
+    /// Seeds are seed_base .. seed_base + runs - 1.
+    #[arg(long, default_value_t = 0)]
+    pub seed_base: u64,
+    #[arg(long)]
+    pub duration: Option<f64>,
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Solves of each state per cell.
+    #[arg(long, default_value_t = 3)]
+    pub repeats: usize,
+    /// Comma-separated horizons.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![4, 6, 8, 10, 12])]
+    pub horizons: Vec<usize>,
+    /// Comma-separated jump values.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![2, 4, 8, 12])]
+    pub jumps: Vec<i32>,
+}
+
+/// Loads the mission a command names.
+pub fn load(source: &Source) -> Result<Mission, CliError> {
+    match (&source.scenario, &source.mission) {
+        (Some(name), _) => Ok(scenarios::scenario(name)?),
+        (None, Some(path)) => {
+            let meta = std::fs::metadata(path).map_err(io_err(path))?;
+            if meta.len() > crate::mission::limits::MAX_DOCUMENT_BYTES as u64 {
+                return Err(MissionError::new("", "mission file is larger than 1 MiB").into());
+            }
+            let text = std::fs::read_to_string(path).map_err(io_err(path))?;
+            Ok(Mission::from_json(&text)?)
+        }
+        (None, None) => Err(CliError::Usage("give --scenario or --mission".into())),
+    }
+}
+
+fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), CliError> {
+    let text = serde_json::to_string(value).expect("results serialise");
+    std::fs::write(path, text).map_err(io_err(path))
+}
+
+fn bar(len: u64) -> ProgressBar {
+    let pb = ProgressBar::new(len);
+    pb.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} {msg}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    pb
+}
+
+/// Runs a parsed command line.
+pub fn run(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        Command::Simulate(a) => simulate(a),
+        Command::Experiment(a) => experiment(a),
+        Command::BenchDecision(a) => bench_decision(a),
+        Command::Scenarios { name } => {
+            match name {
+                None => {
+                    for n in scenarios::NAMES {
+                        let m = scenarios::scenario(n)?;
+                        println!("{n:20} variants {:?}  {}", m.variant_names(), m.description);
+                    }
+                }
+                Some(n) => {
+                    let doc = scenarios::document(&n).ok_or_else(|| {
+                        CliError::Usage(format!("unknown scenario {n:?}; built-in: {}", scenarios::NAMES.join(", ")))
+                    })?;
+                    println!("{}", serde_json::to_string_pretty(&doc).expect("json"));
+                }
+            }
+            Ok(())
+        }
+        Command::Serve => Err(CliError::Usage(
+            "the service is not built yet in this version; use simulate, experiment or bench-decision".into(),
+        )),
+    }
+}
+
+fn simulate(a: SimulateArgs) -> Result<(), CliError> {
+    let mission = load(&a.source)?;
+    let m = experiment::resolve(&mission, a.variant.as_deref(), a.duration)?;
+    let started = std::time::Instant::now();
+    let sim = Simulation::new(&m, a.seed)?;
+    let steps = m.steps();
+    let pb = bar(steps as u64);
+    let mut sim = sim;
+    let mut series = vec![sim.last_record().clone()];
+    let mut events = Vec::new();
+    while !sim.is_finished() {
+        let r = sim.step();
+        series.push(r.record);
+        events.extend(r.events);
+        if sim.step_index() % 50 == 0 {
+            pb.set_position(sim.step_index() as u64);
+        }
+    }
+    pb.finish_and_clear();
+    let wall = started.elapsed().as_secs_f64();
+    let out = RunOutput {
+        summary: sim.summary(),
+        series,
+        events,
+    };
+    print_summary(&m, a.variant.as_deref(), a.seed, &out, wall);
+    if let Some(p) = &a.out {
+        write_json(p, &out)?;
+    }
+    if let Some(p) = &a.csv {
+        std::fs::write(p, series_csv(&out)).map_err(io_err(p))?;
+    }
+    Ok(())
+}
+
+fn fmt_time(t: Option<f64>) -> String {
+    t.map_or("-".into(), |t| format!("{t:.0} s"))
+}
+
+fn print_summary(m: &Mission, variant: Option<&str>, seed: u64, out: &RunOutput, wall: f64) {
+    let s = &out.summary;
+    let mut o = std::io::stdout().lock();
+    let _ = writeln!(
+        o,
+        "{} {} seed {seed}: {} s simulated in {wall:.2} s wall",
+        m.name,
+        variant.unwrap_or("base"),
+        s.duration
+    );
+    let _ = writeln!(
+        o,
+        "  targets found   {}/{}  first {}  all {}",
+        s.targets_found,
+        s.targets_total,
+        fmt_time(s.time_first_found),
+        fmt_time(s.time_all_found)
+    );
+    let _ = writeln!(
+        o,
+        "  uncertainty     final {:.3}  area under curve {:.1} s  coverage {:.1}%",
+        s.final_uncertainty,
+        s.uncertainty_auc,
+        100.0 * s.final_coverage
+    );
+    let _ = writeln!(
+        o,
+        "  residual prob.  {:.3}   false confirmations {}",
+        s.final_residual_probability, s.false_confirmations
+    );
+    let _ = writeln!(
+        o,
+        "  messages        {} delivered, {} bytes sent",
+        s.messages, s.bytes_sent
+    );
+    let _ = writeln!(
+        o,
+        "  safety          {} constraint violations, {} near misses, {} steps without a feasible plan",
+        s.constraint_violations, s.near_misses, s.no_feasible_plan
+    );
+    let _ = writeln!(
+        o,
+        "  decisions       mean {:.3} ms, max {:.3} ms",
+        s.decision_ms_mean, s.decision_ms_max
+    );
+}
+
+/// The per-step series as CSV: global columns, then per UAV.
+pub fn series_csv(out: &RunOutput) -> String {
+    let mut s = String::from(
+        "step,t,uncertainty,residual_probability,targets_found,false_confirmations,coverage,repeated_looks,messages,bytes_sent",
+    );
+    if let Some(first) = out.series.first() {
+        for u in &first.uavs {
+            for f in [
+                "x",
+                "y",
+                "heading",
+                "j",
+                "m",
+                "active",
+                "uncertainty",
+                "residual_probability",
+            ] {
+                s.push_str(&format!(",uav{}_{f}", u.id));
+            }
+        }
+    }
+    s.push('\n');
+    for r in &out.series {
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{}",
+            r.step,
+            r.t,
+            r.uncertainty,
+            r.residual_probability,
+            r.targets_found,
+            r.false_confirmations,
+            r.coverage,
+            r.repeated_looks,
+            r.messages,
+            r.bytes_sent
+        ));
+        for u in &r.uavs {
+            s.push_str(&format!(
+                ",{},{},{},{},{},{},{},{}",
+                u.x,
+                u.y,
+                u.heading,
+                u.j,
+                u.m,
+                u.active as u8,
+                u.uncertainty,
+                u.residual_probability
+            ));
+        }
+        s.push('\n');
+    }
+    s
+}
+
+fn experiment(a: ExperimentArgs) -> Result<(), CliError> {
+    let mission = load(&a.source)?;
+    let variants = if a.variants.is_empty() {
+        mission.variant_names()
+    } else {
+        a.variants.clone()
+    };
+    let spec = ExperimentSpec {
+        mission,
+        variants,
+        runs: a.runs,
+        seed_base: a.seed_base,
+        duration: a.duration,
+    };
+    let total = spec.runs * spec.variants.len().max(1);
+    let pb = bar(total as u64);
+    let started = std::time::Instant::now();
+    let work = || experiment::run(&spec, &|| pb.inc(1));
+    let out = match a.threads {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build()
+            .map_err(|e| CliError::Usage(format!("--threads: {e}")))?
+            .install(work),
+        None => work(),
+    }?;
+    pb.finish_and_clear();
+    println!(
+        "{}: {} runs per variant, seeds {}..{}, {} s each, {:.1} s wall",
+        out.mission,
+        out.runs,
+        out.seed_base,
+        out.seed_base + out.runs as u64 - 1,
+        out.duration,
+        started.elapsed().as_secs_f64()
+    );
+    println!("{}", experiment_table(&out));
+    if let Some(p) = &a.out {
+        write_json(p, &out)?;
+    }
+    Ok(())
+}
+
+fn est(e: &experiment::Estimate, digits: usize) -> String {
+    format!("{:.d$} [{:.d$}, {:.d$}]", e.mean, e.lo, e.hi, d = digits)
+}
+
+/// The experiment's summary table.
+pub fn experiment_table(out: &experiment::ExperimentOutput) -> String {
+    let mut s = format!(
+        "{:<12} {:<22} {:<22} {:<24} {:<24} {:<20}\n",
+        "variant",
+        "all found",
+        "all within 300 s",
+        "time all found (s)",
+        "uncertainty AUC (s)",
+        "targets found"
+    );
+    for v in &out.variants {
+        let m = &v.summary;
+        s.push_str(&format!(
+            "{:<12} {:<22} {:<22} {:<24} {:<24} {:<20}\n",
+            v.name,
+            est(&m.all_found_share, 2),
+            est(&m.all_found_within_300s_share, 2),
+            est(&m.time_all_found_mean, 0),
+            est(&m.uncertainty_auc_mean, 0),
+            est(&m.targets_found_mean, 1),
+        ));
+    }
+    s
+}
+
+fn bench_decision(a: BenchArgs) -> Result<(), CliError> {
+    let mut spec = bench::BenchSpec::paper()?;
+    spec.repeats = a.repeats.max(1);
+    if a.horizons.iter().any(|m| !(1..=12).contains(m)) {
+        return Err(CliError::Usage("--horizons must lie in 1..=12".into()));
+    }
+    if a.jumps
+        .iter()
+        .any(|j| !(1..=crate::engine::motion::MAX_JUMP).contains(j))
+    {
+        return Err(CliError::Usage("--jumps must lie in 1..=32".into()));
+    }
+    spec.horizons = a.horizons;
+    spec.jumps = a.jumps;
+    let pb = bar((2 * spec.horizons.len() * spec.jumps.len()) as u64);
+    let out = bench::run(&spec, &|done, _| pb.set_position(done as u64))?;
+    pb.finish_and_clear();
+    println!("decision time (ms) on paper-homogeneous mid-mission states, expert systems off");
+    println!(
+        "{:<6} {:>3} {:>3} {:>11} {:>10} {:>9} {:>8} {:>8}",
+        "solver", "m", "j", "median ms", "max ms", "gap", "reduced", "samples"
+    );
+    for r in &out.rows {
+        println!(
+            "{:<6} {:>3} {:>3} {:>11.3} {:>10.3} {:>9.5} {:>8} {:>8}",
+            r.solver, r.m, r.j, r.median_ms, r.max_ms, r.gap, r.reduced, r.samples
+        );
+    }
+    if let Some(p) = &a.out {
+        write_json(p, &out)?;
+    }
+    Ok(())
+}

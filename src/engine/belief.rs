@@ -1,0 +1,400 @@
+//! What a UAV believes: target existence probability and environmental
+//! uncertainty maps (paper eqs. 3-6, model spec section 2).
+//!
+//! A map keeps, per cell, how often the cell was looked at and how often a
+//! look detected something. The existence probability is a function of those
+//! two counts and the prior (eq. 5 applied `hits` times with `z = 1` and
+//! `looks - hits` times with `z = 0` — in log-odds, one addition per look),
+//! and the uncertainty is `chi = 0.5^looks` (eq. 6 text). Because a map is a
+//! function of counts, observations commute *exactly*: replaying another
+//! UAV's looks later, in any order, gives bit-identical maps (spec 3, tested).
+//!
+//! Confirmation (eq. 3): `zeta = 1` where `p >= delta_P`. A single false
+//! alarm lifts a cell at the background 0.01 to about 0.99, so the engine
+//! also asks for `confirm_detections` detections (default 2) before a cell
+//! counts as a discovered target. A cell above `delta_P` on one detection is
+//! *tentative*: it keeps its full revenue `p` in the objective, which pays
+//! the planner for the second look that either confirms the target or, by
+//! two misses, brings it back under the threshold. Setting
+//! `confirm_detections = 1` gives the paper's eq. 3 unchanged.
+//!
+//! Also kept incrementally, so that metrics never rescan a map: the sums of
+//! `(1 - zeta) p` and `chi`, and how many cells were ever observed.
+
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+/// One Gaussian blob of prior knowledge (eq. 4).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Prior {
+    /// Peak position, metres.
+    pub x: f64,
+    pub y: f64,
+    /// Peak height `c_n`.
+    pub c: f64,
+    /// Peak width `v_n`, metres.
+    pub v: f64,
+}
+
+/// Largest probability a prior may give a cell (spec 2).
+pub const P_CEILING: f64 = 1.0 - 1e-6;
+
+/// Eq. 4, clamped into `[floor, 1 - 1e-6]`.
+pub fn prior_probability(priors: &[Prior], x: f64, y: f64, floor: f64) -> f64 {
+    let p: f64 = priors
+        .iter()
+        .map(|b| {
+            let d2 = (x - b.x).powi(2) + (y - b.y).powi(2);
+            b.c * (-d2 / (b.v * b.v)).exp()
+        })
+        .sum();
+    p.clamp(floor, P_CEILING)
+}
+
+/// The sensor's detection model and the confirmation rule.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SensorModel {
+    pub p_d: f64,
+    pub p_f: f64,
+    pub delta_p: f64,
+    pub confirm_detections: u16,
+    /// `ln(P_D / P_F)`: log-odds added by a detection (`+inf` when `P_F = 0`).
+    hit: f64,
+    /// `ln((1 - P_D) / (1 - P_F))`: log-odds added by a miss.
+    miss: f64,
+}
+
+impl SensorModel {
+    /// Requires `0 <= P_F < P_D < 1` (checked by the mission validator).
+    pub fn new(p_d: f64, p_f: f64, delta_p: f64, confirm_detections: u16) -> Self {
+        SensorModel {
+            p_d,
+            p_f,
+            delta_p,
+            confirm_detections,
+            hit: (p_d / p_f).ln(),
+            miss: ((1.0 - p_d) / (1.0 - p_f)).ln(),
+        }
+    }
+
+    /// Eq. 5 as the paper writes it: one update of `p` by observation `z`.
+    pub fn eq5(&self, p: f64, z: bool) -> f64 {
+        let (pd, pf) = (self.p_d, self.p_f);
+        if z {
+            pd * p / (pf + (pd - pf) * p)
+        } else {
+            (1.0 - pd) * p / (1.0 - pd * p - pf * (1.0 - p))
+        }
+    }
+
+    /// `p` after `hits` detections and `looks - hits` misses from a prior
+    /// with log-odds `prior` (eq. 5 in log-odds form).
+    pub fn posterior(&self, prior: f64, looks: u16, hits: u16) -> f64 {
+        let mut l = prior + (looks - hits) as f64 * self.miss;
+        if hits > 0 {
+            l += hits as f64 * self.hit;
+        }
+        1.0 / (1.0 + (-l).exp())
+    }
+
+    /// Eq. 3 with the detection-count rule (module docs).
+    pub fn confirmed(&self, p: f64, hits: u16) -> bool {
+        p >= self.delta_p && hits >= self.confirm_detections
+    }
+}
+
+/// Log-odds of a probability.
+pub fn log_odds(p: f64) -> f64 {
+    (p / (1.0 - p)).ln()
+}
+
+/// `chi = 0.5^looks`, exact (powers of two).
+pub fn uncertainty_after(looks: u16) -> f64 {
+    0.5f64.powi(looks as i32)
+}
+
+/// What an observation did to a cell's confirmation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Confirmation {
+    Unchanged,
+    Confirmed,
+    Unconfirmed,
+}
+
+/// One UAV's (or the global observer's) maps.
+#[derive(Clone, Debug)]
+pub struct Belief {
+    /// Prior log-odds per cell, shared by every map of a run.
+    prior: Arc<Vec<f64>>,
+    looks: Vec<u16>,
+    hits: Vec<u16>,
+    /// Per cell `[(1 - zeta) p, chi]`: what the objective reads, interleaved
+    /// so that one cache line serves both terms.
+    revenue: Vec<[f64; 2]>,
+    confirmed: Vec<bool>,
+    sum_p: f64,
+    sum_chi: f64,
+    initial_p: f64,
+    observed: u32,
+    repeated_looks: u64,
+}
+
+impl Belief {
+    /// A map that has seen nothing: `p` from the prior, `chi = 1`.
+    pub fn new(prior: Arc<Vec<f64>>) -> Self {
+        let n = prior.len();
+        let revenue: Vec<[f64; 2]> = prior
+            .iter()
+            .map(|&l| [1.0 / (1.0 + (-l).exp()), 1.0])
+            .collect();
+        let sum_p = revenue.iter().map(|r| r[0]).sum();
+        Belief {
+            prior,
+            looks: vec![0; n],
+            hits: vec![0; n],
+            revenue,
+            confirmed: vec![false; n],
+            sum_p,
+            sum_chi: n as f64,
+            initial_p: sum_p,
+            observed: 0,
+            repeated_looks: 0,
+        }
+    }
+
+    /// Number of cells.
+    pub fn len(&self) -> usize {
+        self.looks.len()
+    }
+
+    /// True for a map without cells.
+    pub fn is_empty(&self) -> bool {
+        self.looks.is_empty()
+    }
+
+    /// Applies one look at cell `index` with result `z` (eqs. 5, 6).
+    pub fn observe(&mut self, model: &SensorModel, index: usize, z: bool) -> Confirmation {
+        if self.looks[index] == u16::MAX {
+            return Confirmation::Unchanged; // saturated: 0.5^65535 is 0 already
+        }
+        if self.looks[index] == 0 {
+            self.observed += 1;
+        } else {
+            self.repeated_looks += 1;
+        }
+        self.looks[index] += 1;
+        if z {
+            self.hits[index] += 1;
+        }
+        self.refresh(model, index)
+    }
+
+    fn refresh(&mut self, model: &SensorModel, index: usize) -> Confirmation {
+        let (looks, hits) = (self.looks[index], self.hits[index]);
+        let p = model.posterior(self.prior[index], looks, hits);
+        let now = model.confirmed(p, hits);
+        let before = std::mem::replace(&mut self.confirmed[index], now);
+        let rev = [if now { 0.0 } else { p }, uncertainty_after(looks)];
+        let old = std::mem::replace(&mut self.revenue[index], rev);
+        self.sum_p += rev[0] - old[0];
+        self.sum_chi += rev[1] - old[1];
+        match (before, now) {
+            (false, true) => Confirmation::Confirmed,
+            (true, false) => Confirmation::Unconfirmed,
+            _ => Confirmation::Unchanged,
+        }
+    }
+
+    /// Replaces the prior (an operator added prior knowledge); every cell is
+    /// recomputed from its counts. Returns the cells whose confirmation
+    /// changed.
+    pub fn set_prior(
+        &mut self,
+        model: &SensorModel,
+        prior: Arc<Vec<f64>>,
+    ) -> Vec<(usize, Confirmation)> {
+        self.prior = prior;
+        let mut changed = Vec::new();
+        for i in 0..self.len() {
+            let c = self.refresh(model, i);
+            if c != Confirmation::Unchanged {
+                changed.push((i, c));
+            }
+        }
+        // Recompute the sums from scratch after a wholesale change.
+        self.sum_p = self.revenue.iter().map(|r| r[0]).sum();
+        self.sum_chi = self.revenue.iter().map(|r| r[1]).sum();
+        self.initial_p = self.prior.iter().map(|&l| 1.0 / (1.0 + (-l).exp())).sum();
+        changed
+    }
+
+    /// Existence probability of a cell.
+    pub fn probability(&self, model: &SensorModel, index: usize) -> f64 {
+        model.posterior(self.prior[index], self.looks[index], self.hits[index])
+    }
+
+    /// `[(1 - zeta) p, chi]` per cell, row-major.
+    pub fn revenue(&self) -> &[[f64; 2]] {
+        &self.revenue
+    }
+
+    /// Looks per cell.
+    pub fn looks(&self) -> &[u16] {
+        &self.looks
+    }
+
+    /// Detections per cell.
+    pub fn hits(&self) -> &[u16] {
+        &self.hits
+    }
+
+    /// `zeta` of a cell (eq. 3 with the detection-count rule).
+    pub fn is_confirmed(&self, index: usize) -> bool {
+        self.confirmed[index]
+    }
+
+    /// Mean `chi` over the area: the paper's environmental uncertainty.
+    pub fn uncertainty(&self) -> f64 {
+        self.sum_chi / self.len() as f64
+    }
+
+    /// `sum (1 - zeta) p` relative to its value before any look.
+    pub fn residual_probability(&self) -> f64 {
+        self.sum_p / self.initial_p
+    }
+
+    /// Share of cells looked at at least once.
+    pub fn coverage(&self) -> f64 {
+        self.observed as f64 / self.len() as f64
+    }
+
+    /// Looks at cells that had been looked at before.
+    pub fn repeated_looks(&self) -> u64 {
+        self.repeated_looks
+    }
+
+    /// True when both maps hold the same counts (and so the same values).
+    pub fn same_maps(&self, other: &Belief) -> bool {
+        self.looks == other.looks && self.hits == other.hits && self.revenue == other.revenue
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model() -> SensorModel {
+        SensorModel::new(0.8, 1e-4, 0.9, 2)
+    }
+
+    #[test]
+    fn eq4_by_hand() {
+        let priors = [Prior {
+            x: 0.0,
+            y: 0.0,
+            c: 0.3,
+            v: 50.0,
+        }];
+        // d = 50: 0.3 * e^-1 = 0.110363832351
+        assert!((prior_probability(&priors, 30.0, 40.0, 0.01) - 0.110_363_832_351).abs() < 1e-12);
+        assert_eq!(prior_probability(&priors, 0.0, 0.0, 0.01), 0.3);
+        // Far away the background floor holds.
+        assert_eq!(prior_probability(&priors, 900.0, 0.0, 0.01), 0.01);
+        let stacked = [priors[0]; 5];
+        assert_eq!(prior_probability(&stacked, 0.0, 0.0, 0.01), P_CEILING);
+    }
+
+    #[test]
+    fn eq5_by_hand() {
+        let m = model();
+        // z = 1 at p = 0.3: 0.8*0.3 / (1e-4 + 0.7999*0.3) = 0.24 / 0.24007
+        assert!((m.eq5(0.3, true) - 0.24 / 0.24007).abs() < 1e-15);
+        // z = 0 at p = 0.3: 0.2*0.3 / (1 - 0.24 - 1e-4*0.7) = 0.06 / 0.75993
+        assert!((m.eq5(0.3, false) - 0.06 / 0.75993).abs() < 1e-15);
+        // A false alarm on the background: 0.8*0.01/(1e-4+0.7999*0.01) = 0.98765...
+        assert!((m.eq5(0.01, true) - 0.008 / 0.008099).abs() < 1e-15);
+    }
+
+    #[test]
+    fn counts_form_equals_repeated_eq5() {
+        let m = model();
+        let p0: f64 = 0.3;
+        let seq = [true, false, false, true, false, true, false, false];
+        let mut p = p0;
+        let (mut looks, mut hits) = (0u16, 0u16);
+        for &z in &seq {
+            p = m.eq5(p, z);
+            looks += 1;
+            hits += z as u16;
+            let q = m.posterior(log_odds(p0), looks, hits);
+            assert!((p - q).abs() < 1e-12, "{p} vs {q}");
+        }
+    }
+
+    #[test]
+    fn one_false_alarm_is_tentative_and_two_misses_undo_it() {
+        let m = model();
+        let mut b = Belief::new(Arc::new(vec![log_odds(0.01)]));
+        assert_eq!(b.observe(&m, 0, true), Confirmation::Unchanged);
+        assert!(b.probability(&m, 0) > 0.98 && !b.is_confirmed(0));
+        // Tentative: full revenue stays for a second look.
+        assert!(b.revenue()[0][0] > 0.98);
+        b.observe(&m, 0, false);
+        b.observe(&m, 0, false);
+        assert!(b.probability(&m, 0) < 0.9);
+        // A real target: a second detection confirms it.
+        let mut t = Belief::new(Arc::new(vec![log_odds(0.3)]));
+        t.observe(&m, 0, true);
+        assert_eq!(t.observe(&m, 0, true), Confirmation::Confirmed);
+        assert_eq!(t.revenue()[0][0], 0.0);
+    }
+
+    #[test]
+    fn chi_halves_per_look_and_sums_track() {
+        let m = model();
+        let mut b = Belief::new(Arc::new(vec![log_odds(0.01); 4]));
+        assert_eq!(b.uncertainty(), 1.0);
+        b.observe(&m, 0, false);
+        b.observe(&m, 0, false);
+        b.observe(&m, 1, false);
+        assert_eq!(b.revenue()[0][1], 0.25);
+        assert_eq!(b.uncertainty(), (0.25 + 0.5 + 1.0 + 1.0) / 4.0);
+        assert_eq!(b.coverage(), 0.5);
+        assert_eq!(b.repeated_looks(), 1);
+        let direct: f64 = b.revenue().iter().map(|r| r[0]).sum();
+        assert!((b.residual_probability() - direct / 0.04).abs() < 1e-12);
+    }
+
+    #[test]
+    fn observations_commute_bit_for_bit() {
+        let m = model();
+        let prior = Arc::new(vec![log_odds(0.2); 3]);
+        let looks = [
+            (0, true),
+            (1, false),
+            (0, false),
+            (2, true),
+            (0, true),
+            (1, false),
+        ];
+        let mut a = Belief::new(prior.clone());
+        let mut b = Belief::new(prior);
+        for &(i, z) in &looks {
+            a.observe(&m, i, z);
+        }
+        for &(i, z) in looks.iter().rev() {
+            b.observe(&m, i, z);
+        }
+        assert!(a.same_maps(&b));
+    }
+
+    #[test]
+    fn zero_false_alarm_rate_is_supported() {
+        let m = SensorModel::new(0.8, 0.0, 0.8, 1);
+        assert_eq!(m.posterior(log_odds(0.01), 1, 1), 1.0);
+        assert_eq!(m.posterior(log_odds(0.01), 3, 1), 1.0);
+        assert!(m.posterior(log_odds(0.01), 3, 0) < 0.01);
+    }
+}

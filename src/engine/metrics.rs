@@ -1,0 +1,224 @@
+//! What a run records (model spec section 9): per step the global state
+//! (as an observer with every message would see it) and every UAV's own,
+//! events, and per run a summary.
+//!
+//! Everything here is read from counters the engine keeps incrementally; no
+//! map is rescanned to produce a step's record.
+
+use serde::{Deserialize, Serialize};
+
+/// One UAV at one step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct UavStep {
+    pub id: u32,
+    #[serde(rename = "type")]
+    pub vehicle_type: String,
+    pub x: f64,
+    pub y: f64,
+    pub heading: f64,
+    pub j: i32,
+    pub m: usize,
+    pub kw: [f64; 3],
+    pub active: bool,
+    /// Mean `chi` of its own map.
+    pub uncertainty: f64,
+    /// Residual probability of its own map.
+    pub residual_probability: f64,
+    /// Cumulative counts.
+    pub messages_sent: u64,
+    pub messages_received: u64,
+    pub bytes_sent: u64,
+    pub bytes_received: u64,
+    /// Wall time of this step's decision, milliseconds (a measurement: not
+    /// part of the deterministic record).
+    pub decision_ms: f64,
+    /// Value of the chosen sequence.
+    pub plan_value: f64,
+}
+
+/// The record of one step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StepRecord {
+    pub step: u32,
+    pub t: f64,
+    /// Mean `chi` of the global map.
+    pub uncertainty: f64,
+    /// `sum (1 - zeta) p` of the global map over its value at t = 0.
+    pub residual_probability: f64,
+    /// True targets whose cell some UAV has confirmed.
+    pub targets_found: u32,
+    /// Confirmations in the global map away from every true target
+    /// (cumulative).
+    pub false_confirmations: u32,
+    /// Share of cells looked at at least once.
+    pub coverage: f64,
+    /// Looks at cells looked at before (cumulative).
+    pub repeated_looks: u64,
+    /// Messages delivered (cumulative).
+    pub messages: u64,
+    /// Bytes broadcast (cumulative).
+    pub bytes_sent: u64,
+    pub uavs: Vec<UavStep>,
+}
+
+/// Something that happened.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum EventKind {
+    UavLost {
+        uav: u32,
+        reason: String,
+    },
+    /// A UAV entered a denied area or left the area.
+    ConstraintViolation {
+        uav: u32,
+        what: String,
+    },
+    /// Two UAVs of one altitude band came closer than the safety distance.
+    NearMiss {
+        a: u32,
+        b: u32,
+        distance: f64,
+    },
+    TargetFound {
+        target: u32,
+        uav: u32,
+        x: f64,
+        y: f64,
+    },
+    FalseConfirmation {
+        x: f64,
+        y: f64,
+    },
+    /// No feasible sequence even at the smallest `j`: the UAV took the
+    /// action with the largest clearance.
+    NoFeasiblePlan {
+        uav: u32,
+    },
+    Command {
+        command: serde_json::Value,
+    },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Event {
+    pub step: u32,
+    pub t: f64,
+    #[serde(flatten)]
+    pub kind: EventKind,
+}
+
+/// Totals of a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    pub steps: u32,
+    pub duration: f64,
+    pub targets_total: u32,
+    pub targets_found: u32,
+    pub time_first_found: Option<f64>,
+    /// `None` unless every target was found.
+    pub time_all_found: Option<f64>,
+    pub final_uncertainty: f64,
+    pub final_residual_probability: f64,
+    pub final_coverage: f64,
+    /// Trapezoidal area under the uncertainty curve, seconds.
+    pub uncertainty_auc: f64,
+    pub messages: u64,
+    pub bytes_sent: u64,
+    pub constraint_violations: u32,
+    pub near_misses: u32,
+    pub false_confirmations: u32,
+    pub no_feasible_plan: u32,
+    pub repeated_looks: u64,
+    pub decision_ms_mean: f64,
+    pub decision_ms_max: f64,
+    /// Mean relative gap of the GA to the exact optimum, when measured.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ga_gap_mean: Option<f64>,
+}
+
+/// Keeps the running totals a summary is made of.
+#[derive(Clone, Debug, Default)]
+pub struct Tally {
+    pub time_first_found: Option<f64>,
+    pub time_all_found: Option<f64>,
+    pub auc: f64,
+    last: Option<(f64, f64)>,
+    pub constraint_violations: u32,
+    pub near_misses: u32,
+    pub no_feasible_plan: u32,
+    pub decisions: u64,
+    pub decision_ms_sum: f64,
+    pub decision_ms_max: f64,
+    pub gap_sum: f64,
+    pub gap_count: u64,
+}
+
+impl Tally {
+    /// Adds a point of the uncertainty curve (trapezoid rule).
+    pub fn curve(&mut self, t: f64, u: f64) {
+        if let Some((t0, u0)) = self.last {
+            self.auc += 0.5 * (u + u0) * (t - t0);
+        }
+        self.last = Some((t, u));
+    }
+
+    pub fn decision(&mut self, ms: f64) {
+        self.decisions += 1;
+        self.decision_ms_sum += ms;
+        self.decision_ms_max = self.decision_ms_max.max(ms);
+    }
+
+    pub fn event(&mut self, e: &EventKind) {
+        match e {
+            EventKind::ConstraintViolation { .. } => self.constraint_violations += 1,
+            EventKind::NearMiss { .. } => self.near_misses += 1,
+            EventKind::NoFeasiblePlan { .. } => self.no_feasible_plan += 1,
+            _ => {}
+        }
+    }
+
+    /// The summary at the end of (or during) a run.
+    pub fn summary(&self, last: &StepRecord, targets_total: u32, duration: f64) -> Summary {
+        Summary {
+            steps: last.step,
+            duration,
+            targets_total,
+            targets_found: last.targets_found,
+            time_first_found: self.time_first_found,
+            time_all_found: self.time_all_found,
+            final_uncertainty: last.uncertainty,
+            final_residual_probability: last.residual_probability,
+            final_coverage: last.coverage,
+            uncertainty_auc: self.auc,
+            messages: last.messages,
+            bytes_sent: last.bytes_sent,
+            constraint_violations: self.constraint_violations,
+            near_misses: self.near_misses,
+            false_confirmations: last.false_confirmations,
+            no_feasible_plan: self.no_feasible_plan,
+            repeated_looks: last.repeated_looks,
+            decision_ms_mean: if self.decisions > 0 {
+                self.decision_ms_sum / self.decisions as f64
+            } else {
+                0.0
+            },
+            decision_ms_max: self.decision_ms_max,
+            ga_gap_mean: (self.gap_count > 0).then(|| self.gap_sum / self.gap_count as f64),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn trapezoid_auc_by_hand() {
+        let mut t = Tally::default();
+        t.curve(0.0, 1.0);
+        t.curve(1.0, 0.5);
+        t.curve(3.0, 0.5);
+        assert_eq!(t.auc, 0.75 + 1.0);
+    }
+}

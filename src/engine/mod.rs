@@ -1,0 +1,32 @@
+//! The cooperative search itself: pure, synchronous, deterministic from a
+//! seed. No I/O, no async runtime, no database: the server and the command
+//! line drive a [`sim::Simulation`] and observe what each step returns.
+//!
+//! | module | paper | what |
+//! |---|---|---|
+//! | [`grid`] | eq. 25 | cells and coordinates |
+//! | [`belief`] | eqs. 3-6 | existence probability and uncertainty maps |
+//! | [`sensor`] | sec. III | footprints and the planner's span tables |
+//! | [`motion`] | eqs. 15-24 | the jump grid and usable `j` |
+//! | [`objective`] | eqs. 2, 6, 7, 11-13 | what a sequence is worth |
+//! | [`solver`] | sec. V.B | exact search and the genetic algorithm |
+//! | [`expert`] | Table 2, eqs. 26-29 | online `j`, `m`, `kw` |
+//! | [`threat`] | sec. V.B | denied-area geometry and motion |
+//! | [`comms`] | sec. VI | message packages, replay, forwarding |
+//! | [`world`] | sec. VII | true targets and denied areas |
+//! | [`sim`] | — | the stepper |
+//! | [`metrics`] | sec. VII | per-step records, events, summaries |
+
+pub mod belief;
+pub mod comms;
+pub mod expert;
+pub mod grid;
+pub mod metrics;
+pub mod motion;
+pub mod objective;
+pub mod rng;
+pub mod sensor;
+pub mod sim;
+pub mod solver;
+pub mod threat;
+pub mod world;

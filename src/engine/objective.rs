@@ -1,0 +1,435 @@
+//! What an action sequence is worth to one UAV: the decision problem of
+//! eqs. 11-13 with the constraints of section V.B (model spec 5.1, 5.2).
+//!
+//! A [`Problem`] is built from one UAV's own knowledge at one decision and
+//! says what a sequence `U = (u_0 .. u_{m-1})` is worth; solvers (in
+//! `solver/`) only search. Two ways in:
+//!
+//! - [`Problem::advance`] / [`Problem::retreat`]: one predicted step at a
+//!   time, adding and removing that step's coverage, for depth-first search;
+//! - [`Problem::evaluate`]: a whole sequence (the genetic algorithm).
+//!
+//! **In-sequence overlap.** A cell that an earlier predicted step of the
+//! same sequence — or the current position's footprint, which has just been
+//! sensed — already covers counts once, not again (the authors' published
+//! rule, spec 11). That makes a step's revenue the sum over the cells it
+//! *adds*, which [`JumpTable::added`] lists as row spans, checked against a
+//! per-cell coverage counter. Hovering is thereby paid nothing.
+//!
+//! Per predicted state `J = a J_P + b J_E + c J_C` with `a = w1 kw1`,
+//! `b = w2 kw2`, `c = w3 kw3` (eqs. 13, 26): `J_P`, `J_E` over the added
+//! cells of `(1 - zeta) p` and `chi` (eqs. 2, 6), `J_C = 1 - |F_i|` (eq. 7)
+//! against the other UAVs' positions predicted for that step.
+//!
+//! A sequence is infeasible when a predicted cell leaves the area less the
+//! border margin, or a predicted cell or the segment to it comes within the
+//! safety margin of a known denied area at that time. Infeasible sequences
+//! rank below every feasible one (the paper's `J^ < 0`).
+
+use super::grid::Grid;
+use super::motion::Pose;
+use super::sensor::{JumpTable, Span, slot};
+use super::threat::Geometry;
+
+/// Eq. 7's constants.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Repulsion {
+    pub k: f64,
+    pub mu: f64,
+    pub d_max: f64,
+}
+
+impl Repulsion {
+    /// `J_C = 1 - |F_i|` at `p` against the others at `others` (eq. 7).
+    pub fn revenue(&self, p: (f64, f64), others: &[(f64, f64)]) -> f64 {
+        let (mut fx, mut fy) = (0.0, 0.0);
+        for &o in others {
+            let (dx, dy) = (p.0 - o.0, p.1 - o.1);
+            let d = dx.hypot(dy);
+            if d <= self.d_max {
+                let f = self.k * (-self.mu * d).exp();
+                if d > 0.0 {
+                    fx += f * dx / d;
+                    fy += f * dy / d;
+                } else {
+                    // Same spot: the direction is undefined; the magnitude
+                    // still repels.
+                    fx += f;
+                }
+            }
+        }
+        1.0 - fx.hypot(fy)
+    }
+}
+
+/// What a predicted state earns besides repulsion.
+pub enum Reward<'a> {
+    /// Eqs. 2 and 6 over a footprint (rotor search, fixed-wing loiter).
+    Search {
+        /// `[(1 - zeta) p, chi]` per grid cell.
+        revenue: &'a [[f64; 2]],
+        /// Footprints of the scored footprint at the decision's `j`.
+        table: &'a JumpTable,
+        /// Cells the current footprint covers (offsets from the UAV's cell).
+        current: &'a [(i32, i32)],
+    },
+    /// Age-of-information relay (spec 8): for each rotor `(position at
+    /// each predicted step, weight, link range)`.
+    Relay { rotors: &'a [RelayPeer] },
+    /// Nothing to gain (a searcher without a footprint).
+    Nothing,
+}
+
+/// A rotor as the relay objective sees it.
+pub struct RelayPeer {
+    /// Predicted position for steps `1..=m`.
+    pub path: Vec<(f64, f64)>,
+    /// Seconds of information waiting to move to or from it.
+    pub staleness: f64,
+    /// Distance within which a link exists either way.
+    pub range: f64,
+}
+
+/// Distance over which the relay reward fades beyond link range, metres.
+pub const RELAY_FADE: f64 = 300.0;
+
+/// A node of the decision tree: where the UAV is after some steps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Node {
+    pub cx: i32,
+    pub cy: i32,
+    pub n: i32,
+}
+
+/// One UAV's decision problem.
+pub struct Problem<'a> {
+    pub grid: &'a Grid,
+    pub start: Pose,
+    /// Horizon `m`.
+    pub m: usize,
+    /// `[a, b, c]`: effective weights of `J_P`, `J_E`, `J_C`.
+    pub weights: [f64; 3],
+    pub reward: Reward<'a>,
+    /// Ring offsets at the decision's `j`, by slot.
+    pub offsets: &'a [(i32, i32)],
+    pub repulsion: Repulsion,
+    /// Other UAVs' predicted positions for steps `1..=m` (index `q - 1`).
+    pub others: &'a [Vec<(f64, f64)>],
+    /// Known denied areas at steps `1..=m` (index `q - 1`).
+    pub threats: &'a [Vec<Geometry>],
+    /// Safety margin around denied areas, metres.
+    pub margin: f64,
+    /// Cells kept clear of the area's edge.
+    pub border: i32,
+    /// Clearance the last predicted state must keep beyond the margins,
+    /// metres: the turning radius at the vehicle's smallest `j` (eq. 15),
+    /// so that the plan never ends where the vehicle can no longer turn
+    /// away (a terminal constraint; a few metres for rotors, about 150 m
+    /// for the fixed-wing).
+    pub terminal: f64,
+}
+
+/// Reusable per-cell coverage counters (one per grid cell).
+#[derive(Clone, Debug, Default)]
+pub struct Coverage {
+    counts: Vec<u8>,
+}
+
+impl Coverage {
+    fn ensure(&mut self, len: usize) {
+        if self.counts.len() != len {
+            self.counts = vec![0; len];
+        }
+    }
+}
+
+impl<'a> Problem<'a> {
+    /// The root node.
+    pub fn root(&self) -> Node {
+        Node {
+            cx: self.start.cx,
+            cy: self.start.cy,
+            n: self.start.n,
+        }
+    }
+
+    /// The node after action `u` (eqs. 22, 24), without feasibility.
+    #[inline]
+    pub fn child(&self, node: Node, u: i8) -> Node {
+        let j = self.start.j;
+        let mut n = node.n + u as i32;
+        if n > 4 * j {
+            n -= 8 * j;
+        } else if n <= -4 * j {
+            n += 8 * j;
+        }
+        let (dx, dy) = self.offsets[slot(j, n)];
+        Node {
+            cx: node.cx + dx,
+            cy: node.cy + dy,
+            n,
+        }
+    }
+
+    /// True when moving from `from` to `to` at step `q` (1-based) keeps every
+    /// constraint.
+    pub fn feasible(&self, q: usize, from: Node, to: Node) -> bool {
+        let b = self.border;
+        if to.cx < b || to.cy < b || to.cx >= self.grid.nx - b || to.cy >= self.grid.ny - b {
+            return false;
+        }
+        let threats = &self.threats[q - 1];
+        if q == self.m && self.terminal > 0.0 && self.point_clearance(q, to) < self.terminal {
+            return false;
+        }
+        if threats.is_empty() {
+            return true;
+        }
+        let a = self.grid.centre(from.cx, from.cy);
+        let c = self.grid.centre(to.cx, to.cy);
+        threats
+            .iter()
+            .all(|t| t.segment_distance(a, c) > self.margin)
+    }
+
+    /// Distance of a node beyond the border and denied-area margins, metres.
+    fn point_clearance(&self, q: usize, at: Node) -> f64 {
+        let b = self.border as f64;
+        let edge = [
+            at.cx as f64 - b,
+            at.cy as f64 - b,
+            (self.grid.nx - 1) as f64 - b - at.cx as f64,
+            (self.grid.ny - 1) as f64 - b - at.cy as f64,
+        ]
+        .into_iter()
+        .fold(f64::INFINITY, f64::min)
+            * self.grid.cell;
+        let p = self.grid.centre(at.cx, at.cy);
+        self.threats[q - 1]
+            .iter()
+            .map(|t| t.distance(p) - self.margin)
+            .fold(edge, f64::min)
+    }
+
+    /// Smallest clearance of the move to the constraints, metres (negative
+    /// when violated): what the fallback maximises when nothing is feasible.
+    pub fn clearance(&self, q: usize, from: Node, to: Node) -> f64 {
+        let r = self.grid.cell;
+        let b = self.border as f64;
+        let edge = [
+            to.cx as f64 - b,
+            to.cy as f64 - b,
+            (self.grid.nx - 1) as f64 - b - to.cx as f64,
+            (self.grid.ny - 1) as f64 - b - to.cy as f64,
+        ]
+        .into_iter()
+        .fold(f64::INFINITY, f64::min)
+            * r;
+        let a = self.grid.centre(from.cx, from.cy);
+        let c = self.grid.centre(to.cx, to.cy);
+        self.threats[q - 1]
+            .iter()
+            .map(|t| t.segment_distance(a, c) - self.margin)
+            .fold(edge, f64::min)
+    }
+
+    fn spans_for(&self, table: &'a JumpTable, q: usize, from: Node, u: i8, to: Node) -> &'a [Span] {
+        if q == 1 {
+            &table.spans[slot(self.start.j, to.n)]
+        } else {
+            &table.added[slot(self.start.j, from.n)][(u + 1) as usize]
+        }
+    }
+
+    /// Prepares the coverage counters: the current footprint counts as
+    /// covered. Call once per decision before `advance`.
+    pub fn begin(&self, cov: &mut Coverage) {
+        cov.ensure(self.grid.len());
+        if let Reward::Search { current, .. } = &self.reward {
+            for &(dx, dy) in current.iter() {
+                let (x, y) = (self.start.cx + dx, self.start.cy + dy);
+                if self.grid.contains(x, y) {
+                    cov.counts[self.grid.index(x, y)] += 1;
+                }
+            }
+        }
+    }
+
+    /// Undoes [`Problem::begin`].
+    pub fn end(&self, cov: &mut Coverage) {
+        if let Reward::Search { current, .. } = &self.reward {
+            for &(dx, dy) in current.iter() {
+                let (x, y) = (self.start.cx + dx, self.start.cy + dy);
+                if self.grid.contains(x, y) {
+                    cov.counts[self.grid.index(x, y)] -= 1;
+                }
+            }
+        }
+    }
+
+    /// Walks the spans of a step clipped to the grid, calling `f` with each
+    /// run's first index and length.
+    #[inline]
+    fn for_runs(&self, spans: &[Span], at: Node, mut f: impl FnMut(usize, usize)) {
+        let (nx, ny) = (self.grid.nx, self.grid.ny);
+        for s in spans {
+            let y = at.cy + s.dy;
+            if y < 0 || y >= ny {
+                continue;
+            }
+            let x0 = (at.cx + s.dx).max(0);
+            let x1 = (at.cx + s.dx + s.len as i32).min(nx);
+            if x0 < x1 {
+                f(y as usize * nx as usize + x0 as usize, (x1 - x0) as usize);
+            }
+        }
+    }
+
+    /// Revenue of the step to `to` (step `q`, 1-based, by action `u` from
+    /// `from`), applying its coverage. `None` (and nothing applied) when the
+    /// step is infeasible.
+    #[inline]
+    pub fn advance(
+        &self,
+        cov: &mut Coverage,
+        q: usize,
+        from: Node,
+        u: i8,
+        to: Node,
+    ) -> Option<f64> {
+        if !self.feasible(q, from, to) {
+            return None;
+        }
+        let [a, b, c] = self.weights;
+        let mut gain = 0.0;
+        match &self.reward {
+            Reward::Search { revenue, table, .. } => {
+                let spans = self.spans_for(table, q, from, u, to);
+                let counts = &mut cov.counts;
+                self.for_runs(spans, to, |start, len| {
+                    let rev = &revenue[start..start + len];
+                    let cnt = &mut counts[start..start + len];
+                    let mut s = 0.0;
+                    for (r, k) in rev.iter().zip(cnt.iter_mut()) {
+                        if *k == 0 {
+                            s += a * r[0] + b * r[1];
+                        }
+                        *k += 1;
+                    }
+                    gain += s;
+                });
+            }
+            Reward::Relay { rotors } => {
+                let p = self.grid.centre(to.cx, to.cy);
+                for r in rotors.iter() {
+                    let o = r.path[q - 1];
+                    let d = (p.0 - o.0).hypot(p.1 - o.1);
+                    let reach = if d <= r.range {
+                        1.0
+                    } else {
+                        (-(d - r.range) / RELAY_FADE).exp()
+                    };
+                    gain += a * r.staleness * reach;
+                }
+            }
+            Reward::Nothing => {}
+        }
+        if c != 0.0 {
+            let others = &self.others[q - 1];
+            let jc = if others.is_empty() {
+                1.0
+            } else {
+                self.repulsion
+                    .revenue(self.grid.centre(to.cx, to.cy), others)
+            };
+            gain += c * jc;
+        }
+        Some(gain)
+    }
+
+    /// Undoes a successful [`Problem::advance`] with the same arguments.
+    #[inline]
+    pub fn retreat(&self, cov: &mut Coverage, q: usize, from: Node, u: i8, to: Node) {
+        if let Reward::Search { table, .. } = &self.reward {
+            let spans = self.spans_for(table, q, from, u, to);
+            let counts = &mut cov.counts;
+            self.for_runs(spans, to, |start, len| {
+                for k in &mut counts[start..start + len] {
+                    *k -= 1;
+                }
+            });
+        }
+    }
+
+    /// Value of a whole sequence, `None` when infeasible. Leaves `cov` as it
+    /// found it; call between [`Problem::begin`] and [`Problem::end`].
+    pub fn evaluate(&self, cov: &mut Coverage, seq: &[i8]) -> Option<f64> {
+        let mut path = [self.root(); 13];
+        let mut total = 0.0;
+        let mut done = 0;
+        let mut ok = true;
+        for (i, &u) in seq.iter().enumerate() {
+            let next = self.child(path[i], u);
+            match self.advance(cov, i + 1, path[i], u, next) {
+                Some(g) => {
+                    total += g;
+                    path[i + 1] = next;
+                    done = i + 1;
+                }
+                None => {
+                    ok = false;
+                    break;
+                }
+            }
+        }
+        for i in (0..done).rev() {
+            self.retreat(cov, i + 1, path[i], seq[i], path[i + 1]);
+        }
+        ok.then_some(total)
+    }
+
+    /// Upper bound on what `steps` more predicted steps can add: every added
+    /// cell at the best value any cell has, plus the best repulsion term.
+    pub fn step_bound(&self, best_cell: f64) -> f64 {
+        let [_, _, c] = self.weights;
+        let cells = match &self.reward {
+            Reward::Search { table, .. } => table.max_added.max(
+                table
+                    .spans
+                    .iter()
+                    .map(|s| s.iter().map(|x| x.len).sum::<u32>())
+                    .max()
+                    .unwrap_or(0),
+            ) as f64,
+            _ => 0.0,
+        };
+        cells * best_cell + c.max(0.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eq7_by_hand() {
+        let r = Repulsion {
+            k: 10.0,
+            mu: 6e-3,
+            d_max: 200.0,
+        };
+        // Alone: J_C = 1.
+        assert_eq!(r.revenue((0.0, 0.0), &[]), 1.0);
+        // One UAV 100 m east: |F| = 10 e^-0.6 = 5.488116...
+        let jc = r.revenue((0.0, 0.0), &[(100.0, 0.0)]);
+        assert!((jc - (1.0 - 10.0 * (-0.6f64).exp())).abs() < 1e-12);
+        // Two opposite UAVs at equal distance cancel.
+        let jc = r.revenue((0.0, 0.0), &[(100.0, 0.0), (-100.0, 0.0)]);
+        assert!((jc - 1.0).abs() < 1e-12);
+        // Beyond D_max nothing.
+        assert_eq!(r.revenue((0.0, 0.0), &[(201.0, 0.0)]), 1.0);
+        // Two at right angles: |F| = sqrt 2 * 10 e^-0.6.
+        let jc = r.revenue((0.0, 0.0), &[(100.0, 0.0), (0.0, 100.0)]);
+        assert!((jc - (1.0 - 2f64.sqrt() * 10.0 * (-0.6f64).exp())).abs() < 1e-12);
+    }
+}

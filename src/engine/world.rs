@@ -1,0 +1,109 @@
+//! The simulated world: true targets and denied areas (model spec 6).
+//!
+//! Only the simulator reads it; UAVs learn of it through their sensors
+//! (targets) and perception (denied areas within range).
+
+use serde::Serialize;
+
+use super::grid::Grid;
+use super::rng::{Purpose, normal, stream};
+use super::threat::{Geometry, MovingArea};
+use crate::mission::{Mission, Shape, Targets};
+
+/// A true target: a point; it occupies the cell containing it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct TrueTarget {
+    pub x: f64,
+    pub y: f64,
+    /// Grid index of its cell.
+    pub cell: usize,
+}
+
+/// The world of one run.
+#[derive(Clone, Debug)]
+pub struct World {
+    pub targets: Vec<TrueTarget>,
+    pub areas: Vec<MovingArea>,
+}
+
+/// The geometry of a mission shape.
+pub fn geometry(shape: &Shape) -> Geometry {
+    match shape {
+        Shape::Circle { x, y, radius } => Geometry::Circle {
+            x: *x,
+            y: *y,
+            radius: *radius,
+        },
+        Shape::Polygon { points } => Geometry::Polygon {
+            points: points.clone(),
+        },
+    }
+}
+
+impl World {
+    /// The world of `mission` for `seed`: denied areas with their (possibly
+    /// drawn) headings, targets given or drawn from the priors.
+    pub fn new(mission: &Mission, grid: &Grid, seed: u64) -> World {
+        let (w, h) = (mission.area.width, mission.area.height);
+        let mut rng = stream(seed, Purpose::DeniedAreas, 0, 0);
+        let areas: Vec<MovingArea> = mission
+            .denied_areas
+            .iter()
+            .enumerate()
+            .map(|(i, d)| {
+                let velocity = d.motion.map_or((0.0, 0.0), |m| {
+                    let heading = m.heading.unwrap_or_else(|| {
+                        use rand::Rng;
+                        rng.random_range(-180.0..180.0)
+                    });
+                    let (s, c) = heading.to_radians().sin_cos();
+                    (m.speed * c, m.speed * s)
+                });
+                MovingArea::new(i as u32, geometry(&d.shape), 0.0, velocity, w, h)
+            })
+            .collect();
+        let points: Vec<(f64, f64)> = match &mission.targets {
+            Targets::Explicit { positions } => positions.iter().map(|p| (p.x, p.y)).collect(),
+            Targets::FromPriors => {
+                let mut rng = stream(seed, Purpose::Targets, 0, 0);
+                mission
+                    .priors
+                    .iter()
+                    .map(|p| {
+                        let sigma = p.v / std::f64::consts::SQRT_2;
+                        // Redraw a few times to stay inside the area and out of
+                        // static denied areas; then clamp.
+                        let mut best = (p.x, p.y);
+                        for _ in 0..32 {
+                            let q = (
+                                p.x + sigma * normal(&mut rng),
+                                p.y + sigma * normal(&mut rng),
+                            );
+                            let inside = q.0 >= 0.0 && q.1 >= 0.0 && q.0 < w && q.1 < h;
+                            let free = areas
+                                .iter()
+                                .all(|a| !a.is_static() || a.shape.distance(q) > 0.0);
+                            if inside && free {
+                                best = q;
+                                break;
+                            }
+                        }
+                        (best.0.clamp(0.0, w - 1e-6), best.1.clamp(0.0, h - 1e-6))
+                    })
+                    .collect()
+            }
+        };
+        let targets = points
+            .into_iter()
+            .map(|(x, y)| {
+                let (cx, cy) = grid.cell_of(x, y);
+                TrueTarget {
+                    x,
+                    y,
+                    cell: grid.index(cx.clamp(0, grid.nx - 1), cy.clamp(0, grid.ny - 1)),
+                }
+            })
+            .collect();
+        World { targets, areas }
+    }
+}

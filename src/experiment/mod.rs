@@ -1,0 +1,226 @@
+//! Monte Carlo experiments over seeds and variants (the paper's Figs.
+//! 21-22), and the decision-time study (Fig. 23, [`bench`]).
+//!
+//! Runs are independent and each is deterministic from its seed; they run
+//! in parallel on a rayon pool and are aggregated in seed order, so the
+//! numbers do not depend on the number of threads.
+
+pub mod bench;
+pub mod stats;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::engine::sim::{RunOutput, Simulation};
+use crate::mission::{Mission, MissionError};
+pub use stats::Estimate;
+use stats::{mean_interval, share_interval};
+
+/// One step of a variant's mean curves.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MeanStep {
+    pub t: f64,
+    pub uncertainty: Estimate,
+    pub residual_probability: Estimate,
+    pub targets_found: Estimate,
+}
+
+/// Aggregates of a variant.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VariantSummary {
+    pub all_found_share: Estimate,
+    pub all_found_within_300s_share: Estimate,
+    /// A run that did not find every target counts as the full duration.
+    pub time_all_found_mean: Estimate,
+    pub uncertainty_auc_mean: Estimate,
+    pub targets_found_mean: Estimate,
+    pub final_uncertainty_mean: Estimate,
+    pub constraint_violations_total: u64,
+}
+
+/// One run's headline figures.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunBrief {
+    pub seed: u64,
+    pub targets_found: u32,
+    pub time_all_found: Option<f64>,
+    pub final_uncertainty: f64,
+    pub uncertainty_auc: f64,
+    pub constraint_violations: u32,
+}
+
+/// A variant's results.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VariantResult {
+    pub name: String,
+    pub runs: usize,
+    pub mean_series: Vec<MeanStep>,
+    pub summary: VariantSummary,
+    pub per_run: Vec<RunBrief>,
+}
+
+/// An experiment's results.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ExperimentOutput {
+    pub mission: String,
+    pub runs: usize,
+    pub seed_base: u64,
+    pub duration: f64,
+    pub variants: Vec<VariantResult>,
+}
+
+/// What to run.
+#[derive(Clone, Debug)]
+pub struct ExperimentSpec {
+    pub mission: Mission,
+    /// Variant names; empty runs the mission as it is (named "base").
+    pub variants: Vec<String>,
+    pub runs: usize,
+    pub seed_base: u64,
+    pub duration: Option<f64>,
+}
+
+/// The mission of a variant (`"base"` or empty for the mission itself),
+/// with an optional duration override.
+pub fn resolve(
+    mission: &Mission,
+    variant: Option<&str>,
+    duration: Option<f64>,
+) -> Result<Mission, MissionError> {
+    let mut m = match variant {
+        None | Some("base") | Some("") => {
+            let mut m = mission.clone();
+            m.variants.clear();
+            m
+        }
+        Some(v) => mission.with_variant(v)?,
+    };
+    if let Some(d) = duration {
+        m.duration = d;
+    }
+    m.validate()?;
+    Ok(m)
+}
+
+/// Largest number of runs in one experiment.
+pub const MAX_RUNS: usize = 1_000;
+
+/// Runs every (variant, seed); `progress` is called once per finished run
+/// (from worker threads).
+pub fn run(
+    spec: &ExperimentSpec,
+    progress: &(dyn Fn() + Sync),
+) -> Result<ExperimentOutput, MissionError> {
+    if spec.runs == 0 || spec.runs > MAX_RUNS {
+        return Err(MissionError::new(
+            "runs",
+            format!("must lie in 1..={MAX_RUNS}"),
+        ));
+    }
+    let names: Vec<String> = if spec.variants.is_empty() {
+        vec!["base".to_string()]
+    } else {
+        spec.variants.clone()
+    };
+    let missions = names
+        .iter()
+        .map(|n| resolve(&spec.mission, Some(n), spec.duration))
+        .collect::<Result<Vec<_>, _>>()?;
+    let jobs: Vec<(usize, u64)> = (0..missions.len())
+        .flat_map(|v| (0..spec.runs as u64).map(move |k| (v, spec.seed_base + k)))
+        .collect();
+    let outputs: Vec<RunOutput> = jobs
+        .par_iter()
+        .map(|&(v, seed)| {
+            let out = Simulation::new(&missions[v], seed)
+                .expect("validated above")
+                .run();
+            progress();
+            out
+        })
+        .collect();
+    let duration = missions[0].duration;
+    let variants = names
+        .iter()
+        .enumerate()
+        .map(|(v, name)| {
+            let runs: Vec<(u64, &RunOutput)> = jobs
+                .iter()
+                .zip(&outputs)
+                .filter(|((vi, _), _)| *vi == v)
+                .map(|((_, s), o)| (*s, o))
+                .collect();
+            aggregate(name, &runs, missions[v].duration)
+        })
+        .collect();
+    Ok(ExperimentOutput {
+        mission: spec.mission.name.clone(),
+        runs: spec.runs,
+        seed_base: spec.seed_base,
+        duration,
+        variants,
+    })
+}
+
+fn aggregate(name: &str, runs: &[(u64, &RunOutput)], duration: f64) -> VariantResult {
+    let n = runs.len();
+    let steps = runs.iter().map(|(_, r)| r.series.len()).min().unwrap_or(0);
+    let mean_series = (0..steps)
+        .map(|k| {
+            let col = |f: &dyn Fn(&crate::engine::metrics::StepRecord) -> f64| {
+                mean_interval(
+                    &runs
+                        .iter()
+                        .map(|(_, r)| f(&r.series[k]))
+                        .collect::<Vec<_>>(),
+                )
+            };
+            MeanStep {
+                t: runs[0].1.series[k].t,
+                uncertainty: col(&|s| s.uncertainty),
+                residual_probability: col(&|s| s.residual_probability),
+                targets_found: col(&|s| s.targets_found as f64),
+            }
+        })
+        .collect();
+    let all = runs
+        .iter()
+        .filter(|(_, r)| r.summary.time_all_found.is_some())
+        .count();
+    let within = runs
+        .iter()
+        .filter(|(_, r)| r.summary.time_all_found.is_some_and(|t| t <= 300.0))
+        .count();
+    let of = |f: &dyn Fn(&RunOutput) -> f64| {
+        mean_interval(&runs.iter().map(|(_, r)| f(r)).collect::<Vec<_>>())
+    };
+    let summary = VariantSummary {
+        all_found_share: share_interval(all, n),
+        all_found_within_300s_share: share_interval(within, n),
+        time_all_found_mean: of(&|r| r.summary.time_all_found.unwrap_or(duration)),
+        uncertainty_auc_mean: of(&|r| r.summary.uncertainty_auc),
+        targets_found_mean: of(&|r| r.summary.targets_found as f64),
+        final_uncertainty_mean: of(&|r| r.summary.final_uncertainty),
+        constraint_violations_total: runs
+            .iter()
+            .map(|(_, r)| r.summary.constraint_violations as u64)
+            .sum(),
+    };
+    VariantResult {
+        name: name.to_string(),
+        runs: n,
+        mean_series,
+        summary,
+        per_run: runs
+            .iter()
+            .map(|(seed, r)| RunBrief {
+                seed: *seed,
+                targets_found: r.summary.targets_found,
+                time_all_found: r.summary.time_all_found,
+                final_uncertainty: r.summary.final_uncertainty,
+                uncertainty_auc: r.summary.uncertainty_auc,
+                constraint_violations: r.summary.constraint_violations,
+            })
+            .collect(),
+    }
+}

@@ -1,0 +1,24 @@
+//! uavsearch: cooperative search by heterogeneous UAV fleets.
+//!
+//! It implements the method of Liu and Hao, "Research on Cooperative Search
+//! Technology of Heterogeneous UAVs in Complex Environments": target
+//! existence probability and uncertainty maps, distributed model predictive
+//! control on a jump grid, expert systems that tune the search online,
+//! threat avoidance, and low-bandwidth message packages relayed by a
+//! fixed-wing UAV.
+//!
+//! # Layout
+//!
+//! - [`engine`]: the search model; pure and deterministic, no I/O.
+//! - [`mission`]: the mission document, its validation and limits, and the
+//!   built-in scenarios.
+//! - [`experiment`]: Monte Carlo over seeds and variants, statistics, and
+//!   the decision-time study.
+//! - [`cli`]: the `uavsearch` commands.
+//!
+//! Data flows one way: mission -> engine steps -> records.
+
+pub mod cli;
+pub mod engine;
+pub mod experiment;
+pub mod mission;

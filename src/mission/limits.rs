@@ -1,0 +1,42 @@
+//! The stated limits every accepted mission keeps, so that no mission can
+//! exhaust memory or run for hours. They are checked by
+//! `Mission::validate`; the numbers are part of the service's contract.
+
+/// Largest mission document, bytes.
+pub const MAX_DOCUMENT_BYTES: usize = 1 << 20;
+/// Cells of the grid (`Lx * Wy`).
+pub const MAX_CELLS: usize = 1_000_000;
+/// Cells times (UAVs + 1 global observer): every UAV keeps its own maps,
+/// about 30 bytes a cell, so this bounds a run's maps to about 250 MB.
+pub const MAX_MAP_CELLS: usize = 8_000_000;
+/// UAVs in a fleet.
+pub const MAX_FLEET: usize = 32;
+/// Prediction horizon `m`.
+pub const MAX_HORIZON: usize = 12;
+/// Simulated duration, seconds.
+pub const MAX_DURATION: f64 = 7_200.0;
+/// Decision steps (`duration / dt`).
+pub const MAX_STEPS: u32 = 72_000;
+/// Decision interval bounds, seconds.
+pub const MIN_DT: f64 = 0.1;
+pub const MAX_DT: f64 = 10.0;
+/// Priors, denied areas, vertices per polygon, explicit targets.
+pub const MAX_PRIORS: usize = 1_000;
+pub const MAX_DENIED_AREAS: usize = 256;
+pub const MAX_POLYGON_POINTS: usize = 64;
+pub const MAX_TARGETS: usize = 1_000;
+/// History length `H` of a message package.
+pub const MAX_HISTORY: usize = 1_000;
+/// Cells of one footprint (sensor or planning).
+pub const MAX_FOOTPRINT_CELLS: usize = 40_000;
+/// Genetic algorithm: population and generations.
+pub const MAX_POPULATION: usize = 1_000;
+pub const MAX_GENERATIONS: usize = 1_000;
+/// Variants in a mission.
+pub const MAX_VARIANTS: usize = 64;
+/// Vehicle types in a mission.
+pub const MAX_VEHICLE_TYPES: usize = 16;
+/// Upper bound of search nodes over a whole run: steps x UAVs x the
+/// decision tree at the largest horizon the mission can ask for. At the
+/// engine's tens of nanoseconds per node this keeps any run to minutes.
+pub const MAX_SEARCH_NODES: f64 = 6e9;

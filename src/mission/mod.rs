@@ -1,0 +1,611 @@
+//! The mission document: what a user sends (model spec sections 1-9,
+//! service spec "Missions").
+//!
+//! A mission is one JSON document. Every struct here rejects unknown fields,
+//! fills documented defaults, and is checked by [`Mission::validate`], which
+//! names the field that is wrong and enforces the [`limits`] that keep any
+//! accepted mission within memory and time. Variants are named partial
+//! overrides applied as JSON merge patches (RFC 7386): objects merge, every
+//! other value — arrays included — replaces.
+//!
+//! This module holds plain data and checks; it never runs anything.
+
+pub mod limits;
+pub mod scenarios;
+mod validate;
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+pub use crate::engine::belief::Prior;
+pub use crate::engine::sensor::Footprint;
+
+/// What is wrong with a mission, and where.
+#[derive(Clone, Debug, PartialEq, thiserror::Error, Serialize)]
+#[error("{field}: {message}")]
+pub struct MissionError {
+    /// JSON path of the offending field (`fleet[2].x`), empty for the whole.
+    pub field: String,
+    pub message: String,
+}
+
+impl MissionError {
+    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        MissionError {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// The whole mission.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Mission {
+    #[serde(default)]
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    pub area: Area,
+    /// Decision interval `dt`, seconds.
+    #[serde(default = "defaults::dt")]
+    pub dt: f64,
+    /// Simulated duration, seconds.
+    #[serde(default = "defaults::duration")]
+    pub duration: f64,
+    /// Prior knowledge of where targets may be (eq. 4).
+    #[serde(default)]
+    pub priors: Vec<Prior>,
+    /// Background probability under every prior (spec 2).
+    #[serde(default = "defaults::p_floor")]
+    pub p_floor: f64,
+    #[serde(default)]
+    pub sensing: Sensing,
+    /// The true targets of a simulation.
+    #[serde(default)]
+    pub targets: Targets,
+    #[serde(default)]
+    pub denied_areas: Vec<DeniedAreaSpec>,
+    /// Vehicle types by name.
+    pub vehicle_types: BTreeMap<String, VehicleType>,
+    /// One entry per UAV; UAV ids are 1-based in this order.
+    pub fleet: Vec<FleetEntry>,
+    #[serde(default)]
+    pub comms: Comms,
+    #[serde(default)]
+    pub solver: Solver,
+    #[serde(default)]
+    pub weights: Weights,
+    #[serde(default)]
+    pub collision: Collision,
+    #[serde(default)]
+    pub safety: Safety,
+    /// Named partial overrides (JSON merge patches of this document).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub variants: BTreeMap<String, serde_json::Value>,
+}
+
+/// The task area.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Area {
+    /// `L`, metres east-west.
+    pub width: f64,
+    /// `W`, metres north-south.
+    pub height: f64,
+    /// Cell side `r`, metres.
+    #[serde(default = "defaults::cell")]
+    pub cell: f64,
+    /// WGS84 position of the south-west corner.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub origin: Option<GeoOrigin>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GeoOrigin {
+    pub lat: f64,
+    pub lon: f64,
+}
+
+/// Detection model and confirmation (eqs. 3, 5).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sensing {
+    #[serde(default = "defaults::p_d")]
+    pub p_d: f64,
+    #[serde(default = "defaults::p_f")]
+    pub p_f: f64,
+    /// `delta_P` of eq. 3.
+    #[serde(default = "defaults::delta_p")]
+    pub delta_p: f64,
+    /// Detections a cell needs before it counts as a target (see
+    /// `engine::belief`); 1 is the paper's eq. 3 alone.
+    #[serde(default = "defaults::confirm_detections")]
+    pub confirm_detections: u16,
+}
+
+impl Default for Sensing {
+    fn default() -> Self {
+        Sensing {
+            p_d: defaults::p_d(),
+            p_f: defaults::p_f(),
+            delta_p: defaults::delta_p(),
+            confirm_detections: defaults::confirm_detections(),
+        }
+    }
+}
+
+/// A point in the local frame, metres.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Point {
+    pub x: f64,
+    pub y: f64,
+}
+
+/// Where the true targets are.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Targets {
+    /// Given positions.
+    Explicit { positions: Vec<Point> },
+    /// One target per prior, drawn by the run's seed from the prior's
+    /// Gaussian (`sigma = v / sqrt 2`), so the priors are off the truth.
+    FromPriors,
+}
+
+impl Default for Targets {
+    fn default() -> Self {
+        Targets::Explicit {
+            positions: Vec::new(),
+        }
+    }
+}
+
+/// A denied area (obstacle, threat).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DeniedAreaSpec {
+    pub shape: Shape,
+    /// Constant-velocity motion; absent for a static area.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motion: Option<Motion>,
+}
+
+/// The shape of a denied area at time 0.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Shape {
+    Circle {
+        x: f64,
+        y: f64,
+        radius: f64,
+    },
+    /// A simple polygon, vertices `[x, y]` in order.
+    Polygon {
+        points: Vec<[f64; 2]>,
+    },
+}
+
+/// Constant-velocity motion that bounces off the area boundary.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Motion {
+    /// m/s.
+    pub speed: f64,
+    /// Degrees; absent = drawn from the run's seed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heading: Option<f64>,
+}
+
+/// A vehicle's role decides its defaults and its objective.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Role {
+    Rotor,
+    FixedWing,
+}
+
+/// What a vehicle optimises.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Objective {
+    /// Eq. 13 over its sensor footprint (rotors).
+    Search,
+    /// Eq. 13's search terms over a wide planning footprint (spec 8).
+    Loiter,
+    /// Age-of-information relay reward (spec 8).
+    Relay,
+}
+
+/// A vehicle type.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleType {
+    pub role: Role,
+    /// Flight altitude, metres.
+    pub altitude: f64,
+    pub speed_min: f64,
+    pub speed_max: f64,
+    /// Maximum lateral acceleration `a_max` (eq. 16), m/s^2.
+    pub accel_max: f64,
+    /// Search sensor; absent for none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensor: Option<Footprint>,
+    pub comm_range: f64,
+    pub perception_range: f64,
+    /// Expert-system table; default by role.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub expert: Option<ExpertSpec>,
+    /// Objective; default `search` for rotors, `relay` for fixed-wings.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub objective: Option<Objective>,
+    /// Footprint the `loiter` objective scores (default 200 x 200 m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub planning_footprint: Option<Footprint>,
+}
+
+impl VehicleType {
+    /// The objective this type optimises.
+    pub fn objective(&self) -> Objective {
+        self.objective.unwrap_or(match self.role {
+            Role::Rotor => Objective::Search,
+            Role::FixedWing => Objective::Relay,
+        })
+    }
+
+    /// The footprint the planner scores: the loiter footprint for `loiter`,
+    /// the sensor otherwise (`None` for a sensorless searcher).
+    pub fn scored_footprint(&self) -> Option<Footprint> {
+        match self.objective() {
+            Objective::Loiter => Some(self.planning_footprint.unwrap_or(Footprint {
+                width: 200.0,
+                length: 200.0,
+                forward: 0.0,
+            })),
+            Objective::Search => self.sensor,
+            Objective::Relay => None,
+        }
+    }
+
+    /// The expert-system table in force.
+    pub fn expert_spec(&self) -> ExpertSpec {
+        self.expert.clone().unwrap_or(match self.role {
+            Role::Rotor => ExpertSpec::Paper,
+            Role::FixedWing => ExpertSpec::FixedWing,
+        })
+    }
+}
+
+/// Which expert-system table a vehicle uses (paper Table 2).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ExpertSpec {
+    /// Table 2 of the paper.
+    Paper,
+    /// The authors' published values (spec 11).
+    Published,
+    /// `j = 12` always, search terms by E2 (the fixed-wing default).
+    FixedWing,
+    /// Expert systems off: fixed `j` and `m` (the paper's timing study).
+    Fixed { j: i32, m: usize },
+    /// A table of one's own.
+    Table(crate::engine::expert::ExpertTable),
+}
+
+/// One UAV of the fleet.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FleetEntry {
+    /// Name of a vehicle type.
+    #[serde(rename = "type")]
+    pub vehicle_type: String,
+    pub x: f64,
+    pub y: f64,
+    /// Degrees, 0 = east, counter-clockwise.
+    #[serde(default)]
+    pub heading: f64,
+    /// Scheduled loss, seconds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lost_at: Option<f64>,
+}
+
+/// Communication model (spec 7).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Comms {
+    #[serde(default = "defaults::comms_mode")]
+    pub mode: CommsMode,
+    /// History length `H` of each message package.
+    #[serde(default = "defaults::history")]
+    pub history: usize,
+    /// Probability that a whole message is lost.
+    #[serde(default)]
+    pub packet_loss: f64,
+    /// Whose records a UAV forwards.
+    #[serde(default = "defaults::forward")]
+    pub forward: Forward,
+}
+
+impl Default for Comms {
+    fn default() -> Self {
+        Comms {
+            mode: defaults::comms_mode(),
+            history: defaults::history(),
+            packet_loss: 0.0,
+            forward: defaults::forward(),
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CommsMode {
+    /// Everyone hears everyone every step (the paper's S1).
+    Ideal,
+    /// Directed, range-limited links.
+    Range,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Forward {
+    /// Everyone's records (the paper's multi-hop transmission).
+    All,
+    /// Rotors forward only their own records; fixed-wings everyone's
+    /// (the authors' published code).
+    Own,
+}
+
+/// Which solver decides.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Solver {
+    /// Depth-first search with pruning: the true optimum.
+    Exact,
+    /// The paper's genetic algorithm.
+    Ga(crate::engine::solver::ga::GaParams),
+}
+
+impl Default for Solver {
+    fn default() -> Self {
+        Solver::Exact
+    }
+}
+
+/// Objective weights `w1, w2, w3` (eq. 13).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Weights {
+    #[serde(default = "defaults::w1")]
+    pub w1: f64,
+    #[serde(default = "defaults::w2")]
+    pub w2: f64,
+    #[serde(default = "defaults::w3")]
+    pub w3: f64,
+}
+
+impl Default for Weights {
+    fn default() -> Self {
+        Weights {
+            w1: defaults::w1(),
+            w2: defaults::w2(),
+            w3: defaults::w3(),
+        }
+    }
+}
+
+/// Virtual repulsion between UAVs (eq. 7, Table 3).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Collision {
+    #[serde(default = "defaults::k")]
+    pub k: f64,
+    #[serde(default = "defaults::mu")]
+    pub mu: f64,
+    #[serde(default = "defaults::d_max")]
+    pub d_max: f64,
+    /// UAVs whose altitudes differ by more than this do not repel.
+    #[serde(default = "defaults::altitude_band")]
+    pub altitude_band: f64,
+}
+
+impl Default for Collision {
+    fn default() -> Self {
+        Collision {
+            k: defaults::k(),
+            mu: defaults::mu(),
+            d_max: defaults::d_max(),
+            altitude_band: defaults::altitude_band(),
+        }
+    }
+}
+
+/// Safety margins (spec 5.2, 9).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Safety {
+    /// Planned cells keep this many cells from the area's edge.
+    #[serde(default = "defaults::border_cells")]
+    pub border_cells: i32,
+    /// Denied areas are grown by this many metres for planning.
+    #[serde(default = "defaults::denied_margin")]
+    pub denied_margin: f64,
+    /// Two UAVs in one altitude band closer than this are a near miss.
+    #[serde(default = "defaults::near_miss")]
+    pub near_miss: f64,
+}
+
+impl Default for Safety {
+    fn default() -> Self {
+        Safety {
+            border_cells: defaults::border_cells(),
+            denied_margin: defaults::denied_margin(),
+            near_miss: defaults::near_miss(),
+        }
+    }
+}
+
+/// Default values, one function each for serde.
+pub mod defaults {
+    use super::{CommsMode, Forward};
+    pub fn dt() -> f64 {
+        1.0
+    }
+    pub fn duration() -> f64 {
+        900.0
+    }
+    pub fn cell() -> f64 {
+        4.0
+    }
+    pub fn p_floor() -> f64 {
+        0.01
+    }
+    pub fn p_d() -> f64 {
+        0.8
+    }
+    pub fn p_f() -> f64 {
+        1e-4
+    }
+    /// The published threshold (spec 11).
+    pub fn delta_p() -> f64 {
+        0.8
+    }
+    pub fn confirm_detections() -> u16 {
+        2
+    }
+    pub fn comms_mode() -> CommsMode {
+        CommsMode::Range
+    }
+    pub fn history() -> usize {
+        100
+    }
+    pub fn forward() -> Forward {
+        Forward::All
+    }
+    pub fn w1() -> f64 {
+        0.8
+    }
+    pub fn w2() -> f64 {
+        0.04
+    }
+    pub fn w3() -> f64 {
+        3.0
+    }
+    pub fn k() -> f64 {
+        10.0
+    }
+    pub fn mu() -> f64 {
+        6e-3
+    }
+    pub fn d_max() -> f64 {
+        200.0
+    }
+    pub fn altitude_band() -> f64 {
+        50.0
+    }
+    pub fn border_cells() -> i32 {
+        2
+    }
+    pub fn denied_margin() -> f64 {
+        20.0
+    }
+    pub fn near_miss() -> f64 {
+        10.0
+    }
+}
+
+/// RFC 7386 merge patch.
+pub fn merge_patch(target: &mut serde_json::Value, patch: &serde_json::Value) {
+    use serde_json::Value;
+    match patch {
+        Value::Object(p) => {
+            if !target.is_object() {
+                *target = Value::Object(Default::default());
+            }
+            let t = target.as_object_mut().expect("made an object above");
+            for (k, v) in p {
+                if v.is_null() {
+                    t.remove(k);
+                } else {
+                    merge_patch(t.entry(k.clone()).or_insert(Value::Null), v);
+                }
+            }
+        }
+        other => *target = other.clone(),
+    }
+}
+
+/// Deserialises a mission from a JSON value, naming the failing field.
+pub fn from_value(value: serde_json::Value) -> Result<Mission, MissionError> {
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = e.path().to_string();
+        let field = if path == "." { String::new() } else { path };
+        MissionError::new(field, e.into_inner().to_string())
+    })
+}
+
+impl Mission {
+    /// Parses and validates a mission document.
+    pub fn from_json(text: &str) -> Result<Mission, MissionError> {
+        if text.len() > limits::MAX_DOCUMENT_BYTES {
+            return Err(MissionError::new(
+                "",
+                format!(
+                    "document is larger than {} bytes",
+                    limits::MAX_DOCUMENT_BYTES
+                ),
+            ));
+        }
+        let mut de = serde_json::Deserializer::from_str(text);
+        let mission: Mission = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+            let path = e.path().to_string();
+            let field = if path == "." { String::new() } else { path };
+            MissionError::new(field, e.into_inner().to_string())
+        })?;
+        de.end()
+            .map_err(|e| MissionError::new("", format!("trailing characters: {e}")))?;
+        mission.validate()?;
+        Ok(mission)
+    }
+
+    /// Names of the variants, in order.
+    pub fn variant_names(&self) -> Vec<String> {
+        self.variants.keys().cloned().collect()
+    }
+
+    /// The mission with variant `name` applied (and no variants left).
+    pub fn with_variant(&self, name: &str) -> Result<Mission, MissionError> {
+        let patch = self.variants.get(name).ok_or_else(|| {
+            MissionError::new(
+                "variant",
+                format!(
+                    "unknown variant {name:?}; this mission has {:?}",
+                    self.variant_names()
+                ),
+            )
+        })?;
+        let mut base = self.clone();
+        base.variants.clear();
+        let mut value = serde_json::to_value(&base).expect("a mission always serialises");
+        merge_patch(&mut value, patch);
+        let mut m = from_value(value)
+            .map_err(|e| MissionError::new(format!("variants.{name}.{}", e.field), e.message))?;
+        m.variants.clear();
+        m.validate()
+            .map_err(|e| MissionError::new(format!("variants.{name}: {}", e.field), e.message))?;
+        Ok(m)
+    }
+
+    /// The vehicle type of UAV `index` (0-based); validated missions only.
+    pub fn vehicle(&self, index: usize) -> &VehicleType {
+        &self.vehicle_types[&self.fleet[index].vehicle_type]
+    }
+
+    /// Number of decision steps.
+    pub fn steps(&self) -> u32 {
+        (self.duration / self.dt).round() as u32
+    }
+}

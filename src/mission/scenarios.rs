@@ -1,0 +1,214 @@
+//! Built-in scenarios, usable by name everywhere (service spec "Missions").
+//!
+//! - `paper-homogeneous`: the paper's section VII A-C with the authors'
+//!   published layout (model spec 11): 1600 x 800 m, 5 targets with priors
+//!   on them, 6 static denied circles, 4 rotors, UAV 4 lost at 100 s.
+//!   The base mission has range-limited communication. Variants: `S1`
+//!   (ideal communication), `S2` (the base), `S3` (S2 plus the fixed-wing
+//!   relay), `S2-offset` (S2 with the true targets drawn by the seed from
+//!   the priors, so the priors are off the truth).
+//! - `paper-dynamic`: designed after section VII E, whose layout is not
+//!   published: 2000 x 800 m, 7 targets spread west to east, 8 denied areas
+//!   (6 circles, 2 polygons, 40-70 m) moving at 4 m/s in directions drawn
+//!   from the seed, 5 rotors with 40 x 60 m footprints 40 m ahead starting
+//!   from both short edges, a fixed-wing relay, UAV 4 lost at 100 s. The
+//!   base mission is the heterogeneous one (S3); `S1` and `S2` drop the
+//!   fixed-wing, with ideal and range-limited communication.
+
+use serde_json::{Value, json};
+
+use super::{Mission, MissionError, from_value};
+
+/// Names of the built-in scenarios.
+pub const NAMES: [&str; 2] = ["paper-homogeneous", "paper-dynamic"];
+
+fn rotor(sensor: Value) -> Value {
+    json!({
+        "role": "rotor", "altitude": 40, "speed_min": 0, "speed_max": 35, "accel_max": 10,
+        "sensor": sensor, "comm_range": 160, "perception_range": 300
+    })
+}
+
+fn fixed_wing() -> Value {
+    json!({
+        "role": "fixed_wing", "altitude": 200, "speed_min": 20, "speed_max": 60, "accel_max": 6,
+        "comm_range": 300, "perception_range": 600
+    })
+}
+
+fn uav(kind: &str, x: f64, y: f64, heading: f64, lost_at: Option<f64>) -> Value {
+    let mut v = json!({"type": kind, "x": x, "y": y, "heading": heading});
+    if let Some(t) = lost_at {
+        v["lost_at"] = json!(t);
+    }
+    v
+}
+
+fn homogeneous() -> Value {
+    let targets = [
+        (1030.0, 660.0),
+        (970.0, 100.0),
+        (1130.0, 300.0),
+        (870.0, 460.0),
+        (430.0, 660.0),
+    ];
+    let rotors = vec![
+        uav("rotor", 200.0, 100.0, 0.0, None),
+        uav("rotor", 200.0, 300.0, 0.0, None),
+        uav("rotor", 1200.0, 700.0, 180.0, None),
+        uav("rotor", 1500.0, 200.0, 180.0, Some(100.0)),
+    ];
+    let mut with_relay = rotors.clone();
+    with_relay.push(uav("fixed_wing", 200.0, 100.0, 0.0, None));
+    let circles = [
+        (400.0, 200.0, 60.0),
+        (700.0, 400.0, 80.0),
+        (900.0, 200.0, 40.0),
+        (1100.0, 400.0, 60.0),
+        (1200.0, 600.0, 40.0),
+        (1300.0, 200.0, 80.0),
+    ];
+    json!({
+        "name": "paper-homogeneous",
+        "description": "Paper section VII A-C, published layout: 4 rotors, 5 targets, 6 denied circles; UAV 4 lost at 100 s.",
+        "area": {"width": 1600, "height": 800, "cell": 4},
+        "duration": 900,
+        "priors": targets.iter().map(|t| json!({"x": t.0, "y": t.1, "c": 0.3, "v": 50})).collect::<Vec<_>>(),
+        "targets": {"kind": "explicit", "positions": targets.iter().map(|t| json!({"x": t.0, "y": t.1})).collect::<Vec<_>>()},
+        "denied_areas": circles.iter().map(|c| json!({"shape": {"kind": "circle", "x": c.0, "y": c.1, "radius": c.2}})).collect::<Vec<_>>(),
+        "vehicle_types": {
+            "rotor": rotor(json!({"width": 40, "length": 40, "forward": 0})),
+            "fixed_wing": fixed_wing()
+        },
+        "fleet": rotors,
+        "comms": {"mode": "range", "history": 100},
+        "variants": {
+            "S1": {"comms": {"mode": "ideal"}},
+            "S2": {},
+            "S3": {"fleet": with_relay},
+            "S2-offset": {"targets": {"kind": "from_priors"}}
+        }
+    })
+}
+
+fn dynamic() -> Value {
+    let targets = [
+        (300.0, 600.0),
+        (650.0, 200.0),
+        (900.0, 560.0),
+        (1150.0, 250.0),
+        (1400.0, 650.0),
+        (1650.0, 320.0),
+        (1850.0, 600.0),
+    ];
+    let moving = json!({"speed": 4});
+    let circle = |x: f64, y: f64, r: f64| json!({"shape": {"kind": "circle", "x": x, "y": y, "radius": r}, "motion": moving});
+    let polygon =
+        |pts: Value| json!({"shape": {"kind": "polygon", "points": pts}, "motion": moving});
+    let rotors = vec![
+        uav("rotor", 100.0, 100.0, 0.0, None),
+        uav("rotor", 100.0, 400.0, 0.0, None),
+        uav("rotor", 100.0, 700.0, 0.0, None),
+        uav("rotor", 1900.0, 150.0, 180.0, Some(100.0)),
+        uav("rotor", 1900.0, 650.0, 180.0, None),
+    ];
+    let mut with_relay = rotors.clone();
+    with_relay.push(uav("fixed_wing", 200.0, 100.0, 0.0, None));
+    json!({
+        "name": "paper-dynamic",
+        "description": "After paper section VII E: 5 rotors (40 x 60 m footprints 40 m ahead) and a fixed-wing relay, 7 targets, 8 denied areas moving at 4 m/s; UAV 4 lost at 100 s.",
+        "area": {"width": 2000, "height": 800, "cell": 4},
+        "duration": 900,
+        "priors": targets.iter().map(|t| json!({"x": t.0, "y": t.1, "c": 0.3, "v": 50})).collect::<Vec<_>>(),
+        "targets": {"kind": "explicit", "positions": targets.iter().map(|t| json!({"x": t.0, "y": t.1})).collect::<Vec<_>>()},
+        "denied_areas": [
+            circle(450.0, 350.0, 60.0),
+            circle(800.0, 680.0, 50.0),
+            polygon(json!([[710, 310], [790, 310], [790, 390], [710, 390]])),
+            circle(1050.0, 450.0, 70.0),
+            circle(1300.0, 130.0, 50.0),
+            polygon(json!([[1250, 400], [1360, 420], [1290, 510]])),
+            circle(1600.0, 520.0, 60.0),
+            circle(1800.0, 200.0, 40.0)
+        ],
+        "vehicle_types": {
+            "rotor": rotor(json!({"width": 40, "length": 60, "forward": 40})),
+            "fixed_wing": fixed_wing()
+        },
+        "fleet": with_relay,
+        "comms": {"mode": "range", "history": 100},
+        "variants": {
+            "S1": {"comms": {"mode": "ideal"}, "fleet": rotors},
+            "S2": {"fleet": rotors},
+            "S3": {}
+        }
+    })
+}
+
+/// The built-in scenario `name` as a JSON document.
+pub fn document(name: &str) -> Option<Value> {
+    match name {
+        "paper-homogeneous" => Some(homogeneous()),
+        "paper-dynamic" => Some(dynamic()),
+        _ => None,
+    }
+}
+
+/// The built-in scenario `name`, validated.
+pub fn scenario(name: &str) -> Result<Mission, MissionError> {
+    let doc = document(name).ok_or_else(|| {
+        MissionError::new(
+            "scenario",
+            format!("unknown scenario {name:?}; built-in: {}", NAMES.join(", ")),
+        )
+    })?;
+    let m = from_value(doc)?;
+    m.validate()?;
+    Ok(m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_scenario_and_variant_validates() {
+        for name in NAMES {
+            let m = scenario(name).unwrap();
+            for v in m.variant_names() {
+                m.with_variant(&v).unwrap();
+            }
+        }
+    }
+
+    #[test]
+    fn homogeneous_matches_the_published_layout() {
+        let m = scenario("paper-homogeneous").unwrap();
+        assert_eq!(
+            (m.area.width, m.area.height, m.area.cell),
+            (1600.0, 800.0, 4.0)
+        );
+        assert_eq!(m.fleet.len(), 4);
+        assert_eq!(m.fleet[3].lost_at, Some(100.0));
+        assert_eq!(m.with_variant("S3").unwrap().fleet.len(), 5);
+        assert_eq!(
+            m.with_variant("S1").unwrap().comms.mode,
+            crate::mission::CommsMode::Ideal
+        );
+        assert_eq!(m.denied_areas.len(), 6);
+    }
+
+    #[test]
+    fn dynamic_resembles_section_vii_e() {
+        let m = scenario("paper-dynamic").unwrap();
+        assert_eq!((m.area.width, m.area.height), (2000.0, 800.0));
+        assert_eq!(m.denied_areas.len(), 8);
+        assert!(
+            m.denied_areas
+                .iter()
+                .all(|d| d.motion.is_some_and(|mo| mo.speed == 4.0))
+        );
+        assert_eq!(m.fleet.len(), 6);
+        assert_eq!(m.vehicle(0).sensor.unwrap().forward, 40.0);
+    }
+}

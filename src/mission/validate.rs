@@ -1,0 +1,388 @@
+//! Checks of a mission beyond its types: ranges, geometry, limits.
+
+use super::limits::*;
+use super::*;
+use crate::engine::expert::ExpertTable;
+use crate::engine::motion::usable_jumps;
+
+type Check = Result<(), MissionError>;
+
+fn finite(field: &str, v: f64) -> Check {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(MissionError::new(field, "must be a finite number"))
+    }
+}
+
+fn positive(field: &str, v: f64) -> Check {
+    finite(field, v)?;
+    if v > 0.0 {
+        Ok(())
+    } else {
+        Err(MissionError::new(field, format!("must be > 0, got {v}")))
+    }
+}
+
+fn non_negative(field: &str, v: f64) -> Check {
+    finite(field, v)?;
+    if v >= 0.0 {
+        Ok(())
+    } else {
+        Err(MissionError::new(field, format!("must be >= 0, got {v}")))
+    }
+}
+
+fn within(field: &str, v: f64, lo: f64, hi: f64) -> Check {
+    finite(field, v)?;
+    if (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(MissionError::new(
+            field,
+            format!("must lie in [{lo}, {hi}], got {v}"),
+        ))
+    }
+}
+
+fn at_most(field: &str, n: usize, max: usize) -> Check {
+    if n <= max {
+        Ok(())
+    } else {
+        Err(MissionError::new(
+            field,
+            format!("has {n} entries; the limit is {max}"),
+        ))
+    }
+}
+
+impl Mission {
+    /// Validates everything a run relies on; the error names the field.
+    pub fn validate(&self) -> Check {
+        let a = &self.area;
+        within("area.width", a.width, 1.0, 1e6)?;
+        within("area.height", a.height, 1.0, 1e6)?;
+        within("area.cell", a.cell, 0.1, 1_000.0)?;
+        let nx = (a.width / a.cell).ceil();
+        let ny = (a.height / a.cell).ceil();
+        let cells = nx * ny;
+        if cells > MAX_CELLS as f64 {
+            return Err(MissionError::new(
+                "area",
+                format!(
+                    "{nx} x {ny} = {cells} cells exceeds the limit of {MAX_CELLS}; use larger cells"
+                ),
+            ));
+        }
+        if let Some(o) = a.origin {
+            within("area.origin.lat", o.lat, -85.0, 85.0)?;
+            within("area.origin.lon", o.lon, -180.0, 180.0)?;
+        }
+        within("dt", self.dt, MIN_DT, MAX_DT)?;
+        within("duration", self.duration, self.dt, MAX_DURATION)?;
+        if self.steps() > MAX_STEPS {
+            return Err(MissionError::new(
+                "duration",
+                format!("{} steps exceeds the limit of {MAX_STEPS}", self.steps()),
+            ));
+        }
+        within("p_floor", self.p_floor, 1e-9, 0.5)?;
+        self.check_sensing()?;
+        at_most("priors", self.priors.len(), MAX_PRIORS)?;
+        for (i, p) in self.priors.iter().enumerate() {
+            let f = format!("priors[{i}]");
+            within(&format!("{f}.x"), p.x, -a.width, 2.0 * a.width)?;
+            within(&format!("{f}.y"), p.y, -a.height, 2.0 * a.height)?;
+            within(&format!("{f}.c"), p.c, 0.0, 1.0)?;
+            positive(&format!("{f}.v"), p.v)?;
+        }
+        self.check_targets()?;
+        self.check_denied_areas()?;
+        self.check_vehicles(cells as usize)?;
+        self.check_comms_and_solver()?;
+        at_most("variants", self.variants.len(), MAX_VARIANTS)?;
+        for (name, v) in &self.variants {
+            if !v.is_object() {
+                return Err(MissionError::new(
+                    format!("variants.{name}"),
+                    "a variant must be a JSON object (a partial mission)",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn inside(&self, field: &str, x: f64, y: f64) -> Check {
+        finite(&format!("{field}.x"), x)?;
+        finite(&format!("{field}.y"), y)?;
+        if x < 0.0 || y < 0.0 || x >= self.area.width || y >= self.area.height {
+            return Err(MissionError::new(
+                field,
+                format!(
+                    "({x}, {y}) lies outside the {} x {} m area",
+                    self.area.width, self.area.height
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    fn check_sensing(&self) -> Check {
+        let s = &self.sensing;
+        within("sensing.p_d", s.p_d, 1e-6, 1.0 - 1e-6)?;
+        within("sensing.p_f", s.p_f, 0.0, 0.5)?;
+        if s.p_f >= s.p_d {
+            return Err(MissionError::new(
+                "sensing.p_f",
+                "must be below sensing.p_d (a detection must be evidence for a target)",
+            ));
+        }
+        within("sensing.delta_p", s.delta_p, 0.5, 1.0 - 1e-6)?;
+        if s.confirm_detections == 0 || s.confirm_detections > 100 {
+            return Err(MissionError::new(
+                "sensing.confirm_detections",
+                "must lie in 1..=100",
+            ));
+        }
+        Ok(())
+    }
+
+    fn check_targets(&self) -> Check {
+        match &self.targets {
+            Targets::Explicit { positions } => {
+                at_most("targets.positions", positions.len(), MAX_TARGETS)?;
+                for (i, p) in positions.iter().enumerate() {
+                    self.inside(&format!("targets.positions[{i}]"), p.x, p.y)?;
+                }
+            }
+            Targets::FromPriors => {
+                if self.priors.is_empty() {
+                    return Err(MissionError::new(
+                        "targets",
+                        "from_priors needs at least one prior",
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn check_denied_areas(&self) -> Check {
+        at_most("denied_areas", self.denied_areas.len(), MAX_DENIED_AREAS)?;
+        let diag = self.area.width.hypot(self.area.height);
+        for (i, d) in self.denied_areas.iter().enumerate() {
+            let f = format!("denied_areas[{i}]");
+            match &d.shape {
+                Shape::Circle { x, y, radius } => {
+                    self.inside(&format!("{f}.shape"), *x, *y)?;
+                    within(&format!("{f}.shape.radius"), *radius, 0.1, diag)?;
+                }
+                Shape::Polygon { points } => {
+                    if points.len() < 3 {
+                        return Err(MissionError::new(
+                            format!("{f}.shape.points"),
+                            "a polygon needs at least 3 points",
+                        ));
+                    }
+                    at_most(
+                        &format!("{f}.shape.points"),
+                        points.len(),
+                        MAX_POLYGON_POINTS,
+                    )?;
+                    for (k, p) in points.iter().enumerate() {
+                        self.inside(&format!("{f}.shape.points[{k}]"), p[0], p[1])?;
+                    }
+                    if crate::engine::threat::polygon_area(points).abs() < 1e-6 {
+                        return Err(MissionError::new(
+                            format!("{f}.shape.points"),
+                            "the polygon has no area",
+                        ));
+                    }
+                }
+            }
+            if let Some(m) = d.motion {
+                within(&format!("{f}.motion.speed"), m.speed, 0.0, 100.0)?;
+                if let Some(h) = m.heading {
+                    finite(&format!("{f}.motion.heading"), h)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn check_vehicles(&self, cells: usize) -> Check {
+        at_most("vehicle_types", self.vehicle_types.len(), MAX_VEHICLE_TYPES)?;
+        if self.fleet.is_empty() {
+            return Err(MissionError::new("fleet", "needs at least one UAV"));
+        }
+        at_most("fleet", self.fleet.len(), MAX_FLEET)?;
+        if cells * (self.fleet.len() + 1) > MAX_MAP_CELLS {
+            return Err(MissionError::new(
+                "fleet",
+                format!(
+                    "{} UAVs on {cells} cells exceed the map limit of {MAX_MAP_CELLS} cells x maps",
+                    self.fleet.len()
+                ),
+            ));
+        }
+        let mut largest_m = 1usize;
+        for (name, t) in &self.vehicle_types {
+            let f = format!("vehicle_types.{name}");
+            within(&format!("{f}.altitude"), t.altitude, 0.0, 20_000.0)?;
+            within(&format!("{f}.speed_min"), t.speed_min, 0.0, 1_000.0)?;
+            within(&format!("{f}.speed_max"), t.speed_max, 0.0, 1_000.0)?;
+            positive(&format!("{f}.accel_max"), t.accel_max)?;
+            non_negative(&format!("{f}.comm_range"), t.comm_range)?;
+            non_negative(&format!("{f}.perception_range"), t.perception_range)?;
+            if t.speed_max < t.speed_min {
+                return Err(MissionError::new(
+                    format!("{f}.speed_max"),
+                    "must be >= speed_min",
+                ));
+            }
+            let (lo, hi) = usable_jumps(
+                t.speed_min,
+                t.speed_max,
+                t.accel_max,
+                self.area.cell,
+                self.dt,
+            )
+            .map_err(|e| MissionError::new(f.clone(), format!("vehicle type {name:?}: {e}")))?;
+            for (label, fp) in [
+                ("sensor", t.sensor),
+                ("planning_footprint", t.planning_footprint),
+            ] {
+                if let Some(fp) = fp {
+                    let ff = format!("{f}.{label}");
+                    within(&format!("{ff}.width"), fp.width, 0.0, 1e5)?;
+                    within(&format!("{ff}.length"), fp.length, 0.0, 1e5)?;
+                    within(&format!("{ff}.forward"), fp.forward, -1e5, 1e5)?;
+                    let n = (fp.width / self.area.cell + 1.0) * (fp.length / self.area.cell + 1.0);
+                    if n > MAX_FOOTPRINT_CELLS as f64 {
+                        return Err(MissionError::new(
+                            ff,
+                            format!(
+                                "covers about {n:.0} cells; the limit is {MAX_FOOTPRINT_CELLS}"
+                            ),
+                        ));
+                    }
+                    let reach = fp.forward.abs() + 0.5 * fp.width.hypot(fp.length);
+                    if reach > 4.0 * self.area.width.max(self.area.height) {
+                        return Err(MissionError::new(ff, "reaches far beyond the area"));
+                    }
+                }
+            }
+            let m = match t.expert_spec() {
+                ExpertSpec::Fixed { j, m } => {
+                    if !(1..=MAX_HORIZON).contains(&m) {
+                        return Err(MissionError::new(
+                            format!("{f}.expert.m"),
+                            format!("horizon must lie in 1..={MAX_HORIZON}"),
+                        ));
+                    }
+                    if j < lo || j > hi {
+                        return Err(MissionError::new(
+                            format!("{f}.expert.j"),
+                            format!("vehicle type {name:?} can use j in {lo}..={hi} (eqs. 17, 20)"),
+                        ));
+                    }
+                    m
+                }
+                ExpertSpec::Table(table) => {
+                    table.check().map_err(|(field, msg)| {
+                        MissionError::new(format!("{f}.expert.{field}"), msg)
+                    })?;
+                    table.largest_horizon()
+                }
+                other => ExpertTable::preset(&other)
+                    .expect("every non-fixed, non-table spec is a preset")
+                    .largest_horizon(),
+            };
+            largest_m = largest_m.max(m);
+        }
+        for (i, e) in self.fleet.iter().enumerate() {
+            let f = format!("fleet[{i}]");
+            if !self.vehicle_types.contains_key(&e.vehicle_type) {
+                return Err(MissionError::new(
+                    format!("{f}.type"),
+                    format!(
+                        "unknown vehicle type {:?}; known: {:?}",
+                        e.vehicle_type,
+                        self.vehicle_types.keys().collect::<Vec<_>>()
+                    ),
+                ));
+            }
+            self.inside(&f, e.x, e.y)?;
+            finite(&format!("{f}.heading"), e.heading)?;
+            if let Some(t) = e.lost_at {
+                non_negative(&format!("{f}.lost_at"), t)?;
+            }
+        }
+        let nodes =
+            self.steps() as f64 * self.fleet.len() as f64 * 1.5 * 3f64.powi(largest_m as i32);
+        if nodes > MAX_SEARCH_NODES {
+            return Err(MissionError::new(
+                "duration",
+                format!(
+                    "{} steps x {} UAVs at horizon {largest_m} would search about {nodes:.1e} nodes; the limit is {MAX_SEARCH_NODES:.0e}: shorten the mission or the horizon",
+                    self.steps(),
+                    self.fleet.len()
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    fn check_comms_and_solver(&self) -> Check {
+        let c = &self.comms;
+        if c.history == 0 || c.history > MAX_HISTORY {
+            return Err(MissionError::new(
+                "comms.history",
+                format!("must lie in 1..={MAX_HISTORY}"),
+            ));
+        }
+        within("comms.packet_loss", c.packet_loss, 0.0, 1.0)?;
+        let w = &self.weights;
+        within("weights.w1", w.w1, 0.0, 1e6)?;
+        within("weights.w2", w.w2, 0.0, 1e6)?;
+        within("weights.w3", w.w3, 0.0, 1e6)?;
+        let k = &self.collision;
+        within("collision.k", k.k, 0.0, 1e6)?;
+        within("collision.mu", k.mu, 0.0, 10.0)?;
+        within("collision.d_max", k.d_max, 0.0, 1e5)?;
+        within("collision.altitude_band", k.altitude_band, 0.0, 1e5)?;
+        let s = &self.safety;
+        if !(0..=1_000).contains(&s.border_cells) {
+            return Err(MissionError::new(
+                "safety.border_cells",
+                "must lie in 0..=1000",
+            ));
+        }
+        within("safety.denied_margin", s.denied_margin, 0.0, 1e4)?;
+        within("safety.near_miss", s.near_miss, 0.0, 1e4)?;
+        if let Solver::Ga(g) = &self.solver {
+            if g.population < 2 || g.population > MAX_POPULATION {
+                return Err(MissionError::new(
+                    "solver.population",
+                    format!("must lie in 2..={MAX_POPULATION}"),
+                ));
+            }
+            if g.generations == 0 || g.generations > MAX_GENERATIONS {
+                return Err(MissionError::new(
+                    "solver.generations",
+                    format!("must lie in 1..={MAX_GENERATIONS}"),
+                ));
+            }
+            within("solver.crossover", g.crossover, 0.0, 1.0)?;
+            within("solver.mutation", g.mutation, 0.0, 1.0)?;
+            within("solver.eps", g.eps, 0.0, 1e9)?;
+            if g.elite > g.population {
+                return Err(MissionError::new(
+                    "solver.elite",
+                    "must not exceed the population",
+                ));
+            }
+        }
+        Ok(())
+    }
+}
