@@ -112,6 +112,8 @@ pub struct Problem<'a> {
     pub reward: Reward<'a>,
     /// Ring offsets at the decision's `j`, by slot.
     pub offsets: &'a [(i32, i32)],
+    /// Unit heading vectors of the ring cells, by slot.
+    pub directions: &'a [(f64, f64)],
     pub repulsion: Repulsion,
     /// Other UAVs' predicted positions for steps `1..=m` (index `q - 1`).
     pub others: &'a [Vec<(f64, f64)>],
@@ -121,12 +123,40 @@ pub struct Problem<'a> {
     pub margin: f64,
     /// Cells kept clear of the area's edge.
     pub border: i32,
-    /// Clearance the last predicted state must keep beyond the margins,
-    /// metres: the turning radius at the vehicle's smallest `j` (eq. 15),
-    /// so that the plan never ends where the vehicle can no longer turn
-    /// away (a terminal constraint; a few metres for rotors, about 150 m
-    /// for the fixed-wing).
-    pub terminal: f64,
+    /// The terminal constraint's circles; `None` leaves it out.
+    pub orbit: Option<Orbit<'a>>,
+}
+
+/// Full circles at the vehicle's smallest `j`, for the terminal constraint.
+pub struct Orbit<'a> {
+    /// For each ring slot at the decision's `j`, the slot at `j_min` of the
+    /// same heading (eq. 21).
+    pub start: Vec<usize>,
+    /// For each slot at `j_min`, the cells of a full circle turning one way
+    /// and the other, as offsets from the starting cell.
+    pub paths: &'a [[Vec<(i32, i32)>; 2]],
+}
+
+/// The circles flown at jump value `j` from every ring heading: `8 j`
+/// steps of `u = +1` and of `u = -1`, as cumulative cell offsets.
+pub fn orbits(j: i32) -> Vec<[Vec<(i32, i32)>; 2]> {
+    use super::motion::{ring_offset, wrap_ring};
+    ((-4 * j + 1)..=(4 * j))
+        .map(|n0| {
+            [1, -1].map(|u| {
+                let (mut n, mut x, mut y) = (n0, 0, 0);
+                (0..8 * j)
+                    .map(|_| {
+                        n = wrap_ring(j, n + u);
+                        let (dx, dy) = ring_offset(j, n);
+                        x += dx;
+                        y += dy;
+                        (x, y)
+                    })
+                    .collect()
+            })
+        })
+        .collect()
 }
 
 /// Reusable per-cell coverage counters (one per grid cell).
@@ -179,7 +209,7 @@ impl<'a> Problem<'a> {
             return false;
         }
         let threats = &self.threats[q - 1];
-        if q == self.m && self.terminal > 0.0 && self.point_clearance(q, to) < self.terminal {
+        if q == self.m && !self.terminal_safe(to) {
             return false;
         }
         if threats.is_empty() {
@@ -192,23 +222,32 @@ impl<'a> Problem<'a> {
             .all(|t| t.segment_distance(a, c) > self.margin)
     }
 
-    /// Distance of a node beyond the border and denied-area margins, metres.
-    fn point_clearance(&self, q: usize, at: Node) -> f64 {
-        let b = self.border as f64;
-        let edge = [
-            at.cx as f64 - b,
-            at.cy as f64 - b,
-            (self.grid.nx - 1) as f64 - b - at.cx as f64,
-            (self.grid.ny - 1) as f64 - b - at.cy as f64,
-        ]
-        .into_iter()
-        .fold(f64::INFINITY, f64::min)
-            * self.grid.cell;
-        let p = self.grid.centre(at.cx, at.cy);
-        self.threats[q - 1]
-            .iter()
-            .map(|t| t.distance(p) - self.margin)
-            .fold(edge, f64::min)
+    /// The terminal constraint: from the last predicted state the vehicle
+    /// must be able to fly a full circle at its smallest `j` — the ring
+    /// walked with `u = +1` (or `-1`) every step, `8 j_min` steps — without
+    /// leaving the area less the border margin or coming within the margin
+    /// of a known denied area. From such a state it can always keep flying
+    /// safely, so a plan never ends in a trap. This matters for the
+    /// fixed-wing (`j_min = 5`, a circle of about 300 m); for rotors it is
+    /// the ring of cells around the last one.
+    fn terminal_safe(&self, at: Node) -> bool {
+        let Some(orbit) = &self.orbit else { return true };
+        let start = orbit.start[slot(self.start.j, at.n)];
+        let b = self.border;
+        let threats = &self.threats[self.m - 1];
+        orbit.paths[start].iter().any(|path| {
+            path.iter().all(|&(dx, dy)| {
+                let (x, y) = (at.cx + dx, at.cy + dy);
+                x >= b
+                    && y >= b
+                    && x < self.grid.nx - b
+                    && y < self.grid.ny - b
+                    && (threats.is_empty() || {
+                        let p = self.grid.centre(x, y);
+                        threats.iter().all(|t| t.distance(p) > self.margin)
+                    })
+            })
+        })
     }
 
     /// Smallest clearance of the move to the constraints, metres (negative

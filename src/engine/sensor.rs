@@ -94,6 +94,8 @@ pub struct JumpTable {
     pub offsets: Vec<(i32, i32)>,
     /// Heading of ring cell `n` (the direction of its offset), by slot.
     pub headings: Vec<f64>,
+    /// The same as unit vectors.
+    pub directions: Vec<(f64, f64)>,
     /// Footprint cells at each ring heading, by slot.
     pub cells: Vec<Vec<(i32, i32)>>,
     /// The same as row spans.
@@ -142,9 +144,17 @@ impl JumpTable {
             }
             added.push(per_u);
         }
+        let directions = offsets
+            .iter()
+            .map(|&(dx, dy)| {
+                let l = (dx as f64).hypot(dy as f64);
+                (dx as f64 / l, dy as f64 / l)
+            })
+            .collect();
         JumpTable {
             j,
             offsets,
+            directions,
             headings,
             cells,
             spans,

@@ -29,9 +29,9 @@ use super::expert::{ExpertOutput, ExpertTable};
 use super::grid::Grid;
 use super::metrics::{Event, EventKind, StepRecord, Summary, Tally, UavStep};
 use super::motion::{MAX_JUMP, Pose};
-use super::objective::{Coverage, Problem, RelayPeer, Repulsion, Reward};
+use super::objective::{Coverage, Orbit, Problem, RelayPeer, Repulsion, Reward};
 use super::rng::{Purpose, stream};
-use super::sensor::{Footprint, JumpTable};
+use super::sensor::{Footprint, JumpTable, slot};
 use super::solver::{Solution, exact, ga};
 use super::threat::{Geometry, MovingArea};
 use super::world::{World, geometry};
@@ -64,6 +64,8 @@ struct VehicleRuntime {
     scored: Option<Footprint>,
     sensor_tables: Vec<OnceLock<JumpTable>>,
     scored_tables: Vec<OnceLock<JumpTable>>,
+    /// Full circles by `j` (the terminal constraint), built on first use.
+    orbits: Vec<OnceLock<Vec<[Vec<(i32, i32)>; 2]>>>,
 }
 
 impl VehicleRuntime {
@@ -87,12 +89,27 @@ impl VehicleRuntime {
             scored: spec.scored_footprint(),
             sensor_tables: tables(),
             scored_tables: tables(),
+            orbits: (0..=MAX_JUMP).map(|_| OnceLock::new()).collect(),
         })
     }
 
     fn sensor_table(&self, j: i32, cell: f64) -> &JumpTable {
         self.sensor_tables[j as usize]
             .get_or_init(|| JumpTable::build(&self.sensor.unwrap_or(NO_FOOTPRINT), cell, j))
+    }
+
+    /// The `j` of the terminal circle for plans at `j`: a vehicle that can
+    /// hover (`speed_min = 0`) can always slow to its smallest `j`, so its
+    /// circle is the smallest; one that cannot (the fixed-wing) must keep
+    /// room for a circle at the plan's own `j`, which makes every plan
+    /// recursively feasible (the shifted plan plus one more step of the
+    /// circle is again a plan).
+    fn orbit_jump(&self, j: i32) -> i32 {
+        if self.spec.speed_min > 0.0 { j } else { self.jumps.0 }
+    }
+
+    fn orbit(&self, j: i32) -> &[[Vec<(i32, i32)>; 2]] {
+        self.orbits[j as usize].get_or_init(|| super::objective::orbits(j))
     }
 
     fn scored_table(&self, j: i32, cell: f64) -> &JumpTable {
@@ -429,6 +446,7 @@ impl Simulation {
             let from = self.uavs[i].pose;
             let to = self.uavs[i].next;
             self.uavs[i].pose = to;
+            let altitude = self.types[self.uavs[i].kind].spec.altitude;
             let id = self.uavs[i].id;
             let a = self.grid.centre(from.cx, from.cy);
             let b = self.grid.centre(to.cx, to.cy);
@@ -445,7 +463,7 @@ impl Simulation {
                 .world
                 .areas
                 .iter()
-                .filter(|area| area.geometry_at(t).segment_distance(a, b) <= 0.0)
+                .filter(|area| area.affects(altitude) && area.geometry_at(t).segment_distance(a, b) <= 0.0)
                 .map(|area| area.id)
                 .collect();
             for k in entered {
@@ -855,24 +873,32 @@ impl Simulation {
         // Speed recovers gradually: j rises by at most one per step.
         let j_top = want.min(u.pose.j + 1).max(lo);
         let m = expert.m;
-        for j in (lo..=j_top).rev() {
-            let pose = if j == u.pose.j {
-                u.pose
-            } else {
-                u.pose.with_jump(j)
-            };
-            let ctx = self.context(i, pose, m, expert);
-            let problem = ctx.problem(t, &self.grid, pose, u);
-            let warm = warm_starts(&u.plan, m);
-            if let Some((sol, gap)) = self.solve(&problem, cov, &warm, i) {
-                return Decision {
-                    pose,
-                    actions: sol.actions,
-                    value: sol.value,
-                    expert: ExpertOutput { j, ..expert },
-                    infeasible: false,
-                    gap,
+        // Fig. 8: lower j until a feasible plan exists, with the terminal
+        // constraint (room for a safe circle at the end); failing that, the
+        // slowest j without it; failing that, the largest clearance.
+        for terminal in [true, false] {
+            // Without the terminal constraint only the slowest j is tried.
+            let top = if terminal { j_top } else { lo };
+            for j in (lo..=top).rev() {
+                let pose = if j == u.pose.j {
+                    u.pose
+                } else {
+                    u.pose.with_jump(j)
                 };
+                let mut ctx = self.context(i, pose, m, expert);
+                ctx.terminal = terminal;
+                let problem = ctx.problem(t, &self.grid, pose, u);
+                let warm = warm_starts(&u.plan, m);
+                if let Some((sol, gap)) = self.solve(&problem, cov, &warm, i) {
+                    return Decision {
+                        pose,
+                        actions: sol.actions,
+                        value: sol.value,
+                        expert: ExpertOutput { j, ..expert },
+                        infeasible: false,
+                        gap,
+                    };
+                }
             }
         }
         // Nothing feasible even at the smallest j: keep the largest clearance.
@@ -998,6 +1024,7 @@ impl Simulation {
             .areas
             .iter()
             .flatten()
+            .filter(|k| k.area.affects(t.spec.altitude))
             .filter(|k| {
                 let g = k.area.geometry_at(self.time());
                 let drift = k.area.velocity.0.hypot(k.area.velocity.1) * m as f64 * self.mission.dt;
@@ -1062,9 +1089,8 @@ impl Simulation {
                 .into_owned(),
             None => Vec::new(),
         };
-        let terminal = super::motion::grid_turn_radius_cells(t.jumps.0) * r;
         DecisionContext {
-            terminal,
+            terminal: true,
             current,
             m,
             weights,
@@ -1150,14 +1176,7 @@ impl Simulation {
                 let id = self.world.areas.len() as u32;
                 let velocity = self.velocity(area.motion, id);
                 let (w, h) = (self.mission.area.width, self.mission.area.height);
-                self.world.areas.push(MovingArea::new(
-                    id,
-                    geometry(&area.shape),
-                    self.time(),
-                    velocity,
-                    w,
-                    h,
-                ));
+                self.world.areas.push(MovingArea::new(id, geometry(&area.shape), self.time(), velocity, w, h).with_ceiling(area.ceiling));
             }
             Command::MoveDeniedArea { id, x, y, motion } => {
                 let t = self.time();
@@ -1185,7 +1204,7 @@ impl Simulation {
                     None => area.state_at(t).1,
                 };
                 let (w, h) = (self.mission.area.width, self.mission.area.height);
-                self.world.areas[*id as usize] = MovingArea::new(*id, moved, t, velocity, w, h);
+                self.world.areas[*id as usize] = MovingArea::new(*id, moved, t, velocity, w, h).with_ceiling(Some(area.ceiling));
             }
             Command::AddPrior { prior } => {
                 if self.priors.len() >= crate::mission::limits::MAX_PRIORS {
@@ -1338,7 +1357,8 @@ pub struct DecisionContext {
     current: Vec<(i32, i32)>,
     pub margin: f64,
     pub border: i32,
-    pub terminal: f64,
+    /// Whether the terminal constraint applies.
+    pub terminal: bool,
     pub repulsion: Repulsion,
 }
 
@@ -1368,12 +1388,24 @@ impl DecisionContext {
             weights: self.weights,
             reward,
             offsets: &t.sensor_table(pose.j, grid.cell).offsets,
+            directions: &t.sensor_table(pose.j, grid.cell).directions,
             repulsion: self.repulsion,
             others: &self.others,
             threats: &self.threats,
             margin: self.margin,
             border: self.border,
-            terminal: self.terminal,
+            orbit: self.terminal.then(|| {
+                let jo = t.orbit_jump(pose.j);
+                Orbit {
+                    start: t
+                        .sensor_table(pose.j, grid.cell)
+                        .headings
+                        .iter()
+                        .map(|&h| slot(jo, super::motion::ring_from_heading(jo, h)))
+                        .collect(),
+                    paths: t.orbit(jo),
+                }
+            }),
         }
     }
 }

@@ -164,6 +164,8 @@ pub struct MovingArea {
     pub t_ref: f64,
     /// Velocity at `t_ref`, m/s.
     pub velocity: (f64, f64),
+    /// Vehicles flying higher than this are not affected, metres.
+    pub ceiling: f64,
     /// The anchor's admissible box, from the area size and the extents.
     lo: (f64, f64),
     hi: (f64, f64),
@@ -206,9 +208,21 @@ impl MovingArea {
             shape,
             t_ref,
             velocity,
+            ceiling: f64::INFINITY,
             lo,
             hi,
         }
+    }
+
+    /// The same area with a ceiling.
+    pub fn with_ceiling(mut self, ceiling: Option<f64>) -> Self {
+        self.ceiling = ceiling.unwrap_or(f64::INFINITY);
+        self
+    }
+
+    /// True when it constrains a vehicle flying at `altitude`.
+    pub fn affects(&self, altitude: f64) -> bool {
+        altitude <= self.ceiling
     }
 
     /// True when it never moves.

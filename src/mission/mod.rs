@@ -172,6 +172,11 @@ pub struct DeniedAreaSpec {
     /// Constant-velocity motion; absent for a static area.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub motion: Option<Motion>,
+    /// Highest altitude it affects, metres; absent for all altitudes. The
+    /// paper's denied areas are obstacles for the rotors at 40 m: its
+    /// fixed-wing at 200 m avoids only the area's boundary (sec. VII B).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ceiling: Option<f64>,
 }
 
 /// The shape of a denied area at time 0.

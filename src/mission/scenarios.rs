@@ -7,6 +7,11 @@
 //!   (ideal communication), `S2` (the base), `S3` (S2 plus the fixed-wing
 //!   relay), `S2-offset` (S2 with the true targets drawn by the seed from
 //!   the priors, so the priors are off the truth).
+//!
+//! In both, denied areas are obstacles up to 100 m: the rotors at 40 m
+//! avoid them; the fixed-wing at 200 m flies over them and avoids only the
+//! boundary, as in the paper's Fig. 19.
+//!
 //! - `paper-dynamic`: designed after section VII E, whose layout is not
 //!   published: 2000 x 800 m, 7 targets spread west to east, 8 denied areas
 //!   (6 circles, 2 polygons, 40-70 m) moving at 4 m/s in directions drawn
@@ -75,7 +80,7 @@ fn homogeneous() -> Value {
         "duration": 900,
         "priors": targets.iter().map(|t| json!({"x": t.0, "y": t.1, "c": 0.3, "v": 50})).collect::<Vec<_>>(),
         "targets": {"kind": "explicit", "positions": targets.iter().map(|t| json!({"x": t.0, "y": t.1})).collect::<Vec<_>>()},
-        "denied_areas": circles.iter().map(|c| json!({"shape": {"kind": "circle", "x": c.0, "y": c.1, "radius": c.2}})).collect::<Vec<_>>(),
+        "denied_areas": circles.iter().map(|c| json!({"shape": {"kind": "circle", "x": c.0, "y": c.1, "radius": c.2}, "ceiling": 100})).collect::<Vec<_>>(),
         "vehicle_types": {
             "rotor": rotor(json!({"width": 40, "length": 40, "forward": 0})),
             "fixed_wing": fixed_wing()

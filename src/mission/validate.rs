@@ -200,6 +200,9 @@ impl Mission {
                     }
                 }
             }
+            if let Some(c) = d.ceiling {
+                within(&format!("{f}.ceiling"), c, 0.0, 1e5)?;
+            }
             if let Some(m) = d.motion {
                 within(&format!("{f}.motion.speed"), m.speed, 0.0, 100.0)?;
                 if let Some(h) = m.heading {
