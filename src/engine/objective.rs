@@ -29,7 +29,7 @@
 use super::grid::Grid;
 use super::motion::Pose;
 use super::sensor::{JumpTable, Span, slot};
-use super::threat::Geometry;
+use super::threat::Obstacle;
 
 /// Eq. 7's constants.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -45,7 +45,7 @@ impl Repulsion {
         let (mut fx, mut fy) = (0.0, 0.0);
         for &o in others {
             let (dx, dy) = (p.0 - o.0, p.1 - o.1);
-            let d = dx.hypot(dy);
+            let d = crate::engine::threat::hypot(dx, dy);
             if d <= self.d_max {
                 let f = self.k * (-self.mu * d).exp();
                 if d > 0.0 {
@@ -58,7 +58,7 @@ impl Repulsion {
                 }
             }
         }
-        1.0 - fx.hypot(fy)
+        1.0 - crate::engine::threat::hypot(fx, fy)
     }
 }
 
@@ -118,7 +118,7 @@ pub struct Problem<'a> {
     /// Other UAVs' predicted positions for steps `1..=m` (index `q - 1`).
     pub others: &'a [Vec<(f64, f64)>],
     /// Known denied areas at steps `1..=m` (index `q - 1`).
-    pub threats: &'a [Vec<Geometry>],
+    pub threats: &'a [Vec<Obstacle>],
     /// Safety margin around denied areas, metres.
     pub margin: f64,
     /// Cells kept clear of the area's edge.
@@ -132,20 +132,30 @@ pub struct Orbit<'a> {
     /// For each ring slot at the decision's `j`, the slot at `j_min` of the
     /// same heading (eq. 21).
     pub start: Vec<usize>,
-    /// For each slot at `j_min`, the cells of a full circle turning one way
-    /// and the other, as offsets from the starting cell.
-    pub paths: &'a [[Vec<(i32, i32)>; 2]],
+    /// For each slot at `j_min`, the full circle turning one way and the
+    /// other.
+    pub paths: &'a [[OrbitPath; 2]],
+}
+
+/// A full circle on the jump grid, as offsets from its first cell.
+#[derive(Clone, Debug)]
+pub struct OrbitPath {
+    pub cells: Vec<(i32, i32)>,
+    /// `(min dx, max dx, min dy, max dy)`.
+    pub bbox: (i32, i32, i32, i32),
+    /// Largest distance of a cell from the first, metres.
+    pub extent: f64,
 }
 
 /// The circles flown at jump value `j` from every ring heading: `8 j`
 /// steps of `u = +1` and of `u = -1`, as cumulative cell offsets.
-pub fn orbits(j: i32) -> Vec<[Vec<(i32, i32)>; 2]> {
+pub fn orbits(j: i32, cell: f64) -> Vec<[OrbitPath; 2]> {
     use super::motion::{ring_offset, wrap_ring};
     ((-4 * j + 1)..=(4 * j))
         .map(|n0| {
             [1, -1].map(|u| {
                 let (mut n, mut x, mut y) = (n0, 0, 0);
-                (0..8 * j)
+                let cells: Vec<(i32, i32)> = (0..8 * j)
                     .map(|_| {
                         n = wrap_ring(j, n + u);
                         let (dx, dy) = ring_offset(j, n);
@@ -153,7 +163,15 @@ pub fn orbits(j: i32) -> Vec<[Vec<(i32, i32)>; 2]> {
                         y += dy;
                         (x, y)
                     })
-                    .collect()
+                    .collect();
+                let bbox = cells.iter().fold((0, 0, 0, 0), |b, &(x, y)| {
+                    (b.0.min(x), b.1.max(x), b.2.min(y), b.3.max(y))
+                });
+                let extent = cells
+                    .iter()
+                    .map(|&(x, y)| crate::engine::threat::hypot(x as f64, y as f64) * cell)
+                    .fold(0.0, f64::max);
+                OrbitPath { cells, bbox, extent }
             })
         })
         .collect()
@@ -219,7 +237,7 @@ impl<'a> Problem<'a> {
         let c = self.grid.centre(to.cx, to.cy);
         threats
             .iter()
-            .all(|t| t.segment_distance(a, c) > self.margin)
+            .all(|t| t.segment_clear(a, c, self.margin))
     }
 
     /// The terminal constraint: from the last predicted state the vehicle
@@ -235,16 +253,17 @@ impl<'a> Problem<'a> {
         let start = orbit.start[slot(self.start.j, at.n)];
         let b = self.border;
         let threats = &self.threats[self.m - 1];
+        let leaf = self.grid.centre(at.cx, at.cy);
         orbit.paths[start].iter().any(|path| {
-            path.iter().all(|&(dx, dy)| {
-                let (x, y) = (at.cx + dx, at.cy + dy);
-                x >= b
-                    && y >= b
-                    && x < self.grid.nx - b
-                    && y < self.grid.ny - b
-                    && (threats.is_empty() || {
-                        let p = self.grid.centre(x, y);
-                        threats.iter().all(|t| t.distance(p) > self.margin)
+            let (x0, x1, y0, y1) = path.bbox;
+            if at.cx + x0 < b || at.cy + y0 < b || at.cx + x1 >= self.grid.nx - b || at.cy + y1 >= self.grid.ny - b {
+                return false;
+            }
+            threats.iter().all(|t| {
+                // The whole circle lies within `extent` of the last cell.
+                t.point_clear(leaf, self.margin + path.extent)
+                    || path.cells.iter().all(|&(dx, dy)| {
+                        t.point_clear(self.grid.centre(at.cx + dx, at.cy + dy), self.margin)
                     })
             })
         })
@@ -268,7 +287,7 @@ impl<'a> Problem<'a> {
         let c = self.grid.centre(to.cx, to.cy);
         self.threats[q - 1]
             .iter()
-            .map(|t| t.segment_distance(a, c) - self.margin)
+            .map(|t| t.shape.segment_distance(a, c) - self.margin)
             .fold(edge, f64::min)
     }
 
@@ -362,7 +381,7 @@ impl<'a> Problem<'a> {
                 let p = self.grid.centre(to.cx, to.cy);
                 for r in rotors.iter() {
                     let o = r.path[q - 1];
-                    let d = (p.0 - o.0).hypot(p.1 - o.1);
+                    let d = crate::engine::threat::hypot(p.0 - o.0, p.1 - o.1);
                     let reach = if d <= r.range {
                         1.0
                     } else {
@@ -427,22 +446,67 @@ impl<'a> Problem<'a> {
         ok.then_some(total)
     }
 
-    /// Upper bound on what `steps` more predicted steps can add: every added
-    /// cell at the best value any cell has, plus the best repulsion term.
-    pub fn step_bound(&self, best_cell: f64) -> f64 {
-        let [_, _, c] = self.weights;
-        let cells = match &self.reward {
-            Reward::Search { table, .. } => table.max_added.max(
-                table
-                    .spans
+    /// Upper bounds for branch and bound: `bound[d]` is the most that
+    /// steps `d + 1 ..= m` can add. Step `k` lies within Chebyshev distance
+    /// `k j` of the start, so its footprint lies within `k j + reach`; it
+    /// adds at most `max_added` cells, each worth at most the best cell
+    /// value within that distance, plus the best repulsion term `c`.
+    pub fn bounds(&self) -> Vec<f64> {
+        let m = self.m;
+        let [a, b, c] = self.weights;
+        let c = c.max(0.0);
+        let mut per_step = vec![c; m + 1];
+        match &self.reward {
+            Reward::Search { revenue, table, .. } => {
+                let cells = table
+                    .max_added
+                    .max(table.spans.iter().map(|s| s.iter().map(|x| x.len).sum::<u32>()).max().unwrap_or(0))
+                    as f64;
+                let reach = table
+                    .cells
                     .iter()
-                    .map(|s| s.iter().map(|x| x.len).sum::<u32>())
+                    .flatten()
+                    .map(|&(dx, dy)| dx.abs().max(dy.abs()))
                     .max()
-                    .unwrap_or(0),
-            ) as f64,
-            _ => 0.0,
-        };
-        cells * best_cell + c.max(0.0)
+                    .unwrap_or(0);
+                let j = self.start.j;
+                let outer = m as i32 * j + reach;
+                // Best cell value by Chebyshev ring around the start.
+                let mut ring = vec![0.0f64; outer as usize + 1];
+                let (nx, ny) = (self.grid.nx, self.grid.ny);
+                for y in (self.start.cy - outer).max(0)..=(self.start.cy + outer).min(ny - 1) {
+                    let dy = (y - self.start.cy).abs();
+                    let row = y as usize * nx as usize;
+                    for x in (self.start.cx - outer).max(0)..=(self.start.cx + outer).min(nx - 1) {
+                        let r = revenue[row + x as usize];
+                        let v = a * r[0] + b * r[1];
+                        let d = dy.max((x - self.start.cx).abs()) as usize;
+                        if v > ring[d] {
+                            ring[d] = v;
+                        }
+                    }
+                }
+                for d in 1..ring.len() {
+                    ring[d] = ring[d].max(ring[d - 1]);
+                }
+                for (k, step) in per_step.iter_mut().enumerate().skip(1) {
+                    let radius = (k as i32 * j + reach) as usize;
+                    *step += cells * ring[radius.min(ring.len() - 1)];
+                }
+            }
+            Reward::Relay { rotors } => {
+                let most: f64 = rotors.iter().map(|r| a * r.staleness).sum();
+                for s in per_step.iter_mut().skip(1) {
+                    *s += most.max(0.0);
+                }
+            }
+            Reward::Nothing => {}
+        }
+        let mut bound = vec![0.0; m + 1];
+        for d in (0..m).rev() {
+            bound[d] = bound[d + 1] + per_step[d + 1];
+        }
+        bound
     }
 }
 

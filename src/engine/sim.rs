@@ -29,11 +29,11 @@ use super::expert::{ExpertOutput, ExpertTable};
 use super::grid::Grid;
 use super::metrics::{Event, EventKind, StepRecord, Summary, Tally, UavStep};
 use super::motion::{MAX_JUMP, Pose};
-use super::objective::{Coverage, Orbit, Problem, RelayPeer, Repulsion, Reward};
+use super::objective::{Coverage, Orbit, OrbitPath, Problem, RelayPeer, Repulsion, Reward};
 use super::rng::{Purpose, stream};
 use super::sensor::{Footprint, JumpTable, slot};
 use super::solver::{Solution, exact, ga};
-use super::threat::{Geometry, MovingArea};
+use super::threat::{MovingArea, Obstacle};
 use super::world::{World, geometry};
 use crate::mission::{
     CommsMode, DeniedAreaSpec, ExpertSpec, Forward, Mission, MissionError, Motion, Objective, Role,
@@ -65,7 +65,7 @@ struct VehicleRuntime {
     sensor_tables: Vec<OnceLock<JumpTable>>,
     scored_tables: Vec<OnceLock<JumpTable>>,
     /// Full circles by `j` (the terminal constraint), built on first use.
-    orbits: Vec<OnceLock<Vec<[Vec<(i32, i32)>; 2]>>>,
+    orbits: Vec<OnceLock<Vec<[OrbitPath; 2]>>>,
 }
 
 impl VehicleRuntime {
@@ -108,8 +108,8 @@ impl VehicleRuntime {
         if self.spec.speed_min > 0.0 { j } else { self.jumps.0 }
     }
 
-    fn orbit(&self, j: i32) -> &[[Vec<(i32, i32)>; 2]] {
-        self.orbits[j as usize].get_or_init(|| super::objective::orbits(j))
+    fn orbit(&self, j: i32, cell: f64) -> &[[OrbitPath; 2]] {
+        self.orbits[j as usize].get_or_init(|| super::objective::orbits(j, cell))
     }
 
     fn scored_table(&self, j: i32, cell: f64) -> &JumpTable {
@@ -947,9 +947,8 @@ impl Simulation {
             };
             let ctx = self.context(i, pose, m, expert);
             let problem = ctx.problem(t, &self.grid, pose, u);
-            let [a, b, _] = problem.weights;
             let sol = match solver {
-                Solver::Exact => exact::solve(&problem, &mut cov, &warm_starts(&u.plan, m), a + b),
+                Solver::Exact => exact::solve(&problem, &mut cov, &warm_starts(&u.plan, m)),
                 Solver::Ga(p) => {
                     let mut rng = stream(
                         self.seed,
@@ -984,16 +983,14 @@ impl Simulation {
         warm: &[Vec<i8>],
         i: usize,
     ) -> Option<(Solution, Option<f64>)> {
-        let [a, b, _] = problem.weights;
-        let best_cell = a + b;
         match &self.mission.solver {
-            Solver::Exact => exact::solve(problem, cov, warm, best_cell).map(|s| (s, None)),
+            Solver::Exact => exact::solve(problem, cov, warm).map(|s| (s, None)),
             Solver::Ga(params) => {
                 let mut rng = stream(self.seed, Purpose::Solver, i as u64, self.step as u64);
                 let sol = ga::solve(problem, cov, params, &mut rng)?;
                 let gap = params.measure_gap.then(|| {
                     let best =
-                        exact::solve(problem, cov, warm, best_cell).map_or(sol.value, |e| e.value);
+                        exact::solve(problem, cov, warm).map_or(sol.value, |e| e.value);
                     if best.abs() > 1e-12 {
                         (best - sol.value) / best.abs()
                     } else {
@@ -1035,7 +1032,7 @@ impl Simulation {
         let threats = (1..=m)
             .map(|q| {
                 let at = (self.step + q as u32) as f64 * self.mission.dt;
-                near_areas.iter().map(|a| a.geometry_at(at)).collect()
+                near_areas.iter().map(|a| Obstacle::new(a.geometry_at(at))).collect()
             })
             .collect();
         // Other UAVs in the same altitude band with recent information.
@@ -1351,7 +1348,7 @@ pub struct DecisionContext {
     pub m: usize,
     pub weights: [f64; 3],
     pub others: Vec<Vec<(f64, f64)>>,
-    pub threats: Vec<Vec<Geometry>>,
+    pub threats: Vec<Vec<Obstacle>>,
     relay: Vec<RelayPeer>,
     /// The scored footprint at the current pose (already sensed).
     current: Vec<(i32, i32)>,
@@ -1403,7 +1400,7 @@ impl DecisionContext {
                         .iter()
                         .map(|&h| slot(jo, super::motion::ring_from_heading(jo, h)))
                         .collect(),
-                    paths: t.orbit(jo),
+                    paths: t.orbit(jo, grid.cell),
                 }
             }),
         }

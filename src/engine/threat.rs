@@ -9,6 +9,13 @@
 
 use serde::Serialize;
 
+/// `sqrt(x^2 + y^2)` without libm's overflow care (4x faster than
+/// `f64::hypot`); distances here are far from overflow.
+#[inline]
+pub fn hypot(x: f64, y: f64) -> f64 {
+    (x * x + y * y).sqrt()
+}
+
 /// A shape in the local frame, metres.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -37,7 +44,7 @@ fn point_segment_distance(p: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
     } else {
         (((p.0 - a.0) * dx + (p.1 - a.1) * dy) / len2).clamp(0.0, 1.0)
     };
-    (p.0 - a.0 - t * dx).hypot(p.1 - a.1 - t * dy)
+    hypot(p.0 - a.0 - t * dx, p.1 - a.1 - t * dy)
 }
 
 fn cross(o: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
@@ -78,7 +85,7 @@ impl Geometry {
     /// Signed distance from a point: negative inside.
     pub fn distance(&self, p: (f64, f64)) -> f64 {
         match self {
-            Geometry::Circle { x, y, radius } => (p.0 - x).hypot(p.1 - y) - radius,
+            Geometry::Circle { x, y, radius } => hypot(p.0 - x, p.1 - y) - radius,
             Geometry::Polygon { points } => {
                 let d = Self::edges(points)
                     .map(|(a, b)| point_segment_distance(p, a, b))
@@ -150,7 +157,50 @@ impl Geometry {
     /// Radius of a circle around the anchor that holds the shape.
     pub fn bounding_radius(&self) -> f64 {
         let (_, (x0, x1, y0, y1)) = self.anchor();
-        x0.abs().max(x1).hypot(y0.abs().max(y1))
+        hypot(x0.abs().max(x1), y0.abs().max(y1))
+    }
+}
+
+/// A shape with its bounding circle, for fast clearance tests in the
+/// planner's inner loop.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Obstacle {
+    pub shape: Geometry,
+    centre: (f64, f64),
+    radius: f64,
+}
+
+impl Obstacle {
+    pub fn new(shape: Geometry) -> Self {
+        let (centre, _) = shape.anchor();
+        let radius = shape.bounding_radius();
+        Obstacle { shape, centre, radius }
+    }
+
+    /// True when the segment `a-b` keeps more than `margin` from the shape.
+    #[inline]
+    pub fn segment_clear(&self, a: (f64, f64), b: (f64, f64), margin: f64) -> bool {
+        point_segment_distance(self.centre, a, b) > self.radius + margin
+            || self.shape.segment_distance(a, b) > margin
+    }
+
+    /// True when the point keeps more than `margin` from the shape.
+    #[inline]
+    pub fn point_clear(&self, p: (f64, f64), margin: f64) -> bool {
+        hypot(p.0 - self.centre.0, p.1 - self.centre.1) > self.radius + margin
+            || self.shape.distance(p) > margin
+    }
+
+    /// A lower bound of the distance from `p` to the shape, exact when the
+    /// point is near it.
+    #[inline]
+    pub fn distance(&self, p: (f64, f64)) -> f64 {
+        self.shape.distance(p)
+    }
+
+    /// Bounding circle.
+    pub fn bounds(&self) -> ((f64, f64), f64) {
+        (self.centre, self.radius)
     }
 }
 

@@ -57,18 +57,11 @@ impl Search<'_, '_> {
 /// The optimal sequence, or `None` when every sequence is infeasible.
 ///
 /// `warm` sequences (for example the previous plan shifted) are evaluated
-/// first as incumbents; `best_cell` bounds the value of any one cell
-/// (`a (1 - zeta) p + b chi`), for pruning.
-pub fn solve(
-    problem: &Problem,
-    cov: &mut Coverage,
-    warm: &[Vec<i8>],
-    best_cell: f64,
-) -> Option<Solution> {
+/// first as incumbents.
+pub fn solve(problem: &Problem, cov: &mut Coverage, warm: &[Vec<i8>]) -> Option<Solution> {
     let m = problem.m;
     assert!((1..=12).contains(&m), "horizon {m} outside 1..=12");
-    let step = problem.step_bound(best_cell);
-    let bound = (0..=m).map(|d| (m - d) as f64 * step).collect();
+    let bound = problem.bounds();
     problem.begin(cov);
     let mut s = Search {
         problem,
