@@ -171,7 +171,11 @@ pub fn orbits(j: i32, cell: f64) -> Vec<[OrbitPath; 2]> {
                     .iter()
                     .map(|&(x, y)| crate::engine::threat::hypot(x as f64, y as f64) * cell)
                     .fold(0.0, f64::max);
-                OrbitPath { cells, bbox, extent }
+                OrbitPath {
+                    cells,
+                    bbox,
+                    extent,
+                }
             })
         })
         .collect()
@@ -235,9 +239,7 @@ impl<'a> Problem<'a> {
         }
         let a = self.grid.centre(from.cx, from.cy);
         let c = self.grid.centre(to.cx, to.cy);
-        threats
-            .iter()
-            .all(|t| t.segment_clear(a, c, self.margin))
+        threats.iter().all(|t| t.segment_clear(a, c, self.margin))
     }
 
     /// The terminal constraint: from the last predicted state the vehicle
@@ -249,14 +251,20 @@ impl<'a> Problem<'a> {
     /// fixed-wing (`j_min = 5`, a circle of about 300 m); for rotors it is
     /// the ring of cells around the last one.
     fn terminal_safe(&self, at: Node) -> bool {
-        let Some(orbit) = &self.orbit else { return true };
+        let Some(orbit) = &self.orbit else {
+            return true;
+        };
         let start = orbit.start[slot(self.start.j, at.n)];
         let b = self.border;
         let threats = &self.threats[self.m - 1];
         let leaf = self.grid.centre(at.cx, at.cy);
         orbit.paths[start].iter().any(|path| {
             let (x0, x1, y0, y1) = path.bbox;
-            if at.cx + x0 < b || at.cy + y0 < b || at.cx + x1 >= self.grid.nx - b || at.cy + y1 >= self.grid.ny - b {
+            if at.cx + x0 < b
+                || at.cy + y0 < b
+                || at.cx + x1 >= self.grid.nx - b
+                || at.cy + y1 >= self.grid.ny - b
+            {
                 return false;
             }
             threats.iter().all(|t| {
@@ -368,10 +376,11 @@ impl<'a> Problem<'a> {
                     let rev = &revenue[start..start + len];
                     let cnt = &mut counts[start..start + len];
                     let mut s = 0.0;
+                    // Branch-free: whether a cell was already covered in this
+                    // sequence is unpredictable.
                     for (r, k) in rev.iter().zip(cnt.iter_mut()) {
-                        if *k == 0 {
-                            s += a * r[0] + b * r[1];
-                        }
+                        let fresh = (*k == 0) as u8 as f64;
+                        s += fresh * (a * r[0] + b * r[1]);
                         *k += 1;
                     }
                     gain += s;
@@ -458,10 +467,15 @@ impl<'a> Problem<'a> {
         let mut per_step = vec![c; m + 1];
         match &self.reward {
             Reward::Search { revenue, table, .. } => {
-                let cells = table
-                    .max_added
-                    .max(table.spans.iter().map(|s| s.iter().map(|x| x.len).sum::<u32>()).max().unwrap_or(0))
-                    as f64;
+                // Step 1 may add a whole footprint, later steps only what
+                // the span tables say a step adds.
+                let first = table
+                    .spans
+                    .iter()
+                    .map(|s| s.iter().map(|x| x.len).sum::<u32>())
+                    .max()
+                    .unwrap_or(0) as f64;
+                let later = table.max_added as f64;
                 let reach = table
                     .cells
                     .iter()
@@ -491,6 +505,7 @@ impl<'a> Problem<'a> {
                 }
                 for (k, step) in per_step.iter_mut().enumerate().skip(1) {
                     let radius = (k as i32 * j + reach) as usize;
+                    let cells = if k == 1 { first } else { later };
                     *step += cells * ring[radius.min(ring.len() - 1)];
                 }
             }

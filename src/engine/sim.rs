@@ -105,7 +105,11 @@ impl VehicleRuntime {
     /// recursively feasible (the shifted plan plus one more step of the
     /// circle is again a plan).
     fn orbit_jump(&self, j: i32) -> i32 {
-        if self.spec.speed_min > 0.0 { j } else { self.jumps.0 }
+        if self.spec.speed_min > 0.0 {
+            j
+        } else {
+            self.jumps.0
+        }
     }
 
     fn orbit(&self, j: i32, cell: f64) -> &[[OrbitPath; 2]] {
@@ -463,7 +467,9 @@ impl Simulation {
                 .world
                 .areas
                 .iter()
-                .filter(|area| area.affects(altitude) && area.geometry_at(t).segment_distance(a, b) <= 0.0)
+                .filter(|area| {
+                    area.affects(altitude) && area.geometry_at(t).segment_distance(a, b) <= 0.0
+                })
                 .map(|area| area.id)
                 .collect();
             for k in entered {
@@ -989,8 +995,7 @@ impl Simulation {
                 let mut rng = stream(self.seed, Purpose::Solver, i as u64, self.step as u64);
                 let sol = ga::solve(problem, cov, params, &mut rng)?;
                 let gap = params.measure_gap.then(|| {
-                    let best =
-                        exact::solve(problem, cov, warm).map_or(sol.value, |e| e.value);
+                    let best = exact::solve(problem, cov, warm).map_or(sol.value, |e| e.value);
                     if best.abs() > 1e-12 {
                         (best - sol.value) / best.abs()
                     } else {
@@ -1032,7 +1037,10 @@ impl Simulation {
         let threats = (1..=m)
             .map(|q| {
                 let at = (self.step + q as u32) as f64 * self.mission.dt;
-                near_areas.iter().map(|a| Obstacle::new(a.geometry_at(at))).collect()
+                near_areas
+                    .iter()
+                    .map(|a| Obstacle::new(a.geometry_at(at)))
+                    .collect()
             })
             .collect();
         // Other UAVs in the same altitude band with recent information.
@@ -1173,7 +1181,10 @@ impl Simulation {
                 let id = self.world.areas.len() as u32;
                 let velocity = self.velocity(area.motion, id);
                 let (w, h) = (self.mission.area.width, self.mission.area.height);
-                self.world.areas.push(MovingArea::new(id, geometry(&area.shape), self.time(), velocity, w, h).with_ceiling(area.ceiling));
+                self.world.areas.push(
+                    MovingArea::new(id, geometry(&area.shape), self.time(), velocity, w, h)
+                        .with_ceiling(area.ceiling),
+                );
             }
             Command::MoveDeniedArea { id, x, y, motion } => {
                 let t = self.time();
@@ -1201,7 +1212,8 @@ impl Simulation {
                     None => area.state_at(t).1,
                 };
                 let (w, h) = (self.mission.area.width, self.mission.area.height);
-                self.world.areas[*id as usize] = MovingArea::new(*id, moved, t, velocity, w, h).with_ceiling(Some(area.ceiling));
+                self.world.areas[*id as usize] =
+                    MovingArea::new(*id, moved, t, velocity, w, h).with_ceiling(Some(area.ceiling));
             }
             Command::AddPrior { prior } => {
                 if self.priors.len() >= crate::mission::limits::MAX_PRIORS {

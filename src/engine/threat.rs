@@ -174,7 +174,11 @@ impl Obstacle {
     pub fn new(shape: Geometry) -> Self {
         let (centre, _) = shape.anchor();
         let radius = shape.bounding_radius();
-        Obstacle { shape, centre, radius }
+        Obstacle {
+            shape,
+            centre,
+            radius,
+        }
     }
 
     /// True when the segment `a-b` keeps more than `margin` from the shape.

@@ -59,7 +59,8 @@ impl World {
                     let (s, c) = heading.to_radians().sin_cos();
                     (m.speed * c, m.speed * s)
                 });
-                MovingArea::new(i as u32, geometry(&d.shape), 0.0, velocity, w, h).with_ceiling(d.ceiling)
+                MovingArea::new(i as u32, geometry(&d.shape), 0.0, velocity, w, h)
+                    .with_ceiling(d.ceiling)
             })
             .collect();
         let points: Vec<(f64, f64)> = match &mission.targets {

@@ -108,8 +108,7 @@ fn dynamic() -> Value {
     ];
     let moving = json!({"speed": 4});
     let circle = |x: f64, y: f64, r: f64| json!({"shape": {"kind": "circle", "x": x, "y": y, "radius": r}, "motion": moving, "ceiling": 100});
-    let polygon =
-        |pts: Value| json!({"shape": {"kind": "polygon", "points": pts}, "motion": moving, "ceiling": 100});
+    let polygon = |pts: Value| json!({"shape": {"kind": "polygon", "points": pts}, "motion": moving, "ceiling": 100});
     let rotors = vec![
         uav("rotor", 100.0, 100.0, 0.0, None),
         uav("rotor", 100.0, 400.0, 0.0, None),
