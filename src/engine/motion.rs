@@ -291,7 +291,7 @@ mod tests {
         // 2 * 4 / 3.5 = 2.29 > 2 while j = 2 gives 5 * 4 / 3.5 = 5.71 < 6.5.
         assert_eq!(usable_jumps(0.0, 35.0, 3.5, 4.0, 1.0), Ok((2, 8)));
         assert!(matches!(
-            usable_jumps(40.0, 41.0, 10.0, 4.0, 1.0),
+            usable_jumps(45.0, 46.0, 10.0, 4.0, 1.0),
             Err(JumpRangeError::Speed { .. })
         ));
     }

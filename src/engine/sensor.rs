@@ -221,10 +221,13 @@ mod tests {
 
     #[test]
     fn diagonal_footprint_keeps_its_area() {
-        // Rotated squares do not tile cells exactly; the count stays close
-        // to the 100 cells of the area.
-        let n = ROTOR.offsets(4.0, 45.0).len();
-        assert!((90..=110).contains(&n), "{n}");
+        // A rotated square does not tile the cells: how many cell centres
+        // fall inside varies with the angle by about its perimeter in cells
+        // (40) times a fraction; it stays near the 100 cells of the area.
+        for h in [10.0, 26.565, 45.0, 63.4, 135.0] {
+            let n = ROTOR.offsets(4.0, h).len();
+            assert!((85..=115).contains(&n), "{h}: {n}");
+        }
     }
 
     #[test]

@@ -41,7 +41,7 @@ use crate::mission::{
 };
 
 /// Peers whose latest information is older than this do not repel, s.
-const STALE_PEER_S: f64 = 60.0;
+const STALE_PEER_S: f64 = 5.0;
 /// Age of information the relay objective counts at most, s.
 const RELAY_AGE_CAP_S: f64 = 120.0;
 

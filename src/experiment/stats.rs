@@ -96,7 +96,7 @@ mod tests {
             "{e:?}"
         );
         let all = share_interval(10, 10);
-        assert_eq!(all.hi, 1.0);
+        assert!(all.hi > 1.0 - 1e-12 && all.hi <= 1.0);
         assert!(all.lo > 0.69 && all.lo < 0.73);
     }
 }

@@ -496,8 +496,14 @@ pub mod defaults {
     pub fn w2() -> f64 {
         0.04
     }
+    /// The published code uses 3; with eq. 7's k = 10 that makes one
+    /// neighbour within 200 m cost more than a whole footprint of prior
+    /// probability, and UAVs that know each other's positions (ideal
+    /// communication) push each other away from the last targets: over
+    /// seeds 0-9 of paper-homogeneous S1, all five targets were found
+    /// within 300 s in 1 run of 10 at w3 = 3 and in 10 of 10 at w3 = 0.3.
     pub fn w3() -> f64 {
-        3.0
+        0.3
     }
     pub fn k() -> f64 {
         10.0

@@ -1,0 +1,440 @@
+//! The properties of section 10 of the model spec, on the real engine.
+
+use std::collections::HashSet;
+use std::sync::Arc;
+
+use proptest::prelude::*;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use uavsearch::engine::belief::{Belief, SensorModel, log_odds};
+use uavsearch::engine::grid::Grid;
+use uavsearch::engine::motion::{Pose, heading_of, ring_offset, wrap_ring};
+use uavsearch::engine::objective::{Coverage, Problem, Repulsion, Reward};
+use uavsearch::engine::sensor::{Footprint, JumpTable};
+use uavsearch::engine::sim::{Command, Simulation};
+use uavsearch::engine::solver::{exact, ga};
+use uavsearch::engine::threat::{Geometry, Obstacle};
+use uavsearch::mission::scenarios::scenario;
+
+const FP: Footprint = Footprint {
+    width: 20.0,
+    length: 16.0,
+    forward: 4.0,
+};
+
+/// A random decision problem on a 60 x 60-cell map.
+struct Case {
+    grid: Grid,
+    belief: Belief,
+    table: JumpTable,
+    current: Vec<(i32, i32)>,
+    start: Pose,
+    m: usize,
+    weights: [f64; 3],
+    others: Vec<Vec<(f64, f64)>>,
+    threats: Vec<Vec<Obstacle>>,
+    repulsion: Repulsion,
+}
+
+fn case(seed: u64) -> Case {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let grid = Grid::new(240.0, 240.0, 4.0);
+    let model = SensorModel::new(0.8, 1e-3, 0.8, 2);
+    let prior: Vec<f64> = (0..grid.len())
+        .map(|_| log_odds(rng.random_range(0.01..0.5)))
+        .collect();
+    let mut belief = Belief::new(Arc::new(prior));
+    for _ in 0..2_000 {
+        let i = rng.random_range(0..grid.len());
+        belief.observe(&model, i, rng.random::<f64>() < 0.2);
+    }
+    let j = rng.random_range(1..=3);
+    let m = rng.random_range(1..=5);
+    let start = Pose::new(
+        rng.random_range(20..40),
+        rng.random_range(20..40),
+        rng.random_range(-180.0..180.0),
+        j,
+    );
+    let table = JumpTable::build(&FP, 4.0, j);
+    let current = FP.offsets(4.0, start.heading);
+    let c = grid.centre(start.cx, start.cy);
+    let others: Vec<Vec<(f64, f64)>> = (0..m)
+        .map(|q| vec![(c.0 + 30.0 + 4.0 * q as f64, c.1 - 10.0)])
+        .collect();
+    let obstacle = Geometry::Circle {
+        x: c.0 + rng.random_range(-40.0..40.0),
+        y: c.1 + rng.random_range(-40.0..40.0),
+        radius: rng.random_range(4.0..12.0),
+    };
+    let threats = (0..m)
+        .map(|_| vec![Obstacle::new(obstacle.clone())])
+        .collect();
+    Case {
+        grid,
+        belief,
+        table,
+        current,
+        start,
+        m,
+        weights: [
+            rng.random_range(0.1..1.0),
+            rng.random_range(0.01..0.1),
+            rng.random_range(0.0..3.0),
+        ],
+        others,
+        threats,
+        repulsion: Repulsion {
+            k: 10.0,
+            mu: 6e-3,
+            d_max: 200.0,
+        },
+    }
+}
+
+impl Case {
+    fn problem(&self) -> Problem<'_> {
+        Problem {
+            grid: &self.grid,
+            start: self.start,
+            m: self.m,
+            weights: self.weights,
+            reward: Reward::Search {
+                revenue: self.belief.revenue(),
+                table: &self.table,
+                current: &self.current,
+            },
+            offsets: &self.table.offsets,
+            directions: &self.table.directions,
+            repulsion: self.repulsion,
+            others: &self.others,
+            threats: &self.threats,
+            margin: 2.0,
+            border: 2,
+            orbit: None,
+        }
+    }
+
+    /// The objective computed from scratch: full footprints, a set of
+    /// covered cells, eq. 7 written out again.
+    fn reference(&self, seq: &[i8]) -> Option<f64> {
+        let [a, b, c] = self.weights;
+        let mut covered: HashSet<(i32, i32)> = self
+            .current
+            .iter()
+            .map(|&(dx, dy)| (self.start.cx + dx, self.start.cy + dy))
+            .collect();
+        let mut pose = self.start;
+        let mut total = 0.0;
+        for (q, &u) in seq.iter().enumerate() {
+            let next = pose.step(u);
+            let (nx, ny) = (self.grid.nx, self.grid.ny);
+            if next.cx < 2 || next.cy < 2 || next.cx >= nx - 2 || next.cy >= ny - 2 {
+                return None;
+            }
+            let from = self.grid.centre(pose.cx, pose.cy);
+            let to = self.grid.centre(next.cx, next.cy);
+            for t in &self.threats[q] {
+                if t.shape.segment_distance(from, to) <= 2.0 {
+                    return None;
+                }
+            }
+            for (dx, dy) in FP.offsets(
+                4.0,
+                heading_of(to.0 as i32 - from.0 as i32, to.1 as i32 - from.1 as i32),
+            ) {
+                let cell = (next.cx + dx, next.cy + dy);
+                if self.grid.contains(cell.0, cell.1) && covered.insert(cell) {
+                    let r = self.belief.revenue()[self.grid.index(cell.0, cell.1)];
+                    total += a * r[0] + b * r[1];
+                }
+            }
+            let (mut fx, mut fy) = (0.0f64, 0.0f64);
+            for o in &self.others[q] {
+                let d = ((to.0 - o.0).powi(2) + (to.1 - o.1).powi(2)).sqrt();
+                if d <= 200.0 {
+                    let f = 10.0 * (-6e-3 * d).exp();
+                    fx += f * (to.0 - o.0) / d;
+                    fy += f * (to.1 - o.1) / d;
+                }
+            }
+            total += c * (1.0 - (fx * fx + fy * fy).sqrt());
+            pose = next;
+        }
+        Some(total)
+    }
+}
+
+fn all_sequences(m: usize) -> Vec<Vec<i8>> {
+    (0..3usize.pow(m as u32))
+        .map(|mut code| {
+            (0..m)
+                .map(|_| {
+                    let u = (code % 3) as i8 - 1;
+                    code /= 3;
+                    u
+                })
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn exact_is_the_best_of_all_sequences_and_ga_never_beats_it() {
+    for seed in 0..40 {
+        let c = case(seed);
+        let p = c.problem();
+        let mut cov = Coverage::default();
+        let best = all_sequences(c.m)
+            .iter()
+            .filter_map(|s| c.reference(s))
+            .fold(f64::NEG_INFINITY, f64::max);
+        let found = exact::solve(&p, &mut cov, &[vec![0; c.m]]);
+        match found {
+            None => assert_eq!(best, f64::NEG_INFINITY, "seed {seed}: exact found nothing"),
+            Some(ref sol) => {
+                let tol = 1e-9 * best.abs().max(1.0);
+                assert!(
+                    (sol.value - best).abs() < tol,
+                    "seed {seed}: exact {} vs brute force {best}",
+                    sol.value
+                );
+                // The value it reports is the value of the sequence it returns.
+                let again = c.reference(&sol.actions).expect("feasible");
+                assert!((again - sol.value).abs() < tol);
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                if let Some(g) = ga::solve(&p, &mut cov, &Default::default(), &mut rng) {
+                    assert!(
+                        g.value <= sol.value + tol,
+                        "seed {seed}: GA {} above exact {}",
+                        g.value,
+                        sol.value
+                    );
+                }
+            }
+        }
+        // The coverage counters are left as they were found.
+        let fresh = exact::solve(&p, &mut cov, &[]).map(|s| s.value);
+        assert_eq!(fresh, found.map(|s| s.value));
+    }
+}
+
+#[test]
+fn a_sequence_that_hovers_over_covered_cells_earns_nothing_for_them() {
+    // At j = 1 with a 20 m footprint, consecutive footprints overlap: the
+    // second look at a cell in the same sequence is not paid again.
+    let mut c = case(3);
+    c.weights = [1.0, 1.0, 0.0];
+    c.threats = vec![Vec::new(); c.m];
+    let p = c.problem();
+    let mut cov = Coverage::default();
+    p.begin(&mut cov);
+    let v = p.evaluate(&mut cov, &vec![0; c.m]);
+    p.end(&mut cov);
+    assert_eq!(v.is_some(), c.reference(&vec![0; c.m]).is_some());
+    if let (Some(v), Some(r)) = (v, c.reference(&vec![0; c.m])) {
+        assert!((v - r).abs() < 1e-9);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn jump_grid_moves_on_the_ring_and_turns_one_cell_at_a_time(
+        j in 1i32..=14, heading in -180.0f64..180.0, actions in prop::collection::vec(-1i8..=1, 1..40)
+    ) {
+        let mut p = Pose::new(0, 0, heading, j);
+        for (k, u) in actions.into_iter().enumerate() {
+            let q = p.step(u);
+            let (dx, dy) = (q.cx - p.cx, q.cy - p.cy);
+            prop_assert_eq!(dx.abs().max(dy.abs()), j);
+            prop_assert_eq!((dx, dy), ring_offset(j, q.n));
+            prop_assert_eq!(q.n, wrap_ring(j, p.n + u as i32));
+            prop_assert_eq!(q.heading, heading_of(dx, dy));
+            if k > 0 {
+                // Neighbouring ring cells are at most atan(1/j) apart (next
+                // to the axes), so after the first move no step turns more;
+                // flying straight keeps the heading exactly.
+                let turn = ((q.heading - p.heading + 540.0) % 360.0 - 180.0).abs();
+                prop_assert!(turn <= (1.0 / j as f64).atan().to_degrees() + 1e-9);
+                if u == 0 {
+                    prop_assert!(turn == 0.0);
+                }
+            }
+            p = q;
+        }
+    }
+
+    #[test]
+    fn replaying_observations_in_any_order_gives_the_same_maps(
+        looks in prop::collection::vec((0usize..50, any::<bool>()), 0..300), seed in any::<u64>()
+    ) {
+        let model = SensorModel::new(0.8, 1e-4, 0.8, 2);
+        let prior = Arc::new((0..50).map(|i| log_odds(0.01 + 0.005 * i as f64)).collect::<Vec<_>>());
+        let mut a = Belief::new(prior.clone());
+        for &(i, z) in &looks { a.observe(&model, i, z); }
+        let mut shuffled = looks.clone();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        for k in (1..shuffled.len()).rev() { shuffled.swap(k, rng.random_range(0..=k)); }
+        let mut b = Belief::new(prior);
+        for &(i, z) in &shuffled { b.observe(&model, i, z); }
+        prop_assert!(a.same_maps(&b));
+    }
+}
+
+#[test]
+fn under_ideal_comms_every_uav_sees_the_global_maps() {
+    let m = scenario("paper-homogeneous")
+        .unwrap()
+        .with_variant("S1")
+        .unwrap();
+    let mut sim = Simulation::new(&m, 5).unwrap();
+    for _ in 0..40 {
+        sim.step();
+        for u in sim.uavs().iter().filter(|u| u.active) {
+            assert!(
+                u.belief.same_maps(sim.global()),
+                "UAV {} at step {}",
+                u.id,
+                sim.step_index()
+            );
+        }
+    }
+}
+
+#[test]
+fn under_range_comms_maps_differ_and_then_merge_by_replay() {
+    let m = scenario("paper-homogeneous").unwrap();
+    let mut sim = Simulation::new(&m, 5).unwrap();
+    sim.step();
+    // UAVs 1 and 2 start 200 m apart: out of rotor range (160 m).
+    let (a, b) = (&sim.uavs()[0], &sim.uavs()[1]);
+    assert!(!a.belief.same_maps(sim.global()) && !b.belief.same_maps(sim.global()));
+}
+
+fn without_timing(mut v: serde_json::Value) -> serde_json::Value {
+    fn strip(v: &mut serde_json::Value) {
+        match v {
+            serde_json::Value::Object(o) => {
+                o.retain(|k, _| !k.starts_with("decision_ms"));
+                o.values_mut().for_each(strip);
+            }
+            serde_json::Value::Array(a) => a.iter_mut().for_each(strip),
+            _ => {}
+        }
+    }
+    strip(&mut v);
+    v
+}
+
+#[test]
+fn the_same_mission_and_seed_give_the_same_run_bit_for_bit() {
+    let mut m = scenario("paper-dynamic").unwrap();
+    m.duration = 120.0;
+    let a = serde_json::to_value(Simulation::new(&m, 11).unwrap().run()).unwrap();
+    let b = serde_json::to_value(Simulation::new(&m, 11).unwrap().run()).unwrap();
+    assert_eq!(without_timing(a.clone()), without_timing(b));
+    let c = serde_json::to_value(Simulation::new(&m, 12).unwrap().run()).unwrap();
+    assert_ne!(without_timing(a), without_timing(c));
+}
+
+#[test]
+fn experiments_give_the_same_numbers_on_one_and_two_threads() {
+    let mut mission = scenario("paper-homogeneous").unwrap();
+    mission.duration = 60.0;
+    let spec = uavsearch::experiment::ExperimentSpec {
+        mission,
+        variants: vec!["S1".into(), "S3".into()],
+        runs: 3,
+        seed_base: 7,
+        duration: None,
+    };
+    let on = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| uavsearch::experiment::run(&spec, &|| {}).unwrap())
+    };
+    let one = serde_json::to_string(&on(1)).unwrap();
+    let two = serde_json::to_string(&on(2)).unwrap();
+    assert_eq!(one, two);
+}
+
+#[test]
+fn no_uav_enters_a_denied_area_or_leaves_the_area_in_paper_dynamic() {
+    let mut m = scenario("paper-dynamic").unwrap();
+    m.duration = 300.0;
+    for seed in 0..3 {
+        let out = Simulation::new(&m, seed).unwrap().run();
+        assert_eq!(out.summary.constraint_violations, 0, "seed {seed}");
+        // And the truth agrees: every active UAV is inside and outside
+        // every obstacle at every step.
+        let sim = Simulation::new(&m, seed).unwrap();
+        let world = sim.world().clone();
+        for s in &out.series {
+            for u in s
+                .uavs
+                .iter()
+                .filter(|u| u.active && u.vehicle_type == "rotor")
+            {
+                assert!(u.x > 0.0 && u.y > 0.0 && u.x < 2000.0 && u.y < 800.0);
+                for a in &world.areas {
+                    assert!(
+                        a.geometry_at(s.t).distance((u.x, u.y)) > 0.0,
+                        "seed {seed} t {} UAV {}",
+                        s.t,
+                        u.id
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_violation_is_an_event() {
+    // A denied area dropped on top of a UAV: it cannot avoid entering it.
+    let m = scenario("paper-homogeneous").unwrap();
+    let mut sim = Simulation::new(&m, 0).unwrap();
+    sim.step();
+    let u = &sim.uavs()[0];
+    let (x, y) = sim.grid().centre(u.pose.cx, u.pose.cy);
+    let cmd: Command = serde_json::from_value(serde_json::json!({
+        "kind": "add_denied_area",
+        "area": {"shape": {"kind": "circle", "x": x, "y": y, "radius": 30.0}}
+    }))
+    .unwrap();
+    sim.apply(&cmd).unwrap();
+    let mut events = Vec::new();
+    for _ in 0..3 {
+        events.extend(sim.step().events);
+    }
+    assert!(events.iter().any(|e| matches!(
+        &e.kind,
+        uavsearch::engine::metrics::EventKind::ConstraintViolation { uav: 1, .. }
+    )));
+    assert_eq!(
+        sim.summary().constraint_violations as usize,
+        events
+            .iter()
+            .filter(|e| matches!(
+                e.kind,
+                uavsearch::engine::metrics::EventKind::ConstraintViolation { .. }
+            ))
+            .count()
+    );
+}
+
+#[test]
+fn scheduled_loss_stops_a_uav() {
+    let mut m = scenario("paper-homogeneous").unwrap();
+    m.duration = 110.0;
+    let out = Simulation::new(&m, 0).unwrap().run();
+    let at = |t: usize| &out.series[t].uavs[3];
+    assert!(at(99).active && !at(100).active);
+    assert_eq!((at(100).x, at(100).y), (at(110).x, at(110).y));
+    assert_eq!(at(100).messages_sent, at(110).messages_sent);
+}
