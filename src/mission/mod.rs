@@ -365,19 +365,14 @@ pub enum Forward {
 }
 
 /// Which solver decides.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Solver {
     /// Depth-first search with pruning: the true optimum.
+    #[default]
     Exact,
     /// The paper's genetic algorithm.
     Ga(crate::engine::solver::ga::GaParams),
-}
-
-impl Default for Solver {
-    fn default() -> Self {
-        Solver::Exact
-    }
 }
 
 /// Objective weights `w1, w2, w3` (eq. 13).
