@@ -438,3 +438,28 @@ fn scheduled_loss_stops_a_uav() {
     assert_eq!((at(100).x, at(100).y), (at(110).x, at(110).y));
     assert_eq!(at(100).messages_sent, at(110).messages_sent);
 }
+
+/// The paper's comparison of its three strategies (Figs. 21-22), averaged
+/// over fixed seeds: sharing search information through ideal links (S1)
+/// or a fixed-wing relay (S3) leaves less uncertainty than range-limited
+/// links alone (S2), with S3 between. Every strategy finds all five
+/// targets. (With the published priors exactly on the targets each rotor
+/// finds targets on its own, so finding times are close; see the README.)
+#[test]
+fn strategies_order_as_in_the_paper() {
+    let mission = scenario("paper-homogeneous").unwrap();
+    let spec = uavsearch::experiment::ExperimentSpec {
+        mission,
+        variants: vec!["S1".into(), "S2".into(), "S3".into()],
+        runs: 6,
+        seed_base: 0,
+        duration: Some(600.0),
+    };
+    let out = uavsearch::experiment::run(&spec, &|| {}).unwrap();
+    let auc: Vec<f64> = out.variants.iter().map(|v| v.summary.uncertainty_auc_mean.mean).collect();
+    let (s1, s2, s3) = (auc[0], auc[1], auc[2]);
+    assert!(s1 < s3 && s3 < s2, "uncertainty AUC S1 {s1:.1}, S3 {s3:.1}, S2 {s2:.1}");
+    for v in &out.variants {
+        assert_eq!(v.summary.all_found_share.mean, 1.0, "{}", v.name);
+    }
+}
