@@ -456,9 +456,16 @@ fn strategies_order_as_in_the_paper() {
         duration: Some(600.0),
     };
     let out = uavsearch::experiment::run(&spec, &|| {}).unwrap();
-    let auc: Vec<f64> = out.variants.iter().map(|v| v.summary.uncertainty_auc_mean.mean).collect();
+    let auc: Vec<f64> = out
+        .variants
+        .iter()
+        .map(|v| v.summary.uncertainty_auc_mean.mean)
+        .collect();
     let (s1, s2, s3) = (auc[0], auc[1], auc[2]);
-    assert!(s1 < s3 && s3 < s2, "uncertainty AUC S1 {s1:.1}, S3 {s3:.1}, S2 {s2:.1}");
+    assert!(
+        s1 < s3 && s3 < s2,
+        "uncertainty AUC S1 {s1:.1}, S3 {s3:.1}, S2 {s2:.1}"
+    );
     for v in &out.variants {
         assert_eq!(v.summary.all_found_share.mean, 1.0, "{}", v.name);
     }
