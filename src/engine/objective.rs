@@ -351,6 +351,90 @@ impl<'a> Problem<'a> {
         }
     }
 
+    /// Revenue of a step without applying it. `relaxed` ignores the
+    /// coverage of steps before the previous one (every added cell counts),
+    /// which can only overestimate: the search's upper bounds. Step 1 is
+    /// always exact (against the current footprint).
+    pub fn peek(
+        &self,
+        cov: &Coverage,
+        q: usize,
+        from: Node,
+        u: i8,
+        to: Node,
+        relaxed: bool,
+    ) -> Option<f64> {
+        if !self.feasible(q, from, to) {
+            return None;
+        }
+        let [a, b, c] = self.weights;
+        let mut gain = 0.0;
+        match &self.reward {
+            Reward::Search { revenue, table, .. } => {
+                let spans = self.spans_for(table, q, from, u, to);
+                let counts = &cov.counts;
+                let exact = q == 1 || !relaxed;
+                self.for_runs(spans, to, |start, len| {
+                    let rev = &revenue[start..start + len];
+                    if exact {
+                        for (r, k) in rev.iter().zip(&counts[start..start + len]) {
+                            gain += ((*k == 0) as u8 as f64) * (a * r[0] + b * r[1]);
+                        }
+                    } else {
+                        for r in rev {
+                            gain += a * r[0] + b * r[1];
+                        }
+                    }
+                });
+            }
+            // The other rewards do not read coverage.
+            _ => return self.advance_uncovered(q, from, to),
+        }
+        Some(
+            gain + if c != 0.0 {
+                c * self.repulsion_at(q, to)
+            } else {
+                0.0
+            },
+        )
+    }
+
+    fn repulsion_at(&self, q: usize, to: Node) -> f64 {
+        let others = &self.others[q - 1];
+        if others.is_empty() {
+            1.0
+        } else {
+            self.repulsion
+                .revenue(self.grid.centre(to.cx, to.cy), others)
+        }
+    }
+
+    /// Revenue of a step for rewards that do not read coverage.
+    fn advance_uncovered(&self, q: usize, _from: Node, to: Node) -> Option<f64> {
+        let [a, _, c] = self.weights;
+        let mut gain = 0.0;
+        if let Reward::Relay { rotors } = &self.reward {
+            let p = self.grid.centre(to.cx, to.cy);
+            for r in rotors.iter() {
+                let o = r.path[q - 1];
+                let d = crate::engine::threat::hypot(p.0 - o.0, p.1 - o.1);
+                let reach = if d <= r.range {
+                    1.0
+                } else {
+                    (-(d - r.range) / RELAY_FADE).exp()
+                };
+                gain += a * r.staleness * reach;
+            }
+        }
+        Some(
+            gain + if c != 0.0 {
+                c * self.repulsion_at(q, to)
+            } else {
+                0.0
+            },
+        )
+    }
+
     /// Revenue of the step to `to` (step `q`, 1-based, by action `u` from
     /// `from`), applying its coverage. `None` (and nothing applied) when the
     /// step is infeasible.
@@ -367,49 +451,27 @@ impl<'a> Problem<'a> {
             return None;
         }
         let [a, b, c] = self.weights;
+        let Reward::Search { revenue, table, .. } = &self.reward else {
+            return self.advance_uncovered(q, from, to);
+        };
         let mut gain = 0.0;
-        match &self.reward {
-            Reward::Search { revenue, table, .. } => {
-                let spans = self.spans_for(table, q, from, u, to);
-                let counts = &mut cov.counts;
-                self.for_runs(spans, to, |start, len| {
-                    let rev = &revenue[start..start + len];
-                    let cnt = &mut counts[start..start + len];
-                    let mut s = 0.0;
-                    // Branch-free: whether a cell was already covered in this
-                    // sequence is unpredictable.
-                    for (r, k) in rev.iter().zip(cnt.iter_mut()) {
-                        let fresh = (*k == 0) as u8 as f64;
-                        s += fresh * (a * r[0] + b * r[1]);
-                        *k += 1;
-                    }
-                    gain += s;
-                });
+        let spans = self.spans_for(table, q, from, u, to);
+        let counts = &mut cov.counts;
+        self.for_runs(spans, to, |start, len| {
+            let rev = &revenue[start..start + len];
+            let cnt = &mut counts[start..start + len];
+            let mut s = 0.0;
+            // Branch-free: whether a cell was already covered in this
+            // sequence is unpredictable.
+            for (r, k) in rev.iter().zip(cnt.iter_mut()) {
+                let fresh = (*k == 0) as u8 as f64;
+                s += fresh * (a * r[0] + b * r[1]);
+                *k += 1;
             }
-            Reward::Relay { rotors } => {
-                let p = self.grid.centre(to.cx, to.cy);
-                for r in rotors.iter() {
-                    let o = r.path[q - 1];
-                    let d = crate::engine::threat::hypot(p.0 - o.0, p.1 - o.1);
-                    let reach = if d <= r.range {
-                        1.0
-                    } else {
-                        (-(d - r.range) / RELAY_FADE).exp()
-                    };
-                    gain += a * r.staleness * reach;
-                }
-            }
-            Reward::Nothing => {}
-        }
+            gain += s;
+        });
         if c != 0.0 {
-            let others = &self.others[q - 1];
-            let jc = if others.is_empty() {
-                1.0
-            } else {
-                self.repulsion
-                    .revenue(self.grid.centre(to.cx, to.cy), others)
-            };
-            gain += c * jc;
+            gain += c * self.repulsion_at(q, to);
         }
         Some(gain)
     }
@@ -453,75 +515,6 @@ impl<'a> Problem<'a> {
             self.retreat(cov, i + 1, path[i], seq[i], path[i + 1]);
         }
         ok.then_some(total)
-    }
-
-    /// Upper bounds for branch and bound: `bound[d]` is the most that
-    /// steps `d + 1 ..= m` can add. Step `k` lies within Chebyshev distance
-    /// `k j` of the start, so its footprint lies within `k j + reach`; it
-    /// adds at most `max_added` cells, each worth at most the best cell
-    /// value within that distance, plus the best repulsion term `c`.
-    pub fn bounds(&self) -> Vec<f64> {
-        let m = self.m;
-        let [a, b, c] = self.weights;
-        let c = c.max(0.0);
-        let mut per_step = vec![c; m + 1];
-        match &self.reward {
-            Reward::Search { revenue, table, .. } => {
-                // Step 1 may add a whole footprint, later steps only what
-                // the span tables say a step adds.
-                let first = table
-                    .spans
-                    .iter()
-                    .map(|s| s.iter().map(|x| x.len).sum::<u32>())
-                    .max()
-                    .unwrap_or(0) as f64;
-                let later = table.max_added as f64;
-                let reach = table
-                    .cells
-                    .iter()
-                    .flatten()
-                    .map(|&(dx, dy)| dx.abs().max(dy.abs()))
-                    .max()
-                    .unwrap_or(0);
-                let j = self.start.j;
-                let outer = m as i32 * j + reach;
-                // Best cell value by Chebyshev ring around the start.
-                let mut ring = vec![0.0f64; outer as usize + 1];
-                let (nx, ny) = (self.grid.nx, self.grid.ny);
-                for y in (self.start.cy - outer).max(0)..=(self.start.cy + outer).min(ny - 1) {
-                    let dy = (y - self.start.cy).abs();
-                    let row = y as usize * nx as usize;
-                    for x in (self.start.cx - outer).max(0)..=(self.start.cx + outer).min(nx - 1) {
-                        let r = revenue[row + x as usize];
-                        let v = a * r[0] + b * r[1];
-                        let d = dy.max((x - self.start.cx).abs()) as usize;
-                        if v > ring[d] {
-                            ring[d] = v;
-                        }
-                    }
-                }
-                for d in 1..ring.len() {
-                    ring[d] = ring[d].max(ring[d - 1]);
-                }
-                for (k, step) in per_step.iter_mut().enumerate().skip(1) {
-                    let radius = (k as i32 * j + reach) as usize;
-                    let cells = if k == 1 { first } else { later };
-                    *step += cells * ring[radius.min(ring.len() - 1)];
-                }
-            }
-            Reward::Relay { rotors } => {
-                let most: f64 = rotors.iter().map(|r| a * r.staleness).sum();
-                for s in per_step.iter_mut().skip(1) {
-                    *s += most.max(0.0);
-                }
-            }
-            Reward::Nothing => {}
-        }
-        let mut bound = vec![0.0; m + 1];
-        for d in (0..m).rev() {
-            bound[d] = bound[d + 1] + per_step[d + 1];
-        }
-        bound
     }
 }
 

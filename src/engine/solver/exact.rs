@@ -2,30 +2,121 @@
 //!
 //! Each step's coverage is applied on the way down and undone on the way
 //! back ([`Problem::advance`] / [`Problem::retreat`]), so a node costs only
-//! the cells its step adds. A subtree is cut when even the best conceivable
-//! remaining steps ([`Problem::step_bound`]) cannot beat the best sequence
-//! found so far; the search starts from a warm incumbent (the previous
-//! plan shifted by one step, and straight flight), which makes that cut
-//! bite early. Infeasible steps cut their whole subtree (every sequence
-//! through them is infeasible). Ties keep the first sequence found in the
-//! order `0, -1, +1`.
+//! the cells its step adds.
+//!
+//! **Bounds.** Different sequences often reach the same state — the same
+//! cell and ring heading at the same step — because a position is a sum of
+//! ring offsets: at `m = 8` the `9,840` tree nodes are about `1,000` distinct
+//! states, at `m = 12` the `797,160` nodes 4,000 to 13,000. Before the search,
+//! a backward dynamic programme over those states solves the *relaxed*
+//! problem in which a step is paid for every cell it adds relative to the
+//! previous footprint, covered earlier in the sequence or not (step 1
+//! exactly). Each step's relaxed revenue can only exceed the true one, so
+//! the relaxed value-to-go of a state bounds every branch through it; the
+//! search visits children best bound first and cuts a branch as soon as its
+//! value so far plus that bound cannot beat the best sequence found. The
+//! bound is exact whenever a sequence does not loop back over its own
+//! earlier footprints, which at `j >= 2` is nearly always, so the search
+//! usually follows one branch to the optimum and cuts everything else.
+//! Infeasible steps cut their whole subtree. Warm incumbents (the previous
+//! plan shifted, straight flight) are tried first; ties keep the first
+//! sequence found.
+
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 
 use super::Solution;
 use crate::engine::objective::{Coverage, Node, Problem};
 
 const ORDER: [i8; 3] = [0, -1, 1];
+const NONE: u32 = u32::MAX;
+
+/// Multiply-shift hashing of packed state keys (the std SipHash costs more
+/// than the search it serves here).
+#[derive(Default)]
+struct KeyHasher(u64);
+
+impl Hasher for KeyHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, _: &[u8]) {
+        unreachable!("only u64 keys are hashed")
+    }
+    fn write_u64(&mut self, k: u64) {
+        self.0 = (k ^ (k >> 29)).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    }
+}
+
+fn key(n: Node) -> u64 {
+    ((n.cx as u32 as u64) << 40) ^ ((n.cy as u32 as u64) << 16) ^ (n.n as u16 as u64)
+}
+
+/// The distinct states of one depth and their transitions.
+#[derive(Default)]
+struct Level {
+    nodes: Vec<Node>,
+    /// Child state at the next depth per action of `ORDER` (`NONE`:
+    /// infeasible).
+    child: Vec<[u32; 3]>,
+    /// Relaxed revenue of each transition.
+    gain: Vec<[f64; 3]>,
+    /// Relaxed value-to-go from each state.
+    to_go: Vec<f64>,
+}
+
+/// Builds the state graph forwards and the relaxed values backwards.
+fn relaxed_values(problem: &Problem, cov: &Coverage) -> Vec<Level> {
+    let m = problem.m;
+    let mut levels: Vec<Level> = (0..=m).map(|_| Level::default()).collect();
+    levels[0].nodes.push(problem.root());
+    let mut index: HashMap<u64, u32, BuildHasherDefault<KeyHasher>> = HashMap::default();
+    for q in 1..=m {
+        index.clear();
+        let (before, after) = levels.split_at_mut(q);
+        let (here, next) = (&mut before[q - 1], &mut after[0]);
+        here.child = vec![[NONE; 3]; here.nodes.len()];
+        here.gain = vec![[0.0; 3]; here.nodes.len()];
+        for (i, &from) in here.nodes.iter().enumerate() {
+            for (a, &u) in ORDER.iter().enumerate() {
+                let to = problem.child(from, u);
+                if let Some(g) = problem.peek(cov, q, from, u, to, true) {
+                    let id = *index.entry(key(to)).or_insert_with(|| {
+                        next.nodes.push(to);
+                        (next.nodes.len() - 1) as u32
+                    });
+                    here.child[i][a] = id;
+                    here.gain[i][a] = g;
+                }
+            }
+        }
+    }
+    levels[m].to_go = vec![0.0; levels[m].nodes.len()];
+    for q in (0..m).rev() {
+        let (before, after) = levels.split_at_mut(q + 1);
+        let (here, next) = (&mut before[q], &after[0]);
+        here.to_go = (0..here.nodes.len())
+            .map(|i| {
+                (0..3)
+                    .filter(|&a| here.child[i][a] != NONE)
+                    .map(|a| here.gain[i][a] + next.to_go[here.child[i][a] as usize])
+                    .fold(f64::NEG_INFINITY, f64::max)
+            })
+            .collect();
+    }
+    levels
+}
 
 struct Search<'p, 'a> {
     problem: &'p Problem<'a>,
-    /// `bound[d]`: most that steps `d+1 ..= m` can still add.
-    bound: Vec<f64>,
+    levels: Vec<Level>,
     seq: [i8; 12],
     best: Option<Solution>,
     nodes: u64,
 }
 
 impl Search<'_, '_> {
-    fn dfs(&mut self, cov: &mut Coverage, depth: usize, node: Node, acc: f64) {
+    fn dfs(&mut self, cov: &mut Coverage, depth: usize, node: Node, state: usize, acc: f64) {
         let m = self.problem.m;
         if depth == m {
             if self.best.as_ref().is_none_or(|b| acc > b.value) {
@@ -37,17 +128,42 @@ impl Search<'_, '_> {
             }
             return;
         }
+        let level = &self.levels[depth];
+        let to_go = level.to_go[state];
+        if to_go == f64::NEG_INFINITY {
+            return;
+        }
         if let Some(b) = &self.best {
-            if acc + self.bound[depth] <= b.value {
+            if acc + to_go <= b.value {
                 return;
             }
         }
-        for u in ORDER {
+        // Children by relaxed value, best first.
+        let next_to_go = &self.levels[depth + 1].to_go;
+        let mut order = [(f64::NEG_INFINITY, 0usize); 3];
+        for (a, slot) in order.iter_mut().enumerate() {
+            let c = level.child[state][a];
+            if c != NONE {
+                *slot = (level.gain[state][a] + next_to_go[c as usize], a);
+            }
+        }
+        order.sort_by(|x, y| y.0.total_cmp(&x.0).then(x.1.cmp(&y.1)));
+        for (bound, a) in order {
+            if bound == f64::NEG_INFINITY {
+                break;
+            }
+            if let Some(b) = &self.best {
+                if acc + bound <= b.value {
+                    break;
+                }
+            }
+            let u = ORDER[a];
+            let child_state = self.levels[depth].child[state][a] as usize;
             let next = self.problem.child(node, u);
             self.nodes += 1;
             if let Some(gain) = self.problem.advance(cov, depth + 1, node, u, next) {
                 self.seq[depth] = u;
-                self.dfs(cov, depth + 1, next, acc + gain);
+                self.dfs(cov, depth + 1, next, child_state, acc + gain);
                 self.problem.retreat(cov, depth + 1, node, u, next);
             }
         }
@@ -61,11 +177,16 @@ impl Search<'_, '_> {
 pub fn solve(problem: &Problem, cov: &mut Coverage, warm: &[Vec<i8>]) -> Option<Solution> {
     let m = problem.m;
     assert!((1..=12).contains(&m), "horizon {m} outside 1..=12");
-    let bound = problem.bounds();
     problem.begin(cov);
+    let levels = relaxed_values(problem, cov);
+    if levels[0].to_go[0] == f64::NEG_INFINITY {
+        problem.end(cov);
+        return None;
+    }
+    let states: usize = levels.iter().map(|l| l.nodes.len()).sum();
     let mut s = Search {
         problem,
-        bound,
+        levels,
         seq: [0; 12],
         best: None,
         nodes: 0,
@@ -82,8 +203,8 @@ pub fn solve(problem: &Problem, cov: &mut Coverage, warm: &[Vec<i8>]) -> Option<
         }
     }
     let root = problem.root();
-    s.dfs(cov, 0, root, 0.0);
+    s.dfs(cov, 0, root, 0, 0.0);
     problem.end(cov);
-    let nodes = s.nodes;
-    s.best.map(|b| Solution { work: nodes, ..b })
+    let work = s.nodes + states as u64;
+    s.best.map(|b| Solution { work, ..b })
 }
