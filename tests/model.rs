@@ -470,3 +470,71 @@ fn strategies_order_as_in_the_paper() {
         assert_eq!(v.summary.all_found_share.mean, 1.0, "{}", v.name);
     }
 }
+
+#[test]
+fn eq13_and_eq26_by_hand() {
+    // One step, a one-cell footprint: J = w1 kw1 J_P + w2 kw2 J_E + w3 kw3 J_C.
+    let grid = Grid::new(80.0, 80.0, 4.0);
+    let mut prior = vec![log_odds(0.01); grid.len()];
+    prior[grid.index(11, 10)] = log_odds(0.5);
+    let belief = Belief::new(Arc::new(prior));
+    let fp = Footprint {
+        width: 4.0,
+        length: 4.0,
+        forward: 0.0,
+    };
+    let table = JumpTable::build(&fp, 4.0, 1);
+    let start = Pose::new(10, 10, 0.0, 1);
+    let current = fp.offsets(4.0, 0.0);
+    assert_eq!(current, vec![(0, 0)]);
+    let (kw1, kw2, kw3) = (0.8, 1.2, 2.0);
+    let weights = [0.8 * kw1, 0.04 * kw2, 0.3 * kw3];
+    let me = grid.centre(11, 10);
+    let others = vec![vec![(me.0 + 100.0, me.1)]];
+    let threats = vec![Vec::new()];
+    let p = Problem {
+        grid: &grid,
+        start,
+        m: 1,
+        weights,
+        reward: Reward::Search {
+            revenue: belief.revenue(),
+            table: &table,
+            current: &current,
+        },
+        offsets: &table.offsets,
+        directions: &table.directions,
+        repulsion: Repulsion {
+            k: 10.0,
+            mu: 6e-3,
+            d_max: 200.0,
+        },
+        others: &others,
+        threats: &threats,
+        margin: 0.0,
+        border: 0,
+        orbit: None,
+    };
+    let mut cov = Coverage::default();
+    let sol = exact::solve(&p, &mut cov, &[]).unwrap();
+    assert_eq!(sol.actions, vec![0]);
+    let jc = 1.0 - 10.0 * (-0.6f64).exp();
+    let by_hand = 0.64 * 0.5 + 0.048 * 1.0 + 0.6 * jc;
+    assert!(
+        (sol.value - by_hand).abs() < 1e-12,
+        "{} vs {by_hand}",
+        sol.value
+    );
+}
+
+#[test]
+fn eq27_to_29_expert_inputs_at_the_start() {
+    // UAV 1 at (202, 102): the nearest prior peak is (430, 660), b = 603 m,
+    // E1 = 3.77 -> j = 8, kw3 = 0.8; nothing found, E2 = 0 -> m = 4.
+    // UAV 3 at (1202, 702): b = 177 m to (1030, 660), E1 = 1.11 -> j = 4, kw3 = 1.
+    let m = scenario("paper-homogeneous").unwrap();
+    let sim = Simulation::new(&m, 0).unwrap();
+    let e = |i: usize| sim.uavs()[i].expert;
+    assert_eq!((e(0).j, e(0).m, e(0).kw), (8, 4, [1.0, 1.0, 0.8]));
+    assert_eq!((e(2).j, e(2).m, e(2).kw), (4, 4, [1.0, 1.0, 1.0]));
+}

@@ -6,7 +6,8 @@
 //!   The base mission has range-limited communication. Variants: `S1`
 //!   (ideal communication), `S2` (the base), `S3` (S2 plus the fixed-wing
 //!   relay), `S2-offset` (S2 with the true targets drawn by the seed from
-//!   the priors, so the priors are off the truth).
+//!   the priors, so the priors are off the truth), and `S1-offset`,
+//!   `S3-offset` likewise.
 //!
 //! In both, denied areas are obstacles up to 100 m: the rotors at 40 m
 //! avoid them; the fixed-wing at 200 m flies over them and avoids only the
@@ -65,6 +66,7 @@ fn homogeneous() -> Value {
     ];
     let mut with_relay = rotors.clone();
     with_relay.push(uav("fixed_wing", 200.0, 100.0, 0.0, None));
+    let with_relay_offset = with_relay.clone();
     let circles = [
         (400.0, 200.0, 60.0),
         (700.0, 400.0, 80.0),
@@ -91,7 +93,9 @@ fn homogeneous() -> Value {
             "S1": {"comms": {"mode": "ideal"}},
             "S2": {},
             "S3": {"fleet": with_relay},
-            "S2-offset": {"targets": {"kind": "from_priors"}}
+            "S2-offset": {"targets": {"kind": "from_priors"}},
+            "S1-offset": {"comms": {"mode": "ideal"}, "targets": {"kind": "from_priors"}},
+            "S3-offset": {"fleet": with_relay_offset, "targets": {"kind": "from_priors"}}
         }
     })
 }
