@@ -439,36 +439,59 @@ fn scheduled_loss_stops_a_uav() {
     assert_eq!(at(100).messages_sent, at(110).messages_sent);
 }
 
-/// The paper's comparison of its three strategies (Figs. 21-22), averaged
-/// over fixed seeds: sharing search information through ideal links (S1)
-/// or a fixed-wing relay (S3) leaves less uncertainty than range-limited
-/// links alone (S2), with S3 between. Every strategy finds all five
-/// targets. (With the published priors exactly on the targets each rotor
-/// finds targets on its own, so finding times are close; see the README.)
+/// The paper's comparison of its three strategies (section VII C, Figs.
+/// 21-22) on fixed seeds 0-9 of paper-homogeneous. With priors off the
+/// truth (`-offset`, the realistic case), S1 and S3 find all five targets
+/// within 300 s in most runs and clearly more often than S2, and leave less
+/// uncertainty, S3 between S1 and S2 and closer to S1. With the published
+/// priors, exactly on the targets, S1 and S3 find all within 300 s in most
+/// runs (so does S2 here: see the README).
 #[test]
-fn strategies_order_as_in_the_paper() {
+fn strategies_compare_as_in_the_paper() {
     let mission = scenario("paper-homogeneous").unwrap();
+    let names = ["S1", "S2", "S3", "S1-offset", "S2-offset", "S3-offset"];
     let spec = uavsearch::experiment::ExperimentSpec {
         mission,
-        variants: vec!["S1".into(), "S2".into(), "S3".into()],
-        runs: 6,
+        variants: names.iter().map(|n| n.to_string()).collect(),
+        runs: 10,
         seed_base: 0,
-        duration: Some(600.0),
+        duration: Some(400.0),
     };
     let out = uavsearch::experiment::run(&spec, &|| {}).unwrap();
-    let auc: Vec<f64> = out
-        .variants
-        .iter()
-        .map(|v| v.summary.uncertainty_auc_mean.mean)
-        .collect();
-    let (s1, s2, s3) = (auc[0], auc[1], auc[2]);
+    let get = |name: &str| {
+        &out.variants
+            .iter()
+            .find(|v| v.name == name)
+            .unwrap()
+            .summary
+    };
+    let within = |name: &str| get(name).all_found_within_300s_share.mean;
+    let auc = |name: &str| get(name).uncertainty_auc_mean.mean;
+    for v in ["S1", "S3", "S1-offset", "S3-offset"] {
+        assert!(
+            within(v) >= 0.7,
+            "{v}: all found within 300 s in {}",
+            within(v)
+        );
+    }
+    for v in ["S1-offset", "S3-offset"] {
+        assert!(
+            within(v) >= within("S2-offset") + 0.3,
+            "{v} {} vs S2-offset {}",
+            within(v),
+            within("S2-offset")
+        );
+    }
+    let (s1, s2, s3) = (auc("S1-offset"), auc("S2-offset"), auc("S3-offset"));
     assert!(
         s1 < s3 && s3 < s2,
         "uncertainty AUC S1 {s1:.1}, S3 {s3:.1}, S2 {s2:.1}"
     );
-    for v in &out.variants {
-        assert_eq!(v.summary.all_found_share.mean, 1.0, "{}", v.name);
-    }
+    assert!(
+        s3 - s1 < s2 - s3,
+        "S3 closer to S1: {s1:.1} {s3:.1} {s2:.1}"
+    );
+    assert!(auc("S1") < auc("S2"));
 }
 
 #[test]

@@ -15,8 +15,13 @@
 //! counts as a discovered target. A cell above `delta_P` on one detection is
 //! *tentative*: it keeps its full revenue `p` in the objective, which pays
 //! the planner for the second look that either confirms the target or, by
-//! two misses, brings it back under the threshold. Setting
-//! `confirm_detections = 1` gives the paper's eq. 3 unchanged.
+//! two misses, brings it back under the threshold. One cell's `p` is small
+//! beside a footprint's worth of prior probability, so the planner counts a
+//! tentative cell `tentative_weight` times (default 10, about one
+//! footprint of background revenue): the fleet goes back for the second
+//! look instead of leaving a detected target unconfirmed. The metrics use
+//! the plain `(1 - zeta) p`. Setting `confirm_detections = 1` gives the
+//! paper's eq. 3 unchanged.
 //!
 //! Also kept incrementally, so that metrics never rescan a map: the sums of
 //! `(1 - zeta) p` and `chi`, and how many cells were ever observed.
@@ -60,6 +65,8 @@ pub struct SensorModel {
     pub p_f: f64,
     pub delta_p: f64,
     pub confirm_detections: u16,
+    /// How many times the planner counts a tentative cell's `p`.
+    pub tentative_weight: f64,
     /// `ln(P_D / P_F)`: log-odds added by a detection (`+inf` when `P_F = 0`).
     hit: f64,
     /// `ln((1 - P_D) / (1 - P_F))`: log-odds added by a miss.
@@ -74,9 +81,16 @@ impl SensorModel {
             p_f,
             delta_p,
             confirm_detections,
+            tentative_weight: 1.0,
             hit: (p_d / p_f).ln(),
             miss: ((1.0 - p_d) / (1.0 - p_f)).ln(),
         }
+    }
+
+    /// The same model with a planner weight for tentative cells.
+    pub fn with_tentative_weight(mut self, w: f64) -> Self {
+        self.tentative_weight = w;
+        self
     }
 
     /// Eq. 5 as the paper writes it: one update of `p` by observation `z`.
@@ -130,9 +144,12 @@ pub struct Belief {
     prior: Arc<Vec<f64>>,
     looks: Vec<u16>,
     hits: Vec<u16>,
-    /// Per cell `[(1 - zeta) p, chi]`: what the objective reads, interleaved
-    /// so that one cache line serves both terms.
+    /// Per cell `[(1 - zeta) p, chi]` as the objective reads them (a
+    /// tentative cell's `p` weighted), interleaved so that one cache line
+    /// serves both terms.
     revenue: Vec<[f64; 2]>,
+    /// `(1 - zeta) p` per cell, for the metrics.
+    residual: Vec<f64>,
     confirmed: Vec<bool>,
     sum_p: f64,
     sum_chi: f64,
@@ -154,6 +171,7 @@ impl Belief {
             prior,
             looks: vec![0; n],
             hits: vec![0; n],
+            residual: revenue.iter().map(|r| r[0]).collect(),
             revenue,
             confirmed: vec![false; n],
             sum_p,
@@ -196,9 +214,16 @@ impl Belief {
         let p = model.posterior(self.prior[index], looks, hits);
         let now = model.confirmed(p, hits);
         let before = std::mem::replace(&mut self.confirmed[index], now);
-        let rev = [if now { 0.0 } else { p }, uncertainty_after(looks)];
+        let residual = if now { 0.0 } else { p };
+        let planned = if !now && p >= model.delta_p {
+            model.tentative_weight * p
+        } else {
+            residual
+        };
+        let rev = [planned, uncertainty_after(looks)];
         let old = std::mem::replace(&mut self.revenue[index], rev);
-        self.sum_p += rev[0] - old[0];
+        let old_residual = std::mem::replace(&mut self.residual[index], residual);
+        self.sum_p += residual - old_residual;
         self.sum_chi += rev[1] - old[1];
         match (before, now) {
             (false, true) => Confirmation::Confirmed,
@@ -224,7 +249,7 @@ impl Belief {
             }
         }
         // Recompute the sums from scratch after a wholesale change.
-        self.sum_p = self.revenue.iter().map(|r| r[0]).sum();
+        self.sum_p = self.residual.iter().sum();
         self.sum_chi = self.revenue.iter().map(|r| r[1]).sum();
         self.initial_p = self.prior.iter().map(|&l| 1.0 / (1.0 + (-l).exp())).sum();
         changed
@@ -235,7 +260,7 @@ impl Belief {
         model.posterior(self.prior[index], self.looks[index], self.hits[index])
     }
 
-    /// `[(1 - zeta) p, chi]` per cell, row-major.
+    /// `[(1 - zeta) p, chi]` per cell as the planner values them, row-major.
     pub fn revenue(&self) -> &[[f64; 2]] {
         &self.revenue
     }
@@ -341,6 +366,12 @@ mod tests {
         assert!(b.probability(&m, 0) > 0.98 && !b.is_confirmed(0));
         // Tentative: full revenue stays for a second look.
         assert!(b.revenue()[0][0] > 0.98);
+        let w = model().with_tentative_weight(10.0);
+        let mut c = Belief::new(Arc::new(vec![log_odds(0.01)]));
+        c.observe(&w, 0, true);
+        let p = c.probability(&w, 0);
+        assert_eq!(c.revenue()[0][0], 10.0 * p);
+        assert!((c.residual_probability() - p / 0.01).abs() < 1e-9);
         b.observe(&m, 0, false);
         b.observe(&m, 0, false);
         assert!(b.probability(&m, 0) < 0.9);

@@ -250,7 +250,8 @@ impl Simulation {
         mission.validate()?;
         let grid = Grid::new(mission.area.width, mission.area.height, mission.area.cell);
         let s = &mission.sensing;
-        let model = SensorModel::new(s.p_d, s.p_f, s.delta_p, s.confirm_detections);
+        let model = SensorModel::new(s.p_d, s.p_f, s.delta_p, s.confirm_detections)
+            .with_tentative_weight(s.tentative_weight);
         let prior = prior_map(&grid, &mission.priors, mission.p_floor);
         let names: Vec<&String> = mission.vehicle_types.keys().collect();
         let types = names

@@ -124,6 +124,10 @@ pub struct Sensing {
     /// `engine::belief`); 1 is the paper's eq. 3 alone.
     #[serde(default = "defaults::confirm_detections")]
     pub confirm_detections: u16,
+    /// How many times the planner counts the probability of a cell that is
+    /// above `delta_p` on fewer detections (see `engine::belief`).
+    #[serde(default = "defaults::tentative_weight")]
+    pub tentative_weight: f64,
 }
 
 impl Default for Sensing {
@@ -133,6 +137,7 @@ impl Default for Sensing {
             p_f: defaults::p_f(),
             delta_p: defaults::delta_p(),
             confirm_detections: defaults::confirm_detections(),
+            tentative_weight: defaults::tentative_weight(),
         }
     }
 }
@@ -475,6 +480,12 @@ pub mod defaults {
     }
     pub fn confirm_detections() -> u16 {
         2
+    }
+    /// From experiments: with 1, S1 on paper-homogeneous left a target
+    /// detected once unconfirmed for minutes (mean time to find all 180 s
+    /// over seeds 0-9); with 10, 145 s, and S3 134 s.
+    pub fn tentative_weight() -> f64 {
+        10.0
     }
     pub fn comms_mode() -> CommsMode {
         CommsMode::Range

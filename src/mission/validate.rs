@@ -138,6 +138,7 @@ impl Mission {
             ));
         }
         within("sensing.delta_p", s.delta_p, 0.5, 1.0 - 1e-6)?;
+        within("sensing.tentative_weight", s.tentative_weight, 0.0, 1e4)?;
         if s.confirm_detections == 0 || s.confirm_detections > 100 {
             return Err(MissionError::new(
                 "sensing.confirm_detections",
