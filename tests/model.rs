@@ -365,32 +365,38 @@ fn experiments_give_the_same_numbers_on_one_and_two_threads() {
 
 #[test]
 fn no_uav_enters_a_denied_area_or_leaves_the_area_in_paper_dynamic() {
-    let mut m = scenario("paper-dynamic").unwrap();
-    m.duration = 300.0;
-    for seed in 0..3 {
-        let out = Simulation::new(&m, seed).unwrap().run();
-        assert_eq!(out.summary.constraint_violations, 0, "seed {seed}");
-        // And the truth agrees: every active UAV is inside and outside
-        // every obstacle at every step.
-        let sim = Simulation::new(&m, seed).unwrap();
-        let world = sim.world().clone();
-        for s in &out.series {
-            for u in s
-                .uavs
-                .iter()
-                .filter(|u| u.active && u.vehicle_type == "rotor")
-            {
+    let m = scenario("paper-dynamic").unwrap();
+    for seed in 0..6 {
+        let mut sim = Simulation::new(&m, seed).unwrap();
+        while !sim.is_finished() {
+            let r = sim.step();
+            // The engine's own account: no violation event...
+            assert!(
+                !r.events.iter().any(|e| matches!(
+                    e.kind,
+                    uavsearch::engine::metrics::EventKind::ConstraintViolation { .. }
+                )),
+                "seed {seed} t {}: {:?}",
+                r.record.t,
+                r.events
+            );
+            // ...and the truth agrees: every active UAV is inside the area,
+            // and every rotor outside every obstacle.
+            for u in r.record.uavs.iter().filter(|u| u.active) {
                 assert!(u.x > 0.0 && u.y > 0.0 && u.x < 2000.0 && u.y < 800.0);
-                for a in &world.areas {
-                    assert!(
-                        a.geometry_at(s.t).distance((u.x, u.y)) > 0.0,
-                        "seed {seed} t {} UAV {}",
-                        s.t,
-                        u.id
-                    );
+                if u.vehicle_type == "rotor" {
+                    for a in &sim.world().areas {
+                        assert!(
+                            a.geometry_at(r.record.t).distance((u.x, u.y)) > 0.0,
+                            "seed {seed} t {} UAV {}",
+                            r.record.t,
+                            u.id
+                        );
+                    }
                 }
             }
         }
+        assert_eq!(sim.summary().constraint_violations, 0);
     }
 }
 

@@ -135,6 +135,9 @@ pub struct Orbit<'a> {
     /// For each slot at `j_min`, the full circle turning one way and the
     /// other.
     pub paths: &'a [[OrbitPath; 2]],
+    /// How long flying a circle takes, s: a moving denied area must stay
+    /// clear by what it can cover meanwhile.
+    pub seconds: f64,
 }
 
 /// A full circle on the jump grid, as offsets from its first cell.
@@ -268,10 +271,11 @@ impl<'a> Problem<'a> {
                 return false;
             }
             threats.iter().all(|t| {
+                let margin = self.margin + t.speed * orbit.seconds;
                 // The whole circle lies within `extent` of the last cell.
-                t.point_clear(leaf, self.margin + path.extent)
+                t.point_clear(leaf, margin + path.extent)
                     || path.cells.iter().all(|&(dx, dy)| {
-                        t.point_clear(self.grid.centre(at.cx + dx, at.cy + dy), self.margin)
+                        t.point_clear(self.grid.centre(at.cx + dx, at.cy + dy), margin)
                     })
             })
         })

@@ -884,8 +884,14 @@ impl Simulation {
         // constraint (room for a safe circle at the end); failing that, the
         // slowest j without it; failing that, the largest clearance.
         for terminal in [true, false] {
-            // Without the terminal constraint only the slowest j is tried.
-            let top = if terminal { j_top } else { lo };
+            // Without the terminal constraint, a vehicle that cannot hover
+            // tries only its slowest j (faster, it would fly into the trap
+            // the constraint is there to avoid).
+            let top = if terminal || t.spec.speed_min == 0.0 {
+                j_top
+            } else {
+                lo
+            };
             for j in (lo..=top).rev() {
                 let pose = if j == u.pose.j {
                     u.pose
@@ -908,29 +914,40 @@ impl Simulation {
                 }
             }
         }
-        // Nothing feasible even at the smallest j: keep the largest clearance.
-        let pose = if lo == u.pose.j {
-            u.pose
-        } else {
-            u.pose.with_jump(lo)
-        };
-        let ctx = self.context(i, pose, m, expert);
-        let problem = ctx.problem(t, &self.grid, pose, u);
-        let root = problem.root();
-        let best = [0i8, -1, 1]
-            .into_iter()
-            .map(|a| (a, problem.clearance(1, root, problem.child(root, a))))
-            .fold(
-                (0i8, f64::NEG_INFINITY),
-                |b, x| if x.1 > b.1 { x } else { b },
-            );
-        let mut actions = vec![0; m];
-        actions[0] = best.0;
+        // Nothing feasible at any j: of the steady turns and straight
+        // flight at every j it may use now, the one whose smallest
+        // clearance over the horizon is largest (a moving denied area can
+        // only be outrun, not waited out).
+        let mut best: Option<(f64, Pose, i8)> = None;
+        for j in lo..=(u.pose.j + 1).clamp(lo, hi) {
+            let pose = if j == u.pose.j {
+                u.pose
+            } else {
+                u.pose.with_jump(j)
+            };
+            let ctx = self.context(i, pose, m, expert);
+            let problem = ctx.problem(t, &self.grid, pose, u);
+            for a in [0i8, -1, 1] {
+                let (mut node, mut worst) = (problem.root(), f64::INFINITY);
+                for q in 1..=m {
+                    let next = problem.child(node, a);
+                    worst = worst.min(problem.clearance(q, node, next));
+                    node = next;
+                }
+                if best.is_none_or(|b| worst > b.0) {
+                    best = Some((worst, pose, a));
+                }
+            }
+        }
+        let (_, pose, a) = best.expect("the j range is never empty");
         Decision {
             pose,
-            actions,
+            actions: vec![a; m],
             value: f64::NEG_INFINITY,
-            expert: ExpertOutput { j: lo, ..expert },
+            expert: ExpertOutput {
+                j: pose.j,
+                ..expert
+            },
             infeasible: true,
             gap: None,
         }
@@ -1040,7 +1057,12 @@ impl Simulation {
                 let at = (self.step + q as u32) as f64 * self.mission.dt;
                 near_areas
                     .iter()
-                    .map(|a| Obstacle::new(a.geometry_at(at)))
+                    .map(|a| {
+                        Obstacle::moving(
+                            a.geometry_at(at),
+                            crate::engine::threat::hypot(a.velocity.0, a.velocity.1),
+                        )
+                    })
                     .collect()
             })
             .collect();
@@ -1096,6 +1118,7 @@ impl Simulation {
             None => Vec::new(),
         };
         DecisionContext {
+            dt: self.mission.dt,
             terminal: true,
             current,
             m,
@@ -1369,6 +1392,8 @@ pub struct DecisionContext {
     pub border: i32,
     /// Whether the terminal constraint applies.
     pub terminal: bool,
+    /// Decision interval, s.
+    dt: f64,
     pub repulsion: Repulsion,
 }
 
@@ -1414,6 +1439,7 @@ impl DecisionContext {
                         .map(|&h| slot(jo, super::motion::ring_from_heading(jo, h)))
                         .collect(),
                     paths: t.orbit(jo, grid.cell),
+                    seconds: 8.0 * jo as f64 * self.dt,
                 }
             }),
         }

@@ -166,16 +166,24 @@ impl Geometry {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Obstacle {
     pub shape: Geometry,
+    /// How fast it moves, m/s.
+    pub speed: f64,
     centre: (f64, f64),
     radius: f64,
 }
 
 impl Obstacle {
     pub fn new(shape: Geometry) -> Self {
+        Self::moving(shape, 0.0)
+    }
+
+    /// An obstacle moving at `speed`.
+    pub fn moving(shape: Geometry, speed: f64) -> Self {
         let (centre, _) = shape.anchor();
         let radius = shape.bounding_radius();
         Obstacle {
             shape,
+            speed,
             centre,
             radius,
         }
