@@ -102,6 +102,13 @@ impl Pose {
         Pose::new(self.cx, self.cy, self.heading, j)
     }
 
+    /// This pose flown at jump value `j`: unchanged when `j` is its own
+    /// (the ring number then stays as the last move left it), else
+    /// [`Pose::with_jump`].
+    pub fn at_jump(self, j: i32) -> Self {
+        if j == self.j { self } else { self.with_jump(j) }
+    }
+
     /// The pose after action `u` (eqs. 22, 24): `n + u` on the ring, the
     /// cell plus that ring offset, heading along the move.
     pub fn step(self, u: i8) -> Self {

@@ -893,11 +893,7 @@ impl Simulation {
                 lo
             };
             for j in (lo..=top).rev() {
-                let pose = if j == u.pose.j {
-                    u.pose
-                } else {
-                    u.pose.with_jump(j)
-                };
+                let pose = u.pose.at_jump(j);
                 let mut ctx = self.context(i, pose, m, expert);
                 ctx.terminal = terminal;
                 let problem = ctx.problem(t, &self.grid, pose, u);
@@ -920,11 +916,7 @@ impl Simulation {
         // only be outrun, not waited out).
         let mut best: Option<(f64, Pose, i8)> = None;
         for j in lo..=(u.pose.j + 1).clamp(lo, hi) {
-            let pose = if j == u.pose.j {
-                u.pose
-            } else {
-                u.pose.with_jump(j)
-            };
+            let pose = u.pose.at_jump(j);
             let ctx = self.context(i, pose, m, expert);
             let problem = ctx.problem(t, &self.grid, pose, u);
             for a in [0i8, -1, 1] {
@@ -964,11 +956,7 @@ impl Simulation {
         let expert = ExpertOutput { j, m, kw: [1.0; 3] };
         let mut cov = Coverage::default();
         for jj in (1..=j.clamp(1, MAX_JUMP)).rev() {
-            let pose = if jj == u.pose.j {
-                u.pose
-            } else {
-                u.pose.with_jump(jj)
-            };
+            let pose = u.pose.at_jump(jj);
             let ctx = self.context(i, pose, m, expert);
             let problem = ctx.problem(t, &self.grid, pose, u);
             let sol = match solver {
