@@ -55,8 +55,24 @@ pub enum Command {
     BenchDecision(BenchArgs),
     /// List the built-in scenarios, or print one as JSON.
     Scenarios { name: Option<String> },
-    /// Start the HTTP/WebSocket service (not built yet: see the README).
-    Serve,
+    /// Start the HTTP service.
+    Serve(ServeArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct ServeArgs {
+    /// Address to listen on.
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    pub addr: String,
+    /// SQLite database file (created and migrated at start).
+    #[arg(long, default_value = "uavsearch.db")]
+    pub db: PathBuf,
+    /// Runs that simulate at once (default: the number of cores).
+    #[arg(long)]
+    pub workers: Option<usize>,
+    /// When set, every /api call needs `Authorization: Bearer TOKEN`.
+    #[arg(long)]
+    pub token: Option<String>,
 }
 
 /// Which mission.
@@ -174,17 +190,49 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
                 }
                 Some(n) => {
                     let doc = scenarios::document(&n).ok_or_else(|| {
-                        CliError::Usage(format!("unknown scenario {n:?}; built-in: {}", scenarios::NAMES.join(", ")))
+                        CliError::Usage(format!(
+                            "unknown scenario {n:?}; built-in: {}",
+                            scenarios::NAMES.join(", ")
+                        ))
                     })?;
                     println!("{}", serde_json::to_string_pretty(&doc).expect("json"));
                 }
             }
             Ok(())
         }
-        Command::Serve => Err(CliError::Usage(
-            "the service is not built yet in this version; use simulate, experiment or bench-decision".into(),
-        )),
+        Command::Serve(a) => serve(a),
     }
+}
+
+fn serve(a: ServeArgs) -> Result<(), CliError> {
+    let workers = a
+        .workers
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()))
+        .clamp(1, 256);
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| CliError::Usage(format!("cannot start the runtime: {e}")))?;
+    rt.block_on(async move {
+        let store = crate::store::Store::open(&a.db)
+            .await
+            .map_err(|e| CliError::Usage(format!("{}: {e}", a.db.display())))?;
+        let listener = tokio::net::TcpListener::bind(&a.addr)
+            .await
+            .map_err(|e| CliError::Usage(format!("--addr {}: {e}", a.addr)))?;
+        let local = listener
+            .local_addr()
+            .map_err(|e| CliError::Usage(e.to_string()))?;
+        tracing::info!(%local, db = %a.db.display(), workers, "serving");
+        eprintln!(
+            "uavsearch serving on http://{local} (database {})",
+            a.db.display()
+        );
+        let state = crate::server::AppState::new(store, workers, a.token);
+        crate::server::serve(listener, state, crate::server::shutdown_signal())
+            .await
+            .map_err(|e| CliError::Usage(format!("server: {e}")))
+    })
 }
 
 fn simulate(a: SimulateArgs) -> Result<(), CliError> {
@@ -217,7 +265,7 @@ fn simulate(a: SimulateArgs) -> Result<(), CliError> {
         write_json(p, &out)?;
     }
     if let Some(p) = &a.csv {
-        std::fs::write(p, series_csv(&out)).map_err(io_err(p))?;
+        std::fs::write(p, series_csv(&out.series)).map_err(io_err(p))?;
     }
     Ok(())
 }
@@ -274,11 +322,11 @@ fn print_summary(m: &Mission, variant: Option<&str>, seed: u64, out: &RunOutput,
 }
 
 /// The per-step series as CSV: global columns, then per UAV.
-pub fn series_csv(out: &RunOutput) -> String {
+pub fn series_csv(series: &[crate::engine::metrics::StepRecord]) -> String {
     let mut s = String::from(
         "step,t,uncertainty,residual_probability,targets_found,false_confirmations,coverage,repeated_looks,messages,bytes_sent",
     );
-    if let Some(first) = out.series.first() {
+    if let Some(first) = series.first() {
         for u in &first.uavs {
             for f in [
                 "x",
@@ -295,7 +343,7 @@ pub fn series_csv(out: &RunOutput) -> String {
         }
     }
     s.push('\n');
-    for r in &out.series {
+    for r in series {
         s.push_str(&format!(
             "{},{},{},{},{},{},{},{},{},{}",
             r.step,

@@ -14,6 +14,8 @@
 //!   built-in scenarios.
 //! - [`experiment`]: Monte Carlo over seeds and variants, statistics, and
 //!   the decision-time study.
+//! - [`server`]: the HTTP service (axum) around the engine.
+//! - [`store`]: SQLite storage (sqlx); the only place that writes SQL.
 //! - [`cli`]: the `uavsearch` commands.
 //!
 //! Data flows one way: mission -> engine steps -> records.
@@ -22,3 +24,5 @@ pub mod cli;
 pub mod engine;
 pub mod experiment;
 pub mod mission;
+pub mod server;
+pub mod store;

@@ -32,8 +32,8 @@ pub struct UavStep {
     /// Wall time of this step's decision, milliseconds (a measurement: not
     /// part of the deterministic record).
     pub decision_ms: f64,
-    /// Value of the chosen sequence.
-    pub plan_value: f64,
+    /// Value of the chosen sequence; `None` when no sequence was feasible.
+    pub plan_value: Option<f64>,
 }
 
 /// The record of one step.

@@ -1147,7 +1147,7 @@ impl Simulation {
                     bytes_sent: u.bytes_sent,
                     bytes_received: u.bytes_received,
                     decision_ms: u.decision_ms,
-                    plan_value: u.plan_value,
+                    plan_value: u.plan_value.is_finite().then_some(u.plan_value),
                 }
             })
             .collect();

@@ -1,0 +1,404 @@
+//! The REST handlers.
+
+use axum::extract::rejection::QueryRejection;
+use axum::extract::{Path, Query, State};
+use axum::http::{HeaderMap, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use axum::routing::get;
+use axum::{Json, Router};
+use serde::Deserialize;
+use serde_json::{Value, json};
+
+use super::AppState;
+use super::error::ApiError;
+use crate::mission::{Mission, scenarios};
+use crate::store::{NewRun, RunFilter};
+
+type ApiResult<T> = Result<T, ApiError>;
+
+pub fn routes() -> Router<AppState> {
+    Router::new()
+        .route("/health", get(health))
+        .route("/scenarios", get(list_scenarios))
+        .route("/scenarios/{name}", get(get_scenario))
+        .route("/missions", get(list_missions).post(create_mission))
+        .route("/missions/{id}", get(get_mission))
+        .route("/runs", get(list_runs).post(create_run))
+        .route("/runs/{id}", get(get_run))
+        .route("/runs/{id}/metrics", get(run_metrics))
+        .route("/runs/{id}/events", get(run_events))
+}
+
+/// The OpenAPI document, embedded at build time.
+pub async fn openapi() -> impl IntoResponse {
+    (
+        [(header::CONTENT_TYPE, "application/yaml")],
+        include_str!("../../openapi.yaml"),
+    )
+}
+
+pub async fn not_found() -> ApiError {
+    ApiError::new(StatusCode::NOT_FOUND, "no such route")
+}
+
+fn id(raw: &str, what: &str) -> ApiResult<i64> {
+    raw.parse::<i64>()
+        .ok()
+        .filter(|v| *v > 0)
+        .ok_or_else(|| ApiError::not_found(format!("{what} {raw:?}")))
+}
+
+fn parse<T: serde::de::DeserializeOwned>(body: &str) -> ApiResult<T> {
+    let mut de = serde_json::Deserializer::from_str(body);
+    let v: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let field = e.path().to_string();
+        let inner = e.into_inner();
+        let status = if inner.is_syntax() || inner.is_eof() {
+            StatusCode::BAD_REQUEST
+        } else {
+            StatusCode::UNPROCESSABLE_ENTITY
+        };
+        ApiError::new(status, inner.to_string()).field(if field == "." {
+            String::new()
+        } else {
+            field
+        })
+    })?;
+    de.end()
+        .map_err(|e| ApiError::bad_request(format!("trailing characters: {e}")))?;
+    Ok(v)
+}
+
+async fn health() -> Json<Value> {
+    Json(json!({"status": "ok", "version": env!("CARGO_PKG_VERSION")}))
+}
+
+async fn list_scenarios() -> ApiResult<Json<Value>> {
+    let list = scenarios::NAMES
+        .iter()
+        .map(|n| {
+            let m = scenarios::scenario(n)?;
+            Ok(json!({"name": n, "description": m.description, "variants": m.variant_names()}))
+        })
+        .collect::<Result<Vec<_>, crate::mission::MissionError>>()?;
+    Ok(Json(Value::Array(list)))
+}
+
+async fn get_scenario(Path(name): Path<String>) -> ApiResult<Json<Value>> {
+    scenarios::document(&name)
+        .map(Json)
+        .ok_or_else(|| ApiError::not_found(format!("scenario {name:?}")))
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Page {
+    #[serde(default = "default_limit")]
+    limit: i64,
+    #[serde(default)]
+    offset: i64,
+}
+
+fn default_limit() -> i64 {
+    100
+}
+
+fn page(limit: i64, offset: i64) -> ApiResult<(i64, i64)> {
+    if !(1..=1000).contains(&limit) {
+        return Err(ApiError::bad_request("limit must lie in 1..=1000").field("limit"));
+    }
+    if offset < 0 {
+        return Err(ApiError::bad_request("offset must be >= 0").field("offset"));
+    }
+    Ok((limit, offset))
+}
+
+/// Malformed JSON is a 400; a well-formed document that is not a valid
+/// mission is a 422 naming the field.
+fn well_formed(body: &str) -> ApiResult<()> {
+    serde_json::from_str::<serde::de::IgnoredAny>(body)
+        .map(|_| ())
+        .map_err(|e| ApiError::bad_request(format!("malformed JSON: {e}")))
+}
+
+async fn create_mission(State(s): State<AppState>, body: String) -> ApiResult<Response> {
+    well_formed(&body)?;
+    let mission = Mission::from_json(&body)?;
+    let doc = serde_json::to_string(&mission).expect("missions serialise");
+    let id = s.store.insert_mission(&mission.name, &doc).await?;
+    Ok((
+        StatusCode::CREATED,
+        Json(json!({"id": id, "name": mission.name})),
+    )
+        .into_response())
+}
+
+async fn list_missions(
+    State(s): State<AppState>,
+    q: Result<Query<Page>, QueryRejection>,
+) -> ApiResult<Json<Value>> {
+    let Query(p) = q?;
+    let (limit, offset) = page(p.limit, p.offset)?;
+    let rows = s.store.missions(limit, offset).await?;
+    Ok(Json(Value::Array(
+        rows.into_iter()
+            .map(|m| json!({"id": m.id, "name": m.name, "created_at": m.created_at}))
+            .collect(),
+    )))
+}
+
+async fn get_mission(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<Json<Value>> {
+    let id = id(&raw, "mission")?;
+    let m = s
+        .store
+        .mission(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found(format!("mission {id}")))?;
+    Ok(Json(serde_json::to_value(m).expect("rows serialise")))
+}
+
+/// `POST /api/runs`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunRequest {
+    #[serde(default)]
+    mission_id: Option<i64>,
+    #[serde(default)]
+    mission: Option<Value>,
+    #[serde(default)]
+    scenario: Option<String>,
+    #[serde(default)]
+    variant: Option<String>,
+    #[serde(default)]
+    seed: u64,
+    #[serde(default = "default_mode")]
+    mode: String,
+    #[serde(default = "default_speed")]
+    speed: f64,
+    #[serde(default)]
+    duration: Option<f64>,
+}
+
+fn default_mode() -> String {
+    "batch".into()
+}
+
+fn default_speed() -> f64 {
+    1.0
+}
+
+async fn create_run(State(s): State<AppState>, body: String) -> ApiResult<Response> {
+    let req: RunRequest = parse(&body)?;
+    let given = [
+        req.mission_id.is_some(),
+        req.mission.is_some(),
+        req.scenario.is_some(),
+    ];
+    if given.iter().filter(|g| **g).count() != 1 {
+        return Err(ApiError::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "give exactly one of mission_id, mission and scenario",
+        ));
+    }
+    match req.mode.as_str() {
+        "batch" => {}
+        "live" => {
+            return Err(ApiError::new(
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "live runs are not available in this version",
+            )
+            .field("mode"));
+        }
+        _ => {
+            return Err(ApiError::new(
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "mode must be batch or live",
+            )
+            .field("mode"));
+        }
+    }
+    if !(req.speed.is_finite() && req.speed > 0.0 && req.speed <= 1000.0) {
+        return Err(ApiError::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "speed must lie in (0, 1000]",
+        )
+        .field("speed"));
+    }
+    let base = if let Some(mid) = req.mission_id {
+        let row = s.store.mission(mid).await?.ok_or_else(|| {
+            ApiError::new(
+                StatusCode::UNPROCESSABLE_ENTITY,
+                format!("mission {mid} not found"),
+            )
+            .field("mission_id")
+        })?;
+        crate::mission::from_value(row.mission)?
+    } else if let Some(doc) = &req.mission {
+        Mission::from_json(&doc.to_string()).map_err(|e| {
+            ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.message).field(
+                if e.field.is_empty() {
+                    "mission".to_string()
+                } else {
+                    format!("mission.{}", e.field)
+                },
+            )
+        })?
+    } else {
+        let name = req.scenario.as_deref().expect("one source is given");
+        scenarios::scenario(name).map_err(|e| {
+            ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.message).field("scenario")
+        })?
+    };
+    let resolved = crate::experiment::resolve(&base, req.variant.as_deref(), req.duration)
+        .map_err(ApiError::from)?;
+    if s.runner.reserve().is_err() {
+        let mut e = ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "too many runs queued; retry later",
+        );
+        e.retry_after = Some(5);
+        return Err(e);
+    }
+    let new = NewRun {
+        mission_id: req.mission_id,
+        scenario: req.scenario.clone(),
+        variant: req.variant.clone(),
+        seed: req.seed,
+        mode: req.mode.clone(),
+        speed: req.speed,
+        steps_total: resolved.steps(),
+        mission: serde_json::to_string(&resolved).expect("missions serialise"),
+    };
+    let id = match s.store.insert_run(&new).await {
+        Ok(id) => id,
+        Err(e) => {
+            s.runner.release();
+            return Err(e.into());
+        }
+    };
+    s.runner.start(id, resolved, req.seed);
+    Ok((
+        StatusCode::ACCEPTED,
+        Json(json!({"id": id, "status": "queued"})),
+    )
+        .into_response())
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunQuery {
+    #[serde(default)]
+    mission_id: Option<i64>,
+    #[serde(default)]
+    status: Option<String>,
+    #[serde(default = "default_limit")]
+    limit: i64,
+    #[serde(default)]
+    offset: i64,
+}
+
+const STATUSES: [&str; 6] = [
+    "queued",
+    "running",
+    "done",
+    "failed",
+    "cancelled",
+    "interrupted",
+];
+
+async fn list_runs(
+    State(s): State<AppState>,
+    q: Result<Query<RunQuery>, QueryRejection>,
+) -> ApiResult<Json<Value>> {
+    let Query(q) = q?;
+    let (limit, offset) = page(q.limit, q.offset)?;
+    if let Some(st) = &q.status {
+        if !STATUSES.contains(&st.as_str()) {
+            return Err(
+                ApiError::bad_request(format!("status must be one of {STATUSES:?}"))
+                    .field("status"),
+            );
+        }
+    }
+    let rows = s
+        .store
+        .runs(&RunFilter {
+            mission_id: q.mission_id,
+            status: q.status,
+            limit,
+            offset,
+        })
+        .await?;
+    Ok(Json(serde_json::to_value(rows).expect("rows serialise")))
+}
+
+fn with_progress(row: crate::store::RunRow) -> Value {
+    let progress = if row.steps_total > 0 {
+        row.steps_done as f64 / row.steps_total as f64
+    } else {
+        1.0
+    };
+    let mut v = serde_json::to_value(row).expect("rows serialise");
+    v["progress"] = json!(progress);
+    v
+}
+
+async fn get_run(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<Json<Value>> {
+    let id = id(&raw, "run")?;
+    let row = s
+        .store
+        .run(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found(format!("run {id}")))?;
+    Ok(Json(with_progress(row)))
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MetricsQuery {
+    #[serde(default)]
+    format: Option<String>,
+}
+
+async fn run_metrics(
+    State(s): State<AppState>,
+    Path(raw): Path<String>,
+    headers: HeaderMap,
+    q: Result<Query<MetricsQuery>, QueryRejection>,
+) -> ApiResult<Response> {
+    let Query(q) = q?;
+    let id = id(&raw, "run")?;
+    s.store
+        .run(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found(format!("run {id}")))?;
+    let csv = match q.format.as_deref() {
+        Some("csv") => true,
+        Some("json") => false,
+        Some(other) => {
+            return Err(
+                ApiError::bad_request(format!("format must be json or csv, not {other:?}"))
+                    .field("format"),
+            );
+        }
+        None => headers
+            .get(header::ACCEPT)
+            .and_then(|v| v.to_str().ok())
+            .is_some_and(|a| a.contains("text/csv")),
+    };
+    let series = s.store.metrics(id).await?;
+    if csv {
+        let body = crate::cli::series_csv(&series);
+        return Ok(([(header::CONTENT_TYPE, "text/csv; charset=utf-8")], body).into_response());
+    }
+    Ok(Json(json!({"run": id, "series": series})).into_response())
+}
+
+async fn run_events(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<Json<Value>> {
+    let id = id(&raw, "run")?;
+    s.store
+        .run(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found(format!("run {id}")))?;
+    Ok(Json(Value::Array(s.store.events(id).await?)))
+}

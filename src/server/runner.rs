@@ -1,0 +1,115 @@
+//! Runs missions off the async threads: a bounded number at once
+//! (`--workers`), the rest waiting in a bounded queue. Each run steps a
+//! [`Simulation`] on a blocking thread and hands its records to storage in
+//! batches, so a crash loses at most the batch in flight.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use tokio::sync::Semaphore;
+
+use crate::engine::sim::Simulation;
+use crate::mission::Mission;
+use crate::store::Store;
+
+/// Steps written per transaction.
+pub const BATCH: usize = 50;
+
+/// The pool of simulation workers.
+#[derive(Clone)]
+pub struct Runner {
+    store: Store,
+    permits: Arc<Semaphore>,
+    pending: Arc<AtomicUsize>,
+    capacity: usize,
+}
+
+/// Why a run could not be accepted.
+#[derive(Debug)]
+pub struct Busy;
+
+impl Runner {
+    /// `workers` runs at once, and up to `queue` more waiting.
+    pub fn new(store: Store, workers: usize, queue: usize) -> Self {
+        let workers = workers.max(1);
+        Runner {
+            store,
+            permits: Arc::new(Semaphore::new(workers)),
+            pending: Arc::new(AtomicUsize::new(0)),
+            capacity: workers + queue,
+        }
+    }
+
+    /// Reserves a place for a run, or says the queue is full.
+    pub fn reserve(&self) -> Result<(), Busy> {
+        let mut now = self.pending.load(Ordering::SeqCst);
+        loop {
+            if now >= self.capacity {
+                return Err(Busy);
+            }
+            match self
+                .pending
+                .compare_exchange(now, now + 1, Ordering::SeqCst, Ordering::SeqCst)
+            {
+                Ok(_) => return Ok(()),
+                Err(v) => now = v,
+            }
+        }
+    }
+
+    /// Releases a reservation that was not used.
+    pub fn release(&self) {
+        self.pending.fetch_sub(1, Ordering::SeqCst);
+    }
+
+    /// Starts run `id` of `mission` (a reservation must be held).
+    pub fn start(&self, id: i64, mission: Mission, seed: u64) {
+        let this = self.clone();
+        tokio::spawn(async move {
+            let permit = this
+                .permits
+                .clone()
+                .acquire_owned()
+                .await
+                .expect("the semaphore is never closed");
+            let outcome = this.execute(id, mission, seed).await;
+            if let Err(e) = outcome {
+                tracing::error!(run = id, error = %e, "run failed");
+                let _ = this
+                    .store
+                    .finish(id, "failed", None, Some("internal error"))
+                    .await;
+            }
+            drop(permit);
+            this.release();
+        });
+    }
+
+    async fn execute(&self, id: i64, mission: Mission, seed: u64) -> crate::store::Result<()> {
+        self.store.mark_running(id).await?;
+        let store = self.store.clone();
+        let handle = tokio::runtime::Handle::current();
+        let result = tokio::task::spawn_blocking(move || -> crate::store::Result<String> {
+            let mut sim =
+                Simulation::new(&mission, seed).expect("missions are validated before they run");
+            let mut steps = vec![sim.last_record().clone()];
+            let mut events = Vec::new();
+            while !sim.is_finished() {
+                let r = sim.step();
+                steps.push(r.record);
+                events.extend(r.events);
+                if steps.len() >= BATCH {
+                    handle.block_on(store.append(id, &steps, &events))?;
+                    steps.clear();
+                    events.clear();
+                }
+            }
+            handle.block_on(store.append(id, &steps, &events))?;
+            Ok(serde_json::to_string(&sim.summary()).expect("summaries serialise"))
+        })
+        .await
+        .expect("the simulation does not panic");
+        let summary = result?;
+        self.store.finish(id, "done", Some(&summary), None).await
+    }
+}

@@ -1,0 +1,439 @@
+//! Storage: SQLite through sqlx, WAL mode, schema in `migrations/` applied
+//! at start. This module is the only place that writes SQL; everything
+//! else sees typed rows.
+//!
+//! Per-step records are written as a run goes, a transaction per batch of
+//! steps, so a crash loses at most the batch in flight. At start, runs left
+//! `running` by a crash become `interrupted`.
+
+use std::path::Path;
+use std::str::FromStr;
+use std::time::Duration;
+
+use serde::Serialize;
+use sqlx::sqlite::{
+    SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteSynchronous,
+};
+use sqlx::{QueryBuilder, Row, Sqlite};
+
+use crate::engine::metrics::{Event, StepRecord, UavStep};
+
+/// What can go wrong in storage.
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    #[error("database: {0}")]
+    Sqlx(#[from] sqlx::Error),
+    #[error("migration: {0}")]
+    Migrate(#[from] sqlx::migrate::MigrateError),
+    #[error("stored JSON does not parse: {0}")]
+    Json(#[from] serde_json::Error),
+}
+
+pub type Result<T> = std::result::Result<T, StoreError>;
+
+/// A stored mission.
+#[derive(Clone, Debug, Serialize)]
+pub struct MissionRow {
+    pub id: i64,
+    pub name: String,
+    pub created_at: String,
+    pub mission: serde_json::Value,
+}
+
+/// A run as stored.
+#[derive(Clone, Debug, Serialize)]
+pub struct RunRow {
+    pub id: i64,
+    pub mission_id: Option<i64>,
+    pub scenario: Option<String>,
+    pub variant: Option<String>,
+    pub seed: i64,
+    pub mode: String,
+    pub speed: f64,
+    pub status: String,
+    pub steps_total: i64,
+    pub steps_done: i64,
+    pub summary: Option<serde_json::Value>,
+    pub error: Option<String>,
+    pub created_at: String,
+    pub started_at: Option<String>,
+    pub finished_at: Option<String>,
+}
+
+/// A run to create.
+#[derive(Clone, Debug)]
+pub struct NewRun {
+    pub mission_id: Option<i64>,
+    pub scenario: Option<String>,
+    pub variant: Option<String>,
+    pub seed: u64,
+    pub mode: String,
+    pub speed: f64,
+    pub steps_total: u32,
+    pub mission: String,
+}
+
+/// Filters of a run listing.
+#[derive(Clone, Debug, Default)]
+pub struct RunFilter {
+    pub mission_id: Option<i64>,
+    pub status: Option<String>,
+    pub limit: i64,
+    pub offset: i64,
+}
+
+const NOW: &str = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
+
+/// The database.
+#[derive(Clone, Debug)]
+pub struct Store {
+    pool: SqlitePool,
+}
+
+impl Store {
+    /// Opens (creating if missing) and migrates the database at `path`;
+    /// runs that were `running` become `interrupted`.
+    pub async fn open(path: &Path) -> Result<Store> {
+        let options = SqliteConnectOptions::from_str("sqlite:")?
+            .filename(path)
+            .create_if_missing(true)
+            .journal_mode(SqliteJournalMode::Wal)
+            .synchronous(SqliteSynchronous::Normal)
+            .foreign_keys(true)
+            .busy_timeout(Duration::from_secs(10));
+        let pool = SqlitePoolOptions::new()
+            .max_connections(4)
+            .connect_with(options)
+            .await?;
+        sqlx::migrate!("./migrations").run(&pool).await?;
+        sqlx::query("UPDATE runs SET status = 'interrupted' WHERE status = 'running'")
+            .execute(&pool)
+            .await?;
+        Ok(Store { pool })
+    }
+
+    /// Stores a validated mission document.
+    pub async fn insert_mission(&self, name: &str, document: &str) -> Result<i64> {
+        let q = format!(
+            "INSERT INTO missions (name, created_at, document) VALUES (?, {NOW}, ?) RETURNING id"
+        );
+        Ok(sqlx::query(&q)
+            .bind(name)
+            .bind(document)
+            .fetch_one(&self.pool)
+            .await?
+            .get(0))
+    }
+
+    fn mission_row(row: sqlx::sqlite::SqliteRow) -> Result<MissionRow> {
+        Ok(MissionRow {
+            id: row.get("id"),
+            name: row.get("name"),
+            created_at: row.get("created_at"),
+            mission: serde_json::from_str(row.get::<&str, _>("document"))?,
+        })
+    }
+
+    pub async fn mission(&self, id: i64) -> Result<Option<MissionRow>> {
+        sqlx::query("SELECT id, name, created_at, document FROM missions WHERE id = ?")
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?
+            .map(Self::mission_row)
+            .transpose()
+    }
+
+    pub async fn missions(&self, limit: i64, offset: i64) -> Result<Vec<MissionRow>> {
+        sqlx::query(
+            "SELECT id, name, created_at, document FROM missions ORDER BY id LIMIT ? OFFSET ?",
+        )
+        .bind(limit)
+        .bind(offset)
+        .fetch_all(&self.pool)
+        .await?
+        .into_iter()
+        .map(Self::mission_row)
+        .collect()
+    }
+
+    pub async fn insert_run(&self, r: &NewRun) -> Result<i64> {
+        let q = format!(
+            "INSERT INTO runs (mission_id, scenario, variant, seed, mode, speed, status, steps_total, mission, created_at) \
+             VALUES (?, ?, ?, ?, ?, ?, 'queued', ?, ?, {NOW}) RETURNING id"
+        );
+        Ok(sqlx::query(&q)
+            .bind(r.mission_id)
+            .bind(&r.scenario)
+            .bind(&r.variant)
+            .bind(r.seed as i64)
+            .bind(&r.mode)
+            .bind(r.speed)
+            .bind(r.steps_total as i64)
+            .bind(&r.mission)
+            .fetch_one(&self.pool)
+            .await?
+            .get(0))
+    }
+
+    fn run_row(row: sqlx::sqlite::SqliteRow) -> Result<RunRow> {
+        let summary: Option<String> = row.get("summary");
+        Ok(RunRow {
+            id: row.get("id"),
+            mission_id: row.get("mission_id"),
+            scenario: row.get("scenario"),
+            variant: row.get("variant"),
+            seed: row.get("seed"),
+            mode: row.get("mode"),
+            speed: row.get("speed"),
+            status: row.get("status"),
+            steps_total: row.get("steps_total"),
+            steps_done: row.get("steps_done"),
+            summary: summary.map(|s| serde_json::from_str(&s)).transpose()?,
+            error: row.get("error"),
+            created_at: row.get("created_at"),
+            started_at: row.get("started_at"),
+            finished_at: row.get("finished_at"),
+        })
+    }
+
+    const RUN_COLUMNS: &'static str = "id, mission_id, scenario, variant, seed, mode, speed, status, steps_total, \
+        steps_done, summary, error, created_at, started_at, finished_at";
+
+    pub async fn run(&self, id: i64) -> Result<Option<RunRow>> {
+        sqlx::query(&format!(
+            "SELECT {} FROM runs WHERE id = ?",
+            Self::RUN_COLUMNS
+        ))
+        .bind(id)
+        .fetch_optional(&self.pool)
+        .await?
+        .map(Self::run_row)
+        .transpose()
+    }
+
+    /// The mission document a run runs.
+    pub async fn run_mission(&self, id: i64) -> Result<Option<String>> {
+        Ok(sqlx::query("SELECT mission FROM runs WHERE id = ?")
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?
+            .map(|r| r.get(0)))
+    }
+
+    pub async fn runs(&self, f: &RunFilter) -> Result<Vec<RunRow>> {
+        let mut q: QueryBuilder<Sqlite> = QueryBuilder::new(format!(
+            "SELECT {} FROM runs WHERE 1 = 1",
+            Self::RUN_COLUMNS
+        ));
+        if let Some(m) = f.mission_id {
+            q.push(" AND mission_id = ").push_bind(m);
+        }
+        if let Some(s) = &f.status {
+            q.push(" AND status = ").push_bind(s.clone());
+        }
+        q.push(" ORDER BY id LIMIT ")
+            .push_bind(f.limit)
+            .push(" OFFSET ")
+            .push_bind(f.offset);
+        q.build()
+            .fetch_all(&self.pool)
+            .await?
+            .into_iter()
+            .map(Self::run_row)
+            .collect()
+    }
+
+    pub async fn mark_running(&self, id: i64) -> Result<()> {
+        sqlx::query(&format!(
+            "UPDATE runs SET status = 'running', started_at = {NOW} WHERE id = ?"
+        ))
+        .bind(id)
+        .execute(&self.pool)
+        .await?;
+        Ok(())
+    }
+
+    /// Ends a run with `status` (and its summary or error).
+    pub async fn finish(
+        &self,
+        id: i64,
+        status: &str,
+        summary: Option<&str>,
+        error: Option<&str>,
+    ) -> Result<()> {
+        sqlx::query(&format!(
+            "UPDATE runs SET status = ?, summary = ?, error = ?, finished_at = {NOW} WHERE id = ?"
+        ))
+        .bind(status)
+        .bind(summary)
+        .bind(error)
+        .bind(id)
+        .execute(&self.pool)
+        .await?;
+        Ok(())
+    }
+
+    /// Writes a batch of steps, their UAV rows and events, and the run's
+    /// progress, in one transaction.
+    pub async fn append(&self, run_id: i64, steps: &[StepRecord], events: &[Event]) -> Result<()> {
+        if steps.is_empty() && events.is_empty() {
+            return Ok(());
+        }
+        let mut tx = self.pool.begin().await?;
+        for chunk in steps.chunks(64) {
+            let mut q: QueryBuilder<Sqlite> = QueryBuilder::new(
+                "INSERT INTO steps (run_id, step, t, uncertainty, residual_probability, targets_found, \
+                 false_confirmations, coverage, repeated_looks, messages, bytes_sent) ",
+            );
+            q.push_values(chunk, |mut b, s| {
+                b.push_bind(run_id)
+                    .push_bind(s.step as i64)
+                    .push_bind(s.t)
+                    .push_bind(s.uncertainty)
+                    .push_bind(s.residual_probability)
+                    .push_bind(s.targets_found as i64)
+                    .push_bind(s.false_confirmations as i64)
+                    .push_bind(s.coverage)
+                    .push_bind(s.repeated_looks as i64)
+                    .push_bind(s.messages as i64)
+                    .push_bind(s.bytes_sent as i64);
+            });
+            q.build().execute(&mut *tx).await?;
+        }
+        let rows: Vec<(u32, &UavStep)> = steps
+            .iter()
+            .flat_map(|s| s.uavs.iter().map(move |u| (s.step, u)))
+            .collect();
+        for chunk in rows.chunks(40) {
+            let mut q: QueryBuilder<Sqlite> = QueryBuilder::new(
+                "INSERT INTO uav_steps (run_id, step, uav, type, x, y, heading, j, m, kw1, kw2, kw3, active, \
+                 uncertainty, residual_probability, messages_sent, messages_received, bytes_sent, bytes_received, \
+                 decision_ms, plan_value) ",
+            );
+            q.push_values(chunk, |mut b, (step, u)| {
+                b.push_bind(run_id)
+                    .push_bind(*step as i64)
+                    .push_bind(u.id as i64)
+                    .push_bind(u.vehicle_type.clone())
+                    .push_bind(u.x)
+                    .push_bind(u.y)
+                    .push_bind(u.heading)
+                    .push_bind(u.j as i64)
+                    .push_bind(u.m as i64)
+                    .push_bind(u.kw[0])
+                    .push_bind(u.kw[1])
+                    .push_bind(u.kw[2])
+                    .push_bind(u.active)
+                    .push_bind(u.uncertainty)
+                    .push_bind(u.residual_probability)
+                    .push_bind(u.messages_sent as i64)
+                    .push_bind(u.messages_received as i64)
+                    .push_bind(u.bytes_sent as i64)
+                    .push_bind(u.bytes_received as i64)
+                    .push_bind(u.decision_ms)
+                    .push_bind(u.plan_value);
+            });
+            q.build().execute(&mut *tx).await?;
+        }
+        for e in events {
+            let data = serde_json::to_string(e)?;
+            let kind = serde_json::to_value(&e.kind)?["kind"]
+                .as_str()
+                .unwrap_or("")
+                .to_string();
+            sqlx::query("INSERT INTO events (run_id, step, t, kind, data) VALUES (?, ?, ?, ?, ?)")
+                .bind(run_id)
+                .bind(e.step as i64)
+                .bind(e.t)
+                .bind(kind)
+                .bind(data)
+                .execute(&mut *tx)
+                .await?;
+        }
+        if let Some(last) = steps.last() {
+            sqlx::query("UPDATE runs SET steps_done = ? WHERE id = ?")
+                .bind(last.step as i64)
+                .bind(run_id)
+                .execute(&mut *tx)
+                .await?;
+        }
+        tx.commit().await?;
+        Ok(())
+    }
+
+    /// The stored series of a run, with every UAV's rows, in step order.
+    pub async fn metrics(&self, run_id: i64) -> Result<Vec<StepRecord>> {
+        let steps = sqlx::query(
+            "SELECT step, t, uncertainty, residual_probability, targets_found, false_confirmations, coverage, \
+             repeated_looks, messages, bytes_sent FROM steps WHERE run_id = ? ORDER BY step",
+        )
+        .bind(run_id)
+        .fetch_all(&self.pool)
+        .await?;
+        let uavs = sqlx::query(
+            "SELECT step, uav, type, x, y, heading, j, m, kw1, kw2, kw3, active, uncertainty, residual_probability, \
+             messages_sent, messages_received, bytes_sent, bytes_received, decision_ms, plan_value \
+             FROM uav_steps WHERE run_id = ? ORDER BY step, uav",
+        )
+        .bind(run_id)
+        .fetch_all(&self.pool)
+        .await?;
+        let mut out: Vec<StepRecord> = steps
+            .into_iter()
+            .map(|r| StepRecord {
+                step: r.get::<i64, _>("step") as u32,
+                t: r.get("t"),
+                uncertainty: r.get("uncertainty"),
+                residual_probability: r.get("residual_probability"),
+                targets_found: r.get::<i64, _>("targets_found") as u32,
+                false_confirmations: r.get::<i64, _>("false_confirmations") as u32,
+                coverage: r.get("coverage"),
+                repeated_looks: r.get::<i64, _>("repeated_looks") as u64,
+                messages: r.get::<i64, _>("messages") as u64,
+                bytes_sent: r.get::<i64, _>("bytes_sent") as u64,
+                uavs: Vec::new(),
+            })
+            .collect();
+        let mut k = 0;
+        for r in uavs {
+            let step = r.get::<i64, _>("step") as u32;
+            while k < out.len() && out[k].step < step {
+                k += 1;
+            }
+            let Some(rec) = out.get_mut(k).filter(|s| s.step == step) else {
+                continue;
+            };
+            rec.uavs.push(UavStep {
+                id: r.get::<i64, _>("uav") as u32,
+                vehicle_type: r.get("type"),
+                x: r.get("x"),
+                y: r.get("y"),
+                heading: r.get("heading"),
+                j: r.get::<i64, _>("j") as i32,
+                m: r.get::<i64, _>("m") as usize,
+                kw: [r.get("kw1"), r.get("kw2"), r.get("kw3")],
+                active: r.get("active"),
+                uncertainty: r.get("uncertainty"),
+                residual_probability: r.get("residual_probability"),
+                messages_sent: r.get::<i64, _>("messages_sent") as u64,
+                messages_received: r.get::<i64, _>("messages_received") as u64,
+                bytes_sent: r.get::<i64, _>("bytes_sent") as u64,
+                bytes_received: r.get::<i64, _>("bytes_received") as u64,
+                decision_ms: r.get("decision_ms"),
+                plan_value: r.get("plan_value"),
+            });
+        }
+        Ok(out)
+    }
+
+    /// Events of a run, in order.
+    pub async fn events(&self, run_id: i64) -> Result<Vec<serde_json::Value>> {
+        sqlx::query("SELECT data FROM events WHERE run_id = ? ORDER BY id")
+            .bind(run_id)
+            .fetch_all(&self.pool)
+            .await?
+            .into_iter()
+            .map(|r| Ok(serde_json::from_str(r.get::<&str, _>(0))?))
+            .collect()
+    }
+}

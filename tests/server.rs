@@ -1,0 +1,502 @@
+//! The HTTP service on a real port with a real SQLite file.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use serde_json::{Value, json};
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+
+use uavsearch::engine::sim::Simulation;
+use uavsearch::server::{AppState, serve};
+use uavsearch::store::Store;
+
+struct App {
+    addr: SocketAddr,
+    db: PathBuf,
+    _shutdown: tokio::sync::oneshot::Sender<()>,
+}
+
+async fn spawn_app(token: Option<&str>) -> App {
+    let dir = std::env::temp_dir().join(format!(
+        "uavsearch-server-{}-{}",
+        std::process::id(),
+        rand_suffix()
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    let db = dir.join("test.db");
+    let store = Store::open(&db).await.unwrap();
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    let (tx, rx) = tokio::sync::oneshot::channel::<()>();
+    let state = AppState::new(store, 2, token.map(String::from));
+    tokio::spawn(async move {
+        serve(listener, state, async {
+            let _ = rx.await;
+        })
+        .await
+        .unwrap();
+    });
+    App {
+        addr,
+        db,
+        _shutdown: tx,
+    }
+}
+
+fn rand_suffix() -> u64 {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static N: AtomicU64 = AtomicU64::new(0);
+    N.fetch_add(1, Ordering::SeqCst)
+}
+
+/// A minimal HTTP/1.1 client over a real socket: (status, headers, body).
+async fn request(
+    app: &App,
+    method: &str,
+    path: &str,
+    headers: &[(&str, &str)],
+    body: &[u8],
+) -> (u16, String, Vec<u8>) {
+    let mut s = tokio::net::TcpStream::connect(app.addr).await.unwrap();
+    let mut head = format!(
+        "{method} {path} HTTP/1.1\r\nHost: {}\r\nConnection: close\r\nContent-Length: {}\r\n",
+        app.addr,
+        body.len()
+    );
+    for (k, v) in headers {
+        head.push_str(&format!("{k}: {v}\r\n"));
+    }
+    head.push_str("\r\n");
+    s.write_all(head.as_bytes()).await.unwrap();
+    let _ = s.write_all(body).await;
+    let mut raw = Vec::new();
+    let _ = s.read_to_end(&mut raw).await;
+    let split = raw
+        .windows(4)
+        .position(|w| w == b"\r\n\r\n")
+        .expect("a response head");
+    let head = String::from_utf8_lossy(&raw[..split]).to_string();
+    let status: u16 = head.split(' ').nth(1).unwrap().parse().unwrap();
+    let mut body = raw[split + 4..].to_vec();
+    if head
+        .to_ascii_lowercase()
+        .contains("transfer-encoding: chunked")
+    {
+        body = dechunk(&body);
+    }
+    (status, head, body)
+}
+
+fn dechunk(mut b: &[u8]) -> Vec<u8> {
+    let mut out = Vec::new();
+    loop {
+        let line_end = b.windows(2).position(|w| w == b"\r\n").unwrap();
+        let size =
+            usize::from_str_radix(std::str::from_utf8(&b[..line_end]).unwrap().trim(), 16).unwrap();
+        if size == 0 {
+            return out;
+        }
+        out.extend_from_slice(&b[line_end + 2..line_end + 2 + size]);
+        b = &b[line_end + 2 + size + 2..];
+    }
+}
+
+async fn get_json(app: &App, path: &str) -> (u16, Value) {
+    let (s, _, b) = request(app, "GET", path, &[], b"").await;
+    (s, serde_json::from_slice(&b).unwrap_or(Value::Null))
+}
+
+async fn post_json(app: &App, path: &str, body: &str) -> (u16, Value) {
+    let (s, _, b) = request(
+        app,
+        "POST",
+        path,
+        &[("Content-Type", "application/json")],
+        body.as_bytes(),
+    )
+    .await;
+    (s, serde_json::from_slice(&b).unwrap_or(Value::Null))
+}
+
+fn without_timing(mut v: Value) -> Value {
+    fn strip(v: &mut Value) {
+        match v {
+            Value::Object(o) => {
+                o.retain(|k, _| !k.starts_with("decision_ms"));
+                o.values_mut().for_each(strip);
+            }
+            Value::Array(a) => a.iter_mut().for_each(strip),
+            _ => {}
+        }
+    }
+    strip(&mut v);
+    v
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn health_scenarios_and_missions() {
+    let app = spawn_app(None).await;
+    let (s, v) = get_json(&app, "/api/health").await;
+    assert_eq!((s, v["status"].as_str()), (200, Some("ok")));
+    let (s, v) = get_json(&app, "/api/scenarios").await;
+    assert_eq!(s, 200);
+    assert_eq!(v[0]["name"], "paper-homogeneous");
+    assert!(
+        v[0]["variants"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|x| x == "S3")
+    );
+    let (s, doc) = get_json(&app, "/api/scenarios/paper-dynamic").await;
+    assert_eq!(s, 200);
+    let (s, created) = post_json(&app, "/api/missions", &doc.to_string()).await;
+    assert_eq!(s, 201, "{created}");
+    let id = created["id"].as_i64().unwrap();
+    let (s, got) = get_json(&app, &format!("/api/missions/{id}")).await;
+    assert_eq!(s, 200);
+    assert_eq!(got["mission"]["name"], "paper-dynamic");
+    let (s, list) = get_json(&app, "/api/missions?limit=10").await;
+    assert_eq!((s, list.as_array().unwrap().len()), (200, 1));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_run_stores_the_same_series_as_the_engine() {
+    let app = spawn_app(None).await;
+    let (s, v) = post_json(
+        &app,
+        "/api/runs",
+        r#"{"scenario": "paper-homogeneous", "variant": "S3", "seed": 3, "duration": 120}"#,
+    )
+    .await;
+    assert_eq!((s, v["status"].as_str()), (202, Some("queued")), "{v}");
+    let id = v["id"].as_i64().unwrap();
+    let mut run = Value::Null;
+    for _ in 0..600 {
+        let (_, r) = get_json(&app, &format!("/api/runs/{id}")).await;
+        if r["status"] == "done" || r["status"] == "failed" {
+            run = r;
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    assert_eq!(run["status"], "done", "{run}");
+    assert_eq!(run["progress"], 1.0);
+    let (s, m) = get_json(&app, &format!("/api/runs/{id}/metrics")).await;
+    assert_eq!(s, 200);
+    let mission = uavsearch::experiment::resolve(
+        &uavsearch::mission::scenarios::scenario("paper-homogeneous").unwrap(),
+        Some("S3"),
+        Some(120.0),
+    )
+    .unwrap();
+    let expected = Simulation::new(&mission, 3).unwrap().run();
+    assert_eq!(m["series"].as_array().unwrap().len(), 121);
+    let (got, want) = (
+        without_timing(m["series"].clone()),
+        without_timing(serde_json::to_value(&expected.series).unwrap()),
+    );
+    for (k, (g, w)) in got
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(want.as_array().unwrap())
+        .enumerate()
+    {
+        if g != w {
+            for (key, wv) in w.as_object().unwrap() {
+                if g.get(key) != Some(wv) && key != "uavs" {
+                    panic!("step {k} {key}: stored {:?} engine {wv}", g.get(key));
+                }
+            }
+            for (gu, wu) in g["uavs"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .zip(w["uavs"].as_array().unwrap())
+            {
+                for (key, wv) in wu.as_object().unwrap() {
+                    if gu.get(key) != Some(wv) {
+                        panic!(
+                            "step {k} uav {} {key}: stored {:?} engine {wv}",
+                            wu["id"],
+                            gu.get(key)
+                        );
+                    }
+                }
+            }
+        }
+    }
+    assert_eq!(
+        without_timing(m["series"].clone()),
+        without_timing(serde_json::to_value(&expected.series).unwrap())
+    );
+    assert_eq!(
+        without_timing(run["summary"].clone()),
+        without_timing(serde_json::to_value(&expected.summary).unwrap())
+    );
+    let (s, _, csv) = request(
+        &app,
+        "GET",
+        &format!("/api/runs/{id}/metrics"),
+        &[("Accept", "text/csv")],
+        b"",
+    )
+    .await;
+    assert_eq!(s, 200);
+    assert_eq!(String::from_utf8(csv).unwrap().lines().count(), 122);
+    let (s, events) = get_json(&app, &format!("/api/runs/{id}/events")).await;
+    assert_eq!(s, 200);
+    assert_eq!(events.as_array().unwrap().len(), expected.events.len());
+    let (s, runs) = get_json(&app, "/api/runs?status=done").await;
+    assert_eq!((s, runs.as_array().unwrap().len()), (200, 1));
+    // The database file is a real SQLite file with the rows.
+    assert!(std::fs::metadata(&app.db).unwrap().len() > 0);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_input_gets_4xx_json_and_harms_nothing() {
+    let app = spawn_app(None).await;
+    let (_, doc) = get_json(&app, "/api/scenarios/paper-homogeneous").await;
+    let (s, _) = post_json(&app, "/api/missions", &doc.to_string()).await;
+    assert_eq!(s, 201);
+    let mut unknown = doc.clone();
+    unknown["area"]["colour"] = json!("red");
+    let mut wrong_type = doc.clone();
+    wrong_type["fleet"][0]["x"] = json!("west");
+    let mut absurd = doc.clone();
+    absurd["area"]["cell"] = json!(0.1);
+    let cases: Vec<(&str, &str, String, u16, Option<&str>)> = vec![
+        ("POST", "/api/missions", "{".into(), 400, None),
+        ("POST", "/api/missions", "[1, 2]".into(), 422, None),
+        (
+            "POST",
+            "/api/missions",
+            unknown.to_string(),
+            422,
+            Some("area.colour"),
+        ),
+        (
+            "POST",
+            "/api/missions",
+            wrong_type.to_string(),
+            422,
+            Some("fleet[0].x"),
+        ),
+        (
+            "POST",
+            "/api/missions",
+            absurd.to_string(),
+            422,
+            Some("area"),
+        ),
+        (
+            "POST",
+            "/api/runs",
+            r#"{"scenario": "nowhere"}"#.into(),
+            422,
+            Some("scenario"),
+        ),
+        (
+            "POST",
+            "/api/runs",
+            r#"{"scenario": "paper-dynamic", "variant": "S9"}"#.into(),
+            422,
+            Some("variant"),
+        ),
+        (
+            "POST",
+            "/api/runs",
+            r#"{"scenario": "paper-dynamic", "seed": -1}"#.into(),
+            422,
+            Some("seed"),
+        ),
+        (
+            "POST",
+            "/api/runs",
+            r#"{"scenario": "paper-dynamic", "duration": 1e12}"#.into(),
+            422,
+            Some("duration"),
+        ),
+        (
+            "POST",
+            "/api/runs",
+            r#"{"scenario": "paper-dynamic", "colour": 1}"#.into(),
+            422,
+            Some("colour"),
+        ),
+        (
+            "POST",
+            "/api/runs",
+            r#"{"mission_id": 999}"#.into(),
+            422,
+            Some("mission_id"),
+        ),
+        ("POST", "/api/runs", r#"{}"#.into(), 422, None),
+        ("GET", "/api/missions/999", String::new(), 404, None),
+        ("GET", "/api/missions/abc", String::new(), 404, None),
+        ("GET", "/api/runs/0", String::new(), 404, None),
+        (
+            "GET",
+            "/api/runs/18446744073709551616/metrics",
+            String::new(),
+            404,
+            None,
+        ),
+        (
+            "GET",
+            "/api/runs?limit=0",
+            String::new(),
+            400,
+            Some("limit"),
+        ),
+        ("GET", "/api/runs?limit=x", String::new(), 400, None),
+        (
+            "GET",
+            "/api/runs?status=sleeping",
+            String::new(),
+            400,
+            Some("status"),
+        ),
+        ("GET", "/api/scenarios/nowhere", String::new(), 404, None),
+        ("GET", "/api/nothing", String::new(), 404, None),
+    ];
+    for (method, path, body, status, field) in cases {
+        let (s, _, b) = request(
+            &app,
+            method,
+            path,
+            &[("Content-Type", "application/json")],
+            body.as_bytes(),
+        )
+        .await;
+        let v: Value = serde_json::from_slice(&b).unwrap_or_else(|_| {
+            panic!("{method} {path}: not JSON: {}", String::from_utf8_lossy(&b))
+        });
+        assert_eq!(s, status, "{method} {path} {body}: {v}");
+        assert!(v["error"].is_string(), "{method} {path}: {v}");
+        if let Some(f) = field {
+            assert_eq!(v["field"], f, "{method} {path}: {v}");
+        }
+    }
+    // A body over the limit.
+    let big = format!("{{\"name\": \"{}\"}}", "x".repeat(3 << 20));
+    let (s, _, _) = request(
+        &app,
+        "POST",
+        "/api/missions",
+        &[("Content-Type", "application/json")],
+        big.as_bytes(),
+    )
+    .await;
+    assert_eq!(s, 413);
+    // Nothing stored was harmed.
+    let (_, list) = get_json(&app, "/api/missions").await;
+    assert_eq!(list.as_array().unwrap().len(), 1);
+    let (_, runs) = get_json(&app, "/api/runs").await;
+    assert_eq!(runs.as_array().unwrap().len(), 0);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_api_route_needs_the_token() {
+    let app = spawn_app(Some("s3cret")).await;
+    let routes = [
+        ("GET", "/api/health"),
+        ("GET", "/api/scenarios"),
+        ("GET", "/api/scenarios/paper-dynamic"),
+        ("GET", "/api/missions"),
+        ("POST", "/api/missions"),
+        ("GET", "/api/missions/1"),
+        ("GET", "/api/runs"),
+        ("POST", "/api/runs"),
+        ("GET", "/api/runs/1"),
+        ("GET", "/api/runs/1/metrics"),
+        ("GET", "/api/runs/1/events"),
+    ];
+    for (m, p) in routes {
+        for auth in [
+            None,
+            Some("Bearer wrong"),
+            Some("s3cret"),
+            Some("Bearer s3cre"),
+        ] {
+            let h: Vec<(&str, &str)> = auth.map(|a| ("Authorization", a)).into_iter().collect();
+            let (s, _, _) = request(&app, m, p, &h, b"{}").await;
+            assert_eq!(s, 401, "{m} {p} {auth:?}");
+        }
+    }
+    let (s, _, _) = request(
+        &app,
+        "GET",
+        "/api/health",
+        &[("Authorization", "Bearer s3cret")],
+        b"",
+    )
+    .await;
+    assert_eq!(s, 200);
+    let (s, _, _) = request(&app, "GET", "/openapi.yaml", &[], b"").await;
+    assert_eq!(s, 200);
+}
+
+/// Every route of the router is in `openapi.yaml` with the same methods,
+/// and every documented path answers on the real server.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn openapi_matches_the_router() {
+    let src =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/src/server/api.rs")).unwrap();
+    let mut routed = std::collections::BTreeSet::new();
+    for line in src
+        .lines()
+        .map(str::trim)
+        .filter(|l| l.starts_with(".route(\""))
+    {
+        let path = line.split('"').nth(1).unwrap();
+        for m in ["get", "post", "put", "delete", "patch"] {
+            if line.contains(&format!("{m}(")) {
+                routed.insert((format!("/api{path}"), m.to_string()));
+            }
+        }
+    }
+    routed.insert(("/openapi.yaml".into(), "get".into()));
+    let doc =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/openapi.yaml")).unwrap();
+    let mut documented = std::collections::BTreeSet::new();
+    let mut in_paths = false;
+    let mut current = String::new();
+    for line in doc.lines() {
+        if line == "paths:" {
+            in_paths = true;
+            continue;
+        }
+        if !in_paths {
+            continue;
+        }
+        if let Some(p) = line.strip_prefix("  /") {
+            current = format!("/{}", p.trim_end_matches(':'));
+        } else if let Some(m) = line.strip_prefix("    ") {
+            let m = m.trim_end_matches(':');
+            if ["get", "post", "put", "delete", "patch"].contains(&m) {
+                documented.insert((current.clone(), m.to_string()));
+            }
+        }
+    }
+    assert_eq!(routed, documented);
+    let app = spawn_app(None).await;
+    for (path, method) in &documented {
+        let concrete = path.replace("{name}", "paper-dynamic").replace("{id}", "1");
+        let (s, _, b) = request(
+            &app,
+            &method.to_uppercase(),
+            &concrete,
+            &[("Content-Type", "application/json")],
+            b"{}",
+        )
+        .await;
+        let body = String::from_utf8_lossy(&b);
+        assert!(
+            s != 405 && !body.contains("no such route"),
+            "{method} {path}: {s} {body}"
+        );
+    }
+}
