@@ -105,7 +105,7 @@ impl SensorModel {
 
     /// `p` after `hits` detections and `looks - hits` misses from a prior
     /// with log-odds `prior` (eq. 5 in log-odds form).
-    pub fn posterior(&self, prior: f64, looks: u16, hits: u16) -> f64 {
+    pub fn posterior(&self, prior: f64, looks: u32, hits: u32) -> f64 {
         let mut l = prior + (looks - hits) as f64 * self.miss;
         if hits > 0 {
             l += hits as f64 * self.hit;
@@ -114,8 +114,8 @@ impl SensorModel {
     }
 
     /// Eq. 3 with the detection-count rule (module docs).
-    pub fn confirmed(&self, p: f64, hits: u16) -> bool {
-        p >= self.delta_p && hits >= self.confirm_detections
+    pub fn confirmed(&self, p: f64, hits: u32) -> bool {
+        p >= self.delta_p && hits >= self.confirm_detections as u32
     }
 }
 
@@ -125,8 +125,8 @@ pub fn log_odds(p: f64) -> f64 {
 }
 
 /// `chi = 0.5^looks`, exact (powers of two).
-pub fn uncertainty_after(looks: u16) -> f64 {
-    0.5f64.powi(looks as i32)
+pub fn uncertainty_after(looks: u32) -> f64 {
+    0.5f64.powi(looks.min(2_000) as i32)
 }
 
 /// What an observation did to a cell's confirmation.
@@ -142,8 +142,8 @@ pub enum Confirmation {
 pub struct Belief {
     /// Prior log-odds per cell, shared by every map of a run.
     prior: Arc<Vec<f64>>,
-    looks: Vec<u16>,
-    hits: Vec<u16>,
+    looks: Vec<u32>,
+    hits: Vec<u32>,
     /// Per cell `[(1 - zeta) p, chi]` as the objective reads them (a
     /// tentative cell's `p` weighted), interleaved so that one cache line
     /// serves both terms.
@@ -194,8 +194,8 @@ impl Belief {
 
     /// Applies one look at cell `index` with result `z` (eqs. 5, 6).
     pub fn observe(&mut self, model: &SensorModel, index: usize, z: bool) -> Confirmation {
-        if self.looks[index] == u16::MAX {
-            return Confirmation::Unchanged; // saturated: 0.5^65535 is 0 already
+        if self.looks[index] == u32::MAX {
+            return Confirmation::Unchanged; // beyond any mission's limits
         }
         if self.looks[index] == 0 {
             self.observed += 1;
@@ -233,7 +233,8 @@ impl Belief {
     }
 
     /// Replaces the prior (an operator added prior knowledge); every cell is
-    /// recomputed from its counts. Returns the cells whose confirmation
+    /// recomputed from its counts. The residual probability stays relative
+    /// to the value at t = 0 (it may then exceed 1). Returns the cells whose confirmation
     /// changed.
     pub fn set_prior(
         &mut self,
@@ -251,7 +252,6 @@ impl Belief {
         // Recompute the sums from scratch after a wholesale change.
         self.sum_p = self.residual.iter().sum();
         self.sum_chi = self.revenue.iter().map(|r| r[1]).sum();
-        self.initial_p = self.prior.iter().map(|&l| 1.0 / (1.0 + (-l).exp())).sum();
         changed
     }
 
@@ -266,12 +266,12 @@ impl Belief {
     }
 
     /// Looks per cell.
-    pub fn looks(&self) -> &[u16] {
+    pub fn looks(&self) -> &[u32] {
         &self.looks
     }
 
     /// Detections per cell.
-    pub fn hits(&self) -> &[u16] {
+    pub fn hits(&self) -> &[u32] {
         &self.hits
     }
 
@@ -348,11 +348,11 @@ mod tests {
         let p0: f64 = 0.3;
         let seq = [true, false, false, true, false, true, false, false];
         let mut p = p0;
-        let (mut looks, mut hits) = (0u16, 0u16);
+        let (mut looks, mut hits) = (0u32, 0u32);
         for &z in &seq {
             p = m.eq5(p, z);
             looks += 1;
-            hits += z as u16;
+            hits += z as u32;
             let q = m.posterior(log_odds(p0), looks, hits);
             assert!((p - q).abs() < 1e-12, "{p} vs {q}");
         }

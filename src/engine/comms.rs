@@ -203,8 +203,10 @@ pub fn package(
     }
 }
 
-/// Merges a package into `receiver`'s knowledge; returns the records it
-/// had not seen, `(peer, record)` in order, for the caller to replay.
+/// Merges a package's records, plans and denied areas into `receiver`'s
+/// knowledge; returns the records it had not seen, `(peer, record)` in
+/// order, for the caller to replay. Targets are merged by the caller, which
+/// can check them against the receiver's maps.
 pub fn receive(
     know: &mut Knowledge,
     receiver: usize,
@@ -237,11 +239,6 @@ pub fn receive(
     }
     for a in &pkg.areas {
         know.learn_area(a.clone());
-    }
-    for t in &pkg.targets {
-        if !know.targets.iter().any(|k| k.cell == t.cell) {
-            know.targets.push(*t);
-        }
     }
     fresh
 }

@@ -43,11 +43,21 @@ impl Footprint {
         let (s, c) = heading_deg.to_radians().sin_cos();
         let (fx, fy) = (self.forward * c, self.forward * s);
         let (hl, hw) = (0.5 * self.length, 0.5 * self.width);
-        let reach = self.reach_cells(cell);
+        // Scan only the rotated rectangle's bounding box.
+        let ex = hl * c.abs() + hw * s.abs();
+        let ey = hl * s.abs() + hw * c.abs();
+        let (x0, x1) = (
+            ((fx - ex) / cell).floor() as i32 - 1,
+            ((fx + ex) / cell).ceil() as i32 + 1,
+        );
+        let (y0, y1) = (
+            ((fy - ey) / cell).floor() as i32 - 1,
+            ((fy + ey) / cell).ceil() as i32 + 1,
+        );
         let mut out = Vec::new();
         const EPS: f64 = 1e-9;
-        for dy in -reach..=reach {
-            for dx in -reach..=reach {
+        for dy in y0..=y1 {
+            for dx in x0..=x1 {
                 let (px, py) = (dx as f64 * cell - fx, dy as f64 * cell - fy);
                 let along = px * c + py * s;
                 let across = -px * s + py * c;

@@ -148,6 +148,9 @@ pub struct Uav {
     pub bytes_sent: u64,
     pub bytes_received: u64,
     pub decision_ms: f64,
+    /// The `j` it flew this step: decisions repeated between steps (after
+    /// an operator's command) rise from it by at most one.
+    j_flown: i32,
 }
 
 /// An operator's command, applied between steps.
@@ -295,6 +298,7 @@ impl Simulation {
                     bytes_sent: 0,
                     bytes_received: 0,
                     decision_ms: 0.0,
+                    j_flown: pose.j,
                 }
             })
             .collect();
@@ -451,6 +455,7 @@ impl Simulation {
             let from = self.uavs[i].pose;
             let to = self.uavs[i].next;
             self.uavs[i].pose = to;
+            self.uavs[i].j_flown = to.j;
             let altitude = self.types[self.uavs[i].kind].spec.altitude;
             let id = self.uavs[i].id;
             let a = self.grid.centre(from.cx, from.cy);
@@ -486,10 +491,20 @@ impl Simulation {
         self.near_misses(&mut events);
         self.perceive();
 
-        // Sense.
+        // Sense (a UAV without a sensor still records where it is).
         for i in 0..self.uavs.len() {
-            if self.uavs[i].active && self.types[self.uavs[i].kind].sensor.is_some() {
+            if !self.uavs[i].active {
+                continue;
+            }
+            if self.types[self.uavs[i].kind].sensor.is_some() {
                 self.sense(i);
+            } else {
+                let record = StateRecord {
+                    step: self.step,
+                    pose: self.uavs[i].pose,
+                    detections: Box::new([]),
+                };
+                self.uavs[i].know.peers[i].records.push(Arc::new(record));
             }
         }
 
@@ -754,6 +769,23 @@ impl Simulation {
             for (c, rec) in fresh {
                 self.replay(r, c, &rec);
             }
+            // Targets the sender reports, unless the receiver's own map says
+            // otherwise: it has looked at the cell and does not confirm it
+            // (a retracted false alarm must not come back by gossip).
+            let me = &mut self.uavs[r];
+            for t in &pkg.targets {
+                let cell = t.cell as usize;
+                let contradicted = me.belief.looks()[cell] > 0 && !me.belief.is_confirmed(cell);
+                if !contradicted {
+                    note_target(
+                        &mut me.know,
+                        &self.grid,
+                        cell,
+                        Confirmation::Confirmed,
+                        t.step,
+                    );
+                }
+            }
             self.uavs[r].messages_received += 1;
             self.uavs[r].bytes_received += pkg.bytes;
             self.uavs[s].last_contact[r] = self.step;
@@ -854,7 +886,10 @@ impl Simulation {
         let last = log.records.last()?;
         let mut out = Vec::with_capacity(m);
         match &log.plan {
-            Some(plan) if plan.step >= last.step => {
+            // A plan is announced after the step's record (sense, talk,
+            // decide), so the newest plan is one step older than the
+            // newest record.
+            Some(plan) if plan.step + 1 >= last.step => {
                 let mut p = plan.pose;
                 let mut done = 0u32;
                 for q in 1..=m as u32 {
@@ -878,7 +913,7 @@ impl Simulation {
         let (lo, hi) = t.jumps;
         let want = expert.j.clamp(lo, hi);
         // Speed recovers gradually: j rises by at most one per step.
-        let j_top = want.min(u.pose.j + 1).max(lo);
+        let j_top = want.min(u.j_flown + 1).max(lo);
         let m = expert.m;
         // Fig. 8: lower j until a feasible plan exists, with the terminal
         // constraint (room for a safe circle at the end); failing that, the
@@ -1035,8 +1070,13 @@ impl Simulation {
             .filter(|k| k.area.affects(t.spec.altitude))
             .filter(|k| {
                 let g = k.area.geometry_at(self.time());
-                let drift = k.area.velocity.0.hypot(k.area.velocity.1) * m as f64 * self.mission.dt;
-                g.distance(me) <= reach + margin + drift
+                // The terminal circle reaches beyond the horizon, and the
+                // area keeps moving while it is flown.
+                let jo = t.orbit_jump(pose.j);
+                let circle = 2.0 * super::motion::grid_turn_radius_cells(jo) * r + 2.0 * r;
+                let speed = crate::engine::threat::hypot(k.area.velocity.0, k.area.velocity.1);
+                let drift = speed * (m as f64 + 8.0 * jo as f64) * self.mission.dt;
+                g.distance(me) <= reach + circle + margin + drift
             })
             .map(|k| &k.area)
             .collect();

@@ -376,10 +376,10 @@ async fn run_metrics(
         Some("csv") => true,
         Some("json") => false,
         Some(other) => {
-            return Err(
-                ApiError::bad_request(format!("format must be json or csv, not {other:?}"))
-                    .field("format"),
-            );
+            return Err(ApiError::bad_request(format!(
+                "format must be json or csv, not {other:?}"
+            ))
+            .field("format"));
         }
         None => headers
             .get(header::ACCEPT)

@@ -107,6 +107,13 @@ fn relaxed_values(problem: &Problem, cov: &Coverage) -> Vec<Level> {
     levels
 }
 
+/// Rounding allowance of a bound: the bound and the value are sums of the
+/// same terms in different orders, so a branch is cut only when it is worse
+/// by more than that.
+fn slack(best: f64) -> f64 {
+    1e-12 * best.abs().max(1.0)
+}
+
 struct Search<'p, 'a> {
     problem: &'p Problem<'a>,
     levels: Vec<Level>,
@@ -134,7 +141,7 @@ impl Search<'_, '_> {
             return;
         }
         if let Some(b) = &self.best {
-            if acc + to_go <= b.value {
+            if acc + to_go < b.value - slack(b.value) {
                 return;
             }
         }
@@ -153,7 +160,7 @@ impl Search<'_, '_> {
                 break;
             }
             if let Some(b) = &self.best {
-                if acc + bound <= b.value {
+                if acc + bound < b.value - slack(b.value) {
                     break;
                 }
             }
