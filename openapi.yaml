@@ -281,6 +281,28 @@ paths:
               schema: {$ref: '#/components/schemas/Run'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
+  /api/runs/{id}/cancel:
+    post:
+      summary: Stop a queued or running run (it ends `cancelled`, keeping the steps stored so far).
+      parameters:
+        - $ref: '#/components/parameters/Id'
+      responses:
+        '202':
+          description: The run will stop before its next step.
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  id: {type: integer}
+                  status: {type: string, enum: [cancelling]}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409':
+          description: The run has already ended.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Error'}
   /api/runs/{id}/metrics:
     get:
       summary: The stored per-step series (JSON, or CSV with `format=csv` or `Accept text/csv`).

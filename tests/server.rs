@@ -411,6 +411,7 @@ async fn every_api_route_needs_the_token() {
         ("GET", "/api/runs"),
         ("POST", "/api/runs"),
         ("GET", "/api/runs/1"),
+        ("POST", "/api/runs/1/cancel"),
         ("GET", "/api/runs/1/metrics"),
         ("GET", "/api/runs/1/events"),
     ];
@@ -499,4 +500,35 @@ async fn openapi_matches_the_router() {
             "{method} {path}: {s} {body}"
         );
     }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_cancelled_run_stops_and_keeps_its_steps() {
+    let app = spawn_app(None).await;
+    // A long run of the larger scenario, so that it is still going.
+    let (s, v) = post_json(
+        &app,
+        "/api/runs",
+        r#"{"scenario": "paper-dynamic", "seed": 1, "duration": 7200}"#,
+    )
+    .await;
+    assert_eq!(s, 202, "{v}");
+    let id = v["id"].as_i64().unwrap();
+    let (s, v) = post_json(&app, &format!("/api/runs/{id}/cancel"), "").await;
+    assert_eq!(s, 202, "{v}");
+    let mut run = Value::Null;
+    for _ in 0..400 {
+        let (_, r) = get_json(&app, &format!("/api/runs/{id}")).await;
+        if r["status"] == "cancelled" {
+            run = r;
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    assert_eq!(run["status"], "cancelled", "{run}");
+    assert!(run["steps_done"].as_i64().unwrap() < 7200);
+    let (s, v) = post_json(&app, &format!("/api/runs/{id}/cancel"), "").await;
+    assert_eq!((s, v["error"].is_string()), (409, true));
+    let (s, _) = post_json(&app, "/api/runs/77/cancel", "").await;
+    assert_eq!(s, 404);
 }

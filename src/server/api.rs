@@ -4,7 +4,7 @@ use axum::extract::rejection::QueryRejection;
 use axum::extract::{Path, Query, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use axum::routing::get;
+use axum::routing::{get, post};
 use axum::{Json, Router};
 use serde::Deserialize;
 use serde_json::{Value, json};
@@ -25,6 +25,7 @@ pub fn routes() -> Router<AppState> {
         .route("/missions/{id}", get(get_mission))
         .route("/runs", get(list_runs).post(create_run))
         .route("/runs/{id}", get(get_run))
+        .route("/runs/{id}/cancel", post(cancel_run))
         .route("/runs/{id}/metrics", get(run_metrics))
         .route("/runs/{id}/events", get(run_events))
 }
@@ -392,6 +393,29 @@ async fn run_metrics(
         return Ok(([(header::CONTENT_TYPE, "text/csv; charset=utf-8")], body).into_response());
     }
     Ok(Json(json!({"run": id, "series": series})).into_response())
+}
+
+async fn cancel_run(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<Response> {
+    let id = id(&raw, "run")?;
+    let row = s
+        .store
+        .run(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found(format!("run {id}")))?;
+    if !matches!(row.status.as_str(), "queued" | "running") || !s.runner.cancel(id) {
+        return Err(ApiError::new(
+            StatusCode::CONFLICT,
+            format!(
+                "run {id} is {}; only queued and running runs can be cancelled",
+                row.status
+            ),
+        ));
+    }
+    Ok((
+        StatusCode::ACCEPTED,
+        Json(json!({"id": id, "status": "cancelling"})),
+    )
+        .into_response())
 }
 
 async fn run_events(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<Json<Value>> {

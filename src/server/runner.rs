@@ -3,8 +3,9 @@
 //! [`Simulation`] on a blocking thread and hands its records to storage in
 //! batches, so a crash loses at most the batch in flight.
 
-use std::sync::Arc;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 
 use tokio::sync::Semaphore;
 
@@ -22,6 +23,8 @@ pub struct Runner {
     permits: Arc<Semaphore>,
     pending: Arc<AtomicUsize>,
     capacity: usize,
+    /// Cancellation flags of the runs this process is running or queueing.
+    active: Arc<Mutex<HashMap<i64, Arc<AtomicBool>>>>,
 }
 
 /// Why a run could not be accepted.
@@ -37,6 +40,23 @@ impl Runner {
             permits: Arc::new(Semaphore::new(workers)),
             pending: Arc::new(AtomicUsize::new(0)),
             capacity: workers + queue,
+            active: Arc::default(),
+        }
+    }
+
+    /// Asks run `id` to stop; false when this process is not running or
+    /// queueing it.
+    pub fn cancel(&self, id: i64) -> bool {
+        let active = self
+            .active
+            .lock()
+            .expect("no thread panics holding the lock");
+        match active.get(&id) {
+            Some(flag) => {
+                flag.store(true, Ordering::SeqCst);
+                true
+            }
+            None => false,
         }
     }
 
@@ -65,6 +85,11 @@ impl Runner {
     /// Starts run `id` of `mission` (a reservation must be held).
     pub fn start(&self, id: i64, mission: Mission, seed: u64) {
         let this = self.clone();
+        let cancel = Arc::new(AtomicBool::new(false));
+        self.active
+            .lock()
+            .expect("no thread panics holding the lock")
+            .insert(id, cancel.clone());
         tokio::spawn(async move {
             let permit = this
                 .permits
@@ -72,7 +97,7 @@ impl Runner {
                 .acquire_owned()
                 .await
                 .expect("the semaphore is never closed");
-            let outcome = this.execute(id, mission, seed).await;
+            let outcome = this.execute(id, mission, seed, cancel).await;
             if let Err(e) = outcome {
                 tracing::error!(run = id, error = %e, "run failed");
                 let _ = this
@@ -80,21 +105,35 @@ impl Runner {
                     .finish(id, "failed", None, Some("internal error"))
                     .await;
             }
+            this.active
+                .lock()
+                .expect("no thread panics holding the lock")
+                .remove(&id);
             drop(permit);
             this.release();
         });
     }
 
-    async fn execute(&self, id: i64, mission: Mission, seed: u64) -> crate::store::Result<()> {
+    async fn execute(
+        &self,
+        id: i64,
+        mission: Mission,
+        seed: u64,
+        cancel: Arc<AtomicBool>,
+    ) -> crate::store::Result<()> {
+        if cancel.load(Ordering::SeqCst) {
+            return self.store.finish(id, "cancelled", None, None).await;
+        }
         self.store.mark_running(id).await?;
         let store = self.store.clone();
         let handle = tokio::runtime::Handle::current();
+        let stop = cancel.clone();
         let result = tokio::task::spawn_blocking(move || -> crate::store::Result<String> {
             let mut sim =
                 Simulation::new(&mission, seed).expect("missions are validated before they run");
             let mut steps = vec![sim.last_record().clone()];
             let mut events = Vec::new();
-            while !sim.is_finished() {
+            while !sim.is_finished() && !stop.load(Ordering::SeqCst) {
                 let r = sim.step();
                 steps.push(r.record);
                 events.extend(r.events);
@@ -110,6 +149,11 @@ impl Runner {
         .await
         .expect("the simulation does not panic");
         let summary = result?;
-        self.store.finish(id, "done", Some(&summary), None).await
+        let status = if cancel.load(Ordering::SeqCst) {
+            "cancelled"
+        } else {
+            "done"
+        };
+        self.store.finish(id, status, Some(&summary), None).await
     }
 }
