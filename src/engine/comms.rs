@@ -56,17 +56,6 @@ impl Plan {
     pub fn bytes(&self) -> u64 {
         VALUE_BYTES * (2 + self.actions.len() as u64)
     }
-
-    /// Cell the plan predicts for `step` (holding the last planned cell
-    /// beyond the plan's end).
-    pub fn cell_at(&self, step: u32) -> (i32, i32) {
-        let k = step.saturating_sub(self.step) as usize;
-        let mut p = self.pose;
-        for &u in self.actions.iter().take(k) {
-            p = p.step(u);
-        }
-        (p.cx, p.cy)
-    }
 }
 
 /// A confirmed target as shared: its cell and when it was confirmed.

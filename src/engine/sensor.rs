@@ -31,12 +31,6 @@ pub struct Footprint {
 }
 
 impl Footprint {
-    /// Chebyshev radius in cells that bounds every offset of the footprint.
-    pub fn reach_cells(&self, cell: f64) -> i32 {
-        let r = self.forward.abs() + 0.5 * self.width.hypot(self.length);
-        (r / cell).ceil() as i32 + 1
-    }
-
     /// Cell offsets `(dx, dy)` of the footprint for a UAV at a cell centre
     /// flying `heading_deg`, sorted by row then column.
     pub fn offsets(&self, cell: f64, heading_deg: f64) -> Vec<(i32, i32)> {
@@ -114,8 +108,6 @@ pub struct JumpTable {
     /// ring heading `n_prev` by action `u` that the footprint at `n_prev`
     /// (before the move) did not hold, relative to the new cell.
     pub added: Vec<[Vec<Span>; 3]>,
-    /// Largest number of cells any single step can add.
-    pub max_added: u32,
 }
 
 /// Index of ring number `n` in a [`JumpTable`]'s vectors.
@@ -135,7 +127,6 @@ impl JumpTable {
             .collect();
         let spans = cells.iter().map(|c| to_spans(c)).collect();
         let mut added = Vec::with_capacity(ring.len());
-        let mut max_added = 0;
         for &n in &ring {
             let prev: std::collections::HashSet<(i32, i32)> =
                 cells[slot(j, n)].iter().copied().collect();
@@ -149,7 +140,6 @@ impl JumpTable {
                     .copied()
                     .filter(|&(dx, dy)| !prev.contains(&(dx + ox, dy + oy)))
                     .collect();
-                max_added = max_added.max(fresh.len() as u32);
                 per_u[(u + 1) as usize] = to_spans(&fresh);
             }
             added.push(per_u);
@@ -169,7 +159,6 @@ impl JumpTable {
             cells,
             spans,
             added,
-            max_added,
         }
     }
 
