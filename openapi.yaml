@@ -338,3 +338,20 @@ paths:
               schema: {type: array, items: {type: object}}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
+  /api/runs/{id}/tracks:
+    get:
+      summary: Every UAV's flown track as GeoJSON (RFC 7946, lon/lat from the mission's origin; 0° N 0° E when it has none).
+      parameters:
+        - $ref: '#/components/parameters/Id'
+      responses:
+        '200':
+          description: A FeatureCollection with one LineString per UAV.
+          content:
+            application/geo+json:
+              schema:
+                type: object
+                properties:
+                  type: {type: string, enum: [FeatureCollection]}
+                  features: {type: array, items: {type: object}}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}

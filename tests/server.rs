@@ -249,6 +249,28 @@ async fn a_run_stores_the_same_series_as_the_engine() {
     let (s, events) = get_json(&app, &format!("/api/runs/{id}/events")).await;
     assert_eq!(s, 200);
     assert_eq!(events.as_array().unwrap().len(), expected.events.len());
+    // Tracks: one LineString per UAV in lon/lat, starting where it started.
+    let (s, head, body) = request(&app, "GET", &format!("/api/runs/{id}/tracks"), &[], b"").await;
+    assert_eq!(s, 200);
+    assert!(head.contains("application/geo+json"));
+    let geo: Value = serde_json::from_slice(&body).unwrap();
+    assert_eq!(geo["type"], "FeatureCollection");
+    let features = geo["features"].as_array().unwrap();
+    assert_eq!(features.len(), 5);
+    let first = &features[0]["geometry"]["coordinates"][0];
+    let start = uavsearch::mission::GeoOrigin::DEFAULT.lon_lat(202.0, 102.0);
+    assert_eq!(
+        (first[0].as_f64().unwrap(), first[1].as_f64().unwrap()),
+        (start[0], start[1])
+    );
+    // UAV 4 is lost at 100 s: 100 points (t = 0 .. 99).
+    assert_eq!(
+        features[3]["geometry"]["coordinates"]
+            .as_array()
+            .unwrap()
+            .len(),
+        100
+    );
     let (s, runs) = get_json(&app, "/api/runs?status=done").await;
     assert_eq!((s, runs.as_array().unwrap().len()), (200, 1));
     // The database file is a real SQLite file with the rows.
@@ -414,6 +436,7 @@ async fn every_api_route_needs_the_token() {
         ("POST", "/api/runs/1/cancel"),
         ("GET", "/api/runs/1/metrics"),
         ("GET", "/api/runs/1/events"),
+        ("GET", "/api/runs/1/tracks"),
     ];
     for (m, p) in routes {
         for auth in [

@@ -109,6 +109,24 @@ pub struct GeoOrigin {
     pub lon: f64,
 }
 
+/// Mean Earth radius (IUGG), metres.
+pub const EARTH_RADIUS: f64 = 6_371_008.8;
+
+impl GeoOrigin {
+    /// The origin used for missions that give none: 0° N, 0° E. Exports
+    /// are then valid GeoJSON, placed at the equator on the prime meridian.
+    pub const DEFAULT: GeoOrigin = GeoOrigin { lat: 0.0, lon: 0.0 };
+
+    /// `[lon, lat]` in degrees of a local point (x east, y north, metres),
+    /// by the equirectangular approximation about the origin (centimetre
+    /// error over a few kilometres).
+    pub fn lon_lat(&self, x: f64, y: f64) -> [f64; 2] {
+        let lat = self.lat + (y / EARTH_RADIUS).to_degrees();
+        let lon = self.lon + (x / (EARTH_RADIUS * self.lat.to_radians().cos())).to_degrees();
+        [lon, lat]
+    }
+}
+
 /// Detection model and confirmation (eqs. 3, 5).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -624,5 +642,24 @@ impl Mission {
     /// Number of decision steps.
     pub fn steps(&self) -> u32 {
         (self.duration / self.dt).round() as u32
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lon_lat_by_hand() {
+        // 1 km north is 1000 / 6371008.8 rad = 0.0089932 degrees.
+        let o = GeoOrigin {
+            lat: 60.0,
+            lon: 10.0,
+        };
+        let [lon, lat] = o.lon_lat(0.0, 1000.0);
+        assert!((lat - 60.008_993_2).abs() < 1e-7 && lon == 10.0);
+        // 1 km east at 60 N is twice as many degrees of longitude.
+        let [lon, lat] = o.lon_lat(1000.0, 0.0);
+        assert!((lon - 10.017_986_4).abs() < 1e-6 && lat == 60.0);
     }
 }

@@ -28,6 +28,7 @@ pub fn routes() -> Router<AppState> {
         .route("/runs/{id}/cancel", post(cancel_run))
         .route("/runs/{id}/metrics", get(run_metrics))
         .route("/runs/{id}/events", get(run_events))
+        .route("/runs/{id}/tracks", get(run_tracks))
 }
 
 /// The OpenAPI document, embedded at build time.
@@ -425,4 +426,51 @@ async fn run_events(State(s): State<AppState>, Path(raw): Path<String>) -> ApiRe
         .await?
         .ok_or_else(|| ApiError::not_found(format!("run {id}")))?;
     Ok(Json(Value::Array(s.store.events(id).await?)))
+}
+
+/// `GET /api/runs/{id}/tracks`: each UAV's flown track as a GeoJSON
+/// (RFC 7946) LineString in lon/lat from the mission's origin (or
+/// [`GeoOrigin::DEFAULT`](crate::mission::GeoOrigin::DEFAULT)), while it
+/// was active.
+async fn run_tracks(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<Response> {
+    let id = id(&raw, "run")?;
+    let doc = s
+        .store
+        .run_mission(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found(format!("run {id}")))?;
+    let mission: Mission = serde_json::from_str(&doc).map_err(|e| {
+        tracing::error!(run = id, error = %e, "stored mission does not parse");
+        ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal error")
+    })?;
+    let origin = mission
+        .area
+        .origin
+        .unwrap_or(crate::mission::GeoOrigin::DEFAULT);
+    let series = s.store.metrics(id).await?;
+    let mut tracks: std::collections::BTreeMap<u32, (String, Vec<[f64; 2]>)> = Default::default();
+    for step in &series {
+        for u in step.uavs.iter().filter(|u| u.active) {
+            let e = tracks
+                .entry(u.id)
+                .or_insert_with(|| (u.vehicle_type.clone(), Vec::new()));
+            e.1.push(origin.lon_lat(u.x, u.y));
+        }
+    }
+    let features: Vec<Value> = tracks
+        .into_iter()
+        .map(|(uav, (kind, coords))| {
+            json!({
+                "type": "Feature",
+                "properties": {"uav": uav, "type": kind, "points": coords.len()},
+                "geometry": {"type": "LineString", "coordinates": coords},
+            })
+        })
+        .collect();
+    let body = json!({"type": "FeatureCollection", "features": features});
+    Ok((
+        [(header::CONTENT_TYPE, "application/geo+json")],
+        body.to_string(),
+    )
+        .into_response())
 }
