@@ -355,3 +355,68 @@ paths:
                   features: {type: array, items: {type: object}}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
+  /api/experiments:
+    post:
+      summary: Start a Monte Carlo experiment over seeds and variants (the paper's Figs. 21-22).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              description: Exactly one of `mission_id`, `mission` and `scenario`.
+              properties:
+                mission_id: {type: integer, minimum: 1}
+                mission: {$ref: '#/components/schemas/Mission'}
+                scenario: {type: string}
+                variants: {type: array, items: {type: string}, maxItems: 16}
+                runs: {type: integer, minimum: 1, maximum: 100, default: 10}
+                seed_base: {type: integer, minimum: 0}
+                duration: {type: number, exclusiveMinimum: 0}
+      responses:
+        '202':
+          description: Accepted and queued.
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  id: {type: integer}
+                  status: {type: string, enum: [queued]}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '413':
+          description: Body over the limit (2 MiB).
+        '422': {$ref: '#/components/responses/Unprocessable'}
+        '503':
+          description: Too much work queued; retry after the `Retry-After` seconds.
+          headers:
+            Retry-After:
+              schema: {type: integer}
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Error'}
+  /api/experiments/{id}:
+    get:
+      summary: An experiment with, when done, each variant's mean curves with 95% bands and its summary.
+      parameters:
+        - $ref: '#/components/parameters/Id'
+      responses:
+        '200':
+          description: The experiment.
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  id: {type: integer}
+                  status: {type: string, enum: [queued, running, done, failed, interrupted]}
+                  request: {type: object}
+                  runs_total: {type: integer}
+                  result: {type: [object, 'null']}
+                  error: {type: [string, 'null']}
+                  created_at: {type: string}
+                  finished_at: {type: [string, 'null']}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}

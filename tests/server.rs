@@ -437,6 +437,8 @@ async fn every_api_route_needs_the_token() {
         ("GET", "/api/runs/1/metrics"),
         ("GET", "/api/runs/1/events"),
         ("GET", "/api/runs/1/tracks"),
+        ("POST", "/api/experiments"),
+        ("GET", "/api/experiments/1"),
     ];
     for (m, p) in routes {
         for auth in [
@@ -553,5 +555,49 @@ async fn a_cancelled_run_stops_and_keeps_its_steps() {
     let (s, v) = post_json(&app, &format!("/api/runs/{id}/cancel"), "").await;
     assert_eq!((s, v["error"].is_string()), (409, true));
     let (s, _) = post_json(&app, "/api/runs/77/cancel", "").await;
+    assert_eq!(s, 404);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_experiment_over_rest_equals_the_library() {
+    let app = spawn_app(None).await;
+    let body = r#"{"scenario": "paper-homogeneous", "variants": ["S1", "S2"], "runs": 2, "seed_base": 5, "duration": 40}"#;
+    let (s, v) = post_json(&app, "/api/experiments", body).await;
+    assert_eq!(s, 202, "{v}");
+    let id = v["id"].as_i64().unwrap();
+    let mut exp = Value::Null;
+    for _ in 0..600 {
+        let (_, e) = get_json(&app, &format!("/api/experiments/{id}")).await;
+        if e["status"] == "done" || e["status"] == "failed" {
+            exp = e;
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    assert_eq!(exp["status"], "done", "{exp}");
+    let spec = uavsearch::experiment::ExperimentSpec {
+        mission: uavsearch::mission::scenarios::scenario("paper-homogeneous").unwrap(),
+        variants: vec!["S1".into(), "S2".into()],
+        runs: 2,
+        seed_base: 5,
+        duration: Some(40.0),
+    };
+    let local = uavsearch::experiment::run(&spec, &|| {}).unwrap();
+    assert_eq!(exp["result"], serde_json::to_value(&local).unwrap());
+    let (s, v) = post_json(
+        &app,
+        "/api/experiments",
+        r#"{"scenario": "paper-homogeneous", "runs": 1000}"#,
+    )
+    .await;
+    assert_eq!((s, v["field"].as_str()), (422, Some("runs")));
+    let (s, v) = post_json(
+        &app,
+        "/api/experiments",
+        r#"{"scenario": "paper-homogeneous", "variants": ["S9"]}"#,
+    )
+    .await;
+    assert_eq!((s, v["field"].as_str()), (422, Some("variant")));
+    let (s, _) = get_json(&app, "/api/experiments/99").await;
     assert_eq!(s, 404);
 }

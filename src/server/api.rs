@@ -29,6 +29,8 @@ pub fn routes() -> Router<AppState> {
         .route("/runs/{id}/metrics", get(run_metrics))
         .route("/runs/{id}/events", get(run_events))
         .route("/runs/{id}/tracks", get(run_tracks))
+        .route("/experiments", post(create_experiment))
+        .route("/experiments/{id}", get(get_experiment))
 }
 
 /// The OpenAPI document, embedded at build time.
@@ -191,17 +193,6 @@ fn default_speed() -> f64 {
 
 async fn create_run(State(s): State<AppState>, body: String) -> ApiResult<Response> {
     let req: RunRequest = parse(&body)?;
-    let given = [
-        req.mission_id.is_some(),
-        req.mission.is_some(),
-        req.scenario.is_some(),
-    ];
-    if given.iter().filter(|g| **g).count() != 1 {
-        return Err(ApiError::new(
-            StatusCode::UNPROCESSABLE_ENTITY,
-            "give exactly one of mission_id, mission and scenario",
-        ));
-    }
     match req.mode.as_str() {
         "batch" => {}
         "live" => {
@@ -226,31 +217,7 @@ async fn create_run(State(s): State<AppState>, body: String) -> ApiResult<Respon
         )
         .field("speed"));
     }
-    let base = if let Some(mid) = req.mission_id {
-        let row = s.store.mission(mid).await?.ok_or_else(|| {
-            ApiError::new(
-                StatusCode::UNPROCESSABLE_ENTITY,
-                format!("mission {mid} not found"),
-            )
-            .field("mission_id")
-        })?;
-        crate::mission::from_value(row.mission)?
-    } else if let Some(doc) = &req.mission {
-        Mission::from_json(&doc.to_string()).map_err(|e| {
-            ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.message).field(
-                if e.field.is_empty() {
-                    "mission".to_string()
-                } else {
-                    format!("mission.{}", e.field)
-                },
-            )
-        })?
-    } else {
-        let name = req.scenario.as_deref().expect("one source is given");
-        scenarios::scenario(name).map_err(|e| {
-            ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.message).field("scenario")
-        })?
-    };
+    let base = source(&s, req.mission_id, &req.mission, &req.scenario).await?;
     let resolved = crate::experiment::resolve(&base, req.variant.as_deref(), req.duration)
         .map_err(ApiError::from)?;
     if s.runner.reserve().is_err() {
@@ -473,4 +440,139 @@ async fn run_tracks(State(s): State<AppState>, Path(raw): Path<String>) -> ApiRe
         body.to_string(),
     )
         .into_response())
+}
+
+/// Most runs per variant an experiment over the API may ask for.
+pub const MAX_EXPERIMENT_RUNS: usize = 100;
+
+/// `POST /api/experiments`.
+#[derive(Debug, serde::Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentRequest {
+    #[serde(default)]
+    mission_id: Option<i64>,
+    #[serde(default)]
+    mission: Option<Value>,
+    #[serde(default)]
+    scenario: Option<String>,
+    /// Default: every variant of the mission (or the mission itself).
+    #[serde(default)]
+    variants: Vec<String>,
+    #[serde(default = "default_runs")]
+    runs: usize,
+    #[serde(default)]
+    seed_base: u64,
+    #[serde(default)]
+    duration: Option<f64>,
+}
+
+fn default_runs() -> usize {
+    10
+}
+
+/// The mission a request names (exactly one of the three sources).
+async fn source(
+    s: &AppState,
+    mission_id: Option<i64>,
+    mission: &Option<Value>,
+    scenario: &Option<String>,
+) -> ApiResult<Mission> {
+    let given = [mission_id.is_some(), mission.is_some(), scenario.is_some()];
+    if given.iter().filter(|g| **g).count() != 1 {
+        return Err(ApiError::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "give exactly one of mission_id, mission and scenario",
+        ));
+    }
+    if let Some(mid) = mission_id {
+        let row = s.store.mission(mid).await?.ok_or_else(|| {
+            ApiError::new(
+                StatusCode::UNPROCESSABLE_ENTITY,
+                format!("mission {mid} not found"),
+            )
+            .field("mission_id")
+        })?;
+        return Ok(crate::mission::from_value(row.mission)?);
+    }
+    if let Some(doc) = mission {
+        return Mission::from_json(&doc.to_string()).map_err(|e| {
+            let field = if e.field.is_empty() {
+                "mission".to_string()
+            } else {
+                format!("mission.{}", e.field)
+            };
+            ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.message).field(field)
+        });
+    }
+    let name = scenario.as_deref().expect("one source is given");
+    scenarios::scenario(name)
+        .map_err(|e| ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.message).field("scenario"))
+}
+
+async fn create_experiment(State(s): State<AppState>, body: String) -> ApiResult<Response> {
+    let req: ExperimentRequest = parse(&body)?;
+    let mission = source(&s, req.mission_id, &req.mission, &req.scenario).await?;
+    if !(1..=MAX_EXPERIMENT_RUNS).contains(&req.runs) {
+        return Err(ApiError::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            format!("runs must lie in 1..={MAX_EXPERIMENT_RUNS}"),
+        )
+        .field("runs"));
+    }
+    let variants = if req.variants.is_empty() {
+        mission.variant_names()
+    } else {
+        req.variants.clone()
+    };
+    if variants.len() > 16 {
+        return Err(
+            ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, "at most 16 variants")
+                .field("variants"),
+        );
+    }
+    for v in &variants {
+        crate::experiment::resolve(&mission, Some(v), req.duration).map_err(ApiError::from)?;
+    }
+    let spec = crate::experiment::ExperimentSpec {
+        mission,
+        variants,
+        runs: req.runs,
+        seed_base: req.seed_base,
+        duration: req.duration,
+    };
+    if s.runner.reserve().is_err() {
+        let mut e = ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "too much work queued; retry later",
+        );
+        e.retry_after = Some(5);
+        return Err(e);
+    }
+    let total = (req.runs * spec.variants.len().max(1)) as i64;
+    let request = serde_json::to_string(&req).expect("requests serialise");
+    let id = match s.store.insert_experiment(&request, total).await {
+        Ok(id) => id,
+        Err(e) => {
+            s.runner.release();
+            return Err(e.into());
+        }
+    };
+    s.runner.start_experiment(id, spec);
+    Ok((
+        StatusCode::ACCEPTED,
+        Json(json!({"id": id, "status": "queued"})),
+    )
+        .into_response())
+}
+
+async fn get_experiment(
+    State(s): State<AppState>,
+    Path(raw): Path<String>,
+) -> ApiResult<Json<Value>> {
+    let id = id(&raw, "experiment")?;
+    s.store
+        .experiment(id)
+        .await?
+        .map(Json)
+        .ok_or_else(|| ApiError::not_found(format!("experiment {id}")))
 }

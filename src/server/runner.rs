@@ -10,6 +10,7 @@ use std::sync::{Arc, Mutex};
 use tokio::sync::Semaphore;
 
 use crate::engine::sim::Simulation;
+use crate::experiment::ExperimentSpec;
 use crate::mission::Mission;
 use crate::store::Store;
 
@@ -155,5 +156,48 @@ impl Runner {
             "done"
         };
         self.store.finish(id, status, Some(&summary), None).await
+    }
+
+    /// Starts experiment `id` (a reservation must be held). It takes one
+    /// worker place and runs its simulations on the rayon pool.
+    pub fn start_experiment(&self, id: i64, spec: ExperimentSpec) {
+        let this = self.clone();
+        tokio::spawn(async move {
+            let permit = this
+                .permits
+                .clone()
+                .acquire_owned()
+                .await
+                .expect("the semaphore is never closed");
+            let store = this.store.clone();
+            let outcome = async {
+                store.set_experiment_status(id, "running").await?;
+                let result =
+                    tokio::task::spawn_blocking(move || crate::experiment::run(&spec, &|| {}))
+                        .await
+                        .expect("experiments do not panic");
+                match result {
+                    Ok(out) => {
+                        let text = serde_json::to_string(&out).expect("results serialise");
+                        store.finish_experiment(id, "done", Some(&text), None).await
+                    }
+                    Err(e) => {
+                        store
+                            .finish_experiment(id, "failed", None, Some(&e.to_string()))
+                            .await
+                    }
+                }
+            }
+            .await;
+            if let Err(e) = outcome {
+                tracing::error!(experiment = id, error = %e, "experiment failed");
+                let _ = this
+                    .store
+                    .finish_experiment(id, "failed", None, Some("internal error"))
+                    .await;
+            }
+            drop(permit);
+            this.release();
+        });
     }
 }

@@ -109,6 +109,11 @@ impl Store {
         sqlx::query("UPDATE runs SET status = 'interrupted' WHERE status = 'running'")
             .execute(&pool)
             .await?;
+        sqlx::query(
+            "UPDATE experiments SET status = 'interrupted' WHERE status IN ('queued', 'running')",
+        )
+        .execute(&pool)
+        .await?;
         Ok(Store { pool })
     }
 
@@ -424,6 +429,77 @@ impl Store {
             });
         }
         Ok(out)
+    }
+
+    /// Stores an accepted experiment request.
+    pub async fn insert_experiment(&self, request: &str, runs_total: i64) -> Result<i64> {
+        let q = format!(
+            "INSERT INTO experiments (status, request, runs_total, created_at) VALUES ('queued', ?, ?, {NOW}) RETURNING id"
+        );
+        Ok(sqlx::query(&q)
+            .bind(request)
+            .bind(runs_total)
+            .fetch_one(&self.pool)
+            .await?
+            .get(0))
+    }
+
+    pub async fn set_experiment_status(&self, id: i64, status: &str) -> Result<()> {
+        sqlx::query("UPDATE experiments SET status = ? WHERE id = ?")
+            .bind(status)
+            .bind(id)
+            .execute(&self.pool)
+            .await?;
+        Ok(())
+    }
+
+    /// Ends an experiment with its result or error.
+    pub async fn finish_experiment(
+        &self,
+        id: i64,
+        status: &str,
+        result: Option<&str>,
+        error: Option<&str>,
+    ) -> Result<()> {
+        sqlx::query(&format!(
+            "UPDATE experiments SET status = ?, result = ?, error = ?, finished_at = {NOW} WHERE id = ?"
+        ))
+        .bind(status)
+        .bind(result)
+        .bind(error)
+        .bind(id)
+        .execute(&self.pool)
+        .await?;
+        Ok(())
+    }
+
+    /// An experiment: `{id, status, request, runs_total, result, error, created_at, finished_at}`.
+    pub async fn experiment(&self, id: i64) -> Result<Option<serde_json::Value>> {
+        let Some(r) = sqlx::query(
+            "SELECT id, status, request, runs_total, result, error, created_at, finished_at FROM experiments WHERE id = ?",
+        )
+        .bind(id)
+        .fetch_optional(&self.pool)
+        .await?
+        else {
+            return Ok(None);
+        };
+        let parse = |s: Option<String>| -> Result<serde_json::Value> {
+            Ok(match s {
+                Some(s) => serde_json::from_str(&s)?,
+                None => serde_json::Value::Null,
+            })
+        };
+        Ok(Some(serde_json::json!({
+            "id": r.get::<i64, _>("id"),
+            "status": r.get::<String, _>("status"),
+            "request": parse(Some(r.get("request")))?,
+            "runs_total": r.get::<i64, _>("runs_total"),
+            "result": parse(r.get("result"))?,
+            "error": r.get::<Option<String>, _>("error"),
+            "created_at": r.get::<String, _>("created_at"),
+            "finished_at": r.get::<Option<String>, _>("finished_at"),
+        })))
     }
 
     /// Events of a run, in order.
