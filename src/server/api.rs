@@ -52,6 +52,15 @@ fn id(raw: &str, what: &str) -> ApiResult<i64> {
         .ok_or_else(|| ApiError::not_found(format!("{what} {raw:?}")))
 }
 
+/// The stored run a path names, or 404.
+async fn stored_run(s: &AppState, raw: &str) -> ApiResult<crate::store::RunRow> {
+    let id = id(raw, "run")?;
+    s.store
+        .run(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found(format!("run {id}")))
+}
+
 fn parse<T: serde::de::DeserializeOwned>(body: &str) -> ApiResult<T> {
     let mut de = serde_json::Deserializer::from_str(body);
     let v: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
@@ -313,13 +322,7 @@ fn with_progress(row: crate::store::RunRow) -> Value {
 }
 
 async fn get_run(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<Json<Value>> {
-    let id = id(&raw, "run")?;
-    let row = s
-        .store
-        .run(id)
-        .await?
-        .ok_or_else(|| ApiError::not_found(format!("run {id}")))?;
-    Ok(Json(with_progress(row)))
+    Ok(Json(with_progress(stored_run(&s, &raw).await?)))
 }
 
 #[derive(Debug, Deserialize)]
@@ -336,11 +339,7 @@ async fn run_metrics(
     q: Result<Query<MetricsQuery>, QueryRejection>,
 ) -> ApiResult<Response> {
     let Query(q) = q?;
-    let id = id(&raw, "run")?;
-    s.store
-        .run(id)
-        .await?
-        .ok_or_else(|| ApiError::not_found(format!("run {id}")))?;
+    let id = stored_run(&s, &raw).await?.id;
     let csv = match q.format.as_deref() {
         Some("csv") => true,
         Some("json") => false,
@@ -364,12 +363,8 @@ async fn run_metrics(
 }
 
 async fn cancel_run(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<Response> {
-    let id = id(&raw, "run")?;
-    let row = s
-        .store
-        .run(id)
-        .await?
-        .ok_or_else(|| ApiError::not_found(format!("run {id}")))?;
+    let row = stored_run(&s, &raw).await?;
+    let id = row.id;
     if !matches!(row.status.as_str(), "queued" | "running") || !s.runner.cancel(id) {
         return Err(ApiError::new(
             StatusCode::CONFLICT,
@@ -387,11 +382,7 @@ async fn cancel_run(State(s): State<AppState>, Path(raw): Path<String>) -> ApiRe
 }
 
 async fn run_events(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<Json<Value>> {
-    let id = id(&raw, "run")?;
-    s.store
-        .run(id)
-        .await?
-        .ok_or_else(|| ApiError::not_found(format!("run {id}")))?;
+    let id = stored_run(&s, &raw).await?.id;
     Ok(Json(Value::Array(s.store.events(id).await?)))
 }
 

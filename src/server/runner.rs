@@ -78,6 +78,14 @@ impl Runner {
         }
     }
 
+    async fn permit(&self) -> tokio::sync::OwnedSemaphorePermit {
+        self.permits
+            .clone()
+            .acquire_owned()
+            .await
+            .expect("the semaphore is never closed")
+    }
+
     /// Releases a reservation that was not used.
     pub fn release(&self) {
         self.pending.fetch_sub(1, Ordering::SeqCst);
@@ -92,12 +100,7 @@ impl Runner {
             .expect("no thread panics holding the lock")
             .insert(id, cancel.clone());
         tokio::spawn(async move {
-            let permit = this
-                .permits
-                .clone()
-                .acquire_owned()
-                .await
-                .expect("the semaphore is never closed");
+            let permit = this.permit().await;
             let outcome = this.execute(id, mission, seed, cancel).await;
             if let Err(e) = outcome {
                 tracing::error!(run = id, error = %e, "run failed");
@@ -163,12 +166,7 @@ impl Runner {
     pub fn start_experiment(&self, id: i64, spec: ExperimentSpec) {
         let this = self.clone();
         tokio::spawn(async move {
-            let permit = this
-                .permits
-                .clone()
-                .acquire_owned()
-                .await
-                .expect("the semaphore is never closed");
+            let permit = this.permit().await;
             let store = this.store.clone();
             let outcome = async {
                 store.set_experiment_status(id, "running").await?;
