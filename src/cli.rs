@@ -73,6 +73,10 @@ pub struct ServeArgs {
     /// When set, every /api call needs `Authorization: Bearer TOKEN`.
     #[arg(long)]
     pub token: Option<String>,
+    /// Allow cross-origin requests from this origin (repeatable, e.g.
+    /// `--cors-origin https://ops.example.org`); CORS is off without it.
+    #[arg(long = "cors-origin", value_name = "ORIGIN")]
+    pub cors_origins: Vec<String>,
 }
 
 /// Which mission.
@@ -209,6 +213,22 @@ fn serve(a: ServeArgs) -> Result<(), CliError> {
         .workers
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()))
         .clamp(1, 256);
+    let cors = a
+        .cors_origins
+        .iter()
+        .map(|o| {
+            let ok = (o.starts_with("http://") || o.starts_with("https://"))
+                && !o.ends_with('/')
+                && !o.contains(char::is_whitespace);
+            ok.then(|| axum::http::HeaderValue::from_str(o).ok())
+                .flatten()
+                .ok_or_else(|| {
+                    CliError::Usage(format!(
+                        "--cors-origin {o:?}: give scheme://host[:port], without a path"
+                    ))
+                })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     let rt = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
@@ -228,7 +248,7 @@ fn serve(a: ServeArgs) -> Result<(), CliError> {
             "uavsearch serving on http://{local} (database {})",
             a.db.display()
         );
-        let state = crate::server::AppState::new(store, workers, a.token);
+        let state = crate::server::AppState::new(store, workers, a.token).with_cors(cors);
         crate::server::serve(listener, state, crate::server::shutdown_signal())
             .await
             .map_err(|e| CliError::Usage(format!("server: {e}")))

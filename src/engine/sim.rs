@@ -426,10 +426,6 @@ impl Simulation {
         self.step += 1;
         let t = self.time();
         let mut events = Vec::new();
-        for u in &mut self.changed {
-            self.changed_mark[*u as usize] = false;
-        }
-        self.changed.clear();
 
         // Scheduled losses.
         for i in 0..self.uavs.len() {
@@ -564,12 +560,17 @@ impl Simulation {
         }
         self.last = self.record();
         self.tally.curve(t, self.last.uncertainty);
+        // Cells a command changed since the last step count as this step's.
+        let changed_cells = std::mem::take(&mut self.changed);
+        for &c in &changed_cells {
+            self.changed_mark[c as usize] = false;
+        }
         StepReport {
             record: self.last.clone(),
             events,
             links,
             found: found_now,
-            changed_cells: self.changed.clone(),
+            changed_cells,
         }
     }
 
@@ -1207,7 +1208,8 @@ impl Simulation {
     }
 
     /// Applies an operator's command between steps; returns the event that
-    /// records it.
+    /// records it, whose `step` is the next step (the first it affects) and
+    /// whose `t` is now.
     pub fn apply(&mut self, command: &Command) -> Result<Event, CommandError> {
         match command {
             Command::LoseUav { uav } => {
@@ -1307,8 +1309,10 @@ impl Simulation {
                 self.decide(i);
             }
         }
+        // Recorded at the first step it affects: a replay applies it just
+        // before stepping to `event.step`.
         let event = Event {
-            step: self.step,
+            step: self.step + 1,
             t: self.time(),
             kind: EventKind::Command {
                 command: serde_json::to_value(command).expect("commands serialise"),

@@ -7,7 +7,7 @@
 //! world and a UAV predicting a denied area it has seen compute the same
 //! position without stepping.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// `sqrt(x^2 + y^2)` without libm's overflow care (4x faster than
 /// `f64::hypot`); distances here are far from overflow.
@@ -17,7 +17,7 @@ pub fn hypot(x: f64, y: f64) -> f64 {
 }
 
 /// A shape in the local frame, metres.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Geometry {
     Circle { x: f64, y: f64, radius: f64 },

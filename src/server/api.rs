@@ -11,6 +11,8 @@ use serde_json::{Value, json};
 
 use super::AppState;
 use super::error::ApiError;
+use super::runner::{Job, Order, Refusal};
+use crate::engine::sim::Command;
 use crate::mission::{Mission, scenarios};
 use crate::store::{NewRun, RunFilter};
 
@@ -26,6 +28,10 @@ pub fn routes() -> Router<AppState> {
         .route("/runs", get(list_runs).post(create_run))
         .route("/runs/{id}", get(get_run))
         .route("/runs/{id}/cancel", post(cancel_run))
+        .route("/runs/{id}/resume", post(resume_run))
+        .route("/runs/{id}/commands", post(run_command))
+        .route("/runs/{id}/stream", get(super::stream::upgrade))
+        .route("/runs/{id}/uavs/{uav}/plan", get(uav_plan))
         .route("/runs/{id}/metrics", get(run_metrics))
         .route("/runs/{id}/events", get(run_events))
         .route("/runs/{id}/tracks", get(run_tracks))
@@ -53,7 +59,7 @@ fn id(raw: &str, what: &str) -> ApiResult<i64> {
 }
 
 /// The stored run a path names, or 404.
-async fn stored_run(s: &AppState, raw: &str) -> ApiResult<crate::store::RunRow> {
+pub(super) async fn stored_run(s: &AppState, raw: &str) -> ApiResult<crate::store::RunRow> {
     let id = id(raw, "run")?;
     s.store
         .run(id)
@@ -61,7 +67,7 @@ async fn stored_run(s: &AppState, raw: &str) -> ApiResult<crate::store::RunRow> 
         .ok_or_else(|| ApiError::not_found(format!("run {id}")))
 }
 
-fn parse<T: serde::de::DeserializeOwned>(body: &str) -> ApiResult<T> {
+pub(super) fn parse<T: serde::de::DeserializeOwned>(body: &str) -> ApiResult<T> {
     let mut de = serde_json::Deserializer::from_str(body);
     let v: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let field = e.path().to_string();
@@ -192,6 +198,33 @@ pub struct RunRequest {
     duration: Option<f64>,
 }
 
+/// Fastest pacing a live run may ask for (times real time).
+pub const MAX_SPEED: f64 = 1000.0;
+
+fn check_speed(speed: f64) -> ApiResult<()> {
+    if speed.is_finite() && speed > 0.0 && speed <= MAX_SPEED {
+        Ok(())
+    } else {
+        Err(ApiError::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            format!("speed must lie in (0, {MAX_SPEED}]"),
+        )
+        .field("speed"))
+    }
+}
+
+/// Takes a worker place, or answers 503 with `Retry-After`.
+fn reserve(s: &AppState) -> ApiResult<()> {
+    s.runner.reserve().map_err(|_| {
+        let mut e = ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "too much work queued; retry later",
+        );
+        e.retry_after = Some(5);
+        e
+    })
+}
+
 fn default_mode() -> String {
     "batch".into()
 }
@@ -203,14 +236,7 @@ fn default_speed() -> f64 {
 async fn create_run(State(s): State<AppState>, body: String) -> ApiResult<Response> {
     let req: RunRequest = parse(&body)?;
     match req.mode.as_str() {
-        "batch" => {}
-        "live" => {
-            return Err(ApiError::new(
-                StatusCode::UNPROCESSABLE_ENTITY,
-                "live runs are not available in this version",
-            )
-            .field("mode"));
-        }
+        "batch" | "live" => {}
         _ => {
             return Err(ApiError::new(
                 StatusCode::UNPROCESSABLE_ENTITY,
@@ -219,24 +245,11 @@ async fn create_run(State(s): State<AppState>, body: String) -> ApiResult<Respon
             .field("mode"));
         }
     }
-    if !(req.speed.is_finite() && req.speed > 0.0 && req.speed <= 1000.0) {
-        return Err(ApiError::new(
-            StatusCode::UNPROCESSABLE_ENTITY,
-            "speed must lie in (0, 1000]",
-        )
-        .field("speed"));
-    }
+    check_speed(req.speed)?;
     let base = source(&s, req.mission_id, &req.mission, &req.scenario).await?;
     let resolved = crate::experiment::resolve(&base, req.variant.as_deref(), req.duration)
         .map_err(ApiError::from)?;
-    if s.runner.reserve().is_err() {
-        let mut e = ApiError::new(
-            StatusCode::SERVICE_UNAVAILABLE,
-            "too many runs queued; retry later",
-        );
-        e.retry_after = Some(5);
-        return Err(e);
-    }
+    reserve(&s)?;
     let new = NewRun {
         mission_id: req.mission_id,
         scenario: req.scenario.clone(),
@@ -254,7 +267,14 @@ async fn create_run(State(s): State<AppState>, body: String) -> ApiResult<Respon
             return Err(e.into());
         }
     };
-    s.runner.start(id, resolved, req.seed);
+    s.runner.start(Job {
+        id,
+        mission: resolved,
+        seed: req.seed,
+        live: req.mode == "live",
+        speed: req.speed,
+        resume: false,
+    });
     Ok((
         StatusCode::ACCEPTED,
         Json(json!({"id": id, "status": "queued"})),
@@ -322,7 +342,18 @@ fn with_progress(row: crate::store::RunRow) -> Value {
 }
 
 async fn get_run(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<Json<Value>> {
-    Ok(Json(with_progress(stored_run(&s, &raw).await?)))
+    let row = stored_run(&s, &raw).await?;
+    let control = s.runner.control(row.id);
+    let mut v = with_progress(row);
+    if let Some(c) = control {
+        let (paused, speed) = c.pacing();
+        v["watchers"] = json!(c.hub.clients());
+        if c.live {
+            v["paused"] = json!(paused);
+            v["speed"] = json!(speed);
+        }
+    }
+    Ok(Json(v))
 }
 
 #[derive(Debug, Deserialize)]
@@ -386,51 +417,168 @@ async fn run_events(State(s): State<AppState>, Path(raw): Path<String>) -> ApiRe
     Ok(Json(Value::Array(s.store.events(id).await?)))
 }
 
-/// `GET /api/runs/{id}/tracks`: each UAV's flown track as a GeoJSON
-/// (RFC 7946) LineString in lon/lat from the mission's origin (or
-/// [`GeoOrigin::DEFAULT`](crate::mission::GeoOrigin::DEFAULT)), while it
-/// was active.
-async fn run_tracks(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<Response> {
-    let id = id(&raw, "run")?;
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TracksQuery {
+    #[serde(default)]
+    footprints: bool,
+}
+
+/// The stored run a path names with its mission, or 404.
+pub(super) async fn run_and_mission(s: &AppState, raw: &str) -> ApiResult<(crate::store::RunRow, Mission)> {
+    let row = stored_run(s, raw).await?;
     let doc = s
         .store
-        .run_mission(id)
+        .run_mission(row.id)
         .await?
-        .ok_or_else(|| ApiError::not_found(format!("run {id}")))?;
+        .ok_or_else(|| ApiError::not_found(format!("run {}", row.id)))?;
     let mission: Mission = serde_json::from_str(&doc).map_err(|e| {
-        tracing::error!(run = id, error = %e, "stored mission does not parse");
+        tracing::error!(run = row.id, error = %e, "stored mission does not parse");
         ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal error")
     })?;
-    let origin = mission
-        .area
-        .origin
-        .unwrap_or(crate::mission::GeoOrigin::DEFAULT);
-    let series = s.store.metrics(id).await?;
-    let mut tracks: std::collections::BTreeMap<u32, (String, Vec<[f64; 2]>)> = Default::default();
-    for step in &series {
-        for u in step.uavs.iter().filter(|u| u.active) {
-            let e = tracks
-                .entry(u.id)
-                .or_insert_with(|| (u.vehicle_type.clone(), Vec::new()));
-            e.1.push(origin.lon_lat(u.x, u.y));
-        }
-    }
-    let features: Vec<Value> = tracks
-        .into_iter()
-        .map(|(uav, (kind, coords))| {
-            json!({
-                "type": "Feature",
-                "properties": {"uav": uav, "type": kind, "points": coords.len()},
-                "geometry": {"type": "LineString", "coordinates": coords},
-            })
-        })
-        .collect();
-    let body = json!({"type": "FeatureCollection", "features": features});
+    Ok((row, mission))
+}
+
+/// `GET /api/runs/{id}/tracks[?footprints=true]`: GeoJSON (RFC 7946).
+async fn run_tracks(
+    State(s): State<AppState>,
+    Path(raw): Path<String>,
+    q: Result<Query<TracksQuery>, QueryRejection>,
+) -> ApiResult<Response> {
+    let Query(q) = q?;
+    let (row, mission) = run_and_mission(&s, &raw).await?;
+    let series = s.store.metrics(row.id).await?;
+    let body = super::export::tracks(&mission, &series, q.footprints);
     Ok((
         [(header::CONTENT_TYPE, "application/geo+json")],
         body.to_string(),
     )
         .into_response())
+}
+
+/// `GET /api/runs/{id}/uavs/{uav}/plan`: a QGroundControl plan.
+async fn uav_plan(
+    State(s): State<AppState>,
+    Path((raw, uav)): Path<(String, String)>,
+) -> ApiResult<Response> {
+    let (row, mission) = run_and_mission(&s, &raw).await?;
+    let uav_id = uav
+        .parse::<u32>()
+        .map_err(|_| ApiError::not_found(format!("UAV {uav:?} of run {}", row.id)))?;
+    let series = s.store.metrics(row.id).await?;
+    let plan = super::export::plan(&mission, &series, uav_id)
+        .ok_or_else(|| ApiError::not_found(format!("UAV {uav_id} in run {}", row.id)))?;
+    Ok((
+        [
+            (header::CONTENT_TYPE, "application/json".to_string()),
+            (
+                header::CONTENT_DISPOSITION,
+                format!("attachment; filename=\"run-{}-uav-{uav_id}.plan\"", row.id),
+            ),
+        ],
+        plan.to_string(),
+    )
+        .into_response())
+}
+
+/// `POST /api/runs/{id}/resume`: an interrupted run re-simulates to its
+/// last stored step and carries on.
+async fn resume_run(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<Response> {
+    let (row, mission) = run_and_mission(&s, &raw).await?;
+    if row.status != "interrupted" {
+        return Err(ApiError::new(
+            StatusCode::CONFLICT,
+            format!("run {} is {}; only interrupted runs can be resumed", row.id, row.status),
+        ));
+    }
+    reserve(&s)?;
+    match s.store.requeue(row.id).await {
+        Ok(true) => {}
+        Ok(false) => {
+            s.runner.release();
+            return Err(ApiError::new(
+                StatusCode::CONFLICT,
+                format!("run {} is no longer interrupted", row.id),
+            ));
+        }
+        Err(e) => {
+            s.runner.release();
+            return Err(e.into());
+        }
+    }
+    s.runner.start(Job {
+        id: row.id,
+        mission,
+        seed: row.seed as u64,
+        live: row.mode == "live",
+        speed: row.speed,
+        resume: true,
+    });
+    Ok((
+        StatusCode::ACCEPTED,
+        Json(json!({"id": row.id, "status": "queued", "from_step": row.steps_done})),
+    )
+        .into_response())
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SpeedOrder {
+    #[allow(dead_code)]
+    kind: String,
+    speed: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BareOrder {
+    #[allow(dead_code)]
+    kind: String,
+}
+
+/// `POST /api/runs/{id}/commands`: one order to a live run; answers with
+/// the event that records it.
+async fn run_command(State(s): State<AppState>, Path(raw): Path<String>, body: String) -> ApiResult<Response> {
+    let row = stored_run(&s, &raw).await?;
+    well_formed(&body)?;
+    let doc: Value = serde_json::from_str(&body).map_err(|e| ApiError::bad_request(e.to_string()))?;
+    let kind = doc
+        .get("kind")
+        .and_then(Value::as_str)
+        .ok_or_else(|| ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, "a command needs a string kind").field("kind"))?;
+    let order = match kind {
+        "pause" => {
+            parse::<BareOrder>(&body)?;
+            Order::Pause
+        }
+        "resume" => {
+            parse::<BareOrder>(&body)?;
+            Order::Resume
+        }
+        "set_speed" => {
+            let o: SpeedOrder = parse(&body)?;
+            check_speed(o.speed)?;
+            Order::Speed(o.speed)
+        }
+        _ => Order::Engine(parse::<Command>(&body)?),
+    };
+    if row.mode != "live" {
+        return Err(ApiError::new(
+            StatusCode::CONFLICT,
+            format!("run {} is a batch run; commands are for live runs", row.id),
+        ));
+    }
+    match s.runner.order(row.id, order).await {
+        Ok(event) => Ok((StatusCode::OK, Json(json!(event))).into_response()),
+        Err(Refusal::Invalid(e)) => Err(ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.message).field(e.field)),
+        Err(Refusal::NotLive | Refusal::Ended) => {
+            let status = s.store.run(row.id).await?.map_or(row.status, |r| r.status);
+            Err(ApiError::new(
+                StatusCode::CONFLICT,
+                format!("run {} is {status}; commands need a queued or running live run", row.id),
+            ))
+        }
+    }
 }
 
 /// Most runs per variant an experiment over the API may ask for.
@@ -531,14 +679,7 @@ async fn create_experiment(State(s): State<AppState>, body: String) -> ApiResult
         seed_base: req.seed_base,
         duration: req.duration,
     };
-    if s.runner.reserve().is_err() {
-        let mut e = ApiError::new(
-            StatusCode::SERVICE_UNAVAILABLE,
-            "too much work queued; retry later",
-        );
-        e.retry_after = Some(5);
-        return Err(e);
-    }
+    reserve(&s)?;
     let total = (req.runs * spec.variants.len().max(1)) as i64;
     let request = serde_json::to_string(&req).expect("requests serialise");
     let id = match s.store.insert_experiment(&request, total).await {

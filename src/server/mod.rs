@@ -3,21 +3,33 @@
 //! validate, store and hand runs to [`runner::Runner`]; no SQL here and no
 //! simulation on the async threads.
 //!
-//! This version serves health, scenarios, missions, batch runs with their
-//! metrics and events, and `openapi.yaml`; live runs, commands, the
-//! WebSocket stream, exports and the dashboard are still to come.
+//! [`serve`] runs its own accept loop on hyper so that it can bound how
+//! long a client may take to send its headers (axum's `serve` installs no
+//! such timer), and shuts down in order: stop accepting, close every
+//! WebSocket with a close frame, interrupt running runs (each writes what
+//! it has and ends `interrupted`), then checkpoint the database.
 
 pub mod api;
 pub mod error;
+pub mod export;
+pub mod frame;
+pub mod hub;
 pub mod runner;
+pub mod stream;
 
 use std::future::Future;
 use std::sync::Arc;
 use std::time::Duration;
 
+use std::collections::HashMap;
+
 use axum::Router;
-use axum::extract::{DefaultBodyLimit, Request, State};
-use axum::http::{StatusCode, header};
+use axum::extract::{DefaultBodyLimit, Query, Request, State};
+use axum::http::{HeaderValue, Method, StatusCode, header};
+use hyper::server::conn::http1;
+use hyper_util::rt::{TokioIo, TokioTimer};
+use hyper_util::service::TowerToHyperService;
+use tower_http::cors::{AllowOrigin, CorsLayer};
 use axum::middleware::{self, Next};
 use axum::response::Response;
 use tower_http::timeout::TimeoutLayer;
@@ -30,6 +42,11 @@ use runner::Runner;
 pub const BODY_LIMIT: usize = 2 << 20;
 /// Runs waiting beyond the workers before `POST /api/runs` answers 503.
 pub const QUEUE: usize = 64;
+/// A client must send a request's headers within this.
+pub const HEADER_TIMEOUT: Duration = Duration::from_secs(10);
+/// A request must be answered within this (WebSocket streams excepted,
+/// once upgraded).
+pub const REQUEST_TIMEOUT: Duration = Duration::from_secs(30);
 
 /// What every handler shares.
 #[derive(Clone)]
@@ -38,6 +55,10 @@ pub struct AppState {
     pub runner: Runner,
     /// Bearer token every `/api` route needs, when set.
     pub token: Option<Arc<str>>,
+    /// Origins allowed by CORS (none: CORS off).
+    pub cors: Arc<[HeaderValue]>,
+    /// Becomes true when the server shuts down.
+    pub closing: Arc<tokio::sync::watch::Sender<bool>>,
 }
 
 impl AppState {
@@ -46,7 +67,16 @@ impl AppState {
             runner: Runner::new(store.clone(), workers, QUEUE),
             store,
             token: token.map(Arc::from),
+            cors: Arc::from(Vec::new()),
+            closing: Arc::new(tokio::sync::watch::channel(false).0),
         }
+    }
+
+    /// Allows cross-origin requests from `origins` (each like
+    /// `https://ops.example.org`).
+    pub fn with_cors(mut self, origins: Vec<HeaderValue>) -> Self {
+        self.cors = Arc::from(origins);
+        self
     }
 }
 
@@ -61,11 +91,22 @@ async fn authorize(
     next: Next,
 ) -> Result<Response, ApiError> {
     if let Some(token) = &state.token {
-        let given = req
+        let header = req
             .headers()
             .get(header::AUTHORIZATION)
             .and_then(|v| v.to_str().ok())
-            .and_then(|v| v.strip_prefix("Bearer "));
+            .and_then(|v| v.strip_prefix("Bearer "))
+            .map(str::to_string);
+        // Browsers cannot set headers on a WebSocket: the stream also takes
+        // `?token=`.
+        let given = header.or_else(|| {
+            if !req.uri().path().ends_with("/stream") {
+                return None;
+            }
+            Query::<HashMap<String, String>>::try_from_uri(req.uri())
+                .ok()
+                .and_then(|Query(mut q)| q.remove("token"))
+        });
         if !given.is_some_and(|g| same(g.as_bytes(), token.as_bytes())) {
             return Err(ApiError::new(
                 StatusCode::UNAUTHORIZED,
@@ -79,27 +120,100 @@ async fn authorize(
 /// The whole router.
 pub fn app(state: AppState) -> Router {
     let api = api::routes().route_layer(middleware::from_fn_with_state(state.clone(), authorize));
-    Router::new()
+    let mut router = Router::new()
         .nest("/api", api)
         .route("/openapi.yaml", axum::routing::get(api::openapi))
         .fallback(api::not_found)
         .layer(DefaultBodyLimit::max(BODY_LIMIT))
         .layer(TimeoutLayer::with_status_code(
             StatusCode::REQUEST_TIMEOUT,
-            Duration::from_secs(30),
-        ))
-        .with_state(state)
+            REQUEST_TIMEOUT,
+        ));
+    if !state.cors.is_empty() {
+        router = router.layer(
+            CorsLayer::new()
+                .allow_origin(AllowOrigin::list(state.cors.iter().cloned()))
+                .allow_methods([Method::GET, Method::POST])
+                .allow_headers([header::AUTHORIZATION, header::CONTENT_TYPE, header::ACCEPT])
+                .max_age(Duration::from_secs(600)),
+        );
+    }
+    router.with_state(state)
 }
 
-/// Serves `app` on `listener` until `shutdown` completes.
+/// Serves `app` on `listener` until `shutdown` completes, then shuts down
+/// in order (see the module documentation).
 pub async fn serve(
     listener: tokio::net::TcpListener,
     state: AppState,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
-    axum::serve(listener, app(state))
-        .with_graceful_shutdown(shutdown)
+    let router = app(state.clone());
+    // Every connection task holds a sender: when all are gone, every
+    // connection has ended.
+    let (open_tx, mut open_rx) = tokio::sync::mpsc::channel::<()>(1);
+    let mut shutdown = std::pin::pin!(shutdown);
+    loop {
+        tokio::select! {
+            accepted = listener.accept() => {
+                let stream = match accepted {
+                    Ok((stream, _)) => stream,
+                    Err(e) => {
+                        // Out of file descriptors and the like: back off.
+                        tracing::warn!(error = %e, "accept failed");
+                        tokio::time::sleep(Duration::from_millis(50)).await;
+                        continue;
+                    }
+                };
+                let service = TowerToHyperService::new(router.clone());
+                let conn = http1::Builder::new()
+                    .timer(TokioTimer::new())
+                    .header_read_timeout(HEADER_TIMEOUT)
+                    .serve_connection(TokioIo::new(stream), service)
+                    .with_upgrades();
+                let mut closing = state.closing.subscribe();
+                let open = open_tx.clone();
+                tokio::spawn(async move {
+                    let mut conn = std::pin::pin!(conn);
+                    let ended = tokio::select! {
+                        r = conn.as_mut() => Some(r),
+                        _ = closing.wait_for(|c| *c) => None,
+                    };
+                    let result = match ended {
+                        Some(r) => r,
+                        None => {
+                            // Finish the request in flight, then close.
+                            conn.as_mut().graceful_shutdown();
+                            conn.await
+                        }
+                    };
+                    if let Err(e) = result {
+                        tracing::debug!(error = %e, "connection ended with an error");
+                    }
+                    drop(open);
+                });
+            }
+            _ = &mut shutdown => break,
+        }
+    }
+    drop(listener);
+    tracing::info!("shutting down");
+    state.closing.send_replace(true);
+    state.runner.interrupt_all();
+    drop(open_tx);
+    if tokio::time::timeout(Duration::from_secs(10), open_rx.recv())
         .await
+        .is_err()
+    {
+        tracing::warn!("connections still open after 10 s; closing them");
+    }
+    if !state.runner.idle(Duration::from_secs(30)).await {
+        tracing::warn!("runs still active after 30 s");
+    }
+    if let Err(e) = state.store.close().await {
+        tracing::error!(error = %e, "could not checkpoint the database");
+    }
+    Ok(())
 }
 
 /// Completes on SIGINT or SIGTERM.

@@ -1,21 +1,140 @@
 //! Runs missions off the async threads: a bounded number at once
 //! (`--workers`), the rest waiting in a bounded queue. Each run steps a
-//! [`Simulation`] on a blocking thread and hands its records to storage in
-//! batches, so a crash loses at most the batch in flight.
+//! [`Simulation`] on a blocking thread, publishes every step's frame to its
+//! [`Hub`], and hands its records to storage in batches (one transaction
+//! each), so a crash loses at most the batch in flight.
+//!
+//! A `live` run paces its steps at `dt / speed` of wall time and takes
+//! orders between steps: the engine's [`Command`]s, pause, resume and a
+//! new speed. Every order is recorded as a `command` event at the first
+//! step it affects; replaying the engine commands from the seed gives the
+//! same series, which is how [`Job::resume`] continues an interrupted run.
 
-use std::collections::HashMap;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
+use std::collections::{HashMap, VecDeque};
+use std::sync::atomic::{AtomicU8, AtomicUsize, Ordering};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
 
-use tokio::sync::Semaphore;
+use serde_json::{Value, json};
+use tokio::sync::{Semaphore, oneshot};
 
-use crate::engine::sim::Simulation;
+use super::frame::{Maps, StepFrame, done_json};
+use super::hub::{Hub, LiveFrame, Message};
+use crate::engine::metrics::{Event, EventKind};
+use crate::engine::sim::{Command, CommandError, Simulation};
 use crate::experiment::ExperimentSpec;
 use crate::mission::Mission;
-use crate::store::Store;
+use crate::store::{Batch, Store};
 
-/// Steps written per transaction.
+/// Steps written per transaction (at most).
 pub const BATCH: usize = 50;
+/// A live run writes at least this often.
+const LIVE_FLUSH: Duration = Duration::from_secs(1);
+
+/// An operator's order to a live run.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Order {
+    Engine(Command),
+    Pause,
+    Resume,
+    Speed(f64),
+}
+
+impl Order {
+    /// The order as a command document (what its event records).
+    fn document(&self) -> Value {
+        match self {
+            Order::Engine(c) => serde_json::to_value(c).expect("commands serialise"),
+            Order::Pause => json!({"kind": "pause"}),
+            Order::Resume => json!({"kind": "resume"}),
+            Order::Speed(s) => json!({"kind": "set_speed", "speed": s}),
+        }
+    }
+}
+
+/// Why an order was not carried out.
+#[derive(Debug)]
+pub enum Refusal {
+    /// The run is not live in this process (ended, batch, unknown).
+    NotLive,
+    /// The engine refused the command.
+    Invalid(CommandError),
+    /// The run ended before it took the order.
+    Ended,
+}
+
+type Reply = oneshot::Sender<Result<Event, CommandError>>;
+
+struct Inbox {
+    orders: VecDeque<(Order, Reply)>,
+    paused: bool,
+    speed: f64,
+}
+
+const GO: u8 = 0;
+const CANCEL: u8 = 1;
+const INTERRUPT: u8 = 2;
+
+/// What the API and the stream share with a run in progress.
+pub struct RunControl {
+    pub live: bool,
+    stop: AtomicU8,
+    inbox: Mutex<Inbox>,
+    wake: Condvar,
+    pub hub: Hub,
+}
+
+impl RunControl {
+    fn new(live: bool, speed: f64) -> Self {
+        RunControl {
+            live,
+            stop: AtomicU8::new(GO),
+            inbox: Mutex::new(Inbox {
+                orders: VecDeque::new(),
+                paused: false,
+                speed,
+            }),
+            wake: Condvar::new(),
+            hub: Hub::default(),
+        }
+    }
+
+    fn inbox(&self) -> std::sync::MutexGuard<'_, Inbox> {
+        self.inbox.lock().expect("no thread panics holding the inbox")
+    }
+
+    fn halt(&self, why: u8) {
+        // A cancel does not override an interrupt, nor the reverse.
+        let _ = self
+            .stop
+            .compare_exchange(GO, why, Ordering::SeqCst, Ordering::SeqCst);
+        let _guard = self.inbox();
+        self.wake.notify_all();
+    }
+
+    fn stopping(&self) -> u8 {
+        self.stop.load(Ordering::SeqCst)
+    }
+
+    /// `(paused, speed)` now.
+    pub fn pacing(&self) -> (bool, f64) {
+        let i = self.inbox();
+        (i.paused, i.speed)
+    }
+}
+
+/// A run to execute.
+#[derive(Clone, Debug)]
+pub struct Job {
+    pub id: i64,
+    pub mission: Mission,
+    pub seed: u64,
+    pub live: bool,
+    pub speed: f64,
+    /// Continue an interrupted run: re-simulate to its last stored step
+    /// (applying its stored commands) and carry on from there.
+    pub resume: bool,
+}
 
 /// The pool of simulation workers.
 #[derive(Clone)]
@@ -24,8 +143,8 @@ pub struct Runner {
     permits: Arc<Semaphore>,
     pending: Arc<AtomicUsize>,
     capacity: usize,
-    /// Cancellation flags of the runs this process is running or queueing.
-    active: Arc<Mutex<HashMap<i64, Arc<AtomicBool>>>>,
+    /// The runs this process is running or queueing.
+    active: Arc<Mutex<HashMap<i64, Arc<RunControl>>>>,
 }
 
 /// Why a run could not be accepted.
@@ -45,19 +164,62 @@ impl Runner {
         }
     }
 
+    fn active(&self) -> std::sync::MutexGuard<'_, HashMap<i64, Arc<RunControl>>> {
+        self.active
+            .lock()
+            .expect("no thread panics holding the lock")
+    }
+
+    /// The control of run `id`, while this process runs or queues it.
+    pub fn control(&self, id: i64) -> Option<Arc<RunControl>> {
+        self.active().get(&id).cloned()
+    }
+
     /// Asks run `id` to stop; false when this process is not running or
     /// queueing it.
     pub fn cancel(&self, id: i64) -> bool {
-        let active = self
-            .active
-            .lock()
-            .expect("no thread panics holding the lock");
-        match active.get(&id) {
-            Some(flag) => {
-                flag.store(true, Ordering::SeqCst);
+        match self.control(id) {
+            Some(c) => {
+                c.halt(CANCEL);
                 true
             }
             None => false,
+        }
+    }
+
+    /// Stops every run at its next step; each writes what it has and ends
+    /// `interrupted` (graceful shutdown).
+    pub fn interrupt_all(&self) {
+        for c in self.active().values() {
+            c.halt(INTERRUPT);
+        }
+    }
+
+    /// Waits until no run is active, or `limit` has passed; true when idle.
+    pub async fn idle(&self, limit: Duration) -> bool {
+        let until = Instant::now() + limit;
+        while !self.active().is_empty() {
+            if Instant::now() >= until {
+                return false;
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+        true
+    }
+
+    /// Hands `order` to live run `id` and waits until it is applied.
+    pub async fn order(&self, id: i64, order: Order) -> Result<Event, Refusal> {
+        let control = self.control(id).filter(|c| c.live).ok_or(Refusal::NotLive)?;
+        let (tx, rx) = oneshot::channel();
+        {
+            let mut inbox = control.inbox();
+            inbox.orders.push_back((order, tx));
+            control.wake.notify_all();
+        }
+        match rx.await {
+            Ok(Ok(event)) => Ok(event),
+            Ok(Err(e)) => Err(Refusal::Invalid(e)),
+            Err(_) => Err(Refusal::Ended),
         }
     }
 
@@ -91,74 +253,85 @@ impl Runner {
         self.pending.fetch_sub(1, Ordering::SeqCst);
     }
 
-    /// Starts run `id` of `mission` (a reservation must be held).
-    pub fn start(&self, id: i64, mission: Mission, seed: u64) {
+    /// Starts `job` (a reservation must be held).
+    pub fn start(&self, job: Job) {
         let this = self.clone();
-        let cancel = Arc::new(AtomicBool::new(false));
-        self.active
-            .lock()
-            .expect("no thread panics holding the lock")
-            .insert(id, cancel.clone());
+        let control = Arc::new(RunControl::new(job.live, job.speed));
+        self.active().insert(job.id, control.clone());
         tokio::spawn(async move {
             let permit = this.permit().await;
-            let outcome = this.execute(id, mission, seed, cancel).await;
-            if let Err(e) = outcome {
-                tracing::error!(run = id, error = %e, "run failed");
-                let _ = this
-                    .store
-                    .finish(id, "failed", None, Some("internal error"))
-                    .await;
+            let id = job.id;
+            let (status, summary) = match this.execute(job, &control).await {
+                Ok(end) => end,
+                Err(e) => {
+                    tracing::error!(run = id, error = %e, "run failed");
+                    ("failed", None)
+                }
+            };
+            let error = (status == "failed").then_some("internal error");
+            if let Err(e) = this
+                .store
+                .finish(id, status, summary.as_deref(), error)
+                .await
+            {
+                tracing::error!(run = id, error = %e, "could not record the run's end");
             }
-            this.active
-                .lock()
-                .expect("no thread panics holding the lock")
-                .remove(&id);
+            let summary: Value = summary
+                .as_deref()
+                .and_then(|s| serde_json::from_str(s).ok())
+                .unwrap_or(Value::Null);
+            control
+                .hub
+                .publish(Message::Done(done_json(id, status, &summary).into()));
+            this.active().remove(&id);
             drop(permit);
             this.release();
         });
     }
 
+    /// Runs `job` to its end; returns its final status and summary.
     async fn execute(
         &self,
-        id: i64,
-        mission: Mission,
-        seed: u64,
-        cancel: Arc<AtomicBool>,
-    ) -> crate::store::Result<()> {
-        if cancel.load(Ordering::SeqCst) {
-            return self.store.finish(id, "cancelled", None, None).await;
+        job: Job,
+        control: &Arc<RunControl>,
+    ) -> Result<(&'static str, Option<String>), RunError> {
+        if control.stopping() == CANCEL {
+            return Ok(("cancelled", None));
         }
-        self.store.mark_running(id).await?;
+        if control.stopping() == INTERRUPT {
+            return Ok(("interrupted", None));
+        }
+        let replay = if job.resume {
+            match self.store.last_step(job.id).await? {
+                Some(last) => {
+                    let mut commands = Vec::new();
+                    for e in self.store.commands(job.id).await? {
+                        if let (EventKind::Command { command }, true) = (&e.kind, e.step <= last + 1)
+                        {
+                            if let Ok(c) = serde_json::from_value::<Command>(command.clone()) {
+                                commands.push((e.step, c));
+                            }
+                        }
+                    }
+                    let check = self.store.records(job.id, last, last + 1).await?;
+                    Some(Replay {
+                        last,
+                        commands,
+                        check: check.into_iter().next(),
+                    })
+                }
+                None => None,
+            }
+        } else {
+            None
+        };
+        self.store.mark_running(job.id).await?;
         let store = self.store.clone();
         let handle = tokio::runtime::Handle::current();
-        let stop = cancel.clone();
-        let result = tokio::task::spawn_blocking(move || -> crate::store::Result<String> {
-            let mut sim =
-                Simulation::new(&mission, seed).expect("missions are validated before they run");
-            let mut steps = vec![sim.last_record().clone()];
-            let mut events = Vec::new();
-            while !sim.is_finished() && !stop.load(Ordering::SeqCst) {
-                let r = sim.step();
-                steps.push(r.record);
-                events.extend(r.events);
-                if steps.len() >= BATCH {
-                    handle.block_on(store.append(id, &steps, &events))?;
-                    steps.clear();
-                    events.clear();
-                }
-            }
-            handle.block_on(store.append(id, &steps, &events))?;
-            Ok(serde_json::to_string(&sim.summary()).expect("summaries serialise"))
-        })
-        .await
-        .expect("the simulation does not panic");
-        let summary = result?;
-        let status = if cancel.load(Ordering::SeqCst) {
-            "cancelled"
-        } else {
-            "done"
-        };
-        self.store.finish(id, status, Some(&summary), None).await
+        let control = control.clone();
+        tokio::task::spawn_blocking(move || simulate(&job, replay, &control, &store, &handle))
+            .await
+            .map_err(|e| RunError::Panic(e.to_string()))?
     }
 
     /// Starts experiment `id` (a reservation must be held). It takes one
@@ -198,4 +371,183 @@ impl Runner {
             this.release();
         });
     }
+}
+
+/// Why a run failed.
+#[derive(Debug, thiserror::Error)]
+enum RunError {
+    #[error(transparent)]
+    Store(#[from] crate::store::StoreError),
+    #[error("the simulation panicked: {0}")]
+    Panic(String),
+    #[error("the mission no longer builds: {0}")]
+    Mission(String),
+    #[error("replay diverged from the stored run at step {0}")]
+    Diverged(u32),
+}
+
+/// What a resumed run re-simulates.
+struct Replay {
+    /// Last stored step.
+    last: u32,
+    /// Stored engine commands with the step each precedes.
+    commands: Vec<(u32, Command)>,
+    /// The stored record of `last`, to check the replay against.
+    check: Option<crate::engine::metrics::StepRecord>,
+}
+
+/// The same record, but for wall-clock decision times.
+fn same_record(
+    a: &crate::engine::metrics::StepRecord,
+    b: &crate::engine::metrics::StepRecord,
+) -> bool {
+    let strip = |r: &crate::engine::metrics::StepRecord| {
+        let mut r = r.clone();
+        for u in &mut r.uavs {
+            u.decision_ms = 0.0;
+        }
+        r
+    };
+    strip(a) == strip(b)
+}
+
+/// The blocking body of a run.
+fn simulate(
+    job: &Job,
+    replay: Option<Replay>,
+    control: &RunControl,
+    store: &Store,
+    handle: &tokio::runtime::Handle,
+) -> Result<(&'static str, Option<String>), RunError> {
+    let mut sim =
+        Simulation::new(&job.mission, job.seed).map_err(|e| RunError::Mission(e.to_string()))?;
+    let mut batch = Batch::default();
+    let mut maps;
+    match replay {
+        Some(r) => {
+            let mut k = 0;
+            loop {
+                while k < r.commands.len() && r.commands[k].0 <= sim.step_index() + 1 {
+                    if let Err(e) = sim.apply(&r.commands[k].1) {
+                        tracing::warn!(run = job.id, error = %e, "a stored command no longer applies");
+                    }
+                    k += 1;
+                }
+                if sim.step_index() >= r.last || sim.is_finished() {
+                    break;
+                }
+                sim.step();
+            }
+            if let Some(check) = &r.check {
+                if !same_record(check, sim.last_record()) {
+                    return Err(RunError::Diverged(r.last));
+                }
+            }
+            maps = Maps::of(&sim);
+        }
+        None => {
+            maps = Maps::of(&sim);
+            let first = StepFrame::initial(&sim, &maps);
+            publish(control, &mut batch, first);
+        }
+    }
+    let interval = |speed: f64| Duration::from_secs_f64(job.mission.dt / speed);
+    let mut due = Instant::now();
+    let mut flushed = Instant::now();
+    let mut applied: Vec<Event> = Vec::new();
+    loop {
+        // Orders, then whether to stop, then pacing.
+        let mut inbox = control.inbox();
+        while let Some((order, reply)) = inbox.orders.pop_front() {
+            let outcome = match &order {
+                Order::Engine(c) => sim.apply(c),
+                other => {
+                    match other {
+                        Order::Pause => inbox.paused = true,
+                        Order::Resume => {
+                            inbox.paused = false;
+                            due = Instant::now();
+                        }
+                        Order::Speed(s) => inbox.speed = *s,
+                        Order::Engine(_) => unreachable!(),
+                    }
+                    Ok(Event {
+                        step: sim.step_index() + 1,
+                        t: sim.time(),
+                        kind: EventKind::Command {
+                            command: order.document(),
+                        },
+                    })
+                }
+            };
+            if let Ok(e) = &outcome {
+                applied.push(e.clone());
+            }
+            let _ = reply.send(outcome);
+        }
+        if control.stopping() != GO || sim.is_finished() {
+            break;
+        }
+        if job.live {
+            if inbox.paused {
+                drop(
+                    control
+                        .wake
+                        .wait_timeout(inbox, Duration::from_secs(1))
+                        .expect("no thread panics holding the inbox"),
+                );
+                continue;
+            }
+            let now = Instant::now();
+            if now < due {
+                drop(
+                    control
+                        .wake
+                        .wait_timeout(inbox, due - now)
+                        .expect("no thread panics holding the inbox"),
+                );
+                continue;
+            }
+            // Late by more than a second (a slow machine): do not race to
+            // catch up.
+            let step = interval(inbox.speed);
+            due = if now > due + Duration::from_secs(1) {
+                now + step
+            } else {
+                due + step
+            };
+        }
+        drop(inbox);
+        let report = sim.step();
+        let frame = StepFrame::live(&sim, report, std::mem::take(&mut applied), &mut maps);
+        publish(control, &mut batch, frame);
+        if batch.steps.len() >= BATCH || (job.live && flushed.elapsed() >= LIVE_FLUSH) {
+            handle.block_on(store.append(job.id, &batch))?;
+            batch.clear();
+            flushed = Instant::now();
+        }
+    }
+    // Orders taken after the last step are kept for a resume.
+    batch.events.append(&mut applied);
+    handle.block_on(store.append(job.id, &batch))?;
+    Ok(match control.stopping() {
+        CANCEL => ("cancelled", Some(summary(&sim))),
+        INTERRUPT => ("interrupted", None),
+        _ => ("done", Some(summary(&sim))),
+    })
+}
+
+fn summary(sim: &Simulation) -> String {
+    serde_json::to_string(&sim.summary()).expect("summaries serialise")
+}
+
+/// Sends a frame to the run's clients and adds it to the batch.
+fn publish(control: &RunControl, batch: &mut Batch, frame: StepFrame) {
+    batch.steps.push(frame.record.clone());
+    batch.events.extend(frame.events.iter().cloned());
+    batch.frames.push(frame.row());
+    let json = frame.to_json();
+    control
+        .hub
+        .publish(Message::Step(Arc::new(LiveFrame { frame, json })));
 }

@@ -84,10 +84,44 @@ pub struct RunFilter {
 
 const NOW: &str = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
 
-/// The database.
+/// The stream's part of a step (table `frames`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrameRow {
+    pub step: u32,
+    /// JSON text.
+    pub links: String,
+    /// JSON text.
+    pub areas: String,
+    pub cells: Vec<u8>,
+}
+
+/// What one transaction of a running run writes.
+#[derive(Clone, Debug, Default)]
+pub struct Batch {
+    pub steps: Vec<StepRecord>,
+    pub events: Vec<Event>,
+    pub frames: Vec<FrameRow>,
+}
+
+impl Batch {
+    pub fn is_empty(&self) -> bool {
+        self.steps.is_empty() && self.events.is_empty() && self.frames.is_empty()
+    }
+
+    pub fn clear(&mut self) {
+        self.steps.clear();
+        self.events.clear();
+        self.frames.clear();
+    }
+}
+
+/// The database: one writer connection (so writers never contend, and
+/// every transaction starts `BEGIN IMMEDIATE`) and a pool of readers,
+/// which WAL lets read while it writes.
 #[derive(Clone, Debug)]
 pub struct Store {
     pool: SqlitePool,
+    writer: SqlitePool,
 }
 
 impl Store {
@@ -101,20 +135,47 @@ impl Store {
             .synchronous(SqliteSynchronous::Normal)
             .foreign_keys(true)
             .busy_timeout(Duration::from_secs(10));
-        let pool = SqlitePoolOptions::new()
-            .max_connections(4)
-            .connect_with(options)
+        let writer = SqlitePoolOptions::new()
+            .max_connections(1)
+            .connect_with(options.clone())
             .await?;
-        sqlx::migrate!("./migrations").run(&pool).await?;
-        sqlx::query("UPDATE runs SET status = 'interrupted' WHERE status = 'running'")
-            .execute(&pool)
-            .await?;
+        sqlx::migrate!("./migrations").run(&writer).await?;
+        // Queued runs were only in this process's memory: they are
+        // interrupted too, and can be resumed.
+        sqlx::query(
+            "UPDATE runs SET status = 'interrupted' WHERE status IN ('queued', 'running')",
+        )
+        .execute(&writer)
+        .await?;
         sqlx::query(
             "UPDATE experiments SET status = 'interrupted' WHERE status IN ('queued', 'running')",
         )
-        .execute(&pool)
+        .execute(&writer)
         .await?;
-        Ok(Store { pool })
+        let pool = SqlitePoolOptions::new()
+            .max_connections(4)
+            .connect_with(options.read_only(true))
+            .await?;
+        Ok(Store { pool, writer })
+    }
+
+    /// Copies the write-ahead log into the database file and closes every
+    /// connection (at shutdown).
+    pub async fn close(&self) -> Result<()> {
+        sqlx::query("PRAGMA wal_checkpoint(TRUNCATE)")
+            .execute(&self.writer)
+            .await?;
+        self.writer.close().await;
+        self.pool.close().await;
+        Ok(())
+    }
+
+    /// `PRAGMA integrity_check`: `"ok"` when the file is sound.
+    pub async fn integrity_check(&self) -> Result<String> {
+        Ok(sqlx::query("PRAGMA integrity_check")
+            .fetch_one(&self.writer)
+            .await?
+            .get(0))
     }
 
     /// Stores a validated mission document.
@@ -125,7 +186,7 @@ impl Store {
         Ok(sqlx::query(&q)
             .bind(name)
             .bind(document)
-            .fetch_one(&self.pool)
+            .fetch_one(&self.writer)
             .await?
             .get(0))
     }
@@ -175,7 +236,7 @@ impl Store {
             .bind(r.speed)
             .bind(r.steps_total as i64)
             .bind(&r.mission)
-            .fetch_one(&self.pool)
+            .fetch_one(&self.writer)
             .await?
             .get(0))
     }
@@ -250,10 +311,10 @@ impl Store {
 
     pub async fn mark_running(&self, id: i64) -> Result<()> {
         sqlx::query(&format!(
-            "UPDATE runs SET status = 'running', started_at = {NOW} WHERE id = ?"
+            "UPDATE runs SET status = 'running', started_at = COALESCE(started_at, {NOW}) WHERE id = ?"
         ))
         .bind(id)
-        .execute(&self.pool)
+        .execute(&self.writer)
         .await?;
         Ok(())
     }
@@ -273,19 +334,19 @@ impl Store {
         .bind(summary)
         .bind(error)
         .bind(id)
-        .execute(&self.pool)
+        .execute(&self.writer)
         .await?;
         Ok(())
     }
 
-    /// Writes a batch of steps, their UAV rows and events, and the run's
-    /// progress, in one transaction.
-    pub async fn append(&self, run_id: i64, steps: &[StepRecord], events: &[Event]) -> Result<()> {
-        if steps.is_empty() && events.is_empty() {
+    /// Writes a batch of steps, their UAV rows, stream frames and events,
+    /// and the run's progress, in one `BEGIN IMMEDIATE` transaction.
+    pub async fn append(&self, run_id: i64, batch: &Batch) -> Result<()> {
+        if batch.is_empty() {
             return Ok(());
         }
-        let mut tx = self.pool.begin().await?;
-        for chunk in steps.chunks(64) {
+        let mut tx = self.writer.begin_with("BEGIN IMMEDIATE").await?;
+        for chunk in batch.steps.chunks(64) {
             let mut q: QueryBuilder<Sqlite> = QueryBuilder::new(
                 "INSERT INTO steps (run_id, step, t, uncertainty, residual_probability, targets_found, \
                  false_confirmations, coverage, repeated_looks, messages, bytes_sent) ",
@@ -305,7 +366,8 @@ impl Store {
             });
             q.build().execute(&mut *tx).await?;
         }
-        let rows: Vec<(u32, &UavStep)> = steps
+        let rows: Vec<(u32, &UavStep)> = batch
+            .steps
             .iter()
             .flat_map(|s| s.uavs.iter().map(move |u| (s.step, u)))
             .collect();
@@ -340,7 +402,17 @@ impl Store {
             });
             q.build().execute(&mut *tx).await?;
         }
-        for e in events {
+        for f in &batch.frames {
+            sqlx::query("INSERT INTO frames (run_id, step, links, areas, cells) VALUES (?, ?, ?, ?, ?)")
+                .bind(run_id)
+                .bind(f.step as i64)
+                .bind(&f.links)
+                .bind(&f.areas)
+                .bind(&f.cells)
+                .execute(&mut *tx)
+                .await?;
+        }
+        for e in &batch.events {
             let data = serde_json::to_string(e)?;
             let kind = serde_json::to_value(&e.kind)?["kind"]
                 .as_str()
@@ -355,7 +427,7 @@ impl Store {
                 .execute(&mut *tx)
                 .await?;
         }
-        if let Some(last) = steps.last() {
+        if let Some(last) = batch.steps.last() {
             sqlx::query("UPDATE runs SET steps_done = ? WHERE id = ?")
                 .bind(last.step as i64)
                 .bind(run_id)
@@ -368,19 +440,29 @@ impl Store {
 
     /// The stored series of a run, with every UAV's rows, in step order.
     pub async fn metrics(&self, run_id: i64) -> Result<Vec<StepRecord>> {
+        self.records(run_id, 0, u32::MAX).await
+    }
+
+    /// Stored steps `from..to` of a run, with every UAV's rows.
+    pub async fn records(&self, run_id: i64, from: u32, to: u32) -> Result<Vec<StepRecord>> {
+        let (from, to) = (from as i64, to as i64);
         let steps = sqlx::query(
             "SELECT step, t, uncertainty, residual_probability, targets_found, false_confirmations, coverage, \
-             repeated_looks, messages, bytes_sent FROM steps WHERE run_id = ? ORDER BY step",
+             repeated_looks, messages, bytes_sent FROM steps WHERE run_id = ? AND step >= ? AND step < ? ORDER BY step",
         )
         .bind(run_id)
+        .bind(from)
+        .bind(to)
         .fetch_all(&self.pool)
         .await?;
         let uavs = sqlx::query(
             "SELECT step, uav, type, x, y, heading, j, m, kw1, kw2, kw3, active, uncertainty, residual_probability, \
              messages_sent, messages_received, bytes_sent, bytes_received, decision_ms, plan_value \
-             FROM uav_steps WHERE run_id = ? ORDER BY step, uav",
+             FROM uav_steps WHERE run_id = ? AND step >= ? AND step < ? ORDER BY step, uav",
         )
         .bind(run_id)
+        .bind(from)
+        .bind(to)
         .fetch_all(&self.pool)
         .await?;
         let mut out: Vec<StepRecord> = steps
@@ -431,6 +513,73 @@ impl Store {
         Ok(out)
     }
 
+    /// The last stored step of a run, if any.
+    pub async fn last_step(&self, run_id: i64) -> Result<Option<u32>> {
+        let v: Option<i64> = sqlx::query("SELECT MAX(step) FROM steps WHERE run_id = ?")
+            .bind(run_id)
+            .fetch_one(&self.pool)
+            .await?
+            .get(0);
+        Ok(v.map(|v| v as u32))
+    }
+
+    /// Stored stream frames `from..to` of a run, in step order.
+    pub async fn frames(&self, run_id: i64, from: u32, to: u32) -> Result<Vec<FrameRow>> {
+        Ok(sqlx::query(
+            "SELECT step, links, areas, cells FROM frames WHERE run_id = ? AND step >= ? AND step < ? ORDER BY step",
+        )
+        .bind(run_id)
+        .bind(from as i64)
+        .bind(to as i64)
+        .fetch_all(&self.pool)
+        .await?
+        .into_iter()
+        .map(|r| FrameRow {
+            step: r.get::<i64, _>("step") as u32,
+            links: r.get("links"),
+            areas: r.get("areas"),
+            cells: r.get("cells"),
+        })
+        .collect())
+    }
+
+    /// Events of steps `from..to` of a run, in order.
+    pub async fn events_between(&self, run_id: i64, from: u32, to: u32) -> Result<Vec<Event>> {
+        sqlx::query("SELECT data FROM events WHERE run_id = ? AND step >= ? AND step < ? ORDER BY id")
+            .bind(run_id)
+            .bind(from as i64)
+            .bind(to as i64)
+            .fetch_all(&self.pool)
+            .await?
+            .into_iter()
+            .map(|r| Ok(serde_json::from_str(r.get::<&str, _>(0))?))
+            .collect()
+    }
+
+    /// The operators' commands of a run, in the order they were applied.
+    pub async fn commands(&self, run_id: i64) -> Result<Vec<Event>> {
+        sqlx::query("SELECT data FROM events WHERE run_id = ? AND kind = 'command' ORDER BY id")
+            .bind(run_id)
+            .fetch_all(&self.pool)
+            .await?
+            .into_iter()
+            .map(|r| Ok(serde_json::from_str(r.get::<&str, _>(0))?))
+            .collect()
+    }
+
+    /// Puts an interrupted run back in the queue; false when it is not
+    /// interrupted.
+    pub async fn requeue(&self, id: i64) -> Result<bool> {
+        Ok(sqlx::query(
+            "UPDATE runs SET status = 'queued', finished_at = NULL WHERE id = ? AND status = 'interrupted'",
+        )
+        .bind(id)
+        .execute(&self.writer)
+        .await?
+        .rows_affected()
+            == 1)
+    }
+
     /// Stores an accepted experiment request.
     pub async fn insert_experiment(&self, request: &str, runs_total: i64) -> Result<i64> {
         let q = format!(
@@ -439,7 +588,7 @@ impl Store {
         Ok(sqlx::query(&q)
             .bind(request)
             .bind(runs_total)
-            .fetch_one(&self.pool)
+            .fetch_one(&self.writer)
             .await?
             .get(0))
     }
@@ -448,7 +597,7 @@ impl Store {
         sqlx::query("UPDATE experiments SET status = ? WHERE id = ?")
             .bind(status)
             .bind(id)
-            .execute(&self.pool)
+            .execute(&self.writer)
             .await?;
         Ok(())
     }
@@ -468,7 +617,7 @@ impl Store {
         .bind(result)
         .bind(error)
         .bind(id)
-        .execute(&self.pool)
+        .execute(&self.writer)
         .await?;
         Ok(())
     }

@@ -1,0 +1,190 @@
+//! Exports of a stored run: GeoJSON tracks (RFC 7946) and QGroundControl
+//! `.plan` files. Both place local metres (x east, y north) on the Earth
+//! from the mission's origin, or from
+//! [`GeoOrigin::DEFAULT`](crate::mission::GeoOrigin::DEFAULT) when it has
+//! none.
+
+use std::collections::BTreeMap;
+
+use serde_json::{Value, json};
+
+use crate::engine::metrics::StepRecord;
+use crate::engine::sensor::Footprint;
+use crate::engine::threat::Geometry;
+use crate::engine::world::geometry;
+use crate::mission::{GeoOrigin, Mission, Role};
+
+fn origin(mission: &Mission) -> GeoOrigin {
+    mission.area.origin.unwrap_or(GeoOrigin::DEFAULT)
+}
+
+/// The corners of `footprint` for a UAV at `(x, y)` flying `heading_deg`
+/// (0 = east, counter-clockwise), as a closed ring.
+pub fn footprint_ring(footprint: &Footprint, x: f64, y: f64, heading_deg: f64) -> Vec<(f64, f64)> {
+    let (s, c) = heading_deg.to_radians().sin_cos();
+    let (cx, cy) = (x + footprint.forward * c, y + footprint.forward * s);
+    let (hl, hw) = (0.5 * footprint.length, 0.5 * footprint.width);
+    let corner = |a: f64, b: f64| (cx + a * c - b * s, cy + a * s + b * c);
+    vec![
+        corner(-hl, -hw),
+        corner(hl, -hw),
+        corner(hl, hw),
+        corner(-hl, hw),
+        corner(-hl, -hw),
+    ]
+}
+
+/// Each UAV's flown track (while active) as a LineString feature; with
+/// `footprints`, also each UAV's sensor footprints as a MultiPolygon.
+pub fn tracks(mission: &Mission, series: &[StepRecord], footprints: bool) -> Value {
+    let o = origin(mission);
+    let mut tracks: BTreeMap<u32, (String, Vec<[f64; 2]>, Vec<Value>)> = BTreeMap::new();
+    for step in series {
+        for u in step.uavs.iter().filter(|u| u.active) {
+            let e = tracks
+                .entry(u.id)
+                .or_insert_with(|| (u.vehicle_type.clone(), Vec::new(), Vec::new()));
+            e.1.push(o.lon_lat(u.x, u.y));
+            if footprints {
+                if let Some(f) = mission
+                    .vehicle_types
+                    .get(&u.vehicle_type)
+                    .and_then(|t| t.sensor)
+                {
+                    let ring: Vec<[f64; 2]> = footprint_ring(&f, u.x, u.y, u.heading)
+                        .into_iter()
+                        .map(|(x, y)| o.lon_lat(x, y))
+                        .collect();
+                    e.2.push(json!([ring]));
+                }
+            }
+        }
+    }
+    let mut features = Vec::new();
+    for (uav, (kind, coords, prints)) in tracks {
+        features.push(json!({
+            "type": "Feature",
+            "properties": {"uav": uav, "type": kind, "kind": "track", "points": coords.len()},
+            "geometry": {"type": "LineString", "coordinates": coords},
+        }));
+        if footprints && !prints.is_empty() {
+            features.push(json!({
+                "type": "Feature",
+                "properties": {"uav": uav, "type": kind, "kind": "footprints", "polygons": prints.len()},
+                "geometry": {"type": "MultiPolygon", "coordinates": prints},
+            }));
+        }
+    }
+    json!({"type": "FeatureCollection", "features": features})
+}
+
+/// `[lat, lon]` (the `.plan` order).
+fn lat_lon(o: &GeoOrigin, x: f64, y: f64) -> [f64; 2] {
+    let [lon, lat] = o.lon_lat(x, y);
+    [lat, lon]
+}
+
+/// The `.plan` geofence: the area included, the denied areas excluded.
+fn fence(mission: &Mission) -> Value {
+    let o = origin(mission);
+    let (w, h) = (mission.area.width, mission.area.height);
+    let mut polygons = vec![json!({
+        "inclusion": true,
+        "polygon": [lat_lon(&o, 0.0, 0.0), lat_lon(&o, w, 0.0), lat_lon(&o, w, h), lat_lon(&o, 0.0, h)],
+        "version": 1,
+    })];
+    let mut circles = Vec::new();
+    for area in &mission.denied_areas {
+        match geometry(&area.shape) {
+            Geometry::Circle { x, y, radius } => circles.push(json!({
+                "circle": {"center": lat_lon(&o, x, y), "radius": radius},
+                "inclusion": false,
+                "version": 1,
+            })),
+            Geometry::Polygon { points } => polygons.push(json!({
+                "inclusion": false,
+                "polygon": points.iter().map(|p| lat_lon(&o, p[0], p[1])).collect::<Vec<_>>(),
+                "version": 1,
+            })),
+        }
+    }
+    json!({"circles": circles, "polygons": polygons, "version": 2})
+}
+
+/// UAV `uav`'s flown track as a QGroundControl plan: one waypoint
+/// (`MAV_CMD_NAV_WAYPOINT` = 16, frame 3 = global, relative altitude) per
+/// step it flew, at its type's altitude; the search area as the inclusion
+/// geofence and the denied areas, where the mission places them at t = 0,
+/// as exclusion polygons and circles. `None` when the run has no such UAV.
+pub fn plan(mission: &Mission, series: &[StepRecord], uav: u32) -> Option<Value> {
+    let o = origin(mission);
+    let flown: Vec<_> = series
+        .iter()
+        .filter_map(|s| s.uavs.iter().find(|u| u.id == uav && u.active))
+        .collect();
+    let first = series.first()?.uavs.iter().find(|u| u.id == uav)?;
+    let kind = mission.vehicle_types.get(&first.vehicle_type)?;
+    let alt = kind.altitude;
+    let items: Vec<Value> = flown
+        .iter()
+        .enumerate()
+        .map(|(k, u)| {
+            let [lat, lon] = lat_lon(&o, u.x, u.y);
+            json!({
+                "type": "SimpleItem",
+                "autoContinue": true,
+                "command": 16,
+                "doJumpId": k + 1,
+                "frame": 3,
+                "params": [0, 0, 0, null, lat, lon, alt],
+                "Altitude": alt,
+                "AltitudeMode": 1,
+                "AMSLAltAboveTerrain": null,
+            })
+        })
+        .collect();
+    let [home_lat, home_lon] = lat_lon(&o, first.x, first.y);
+    Some(json!({
+        "fileType": "Plan",
+        "version": 1,
+        "groundStation": "uavsearch",
+        "mission": {
+            "version": 2,
+            "firmwareType": 12,
+            // MAV_TYPE: 2 quadrotor, 1 fixed wing.
+            "vehicleType": match kind.role { Role::Rotor => 2, Role::FixedWing => 1 },
+            "cruiseSpeed": kind.speed_max,
+            "hoverSpeed": kind.speed_max,
+            "globalPlanAltitudeMode": 1,
+            "plannedHomePosition": [home_lat, home_lon, 0],
+            "items": items,
+        },
+        "geoFence": fence(mission),
+        "rallyPoints": {"points": [], "version": 2},
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_footprint_ahead_of_an_east_bound_uav() {
+        let f = Footprint {
+            width: 40.0,
+            length: 60.0,
+            forward: 40.0,
+        };
+        let ring = footprint_ring(&f, 100.0, 200.0, 0.0);
+        assert_eq!(ring.len(), 5);
+        assert_eq!(ring[0], ring[4]);
+        let close = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() < 1e-9 && (a.1 - b.1).abs() < 1e-9;
+        // Centre 40 m east: x from 110 to 170, y from 180 to 220.
+        assert!(close(ring[0], (110.0, 180.0)));
+        assert!(close(ring[2], (170.0, 220.0)));
+        // Heading north turns it: centre (100, 240), 40 wide east-west.
+        let north = footprint_ring(&f, 100.0, 200.0, 90.0);
+        assert!(close(north[0], (120.0, 210.0)));
+        assert!(close(north[2], (80.0, 270.0)));
+    }
+}

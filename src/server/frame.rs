@@ -1,0 +1,318 @@
+//! The WebSocket stream's frames (service spec "WebSocket") and how a step
+//! becomes one, live or from storage.
+//!
+//! A `step` frame carries the step's record (time, global metrics, every
+//! UAV's state), the links that delivered, the targets confirmed at that
+//! step, its events, the denied areas where they are, and the global-map
+//! cells whose *quantised* values changed since the previous step. Maps are
+//! quantised to a byte per value (`round(v * 255)` for `p` and `chi`), and a
+//! cell is sent only when its byte changes, so a client that applies every
+//! frame in order holds exactly the server's quantised maps. Step 0 carries
+//! every cell.
+//!
+//! The runner stores what a frame needs beyond the step records (links,
+//! areas, cells: table `frames`), and [`StepFrame::from_stored`] rebuilds
+//! the frame a live client saw, field for field.
+
+use serde::{Deserialize, Serialize};
+
+use crate::engine::metrics::{Event, EventKind, StepRecord};
+use crate::engine::sim::{Simulation, StepReport};
+use crate::engine::threat::Geometry;
+use crate::store::{FrameRow, StoreError};
+
+/// A denied area where it is at a step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AreaState {
+    pub id: u32,
+    pub shape: Geometry,
+}
+
+/// Global-map cells, as parallel arrays.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Cells {
+    /// Row-major cell indices (`cy * nx + cx`).
+    pub index: Vec<u32>,
+    /// Existence probability, `round(p * 255)`.
+    pub p: Vec<u8>,
+    /// Uncertainty `chi`, `round(chi * 255)`.
+    pub u: Vec<u8>,
+}
+
+impl Cells {
+    /// Little-endian `u32` index, `p`, `u` per cell: six bytes a cell.
+    pub fn encode(&self) -> Vec<u8> {
+        let mut out = Vec::with_capacity(self.index.len() * 6);
+        for k in 0..self.index.len() {
+            out.extend_from_slice(&self.index[k].to_le_bytes());
+            out.push(self.p[k]);
+            out.push(self.u[k]);
+        }
+        out
+    }
+
+    /// The inverse of [`Cells::encode`]; `None` for a blob of the wrong
+    /// length.
+    pub fn decode(blob: &[u8]) -> Option<Cells> {
+        if blob.len() % 6 != 0 {
+            return None;
+        }
+        let mut c = Cells::default();
+        for rec in blob.chunks_exact(6) {
+            c.index
+                .push(u32::from_le_bytes([rec[0], rec[1], rec[2], rec[3]]));
+            c.p.push(rec[4]);
+            c.u.push(rec[5]);
+        }
+        Some(c)
+    }
+}
+
+/// One `step` frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StepFrame {
+    #[serde(flatten)]
+    pub record: StepRecord,
+    /// Directed links `(sender, receiver)` that delivered a message.
+    pub links: Vec<(u32, u32)>,
+    /// True targets confirmed at this step.
+    pub found: Vec<u32>,
+    pub events: Vec<Event>,
+    pub areas: Vec<AreaState>,
+    pub cells: Cells,
+    /// True when `cells` holds every cell (the first frame a client gets
+    /// when it starts past step 0).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub full: bool,
+}
+
+/// One byte per value.
+pub fn quantise(v: f64) -> u8 {
+    (v.clamp(0.0, 1.0) * 255.0).round() as u8
+}
+
+/// The quantised global maps a stream's clients hold.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Maps {
+    pub p: Vec<u8>,
+    pub u: Vec<u8>,
+}
+
+impl Maps {
+    /// Maps of `n` cells, all zero (what a client holds before step 0).
+    pub fn zero(n: usize) -> Maps {
+        Maps {
+            p: vec![0; n],
+            u: vec![0; n],
+        }
+    }
+
+    /// The simulation's global maps now, quantised.
+    pub fn of(sim: &Simulation) -> Maps {
+        let g = sim.global();
+        let model = sim.sensor_model();
+        Maps {
+            p: (0..g.len())
+                .map(|i| quantise(g.probability(model, i)))
+                .collect(),
+            u: g.revenue().iter().map(|r| quantise(r[1])).collect(),
+        }
+    }
+
+    /// Applies a frame's cells (indices beyond the maps are ignored).
+    pub fn apply(&mut self, c: &Cells) {
+        for k in 0..c.index.len() {
+            let i = c.index[k] as usize;
+            if i < self.p.len() {
+                self.p[i] = c.p[k];
+                self.u[i] = c.u[k];
+            }
+        }
+    }
+
+    /// Every cell.
+    pub fn all(&self) -> Cells {
+        Cells {
+            index: (0..self.p.len() as u32).collect(),
+            p: self.p.clone(),
+            u: self.u.clone(),
+        }
+    }
+
+    /// Updates the maps from the simulation's values at `candidates` and
+    /// returns the cells whose bytes changed, in ascending order.
+    fn update(&mut self, sim: &Simulation, candidates: &[u32]) -> Cells {
+        let g = sim.global();
+        let model = sim.sensor_model();
+        let mut idx: Vec<u32> = candidates.to_vec();
+        idx.sort_unstable();
+        idx.dedup();
+        let mut out = Cells::default();
+        for i in idx {
+            let k = i as usize;
+            let (p, u) = (quantise(g.probability(model, k)), quantise(g.revenue()[k][1]));
+            if p != self.p[k] || u != self.u[k] {
+                self.p[k] = p;
+                self.u[k] = u;
+                out.index.push(i);
+                out.p.push(p);
+                out.u.push(u);
+            }
+        }
+        out
+    }
+}
+
+fn areas(sim: &Simulation) -> Vec<AreaState> {
+    let t = sim.time();
+    sim.world()
+        .areas
+        .iter()
+        .map(|a| AreaState {
+            id: a.id,
+            shape: a.geometry_at(t),
+        })
+        .collect()
+}
+
+impl StepFrame {
+    /// The frame of step 0: the initial record, every cell.
+    pub fn initial(sim: &Simulation, maps: &Maps) -> StepFrame {
+        StepFrame {
+            record: sim.last_record().clone(),
+            links: Vec::new(),
+            found: Vec::new(),
+            events: Vec::new(),
+            areas: areas(sim),
+            cells: maps.all(),
+            full: false,
+        }
+    }
+
+    /// The frame of the step `report` describes, with the commands applied
+    /// before it (`events` leads with them); updates `maps`.
+    pub fn live(
+        sim: &Simulation,
+        report: StepReport,
+        mut events: Vec<Event>,
+        maps: &mut Maps,
+    ) -> StepFrame {
+        let cells = maps.update(sim, &report.changed_cells);
+        events.extend(report.events);
+        StepFrame {
+            record: report.record,
+            links: report.links,
+            found: report.found,
+            events,
+            areas: areas(sim),
+            cells,
+            full: false,
+        }
+    }
+
+    /// What the `frames` table keeps of it.
+    pub fn row(&self) -> FrameRow {
+        FrameRow {
+            step: self.record.step,
+            links: serde_json::to_string(&self.links).expect("links serialise"),
+            areas: serde_json::to_string(&self.areas).expect("areas serialise"),
+            cells: self.cells.encode(),
+        }
+    }
+
+    /// The frame rebuilt from storage: its record, its stored row and the
+    /// events of its step.
+    pub fn from_stored(
+        record: StepRecord,
+        row: &FrameRow,
+        events: Vec<Event>,
+    ) -> Result<StepFrame, StoreError> {
+        let found = events
+            .iter()
+            .filter_map(|e| match e.kind {
+                EventKind::TargetFound { target, .. } => Some(target),
+                _ => None,
+            })
+            .collect();
+        let cells = Cells::decode(&row.cells).ok_or_else(|| {
+            StoreError::Json(serde::de::Error::custom(format!(
+                "frame {} has a cell blob of {} bytes",
+                row.step,
+                row.cells.len()
+            )))
+        })?;
+        Ok(StepFrame {
+            record,
+            links: serde_json::from_str(&row.links)?,
+            found,
+            events,
+            areas: serde_json::from_str(&row.areas)?,
+            cells,
+            full: false,
+        })
+    }
+
+    /// The frame as sent: `{"type": "step", ...}`.
+    pub fn to_json(&self) -> String {
+        #[derive(Serialize)]
+        struct Tagged<'a> {
+            r#type: &'static str,
+            #[serde(flatten)]
+            frame: &'a StepFrame,
+        }
+        serde_json::to_string(&Tagged {
+            r#type: "step",
+            frame: self,
+        })
+        .expect("frames serialise")
+    }
+}
+
+/// The `done` frame: the run's final status and summary.
+pub fn done_json(run: i64, status: &str, summary: &serde_json::Value) -> String {
+    serde_json::json!({"type": "done", "run": run, "status": status, "summary": summary}).to_string()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quantisation_rounds_to_the_nearest_byte() {
+        assert_eq!(quantise(0.0), 0);
+        assert_eq!(quantise(1.0), 255);
+        assert_eq!(quantise(0.5), 128); // 127.5 rounds away from zero
+        assert_eq!(quantise(0.2), 51);
+        assert_eq!(quantise(-3.0), 0);
+        assert_eq!(quantise(f64::NAN), 0);
+    }
+
+    #[test]
+    fn cells_round_trip_through_their_blob() {
+        let c = Cells {
+            index: vec![0, 7, 70_000, u32::MAX],
+            p: vec![0, 1, 128, 255],
+            u: vec![255, 3, 9, 0],
+        };
+        let blob = c.encode();
+        assert_eq!(blob.len(), 24);
+        assert_eq!(&blob[6..12], &[7, 0, 0, 0, 1, 3]);
+        assert_eq!(Cells::decode(&blob), Some(c));
+        assert_eq!(Cells::decode(&blob[..5]), None);
+    }
+
+    #[test]
+    fn applying_every_frame_rebuilds_the_quantised_maps() {
+        let mission = crate::mission::scenarios::scenario("paper-homogeneous").unwrap();
+        let mut sim = Simulation::new(&mission, 3).unwrap();
+        let mut maps = Maps::of(&sim);
+        let mut client = Maps::zero(maps.p.len());
+        client.apply(&StepFrame::initial(&sim, &maps).cells);
+        for _ in 0..60 {
+            let r = sim.step();
+            let f = StepFrame::live(&sim, r, Vec::new(), &mut maps);
+            client.apply(&f.cells);
+            assert_eq!(client, Maps::of(&sim), "step {}", f.record.step);
+        }
+    }
+}

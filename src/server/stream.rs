@@ -1,0 +1,359 @@
+//! `GET /api/runs/{id}/stream`: a run's frames over a WebSocket.
+//!
+//! A client gets `hello`, then one `step` frame per step from `from_step`
+//! (default 0), then `done`. Steps already past come from storage, the rest
+//! from the run's [`Hub`](super::hub::Hub); a finished run streams wholly
+//! from storage. The simulation never waits: a client that falls more than
+//! [`CAPACITY`](super::hub::CAPACITY) frames behind gets a `lagged` frame
+//! (how many it missed, and the step it continues from) and catches up from
+//! storage, so it still receives every step once and in order.
+//!
+//! Frames carry the quantised map cells that changed since the previous
+//! step; a client starting past step 0 gets the whole map in its first
+//! frame (`"full": true`), folded from the stored frames before it.
+
+use std::collections::VecDeque;
+use std::time::{Duration, Instant};
+
+use axum::extract::rejection::QueryRejection;
+use axum::extract::ws::rejection::WebSocketUpgradeRejection;
+use axum::extract::ws::{CloseFrame, Message as Ws, WebSocket, WebSocketUpgrade};
+use axum::extract::{Path, Query, State};
+use axum::http::{HeaderMap, StatusCode, header};
+use axum::response::Response;
+use serde_json::{Value, json};
+use tokio::sync::broadcast::error::RecvError;
+
+use super::AppState;
+use super::error::ApiError;
+use super::frame::{Maps, StepFrame, done_json};
+use super::hub::Message;
+use crate::engine::grid::Grid;
+use crate::engine::world::World;
+use crate::mission::Mission;
+use crate::store::{RunRow, StoreError};
+
+/// Ping interval.
+pub const PING: Duration = Duration::from_secs(15);
+/// A client that has not answered a ping for this long is dropped.
+pub const PONG_DEADLINE: Duration = Duration::from_secs(45);
+/// A client that has not taken one frame for this long is dropped.
+pub const SEND_DEADLINE: Duration = Duration::from_secs(60);
+/// Largest frame or message a client may send, bytes.
+pub const MAX_INCOMING: usize = 64 << 10;
+/// Steps read from storage at a time.
+const CHUNK: u32 = 100;
+
+/// Where a client's frames come from next.
+struct Feed {
+    state: AppState,
+    run: i64,
+    /// The next step the client needs.
+    next: u32,
+    /// The step it asked to start from.
+    start: u32,
+    /// Maps folded from the frames before `start` (while `next <= start`).
+    shadow: Option<Maps>,
+    live: Option<tokio::sync::broadcast::Receiver<Message>>,
+    out: VecDeque<String>,
+    finished: bool,
+}
+
+impl Feed {
+    /// The next text frame, or `None` after `done`.
+    ///
+    /// Cancel-safe: state changes only after each await completes, so the
+    /// session may drop this future to answer a ping and call it again.
+    async fn next(&mut self) -> Result<Option<String>, StoreError> {
+        loop {
+            if let Some(t) = self.out.pop_front() {
+                return Ok(Some(t));
+            }
+            if self.finished {
+                return Ok(None);
+            }
+            if let Some(rx) = &mut self.live {
+                match rx.recv().await {
+                    Ok(m) => self.deliver(m),
+                    Err(RecvError::Lagged(missed)) => {
+                        self.live = None;
+                        self.out.push_back(
+                            json!({"type": "lagged", "missed": missed, "next_step": self.next})
+                                .to_string(),
+                        );
+                    }
+                    Err(RecvError::Closed) => self.live = None,
+                }
+                continue;
+            }
+            // Storage first, up to what the hub still holds.
+            let sub = self
+                .state
+                .runner
+                .control(self.run)
+                .map(|c| c.hub.subscribe());
+            let held_from = sub.as_ref().and_then(|s| s.first_step());
+            let to = held_from
+                .unwrap_or(u32::MAX)
+                .min(self.next.saturating_add(CHUNK));
+            if self.next < to {
+                let frames = stored(&self.state, self.run, self.next, to).await?;
+                if !frames.is_empty() {
+                    for f in frames {
+                        self.deliver_frame(&f, None);
+                    }
+                    continue;
+                }
+            }
+            match sub {
+                Some(sub) => {
+                    if held_from.is_some_and(|h| h > self.next) {
+                        // Not yet in storage: cannot happen while the runner
+                        // writes every BATCH steps; wait for the write.
+                        tokio::time::sleep(Duration::from_millis(20)).await;
+                        continue;
+                    }
+                    for m in sub.recent {
+                        self.deliver(m);
+                    }
+                    self.live = Some(sub.rx);
+                }
+                None => {
+                    let row = self.state.store.run(self.run).await?;
+                    let (status, summary) = row
+                        .map(|r| (r.status, r.summary.unwrap_or(Value::Null)))
+                        .unwrap_or_else(|| ("failed".into(), Value::Null));
+                    self.out.push_back(done_json(self.run, &status, &summary));
+                    self.finished = true;
+                }
+            }
+        }
+    }
+
+    fn deliver(&mut self, m: Message) {
+        match m {
+            Message::Step(f) => self.deliver_frame(&f.frame, Some(&f.json)),
+            Message::Done(text) => {
+                self.out.push_back(text.to_string());
+                self.finished = true;
+            }
+        }
+    }
+
+    fn deliver_frame(&mut self, frame: &StepFrame, json: Option<&str>) {
+        let step = frame.record.step;
+        if step != self.next || self.finished {
+            if step > self.next {
+                // A hole (the hub moved on while we read storage): fetch it.
+                self.live = None;
+            }
+            return;
+        }
+        self.next += 1;
+        if let Some(shadow) = &mut self.shadow {
+            shadow.apply(&frame.cells);
+            if step < self.start {
+                return;
+            }
+            let mut full = frame.clone();
+            full.cells = shadow.all();
+            full.full = true;
+            self.out.push_back(full.to_json());
+            self.shadow = None;
+            return;
+        }
+        self.out
+            .push_back(json.map_or_else(|| frame.to_json(), str::to_string));
+    }
+}
+
+/// Stored frames of steps `from..to`.
+async fn stored(state: &AppState, run: i64, from: u32, to: u32) -> Result<Vec<StepFrame>, StoreError> {
+    let records = state.store.records(run, from, to).await?;
+    let rows = state.store.frames(run, from, to).await?;
+    let mut events = state.store.events_between(run, from, to).await?.into_iter().peekable();
+    let mut out = Vec::with_capacity(rows.len());
+    for (record, row) in records.into_iter().zip(rows) {
+        if record.step != row.step {
+            break;
+        }
+        while events.peek().is_some_and(|e| e.step < record.step) {
+            events.next();
+        }
+        let mut mine = Vec::new();
+        while let Some(e) = events.next_if(|e| e.step == record.step) {
+            mine.push(e);
+        }
+        out.push(StepFrame::from_stored(record, &row, mine)?);
+    }
+    Ok(out)
+}
+
+/// The `hello` frame.
+fn hello(row: &RunRow, mission: &Mission, from_step: u32) -> String {
+    let grid = Grid::new(mission.area.width, mission.area.height, mission.area.cell);
+    let world = World::new(mission, &grid, row.seed as u64);
+    let origin = mission
+        .area
+        .origin
+        .unwrap_or(crate::mission::GeoOrigin::DEFAULT);
+    json!({
+        "type": "hello",
+        "run": row.id,
+        "status": row.status,
+        "mode": row.mode,
+        "seed": row.seed,
+        "step": row.steps_done,
+        "steps_total": row.steps_total,
+        "from_step": from_step,
+        "grid": {"nx": grid.nx, "ny": grid.ny, "cell": grid.cell,
+                 "width": grid.width, "height": grid.height},
+        "origin": {"lat": origin.lat, "lon": origin.lon},
+        "targets": world.targets.iter().map(|t| json!({"x": t.x, "y": t.y})).collect::<Vec<_>>(),
+        "mission": mission,
+    })
+    .to_string()
+}
+
+/// Serves one client until the run's `done`, the client leaves or stops
+/// answering, or the server shuts down.
+pub async fn session(
+    mut socket: WebSocket,
+    state: AppState,
+    row: RunRow,
+    mission: Mission,
+    from_step: u32,
+) {
+    let run = row.id;
+    let mut closing = state.closing.subscribe();
+    let cells = Grid::new(mission.area.width, mission.area.height, mission.area.cell).len();
+    let mut feed = Feed {
+        state,
+        run,
+        next: 0,
+        start: from_step,
+        shadow: (from_step > 0).then(|| Maps::zero(cells)),
+        live: None,
+        out: VecDeque::from([hello(&row, &mission, from_step)]),
+        finished: false,
+    };
+    let mut ping = tokio::time::interval(PING);
+    ping.tick().await;
+    let mut waiting: Option<Instant> = None;
+    let close = |code: u16, reason: &'static str| {
+        Ws::Close(Some(CloseFrame {
+            code,
+            reason: reason.into(),
+        }))
+    };
+    loop {
+        tokio::select! {
+            biased;
+            _ = closing.changed() => {
+                let _ = socket.send(close(1001, "server shutting down")).await;
+                break;
+            }
+            incoming = socket.recv() => match incoming {
+                Some(Ok(Ws::Pong(_))) => waiting = None,
+                Some(Ok(Ws::Close(_))) | None | Some(Err(_)) => break,
+                Some(Ok(_)) => {}
+            },
+            _ = ping.tick() => {
+                if waiting.is_some_and(|t| t.elapsed() >= PONG_DEADLINE) {
+                    tracing::debug!(run, "stream client stopped answering");
+                    break;
+                }
+                waiting.get_or_insert_with(Instant::now);
+                if socket.send(Ws::Ping(Default::default())).await.is_err() {
+                    break;
+                }
+            }
+            next = feed.next() => match next {
+                Ok(Some(text)) => {
+                    match tokio::time::timeout(SEND_DEADLINE, socket.send(Ws::Text(text.into()))).await {
+                        Ok(Ok(())) => {}
+                        _ => break,
+                    }
+                }
+                Ok(None) => {
+                    let _ = socket.send(close(1000, "run ended")).await;
+                    break;
+                }
+                Err(e) => {
+                    tracing::error!(run, error = %e, "stream could not read storage");
+                    let _ = socket.send(close(1011, "internal error")).await;
+                    break;
+                }
+            },
+        }
+    }
+}
+
+/// Query of the stream route.
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StreamQuery {
+    #[serde(default)]
+    from_step: u32,
+    /// The bearer token, for browsers (which cannot set headers on a
+    /// WebSocket); checked by the auth layer.
+    #[serde(default)]
+    #[allow(dead_code)]
+    token: Option<String>,
+}
+
+/// With a token set, a browser page may open the stream only from this
+/// server's own origin or an origin allowed by `--cors-origin`.
+fn origin_allowed(state: &AppState, headers: &HeaderMap) -> bool {
+    let Some(origin) = headers.get(header::ORIGIN) else {
+        return true; // not a browser
+    };
+    if state.cors.iter().any(|o| o == origin) {
+        return true;
+    }
+    let (Ok(origin), Some(host)) = (
+        origin.to_str(),
+        headers.get(header::HOST).and_then(|h| h.to_str().ok()),
+    ) else {
+        return false;
+    };
+    origin
+        .strip_prefix("http://")
+        .or_else(|| origin.strip_prefix("https://"))
+        .is_some_and(|o| o == host)
+}
+
+/// `GET /api/runs/{id}/stream[?from_step=N]`.
+pub async fn upgrade(
+    State(s): State<AppState>,
+    Path(raw): Path<String>,
+    headers: HeaderMap,
+    q: Result<Query<StreamQuery>, QueryRejection>,
+    ws: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
+) -> Result<Response, ApiError> {
+    let Query(q) = q?;
+    let (row, mission) = super::api::run_and_mission(&s, &raw).await?;
+    if i64::from(q.from_step) > row.steps_total {
+        return Err(ApiError::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            format!("from_step must be at most the run's {} steps", row.steps_total),
+        )
+        .field("from_step"));
+    }
+    if s.token.is_some() && !origin_allowed(&s, &headers) {
+        return Err(ApiError::new(
+            StatusCode::FORBIDDEN,
+            "this Origin may not open the stream",
+        ));
+    }
+    let ws = ws.map_err(|r| {
+        ApiError::new(
+            r.status(),
+            "expected a WebSocket upgrade (GET with Connection: Upgrade, Upgrade: websocket)",
+        )
+    })?;
+    Ok(ws
+        .max_message_size(MAX_INCOMING)
+        .max_frame_size(MAX_INCOMING)
+        .on_upgrade(move |socket| session(socket, s, row, mission, q.from_step)))
+}
