@@ -5,7 +5,10 @@ info:
   description: |
     Cooperative search by heterogeneous UAV fleets. Errors are JSON
     `{"error": "...", "field": "..."}`. With `--token`, every `/api` route
-    needs `Authorization: Bearer <token>`.
+    needs `Authorization: Bearer <token>` (the stream also takes
+    `?token=`). Every route may answer `408` when a request takes over
+    30 s, and the server closes connections that take over 10 s to send
+    their headers.
 servers:
   - url: http://127.0.0.1:8080
 components:
@@ -44,6 +47,27 @@ components:
         mode: {type: string, enum: [batch, live]}
         speed: {type: number, exclusiveMinimum: 0, maximum: 1000}
         duration: {type: number, exclusiveMinimum: 0}
+    Event:
+      type: object
+      required: [step, t, kind]
+      properties:
+        step: {type: integer}
+        t: {type: number}
+        kind: {type: string}
+      additionalProperties: true
+    RunCommand:
+      type: object
+      required: [kind]
+      description: |
+        One of: `{"kind": "lose_uav", "uav": N}`; `{"kind":
+        "add_denied_area", "area": {...}}` (a mission denied area);
+        `{"kind": "move_denied_area", "id": N, "x": X, "y": Y, "motion":
+        {...}?}`; `{"kind": "add_prior", "prior": {"x", "y", "c", "v"}}`;
+        `{"kind": "pause"}`; `{"kind": "resume"}`; `{"kind": "set_speed",
+        "speed": S}` with S in (0, 1000].
+      properties:
+        kind: {type: string, enum: [lose_uav, add_denied_area, move_denied_area, add_prior, pause, resume, set_speed]}
+      additionalProperties: true
     Run:
       type: object
       required: [id, status, seed, mode, steps_total, steps_done]
@@ -85,6 +109,21 @@ components:
       content:
         application/json:
           schema: {$ref: '#/components/schemas/Error'}
+    Conflict:
+      description: The run is not in a state that allows this.
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+    Busy:
+      description: The queue is full; retry after the `Retry-After` seconds.
+      headers:
+        Retry-After:
+          schema: {type: integer}
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
+    Timeout:
+      description: The request took over 30 s.
   parameters:
     Id:
       name: id
@@ -239,7 +278,7 @@ paths:
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
     post:
-      summary: Start a run (batch; live runs are not available in this version).
+      summary: Start a run. `batch` runs as fast as it can; `live` paces its steps at `dt / speed` seconds and takes commands.
       requestBody:
         required: true
         content:
@@ -338,14 +377,133 @@ paths:
               schema: {type: array, items: {type: object}}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
+  /api/runs/{id}/resume:
+    post:
+      summary: Resume an interrupted run. It re-simulates from its seed and its stored commands to its last stored step (checked against the stored record) and carries on.
+      parameters:
+        - $ref: '#/components/parameters/Id'
+      responses:
+        '202':
+          description: Queued again.
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  id: {type: integer}
+                  status: {type: string, enum: [queued]}
+                  from_step: {type: integer}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '503': {$ref: '#/components/responses/Busy'}
+  /api/runs/{id}/commands:
+    post:
+      summary: An order to a queued or running live run, applied before its next step and recorded as a `command` event.
+      parameters:
+        - $ref: '#/components/parameters/Id'
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/RunCommand'}
+      responses:
+        '200':
+          description: Applied; the event that records it (`step` is the first step it affects).
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Event'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+        '413':
+          description: Body over the limit (2 MiB).
+        '422': {$ref: '#/components/responses/Unprocessable'}
+  /api/runs/{id}/stream:
+    get:
+      summary: The run's frames over a WebSocket (upgrade required).
+      description: |
+        JSON text frames, each with a `type`: one `hello` (run, status,
+        mode, current `step`, `steps_total`, `from_step`, `grid`, `origin`,
+        true `targets`, the resolved `mission`); then one `step` per step
+        from `from_step` (the step's record: `t`, global metrics and
+        `uavs`; `links` that delivered, targets `found`, `events`, denied
+        `areas` where they are, and `cells` — `{index, p, u}`, the global
+        map cells whose quantised values (`round(v * 255)`) changed; the
+        first frame past step 0 has `"full": true` and every cell); then
+        `done` (`status`, `summary`). A client that falls over 256 frames
+        behind gets `lagged` (`missed`, `next_step`) and continues from
+        storage. The server pings every 15 s and drops a client that has
+        not answered for 45 s; client frames are limited to 64 KiB. With a
+        token set, browsers may connect only from this server's origin or
+        an allowed CORS origin.
+      parameters:
+        - $ref: '#/components/parameters/Id'
+        - name: from_step
+          in: query
+          schema: {type: integer, minimum: 0, default: 0}
+        - name: token
+          in: query
+          description: The bearer token, for browsers.
+          schema: {type: string}
+      responses:
+        '101':
+          description: Switching to the WebSocket protocol.
+        '400':
+          description: Not a WebSocket upgrade, or a malformed query.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Error'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '403':
+          description: The page's Origin may not open the stream.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Error'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '405':
+          description: Not a GET.
+        '422': {$ref: '#/components/responses/Unprocessable'}
+        '426':
+          description: Upgrade required.
+  /api/runs/{id}/uavs/{uav}/plan:
+    get:
+      summary: One UAV's flown track as a QGroundControl `.plan` (one waypoint per step, command 16, frame 3, `[lat, lon, alt]`; the area as an inclusion geofence, denied areas at t = 0 as exclusion polygons and circles).
+      parameters:
+        - $ref: '#/components/parameters/Id'
+        - name: uav
+          in: path
+          required: true
+          schema: {type: integer, minimum: 1}
+      responses:
+        '200':
+          description: The plan file.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [fileType, mission, geoFence, rallyPoints, version]
+                properties:
+                  fileType: {type: string, enum: [Plan]}
+                  version: {type: integer}
+                  mission: {type: object}
+                  geoFence: {type: object}
+                  rallyPoints: {type: object}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
   /api/runs/{id}/tracks:
     get:
       summary: Every UAV's flown track as GeoJSON (RFC 7946, lon/lat from the mission's origin; 0° N 0° E when it has none).
       parameters:
         - $ref: '#/components/parameters/Id'
+        - name: footprints
+          in: query
+          description: Also each UAV's sensor footprints, one polygon per step, as a MultiPolygon feature.
+          schema: {type: boolean, default: false}
       responses:
         '200':
-          description: A FeatureCollection with one LineString per UAV.
+          description: A FeatureCollection with one LineString per UAV (and a MultiPolygon of footprints with `footprints=true`).
           content:
             application/geo+json:
               schema:

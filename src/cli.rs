@@ -237,7 +237,7 @@ fn serve(a: ServeArgs) -> Result<(), CliError> {
         let store = crate::store::Store::open(&a.db)
             .await
             .map_err(|e| CliError::Usage(format!("{}: {e}", a.db.display())))?;
-        let listener = tokio::net::TcpListener::bind(&a.addr)
+        let listener = crate::server::bind(&a.addr)
             .await
             .map_err(|e| CliError::Usage(format!("--addr {}: {e}", a.addr)))?;
         let local = listener

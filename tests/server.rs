@@ -1,138 +1,13 @@
 //! The HTTP service on a real port with a real SQLite file.
 
-use std::net::SocketAddr;
-use std::path::PathBuf;
+mod common;
+
 use std::time::Duration;
 
 use serde_json::{Value, json};
-use tokio::io::{AsyncReadExt, AsyncWriteExt};
 
+use common::*;
 use uavsearch::engine::sim::Simulation;
-use uavsearch::server::{AppState, serve};
-use uavsearch::store::Store;
-
-struct App {
-    addr: SocketAddr,
-    db: PathBuf,
-    _shutdown: tokio::sync::oneshot::Sender<()>,
-}
-
-async fn spawn_app(token: Option<&str>) -> App {
-    let dir = std::env::temp_dir().join(format!(
-        "uavsearch-server-{}-{}",
-        std::process::id(),
-        rand_suffix()
-    ));
-    std::fs::create_dir_all(&dir).unwrap();
-    let db = dir.join("test.db");
-    let store = Store::open(&db).await.unwrap();
-    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let addr = listener.local_addr().unwrap();
-    let (tx, rx) = tokio::sync::oneshot::channel::<()>();
-    let state = AppState::new(store, 2, token.map(String::from));
-    tokio::spawn(async move {
-        serve(listener, state, async {
-            let _ = rx.await;
-        })
-        .await
-        .unwrap();
-    });
-    App {
-        addr,
-        db,
-        _shutdown: tx,
-    }
-}
-
-fn rand_suffix() -> u64 {
-    use std::sync::atomic::{AtomicU64, Ordering};
-    static N: AtomicU64 = AtomicU64::new(0);
-    N.fetch_add(1, Ordering::SeqCst)
-}
-
-/// A minimal HTTP/1.1 client over a real socket: (status, headers, body).
-async fn request(
-    app: &App,
-    method: &str,
-    path: &str,
-    headers: &[(&str, &str)],
-    body: &[u8],
-) -> (u16, String, Vec<u8>) {
-    let mut s = tokio::net::TcpStream::connect(app.addr).await.unwrap();
-    let mut head = format!(
-        "{method} {path} HTTP/1.1\r\nHost: {}\r\nConnection: close\r\nContent-Length: {}\r\n",
-        app.addr,
-        body.len()
-    );
-    for (k, v) in headers {
-        head.push_str(&format!("{k}: {v}\r\n"));
-    }
-    head.push_str("\r\n");
-    s.write_all(head.as_bytes()).await.unwrap();
-    let _ = s.write_all(body).await;
-    let mut raw = Vec::new();
-    let _ = s.read_to_end(&mut raw).await;
-    let split = raw
-        .windows(4)
-        .position(|w| w == b"\r\n\r\n")
-        .expect("a response head");
-    let head = String::from_utf8_lossy(&raw[..split]).to_string();
-    let status: u16 = head.split(' ').nth(1).unwrap().parse().unwrap();
-    let mut body = raw[split + 4..].to_vec();
-    if head
-        .to_ascii_lowercase()
-        .contains("transfer-encoding: chunked")
-    {
-        body = dechunk(&body);
-    }
-    (status, head, body)
-}
-
-fn dechunk(mut b: &[u8]) -> Vec<u8> {
-    let mut out = Vec::new();
-    loop {
-        let line_end = b.windows(2).position(|w| w == b"\r\n").unwrap();
-        let size =
-            usize::from_str_radix(std::str::from_utf8(&b[..line_end]).unwrap().trim(), 16).unwrap();
-        if size == 0 {
-            return out;
-        }
-        out.extend_from_slice(&b[line_end + 2..line_end + 2 + size]);
-        b = &b[line_end + 2 + size + 2..];
-    }
-}
-
-async fn get_json(app: &App, path: &str) -> (u16, Value) {
-    let (s, _, b) = request(app, "GET", path, &[], b"").await;
-    (s, serde_json::from_slice(&b).unwrap_or(Value::Null))
-}
-
-async fn post_json(app: &App, path: &str, body: &str) -> (u16, Value) {
-    let (s, _, b) = request(
-        app,
-        "POST",
-        path,
-        &[("Content-Type", "application/json")],
-        body.as_bytes(),
-    )
-    .await;
-    (s, serde_json::from_slice(&b).unwrap_or(Value::Null))
-}
-
-fn without_timing(mut v: Value) -> Value {
-    fn strip(v: &mut Value) {
-        match v {
-            Value::Object(o) => {
-                o.retain(|k, _| !k.starts_with("decision_ms"));
-                o.values_mut().for_each(strip);
-            }
-            Value::Array(a) => a.iter_mut().for_each(strip),
-            _ => {}
-        }
-    }
-    strip(&mut v);
-    v
-}
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn health_scenarios_and_missions() {
@@ -510,7 +385,10 @@ async fn openapi_matches_the_router() {
     assert_eq!(routed, documented);
     let app = spawn_app(None).await;
     for (path, method) in &documented {
-        let concrete = path.replace("{name}", "paper-dynamic").replace("{id}", "1");
+        let concrete = path
+            .replace("{name}", "paper-dynamic")
+            .replace("{id}", "1")
+            .replace("{uav}", "1");
         let (s, _, b) = request(
             &app,
             &method.to_uppercase(),

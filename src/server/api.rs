@@ -425,7 +425,10 @@ pub struct TracksQuery {
 }
 
 /// The stored run a path names with its mission, or 404.
-pub(super) async fn run_and_mission(s: &AppState, raw: &str) -> ApiResult<(crate::store::RunRow, Mission)> {
+pub(super) async fn run_and_mission(
+    s: &AppState,
+    raw: &str,
+) -> ApiResult<(crate::store::RunRow, Mission)> {
     let row = stored_run(s, raw).await?;
     let doc = s
         .store
@@ -488,7 +491,10 @@ async fn resume_run(State(s): State<AppState>, Path(raw): Path<String>) -> ApiRe
     if row.status != "interrupted" {
         return Err(ApiError::new(
             StatusCode::CONFLICT,
-            format!("run {} is {}; only interrupted runs can be resumed", row.id, row.status),
+            format!(
+                "run {} is {}; only interrupted runs can be resumed",
+                row.id, row.status
+            ),
         ));
     }
     reserve(&s)?;
@@ -538,14 +544,22 @@ struct BareOrder {
 
 /// `POST /api/runs/{id}/commands`: one order to a live run; answers with
 /// the event that records it.
-async fn run_command(State(s): State<AppState>, Path(raw): Path<String>, body: String) -> ApiResult<Response> {
+async fn run_command(
+    State(s): State<AppState>,
+    Path(raw): Path<String>,
+    body: String,
+) -> ApiResult<Response> {
     let row = stored_run(&s, &raw).await?;
     well_formed(&body)?;
-    let doc: Value = serde_json::from_str(&body).map_err(|e| ApiError::bad_request(e.to_string()))?;
-    let kind = doc
-        .get("kind")
-        .and_then(Value::as_str)
-        .ok_or_else(|| ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, "a command needs a string kind").field("kind"))?;
+    let doc: Value =
+        serde_json::from_str(&body).map_err(|e| ApiError::bad_request(e.to_string()))?;
+    let kind = doc.get("kind").and_then(Value::as_str).ok_or_else(|| {
+        ApiError::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            "a command needs a string kind",
+        )
+        .field("kind")
+    })?;
     let order = match kind {
         "pause" => {
             parse::<BareOrder>(&body)?;
@@ -570,12 +584,17 @@ async fn run_command(State(s): State<AppState>, Path(raw): Path<String>, body: S
     }
     match s.runner.order(row.id, order).await {
         Ok(event) => Ok((StatusCode::OK, Json(json!(event))).into_response()),
-        Err(Refusal::Invalid(e)) => Err(ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.message).field(e.field)),
+        Err(Refusal::Invalid(e)) => {
+            Err(ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.message).field(e.field))
+        }
         Err(Refusal::NotLive | Refusal::Ended) => {
             let status = s.store.run(row.id).await?.map_or(row.status, |r| r.status);
             Err(ApiError::new(
                 StatusCode::CONFLICT,
-                format!("run {} is {status}; commands need a queued or running live run", row.id),
+                format!(
+                    "run {} is {status}; commands need a queued or running live run",
+                    row.id
+                ),
             ))
         }
     }

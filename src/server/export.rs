@@ -38,13 +38,20 @@ pub fn footprint_ring(footprint: &Footprint, x: f64, y: f64, heading_deg: f64) -
 /// `footprints`, also each UAV's sensor footprints as a MultiPolygon.
 pub fn tracks(mission: &Mission, series: &[StepRecord], footprints: bool) -> Value {
     let o = origin(mission);
-    let mut tracks: BTreeMap<u32, (String, Vec<[f64; 2]>, Vec<Value>)> = BTreeMap::new();
+    #[derive(Default)]
+    struct Track {
+        kind: String,
+        coords: Vec<[f64; 2]>,
+        prints: Vec<Value>,
+    }
+    let mut tracks: BTreeMap<u32, Track> = BTreeMap::new();
     for step in series {
         for u in step.uavs.iter().filter(|u| u.active) {
-            let e = tracks
-                .entry(u.id)
-                .or_insert_with(|| (u.vehicle_type.clone(), Vec::new(), Vec::new()));
-            e.1.push(o.lon_lat(u.x, u.y));
+            let e = tracks.entry(u.id).or_insert_with(|| Track {
+                kind: u.vehicle_type.clone(),
+                ..Track::default()
+            });
+            e.coords.push(o.lon_lat(u.x, u.y));
             if footprints {
                 if let Some(f) = mission
                     .vehicle_types
@@ -55,13 +62,21 @@ pub fn tracks(mission: &Mission, series: &[StepRecord], footprints: bool) -> Val
                         .into_iter()
                         .map(|(x, y)| o.lon_lat(x, y))
                         .collect();
-                    e.2.push(json!([ring]));
+                    e.prints.push(json!([ring]));
                 }
             }
         }
     }
     let mut features = Vec::new();
-    for (uav, (kind, coords, prints)) in tracks {
+    for (
+        uav,
+        Track {
+            kind,
+            coords,
+            prints,
+        },
+    ) in tracks
+    {
         features.push(json!({
             "type": "Feature",
             "properties": {"uav": uav, "type": kind, "kind": "track", "points": coords.len()},
@@ -178,7 +193,8 @@ mod tests {
         let ring = footprint_ring(&f, 100.0, 200.0, 0.0);
         assert_eq!(ring.len(), 5);
         assert_eq!(ring[0], ring[4]);
-        let close = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() < 1e-9 && (a.1 - b.1).abs() < 1e-9;
+        let close =
+            |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() < 1e-9 && (a.1 - b.1).abs() < 1e-9;
         // Centre 40 m east: x from 110 to 170, y from 180 to 220.
         assert!(close(ring[0], (110.0, 180.0)));
         assert!(close(ring[2], (170.0, 220.0)));

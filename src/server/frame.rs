@@ -150,7 +150,10 @@ impl Maps {
         let mut out = Cells::default();
         for i in idx {
             let k = i as usize;
-            let (p, u) = (quantise(g.probability(model, k)), quantise(g.revenue()[k][1]));
+            let (p, u) = (
+                quantise(g.probability(model, k)),
+                quantise(g.revenue()[k][1]),
+            );
             if p != self.p[k] || u != self.u[k] {
                 self.p[k] = p;
                 self.u[k] = u;
@@ -270,7 +273,8 @@ impl StepFrame {
 
 /// The `done` frame: the run's final status and summary.
 pub fn done_json(run: i64, status: &str, summary: &serde_json::Value) -> String {
-    serde_json::json!({"type": "done", "run": run, "status": status, "summary": summary}).to_string()
+    serde_json::json!({"type": "done", "run": run, "status": status, "summary": summary})
+        .to_string()
 }
 
 #[cfg(test)]

@@ -164,7 +164,10 @@ mod tests {
         // A new subscriber sees the last RECENT frames, then what follows.
         let late = hub.subscribe();
         assert_eq!(late.recent.len(), RECENT);
-        assert_eq!(late.first_step(), Some(CAPACITY as u32 + 40 - RECENT as u32));
+        assert_eq!(
+            late.first_step(),
+            Some(CAPACITY as u32 + 40 - RECENT as u32)
+        );
         assert_eq!(hub.clients(), 2);
     }
 }

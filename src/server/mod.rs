@@ -26,12 +26,12 @@ use std::collections::HashMap;
 use axum::Router;
 use axum::extract::{DefaultBodyLimit, Query, Request, State};
 use axum::http::{HeaderValue, Method, StatusCode, header};
+use axum::middleware::{self, Next};
+use axum::response::Response;
 use hyper::server::conn::http1;
 use hyper_util::rt::{TokioIo, TokioTimer};
 use hyper_util::service::TowerToHyperService;
 use tower_http::cors::{AllowOrigin, CorsLayer};
-use axum::middleware::{self, Next};
-use axum::response::Response;
 use tower_http::timeout::TimeoutLayer;
 
 use crate::store::Store;
@@ -139,6 +139,36 @@ pub fn app(state: AppState) -> Router {
         );
     }
     router.with_state(state)
+}
+
+/// Kernel send buffer of every connection, bytes. Bounding it keeps the
+/// memory a slow client can pin small (the kernel would otherwise grow it
+/// to megabytes), and lets the stream notice such a client within a few
+/// hundred frames.
+pub const SEND_BUFFER: u32 = 256 << 10;
+
+/// A listener on `addr` whose connections inherit [`SEND_BUFFER`].
+pub async fn bind(addr: &str) -> std::io::Result<tokio::net::TcpListener> {
+    let mut last = None;
+    for a in tokio::net::lookup_host(addr).await? {
+        let socket = if a.is_ipv4() {
+            tokio::net::TcpSocket::new_v4()?
+        } else {
+            tokio::net::TcpSocket::new_v6()?
+        };
+        socket.set_reuseaddr(true)?;
+        socket.set_send_buffer_size(SEND_BUFFER)?;
+        match socket.bind(a).and_then(|()| socket.listen(1024)) {
+            Ok(l) => return Ok(l),
+            Err(e) => last = Some(e),
+        }
+    }
+    Err(last.unwrap_or_else(|| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "the address resolves to nothing",
+        )
+    }))
 }
 
 /// Serves `app` on `listener` until `shutdown` completes, then shuts down

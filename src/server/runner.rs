@@ -100,7 +100,9 @@ impl RunControl {
     }
 
     fn inbox(&self) -> std::sync::MutexGuard<'_, Inbox> {
-        self.inbox.lock().expect("no thread panics holding the inbox")
+        self.inbox
+            .lock()
+            .expect("no thread panics holding the inbox")
     }
 
     fn halt(&self, why: u8) {
@@ -209,7 +211,10 @@ impl Runner {
 
     /// Hands `order` to live run `id` and waits until it is applied.
     pub async fn order(&self, id: i64, order: Order) -> Result<Event, Refusal> {
-        let control = self.control(id).filter(|c| c.live).ok_or(Refusal::NotLive)?;
+        let control = self
+            .control(id)
+            .filter(|c| c.live)
+            .ok_or(Refusal::NotLive)?;
         let (tx, rx) = oneshot::channel();
         {
             let mut inbox = control.inbox();
@@ -306,7 +311,8 @@ impl Runner {
                 Some(last) => {
                     let mut commands = Vec::new();
                     for e in self.store.commands(job.id).await? {
-                        if let (EventKind::Command { command }, true) = (&e.kind, e.step <= last + 1)
+                        if let (EventKind::Command { command }, true) =
+                            (&e.kind, e.step <= last + 1)
                         {
                             if let Ok(c) = serde_json::from_value::<Command>(command.clone()) {
                                 commands.push((e.step, c));

@@ -168,10 +168,20 @@ impl Feed {
 }
 
 /// Stored frames of steps `from..to`.
-async fn stored(state: &AppState, run: i64, from: u32, to: u32) -> Result<Vec<StepFrame>, StoreError> {
+async fn stored(
+    state: &AppState,
+    run: i64,
+    from: u32,
+    to: u32,
+) -> Result<Vec<StepFrame>, StoreError> {
     let records = state.store.records(run, from, to).await?;
     let rows = state.store.frames(run, from, to).await?;
-    let mut events = state.store.events_between(run, from, to).await?.into_iter().peekable();
+    let mut events = state
+        .store
+        .events_between(run, from, to)
+        .await?
+        .into_iter()
+        .peekable();
     let mut out = Vec::with_capacity(rows.len());
     for (record, row) in records.into_iter().zip(rows) {
         if record.step != row.step {
@@ -336,7 +346,10 @@ pub async fn upgrade(
     if i64::from(q.from_step) > row.steps_total {
         return Err(ApiError::new(
             StatusCode::UNPROCESSABLE_ENTITY,
-            format!("from_step must be at most the run's {} steps", row.steps_total),
+            format!(
+                "from_step must be at most the run's {} steps",
+                row.steps_total
+            ),
         )
         .field("from_step"));
     }

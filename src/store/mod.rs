@@ -142,11 +142,9 @@ impl Store {
         sqlx::migrate!("./migrations").run(&writer).await?;
         // Queued runs were only in this process's memory: they are
         // interrupted too, and can be resumed.
-        sqlx::query(
-            "UPDATE runs SET status = 'interrupted' WHERE status IN ('queued', 'running')",
-        )
-        .execute(&writer)
-        .await?;
+        sqlx::query("UPDATE runs SET status = 'interrupted' WHERE status IN ('queued', 'running')")
+            .execute(&writer)
+            .await?;
         sqlx::query(
             "UPDATE experiments SET status = 'interrupted' WHERE status IN ('queued', 'running')",
         )
@@ -403,14 +401,16 @@ impl Store {
             q.build().execute(&mut *tx).await?;
         }
         for f in &batch.frames {
-            sqlx::query("INSERT INTO frames (run_id, step, links, areas, cells) VALUES (?, ?, ?, ?, ?)")
-                .bind(run_id)
-                .bind(f.step as i64)
-                .bind(&f.links)
-                .bind(&f.areas)
-                .bind(&f.cells)
-                .execute(&mut *tx)
-                .await?;
+            sqlx::query(
+                "INSERT INTO frames (run_id, step, links, areas, cells) VALUES (?, ?, ?, ?, ?)",
+            )
+            .bind(run_id)
+            .bind(f.step as i64)
+            .bind(&f.links)
+            .bind(&f.areas)
+            .bind(&f.cells)
+            .execute(&mut *tx)
+            .await?;
         }
         for e in &batch.events {
             let data = serde_json::to_string(e)?;
@@ -545,15 +545,17 @@ impl Store {
 
     /// Events of steps `from..to` of a run, in order.
     pub async fn events_between(&self, run_id: i64, from: u32, to: u32) -> Result<Vec<Event>> {
-        sqlx::query("SELECT data FROM events WHERE run_id = ? AND step >= ? AND step < ? ORDER BY id")
-            .bind(run_id)
-            .bind(from as i64)
-            .bind(to as i64)
-            .fetch_all(&self.pool)
-            .await?
-            .into_iter()
-            .map(|r| Ok(serde_json::from_str(r.get::<&str, _>(0))?))
-            .collect()
+        sqlx::query(
+            "SELECT data FROM events WHERE run_id = ? AND step >= ? AND step < ? ORDER BY id",
+        )
+        .bind(run_id)
+        .bind(from as i64)
+        .bind(to as i64)
+        .fetch_all(&self.pool)
+        .await?
+        .into_iter()
+        .map(|r| Ok(serde_json::from_str(r.get::<&str, _>(0))?))
+        .collect()
     }
 
     /// The operators' commands of a run, in the order they were applied.
