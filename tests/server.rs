@@ -298,24 +298,10 @@ async fn bad_input_gets_4xx_json_and_harms_nothing() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn every_api_route_needs_the_token() {
     let app = spawn_app(Some("s3cret")).await;
-    let routes = [
-        ("GET", "/api/health"),
-        ("GET", "/api/scenarios"),
-        ("GET", "/api/scenarios/paper-dynamic"),
-        ("GET", "/api/missions"),
-        ("POST", "/api/missions"),
-        ("GET", "/api/missions/1"),
-        ("GET", "/api/runs"),
-        ("POST", "/api/runs"),
-        ("GET", "/api/runs/1"),
-        ("POST", "/api/runs/1/cancel"),
-        ("GET", "/api/runs/1/metrics"),
-        ("GET", "/api/runs/1/events"),
-        ("GET", "/api/runs/1/tracks"),
-        ("POST", "/api/experiments"),
-        ("GET", "/api/experiments/1"),
-    ];
-    for (m, p) in routes {
+    let routes = api_routes();
+    assert!(routes.len() >= 19);
+    for (p, m) in &routes {
+        let (m, p) = (m.to_uppercase(), concrete(p));
         for auth in [
             None,
             Some("Bearer wrong"),
@@ -323,8 +309,13 @@ async fn every_api_route_needs_the_token() {
             Some("Bearer s3cre"),
         ] {
             let h: Vec<(&str, &str)> = auth.map(|a| ("Authorization", a)).into_iter().collect();
-            let (s, _, _) = request(&app, m, p, &h, b"{}").await;
+            let (s, _, _) = request(&app, &m, &p, &h, b"{}").await;
             assert_eq!(s, 401, "{m} {p} {auth:?}");
+        }
+        // The query token is for the stream only.
+        if !p.ends_with("/stream") {
+            let (s, _, _) = request(&app, &m, &format!("{p}?token=s3cret"), &[], b"{}").await;
+            assert_eq!(s, 401, "{m} {p}?token=");
         }
     }
     let (s, _, _) = request(
@@ -342,8 +333,8 @@ async fn every_api_route_needs_the_token() {
 
 /// Every route of the router is in `openapi.yaml` with the same methods,
 /// and every documented path answers on the real server.
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn openapi_matches_the_router() {
+/// `(path, method)` of every `/api` route, read from the router's source.
+fn api_routes() -> std::collections::BTreeSet<(String, String)> {
     let src =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/src/server/api.rs")).unwrap();
     let mut routed = std::collections::BTreeSet::new();
@@ -359,6 +350,18 @@ async fn openapi_matches_the_router() {
             }
         }
     }
+    routed
+}
+
+fn concrete(path: &str) -> String {
+    path.replace("{name}", "paper-dynamic")
+        .replace("{id}", "1")
+        .replace("{uav}", "1")
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn openapi_matches_the_router() {
+    let mut routed = api_routes();
     routed.insert(("/openapi.yaml".into(), "get".into()));
     let doc =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/openapi.yaml")).unwrap();
@@ -385,10 +388,7 @@ async fn openapi_matches_the_router() {
     assert_eq!(routed, documented);
     let app = spawn_app(None).await;
     for (path, method) in &documented {
-        let concrete = path
-            .replace("{name}", "paper-dynamic")
-            .replace("{id}", "1")
-            .replace("{uav}", "1");
+        let concrete = concrete(path);
         let (s, _, b) = request(
             &app,
             &method.to_uppercase(),
@@ -478,4 +478,134 @@ async fn an_experiment_over_rest_equals_the_library() {
     assert_eq!((s, v["field"].as_str()), (422, Some("variant")));
     let (s, _) = get_json(&app, "/api/experiments/99").await;
     assert_eq!(s, 404);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn tracks_with_footprints_and_a_qgroundcontrol_plan() {
+    let app = spawn_app(None).await;
+    let (s, v) = post_json(
+        &app,
+        "/api/runs",
+        r#"{"scenario": "paper-dynamic", "seed": 1, "duration": 30}"#,
+    )
+    .await;
+    assert_eq!(s, 202, "{v}");
+    let id = v["id"].as_i64().unwrap();
+    assert_eq!(wait_run(&app, id).await["status"], "done");
+    let (_, m) = get_json(&app, &format!("/api/runs/{id}/metrics")).await;
+    let first = &m["series"][0]["uavs"][0];
+    let (x, y, h) = (
+        first["x"].as_f64().unwrap(),
+        first["y"].as_f64().unwrap(),
+        first["heading"].as_f64().unwrap(),
+    );
+    // Local metres to degrees about 0 N 0 E (the documented default).
+    let deg = |m: f64| (m / uavsearch::mission::EARTH_RADIUS).to_degrees();
+
+    let (s, t) = get_json(&app, &format!("/api/runs/{id}/tracks?footprints=true")).await;
+    assert_eq!(s, 200);
+    let features = t["features"].as_array().unwrap();
+    let prints: Vec<&Value> = features
+        .iter()
+        .filter(|f| f["properties"]["kind"] == "footprints")
+        .collect();
+    assert_eq!(prints.len(), 5, "the five rotors carry sensors");
+    let ring = prints[0]["geometry"]["coordinates"][0][0]
+        .as_array()
+        .unwrap();
+    assert_eq!(ring.len(), 5);
+    assert_eq!(ring[0], ring[4]);
+    // The footprint's centre is 40 m ahead of the UAV.
+    let (cx, cy) = ring[..4].iter().fold((0.0, 0.0), |(a, b), p| {
+        (
+            a + p[0].as_f64().unwrap() / 4.0,
+            b + p[1].as_f64().unwrap() / 4.0,
+        )
+    });
+    let (ex, ey) = (
+        x + 40.0 * h.to_radians().cos(),
+        y + 40.0 * h.to_radians().sin(),
+    );
+    assert!((cx - deg(ex)).abs() < 1e-9 && (cy - deg(ey)).abs() < 1e-9);
+    let (_, plain) = get_json(&app, &format!("/api/runs/{id}/tracks")).await;
+    assert_eq!(plain["features"].as_array().unwrap().len(), 6);
+    let (s, _) = get_json(&app, &format!("/api/runs/{id}/tracks?footprints=maybe")).await;
+    assert_eq!(s, 400);
+
+    let (s, plan) = get_json(&app, &format!("/api/runs/{id}/uavs/1/plan")).await;
+    assert_eq!(s, 200, "{plan}");
+    assert_eq!(plan["fileType"], "Plan");
+    let items = plan["mission"]["items"].as_array().unwrap();
+    assert_eq!(items.len(), 31);
+    let p = &items[0];
+    assert_eq!(
+        (p["command"].as_u64(), p["frame"].as_u64()),
+        (Some(16), Some(3))
+    );
+    let params = p["params"].as_array().unwrap();
+    assert!(
+        (params[4].as_f64().unwrap() - deg(y)).abs() < 1e-12,
+        "lat first"
+    );
+    assert!((params[5].as_f64().unwrap() - deg(x)).abs() < 1e-12);
+    assert_eq!(params[6], 40.0, "the rotors' altitude");
+    let fence = &plan["geoFence"];
+    let polygons = fence["polygons"].as_array().unwrap();
+    assert_eq!(polygons[0]["inclusion"], true);
+    assert_eq!(polygons[0]["polygon"].as_array().unwrap().len(), 4);
+    let exclusions = polygons.len() - 1 + fence["circles"].as_array().unwrap().len();
+    assert_eq!(exclusions, 8);
+    assert_eq!(plan["mission"]["vehicleType"], 2);
+    let (_, fw) = get_json(&app, &format!("/api/runs/{id}/uavs/6/plan")).await;
+    assert_eq!(fw["mission"]["vehicleType"], 1);
+    for bad in ["99", "0", "x"] {
+        let (s, e) = get_json(&app, &format!("/api/runs/{id}/uavs/{bad}/plan")).await;
+        assert_eq!(s, 404, "{bad}: {e}");
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn cors_is_off_unless_asked_for() {
+    let preflight = [
+        ("Origin", "https://ops.example.org"),
+        ("Access-Control-Request-Method", "POST"),
+    ];
+    let off = spawn_app(None).await;
+    let (_, head, _) = request(&off, "OPTIONS", "/api/runs", &preflight, b"").await;
+    assert!(
+        !head
+            .to_ascii_lowercase()
+            .contains("access-control-allow-origin"),
+        "{head}"
+    );
+    let on = spawn_app_with(None, None, &["https://ops.example.org"]).await;
+    let (_, head, _) = request(&on, "OPTIONS", "/api/runs", &preflight, b"").await;
+    assert!(
+        head.to_ascii_lowercase()
+            .contains("access-control-allow-origin: https://ops.example.org"),
+        "{head}"
+    );
+    let other = [("Origin", "https://elsewhere.example")];
+    let (_, head, _) = request(&on, "GET", "/api/health", &other, b"").await;
+    assert!(
+        !head
+            .to_ascii_lowercase()
+            .contains("access-control-allow-origin"),
+        "{head}"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_client_that_never_finishes_its_headers_is_dropped() {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let app = spawn_app(None).await;
+    let mut s = tokio::net::TcpStream::connect(app.addr).await.unwrap();
+    s.write_all(b"GET /api/health HTTP/1.1\r\nHost: x\r\n")
+        .await
+        .unwrap();
+    let mut buf = Vec::new();
+    // The server's timer is 10 s; allow it plenty.
+    let read = tokio::time::timeout(Duration::from_secs(60), s.read_to_end(&mut buf)).await;
+    assert!(read.is_ok(), "the connection stayed open");
+    assert!(!String::from_utf8_lossy(&buf).contains("200 OK"));
 }

@@ -454,3 +454,69 @@ async fn shutdown_closes_streams_interrupts_runs_and_resume_carries_on() {
             .any(|e| matches!(e.kind, EventKind::UavLost { .. }))
     );
 }
+
+/// Opens the stream with `headers`; the handshake's HTTP status.
+async fn handshake(app: &App, path: &str, headers: &[(&str, &str)]) -> u16 {
+    use tokio_tungstenite::tungstenite::client::IntoClientRequest;
+    let mut req = format!("ws://{}{path}", app.addr)
+        .into_client_request()
+        .unwrap();
+    for (k, v) in headers {
+        let name: tokio_tungstenite::tungstenite::http::HeaderName = k.parse().unwrap();
+        req.headers_mut().insert(name, v.parse().unwrap());
+    }
+    let stream = TcpStream::connect(app.addr).await.unwrap();
+    match tokio_tungstenite::client_async(req, stream).await {
+        Ok((mut ws, resp)) => {
+            let hello = next_json(&mut ws).await.unwrap();
+            assert_eq!(hello["type"], "hello");
+            resp.status().as_u16()
+        }
+        Err(tokio_tungstenite::tungstenite::Error::Http(resp)) => resp.status().as_u16(),
+        Err(e) => panic!("{e}"),
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn with_a_token_the_stream_takes_it_as_a_query_and_checks_origin() {
+    let app = spawn_app(Some("s3cret")).await;
+    let auth = [("Authorization", "Bearer s3cret")];
+    let (s, _, b) = request(
+        &app,
+        "POST",
+        "/api/runs",
+        &[auth[0], ("Content-Type", "application/json")],
+        br#"{"scenario": "paper-homogeneous", "duration": 20}"#,
+    )
+    .await;
+    assert_eq!(s, 202);
+    let id = serde_json::from_slice::<Value>(&b).unwrap()["id"]
+        .as_i64()
+        .unwrap();
+    let path = format!("/api/runs/{id}/stream");
+    assert_eq!(handshake(&app, &path, &[]).await, 401);
+    assert_eq!(
+        handshake(&app, &format!("{path}?token=wrong"), &[]).await,
+        401
+    );
+    assert_eq!(
+        handshake(&app, &format!("{path}?token=s3cret"), &[]).await,
+        101
+    );
+    assert_eq!(handshake(&app, &path, &auth).await, 101);
+    // A page from another origin may not open it, even with the token.
+    let foreign = [auth[0], ("Origin", "http://evil.example")];
+    assert_eq!(handshake(&app, &path, &foreign).await, 403);
+    let own = format!("http://{}", app.addr);
+    let same = [auth[0], ("Origin", own.as_str())];
+    assert_eq!(handshake(&app, &path, &same).await, 101);
+    let (s, _, _) = request(
+        &app,
+        "GET",
+        &format!("{path}?token=s3cret&from=1"),
+        &[],
+        b"",
+    )
+    .await;
+    assert_eq!(s, 400, "unknown query fields are refused");
+}

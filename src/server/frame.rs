@@ -312,11 +312,23 @@ mod tests {
         let mut maps = Maps::of(&sim);
         let mut client = Maps::zero(maps.p.len());
         client.apply(&StepFrame::initial(&sim, &maps).cells);
-        for _ in 0..60 {
+        for step in 0..60 {
+            if step == 30 {
+                // A command between steps changes cells: the next frame
+                // carries them.
+                let c: crate::engine::sim::Command = serde_json::from_value(serde_json::json!({
+                    "kind": "add_prior", "prior": {"x": 400.0, "y": 400.0, "c": 0.9, "v": 80.0}
+                }))
+                .unwrap();
+                sim.apply(&c).unwrap();
+            }
             let r = sim.step();
             let f = StepFrame::live(&sim, r, Vec::new(), &mut maps);
             client.apply(&f.cells);
             assert_eq!(client, Maps::of(&sim), "step {}", f.record.step);
+            if step == 30 {
+                assert!(f.cells.index.len() > 1000, "the new prior's cells");
+            }
         }
     }
 }

@@ -26,6 +26,11 @@ pub async fn spawn_app(token: Option<&str>) -> App {
 
 /// A server on `db` (a fresh file when `None`).
 pub async fn spawn_app_on(token: Option<&str>, db: Option<PathBuf>) -> App {
+    spawn_app_with(token, db, &[]).await
+}
+
+/// A server allowing CORS from `cors`.
+pub async fn spawn_app_with(token: Option<&str>, db: Option<PathBuf>, cors: &[&str]) -> App {
     let dir = std::env::temp_dir().join(format!(
         "uavsearch-server-{}-{}",
         std::process::id(),
@@ -37,7 +42,8 @@ pub async fn spawn_app_on(token: Option<&str>, db: Option<PathBuf>) -> App {
     let listener = bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();
     let (tx, rx) = tokio::sync::oneshot::channel::<()>();
-    let state = AppState::new(store, 2, token.map(String::from));
+    let state = AppState::new(store, 2, token.map(String::from))
+        .with_cors(cors.iter().map(|o| o.parse().unwrap()).collect());
     let served = state.clone();
     let stopped = tokio::spawn(async move {
         serve(listener, served, async {
