@@ -10,7 +10,7 @@ info:
     30 s, and the server closes connections that take over 10 s to send
     their headers.
 servers:
-  - url: http://127.0.0.1:8080
+  - url: /
 components:
   securitySchemes:
     bearer:
@@ -38,14 +38,18 @@ components:
       type: object
       additionalProperties: false
       description: Exactly one of `mission_id`, `mission` and `scenario`.
+      oneOf:
+        - required: [mission_id]
+        - required: [mission]
+        - required: [scenario]
       properties:
         mission_id: {type: integer, minimum: 1}
         mission: {$ref: '#/components/schemas/Mission'}
-        scenario: {type: string}
-        variant: {type: string}
+        scenario: {type: string, enum: [paper-homogeneous, paper-dynamic]}
+        variant: {type: string, description: 'A variant of the mission (for the scenarios: S1, S2, S3, S1-offset, S2-offset, S3-offset).'}
         seed: {type: integer, minimum: 0}
         mode: {type: string, enum: [batch, live]}
-        speed: {type: number, exclusiveMinimum: 0, maximum: 1000}
+        speed: {type: number, minimum: 0.01, maximum: 1000, default: 1}
         duration: {type: number, exclusiveMinimum: 0}
     Event:
       type: object
@@ -122,8 +126,11 @@ components:
       content:
         application/json:
           schema: {$ref: '#/components/schemas/Error'}
-    Timeout:
-      description: The request took over 30 s.
+    TooLarge:
+      description: Body over the limit (2 MiB).
+      content:
+        application/json:
+          schema: {$ref: '#/components/schemas/Error'}
   parameters:
     Id:
       name: id
@@ -137,7 +144,7 @@ components:
     Offset:
       name: offset
       in: query
-      schema: {type: integer, minimum: 0, default: 0}
+      schema: {type: integer, minimum: 0, maximum: 9223372036854775807, default: 0}
 security:
   - bearer: []
 paths:
@@ -219,6 +226,7 @@ paths:
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
     post:
+      operationId: createMission
       summary: Validate and store a mission.
       requestBody:
         required: true
@@ -231,13 +239,18 @@ paths:
           content:
             application/json:
               schema: {$ref: '#/components/schemas/Created'}
+          links:
+            GetMission:
+              operationId: getMission
+              parameters:
+                id: '$response.body#/id'
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
-        '413':
-          description: Body over the limit (2 MiB).
+        '413': {$ref: '#/components/responses/TooLarge'}
         '422': {$ref: '#/components/responses/Unprocessable'}
   /api/missions/{id}:
     get:
+      operationId: getMission
       summary: A stored mission.
       parameters:
         - $ref: '#/components/parameters/Id'
@@ -261,7 +274,7 @@ paths:
       parameters:
         - name: mission_id
           in: query
-          schema: {type: integer}
+          schema: {type: integer, minimum: 1, maximum: 9223372036854775807}
         - name: status
           in: query
           schema: {type: string, enum: [queued, running, done, failed, cancelled, interrupted]}
@@ -278,6 +291,7 @@ paths:
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
     post:
+      operationId: createRun
       summary: Start a run. `batch` runs as fast as it can; `live` paces its steps at `dt / speed` seconds and takes commands.
       requestBody:
         required: true
@@ -294,21 +308,53 @@ paths:
                 properties:
                   id: {type: integer}
                   status: {type: string, enum: [queued]}
+          links:
+            GetRun:
+              operationId: getRun
+              parameters:
+                id: '$response.body#/id'
+            GetRunMetrics:
+              operationId: getRunMetrics
+              parameters:
+                id: '$response.body#/id'
+            GetRunEvents:
+              operationId: getRunEvents
+              parameters:
+                id: '$response.body#/id'
+            GetRunTracks:
+              operationId: getRunTracks
+              parameters:
+                id: '$response.body#/id'
+            GetUavPlan:
+              operationId: getUavPlan
+              parameters:
+                id: '$response.body#/id'
+                uav: 1
+            CommandRun:
+              operationId: commandRun
+              parameters:
+                id: '$response.body#/id'
+            CancelRun:
+              operationId: cancelRun
+              parameters:
+                id: '$response.body#/id'
+            ResumeRun:
+              operationId: resumeRun
+              parameters:
+                id: '$response.body#/id'
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
-        '413':
-          description: Body over the limit (2 MiB).
-        '422': {$ref: '#/components/responses/Unprocessable'}
-        '503':
-          description: The queue is full; retry after the `Retry-After` seconds.
-          headers:
-            Retry-After:
-              schema: {type: integer}
+        '404':
+          description: The `mission_id` names no stored mission.
           content:
             application/json:
               schema: {$ref: '#/components/schemas/Error'}
+        '413': {$ref: '#/components/responses/TooLarge'}
+        '422': {$ref: '#/components/responses/Unprocessable'}
+        '429': {$ref: '#/components/responses/Busy'}
   /api/runs/{id}:
     get:
+      operationId: getRun
       summary: A run with its status, progress and summary.
       parameters:
         - $ref: '#/components/parameters/Id'
@@ -322,6 +368,7 @@ paths:
         '404': {$ref: '#/components/responses/NotFound'}
   /api/runs/{id}/cancel:
     post:
+      operationId: cancelRun
       summary: Stop a queued or running run (it ends `cancelled`, keeping the steps stored so far).
       parameters:
         - $ref: '#/components/parameters/Id'
@@ -344,6 +391,7 @@ paths:
               schema: {$ref: '#/components/schemas/Error'}
   /api/runs/{id}/metrics:
     get:
+      operationId: getRunMetrics
       summary: The stored per-step series (JSON, or CSV with `format=csv` or `Accept text/csv`).
       parameters:
         - $ref: '#/components/parameters/Id'
@@ -366,6 +414,7 @@ paths:
         '404': {$ref: '#/components/responses/NotFound'}
   /api/runs/{id}/events:
     get:
+      operationId: getRunEvents
       summary: The run's events in order.
       parameters:
         - $ref: '#/components/parameters/Id'
@@ -379,6 +428,7 @@ paths:
         '404': {$ref: '#/components/responses/NotFound'}
   /api/runs/{id}/resume:
     post:
+      operationId: resumeRun
       summary: Resume an interrupted run. It re-simulates from its seed and its stored commands to its last stored step (checked against the stored record) and carries on.
       parameters:
         - $ref: '#/components/parameters/Id'
@@ -396,9 +446,10 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
         '409': {$ref: '#/components/responses/Conflict'}
-        '503': {$ref: '#/components/responses/Busy'}
+        '429': {$ref: '#/components/responses/Busy'}
   /api/runs/{id}/commands:
     post:
+      operationId: commandRun
       summary: An order to a queued or running live run, applied before its next step and recorded as a `command` event.
       parameters:
         - $ref: '#/components/parameters/Id'
@@ -417,8 +468,7 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
         '409': {$ref: '#/components/responses/Conflict'}
-        '413':
-          description: Body over the limit (2 MiB).
+        '413': {$ref: '#/components/responses/TooLarge'}
         '422': {$ref: '#/components/responses/Unprocessable'}
   /api/runs/{id}/stream:
     get:
@@ -442,7 +492,7 @@ paths:
         - $ref: '#/components/parameters/Id'
         - name: from_step
           in: query
-          schema: {type: integer, minimum: 0, default: 0}
+          schema: {type: integer, minimum: 0, maximum: 4294967295, default: 0}
         - name: token
           in: query
           description: The bearer token, for browsers.
@@ -469,6 +519,7 @@ paths:
           description: Upgrade required.
   /api/runs/{id}/uavs/{uav}/plan:
     get:
+      operationId: getUavPlan
       summary: One UAV's flown track as a QGroundControl `.plan` (one waypoint per step, command 16, frame 3, `[lat, lon, alt]`; the area as an inclusion geofence, denied areas at t = 0 as exclusion polygons and circles).
       parameters:
         - $ref: '#/components/parameters/Id'
@@ -494,6 +545,7 @@ paths:
         '404': {$ref: '#/components/responses/NotFound'}
   /api/runs/{id}/tracks:
     get:
+      operationId: getRunTracks
       summary: Every UAV's flown track as GeoJSON (RFC 7946, lon/lat from the mission's origin; 0° N 0° E when it has none).
       parameters:
         - $ref: '#/components/parameters/Id'
@@ -511,10 +563,12 @@ paths:
                 properties:
                   type: {type: string, enum: [FeatureCollection]}
                   features: {type: array, items: {type: object}}
+        '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
   /api/experiments:
     post:
+      operationId: createExperiment
       summary: Start a Monte Carlo experiment over seeds and variants (the paper's Figs. 21-22).
       requestBody:
         required: true
@@ -524,10 +578,14 @@ paths:
               type: object
               additionalProperties: false
               description: Exactly one of `mission_id`, `mission` and `scenario`.
+              oneOf:
+                - required: [mission_id]
+                - required: [mission]
+                - required: [scenario]
               properties:
                 mission_id: {type: integer, minimum: 1}
                 mission: {$ref: '#/components/schemas/Mission'}
-                scenario: {type: string}
+                scenario: {type: string, enum: [paper-homogeneous, paper-dynamic]}
                 variants: {type: array, items: {type: string}, maxItems: 16}
                 runs: {type: integer, minimum: 1, maximum: 100, default: 10}
                 seed_base: {type: integer, minimum: 0}
@@ -542,21 +600,24 @@ paths:
                 properties:
                   id: {type: integer}
                   status: {type: string, enum: [queued]}
+          links:
+            GetExperiment:
+              operationId: getExperiment
+              parameters:
+                id: '$response.body#/id'
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
-        '413':
-          description: Body over the limit (2 MiB).
-        '422': {$ref: '#/components/responses/Unprocessable'}
-        '503':
-          description: Too much work queued; retry after the `Retry-After` seconds.
-          headers:
-            Retry-After:
-              schema: {type: integer}
+        '404':
+          description: The `mission_id` names no stored mission.
           content:
             application/json:
               schema: {$ref: '#/components/schemas/Error'}
+        '413': {$ref: '#/components/responses/TooLarge'}
+        '422': {$ref: '#/components/responses/Unprocessable'}
+        '429': {$ref: '#/components/responses/Busy'}
   /api/experiments/{id}:
     get:
+      operationId: getExperiment
       summary: An experiment with, when done, each variant's mean curves with 95% bands and its summary.
       parameters:
         - $ref: '#/components/parameters/Id'

@@ -227,8 +227,29 @@ async fn bad_input_gets_4xx_json_and_harms_nothing() {
             "POST",
             "/api/runs",
             r#"{"mission_id": 999}"#.into(),
-            422,
+            404,
             Some("mission_id"),
+        ),
+        (
+            "POST",
+            "/api/runs",
+            r#"{"scenario": "paper-dynamic", "mode": "live", "speed": 5e-324}"#.into(),
+            422,
+            Some("speed"),
+        ),
+        (
+            "GET",
+            "/api/runs?mission_id=0",
+            String::new(),
+            400,
+            Some("mission_id"),
+        ),
+        (
+            "POST",
+            "/api/runs/1/commands",
+            r#"{"kind": "pause"}"#.into(),
+            404,
+            None,
         ),
         ("POST", "/api/runs", r#"{}"#.into(), 422, None),
         ("GET", "/api/missions/999", String::new(), 404, None),
@@ -277,6 +298,17 @@ async fn bad_input_gets_4xx_json_and_harms_nothing() {
             assert_eq!(v["field"], f, "{method} {path}: {v}");
         }
     }
+    // A body that is not UTF-8.
+    let (s, _, b) = request(
+        &app,
+        "POST",
+        "/api/missions",
+        &[("Content-Type", "application/json")],
+        b"\xff\xfe{",
+    )
+    .await;
+    let v: Value = serde_json::from_slice(&b).unwrap();
+    assert_eq!((s, v["error"].is_string()), (400, true), "{v}");
     // A body over the limit.
     let big = format!("{{\"name\": \"{}\"}}", "x".repeat(3 << 20));
     let (s, _, _) = request(

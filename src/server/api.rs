@@ -10,7 +10,7 @@ use serde::Deserialize;
 use serde_json::{Value, json};
 
 use super::AppState;
-use super::error::ApiError;
+use super::error::{ApiError, Body};
 use super::runner::{Job, Order, Refusal};
 use crate::engine::sim::Command;
 use crate::mission::{Mission, scenarios};
@@ -140,7 +140,7 @@ fn well_formed(body: &str) -> ApiResult<()> {
         .map_err(|e| ApiError::bad_request(format!("malformed JSON: {e}")))
 }
 
-async fn create_mission(State(s): State<AppState>, body: String) -> ApiResult<Response> {
+async fn create_mission(State(s): State<AppState>, Body(body): Body) -> ApiResult<Response> {
     well_formed(&body)?;
     let mission = Mission::from_json(&body)?;
     let doc = serde_json::to_string(&mission).expect("missions serialise");
@@ -198,26 +198,27 @@ pub struct RunRequest {
     duration: Option<f64>,
 }
 
-/// Fastest pacing a live run may ask for (times real time).
+/// Slowest and fastest pacing a live run may ask for (times real time).
+pub const MIN_SPEED: f64 = 0.01;
 pub const MAX_SPEED: f64 = 1000.0;
 
 fn check_speed(speed: f64) -> ApiResult<()> {
-    if speed.is_finite() && speed > 0.0 && speed <= MAX_SPEED {
+    if (MIN_SPEED..=MAX_SPEED).contains(&speed) {
         Ok(())
     } else {
         Err(ApiError::new(
             StatusCode::UNPROCESSABLE_ENTITY,
-            format!("speed must lie in (0, {MAX_SPEED}]"),
+            format!("speed must lie in [{MIN_SPEED}, {MAX_SPEED}]"),
         )
         .field("speed"))
     }
 }
 
-/// Takes a worker place, or answers 503 with `Retry-After`.
+/// Takes a worker place, or answers 429 with `Retry-After`.
 fn reserve(s: &AppState) -> ApiResult<()> {
     s.runner.reserve().map_err(|_| {
         let mut e = ApiError::new(
-            StatusCode::SERVICE_UNAVAILABLE,
+            StatusCode::TOO_MANY_REQUESTS,
             "too much work queued; retry later",
         );
         e.retry_after = Some(5);
@@ -233,7 +234,7 @@ fn default_speed() -> f64 {
     1.0
 }
 
-async fn create_run(State(s): State<AppState>, body: String) -> ApiResult<Response> {
+async fn create_run(State(s): State<AppState>, Body(body): Body) -> ApiResult<Response> {
     let req: RunRequest = parse(&body)?;
     match req.mode.as_str() {
         "batch" | "live" => {}
@@ -310,6 +311,9 @@ async fn list_runs(
 ) -> ApiResult<Json<Value>> {
     let Query(q) = q?;
     let (limit, offset) = page(q.limit, q.offset)?;
+    if q.mission_id.is_some_and(|m| m < 1) {
+        return Err(ApiError::bad_request("mission_id must be >= 1").field("mission_id"));
+    }
     if let Some(st) = &q.status {
         if !STATUSES.contains(&st.as_str()) {
             return Err(
@@ -547,7 +551,7 @@ struct BareOrder {
 async fn run_command(
     State(s): State<AppState>,
     Path(raw): Path<String>,
-    body: String,
+    Body(body): Body,
 ) -> ApiResult<Response> {
     let row = stored_run(&s, &raw).await?;
     well_formed(&body)?;
@@ -587,6 +591,10 @@ async fn run_command(
         Err(Refusal::Invalid(e)) => {
             Err(ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.message).field(e.field))
         }
+        Err(Refusal::NotStarted) => Err(ApiError::new(
+            StatusCode::CONFLICT,
+            format!("run {} is queued; commands apply once it runs", row.id),
+        )),
         Err(Refusal::NotLive | Refusal::Ended) => {
             let status = s.store.run(row.id).await?.map_or(row.status, |r| r.status);
             Err(ApiError::new(
@@ -644,11 +652,8 @@ async fn source(
     }
     if let Some(mid) = mission_id {
         let row = s.store.mission(mid).await?.ok_or_else(|| {
-            ApiError::new(
-                StatusCode::UNPROCESSABLE_ENTITY,
-                format!("mission {mid} not found"),
-            )
-            .field("mission_id")
+            ApiError::new(StatusCode::NOT_FOUND, format!("mission {mid} not found"))
+                .field("mission_id")
         })?;
         return Ok(crate::mission::from_value(row.mission)?);
     }
@@ -667,7 +672,7 @@ async fn source(
         .map_err(|e| ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.message).field("scenario"))
 }
 
-async fn create_experiment(State(s): State<AppState>, body: String) -> ApiResult<Response> {
+async fn create_experiment(State(s): State<AppState>, Body(body): Body) -> ApiResult<Response> {
     let req: ExperimentRequest = parse(&body)?;
     let mission = source(&s, req.mission_id, &req.mission, &req.scenario).await?;
     if !(1..=MAX_EXPERIMENT_RUNS).contains(&req.runs) {

@@ -12,7 +12,7 @@ use crate::mission::MissionError;
 use crate::store::StoreError;
 
 #[derive(Debug, Serialize)]
-struct Body<'a> {
+struct ErrorBody<'a> {
     error: &'a str,
     #[serde(skip_serializing_if = "Option::is_none")]
     field: Option<&'a str>,
@@ -24,7 +24,7 @@ pub struct ApiError {
     pub status: StatusCode,
     pub message: String,
     pub field: Option<String>,
-    /// Seconds, for 429 and 503.
+    /// Seconds, for 429.
     pub retry_after: Option<u32>,
 }
 
@@ -86,7 +86,7 @@ impl From<QueryRejection> for ApiError {
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        let body = Body {
+        let body = ErrorBody {
             error: &self.message,
             field: self.field.as_deref(),
         };
@@ -96,5 +96,22 @@ impl IntoResponse for ApiError {
                 .insert(header::RETRY_AFTER, HeaderValue::from(s));
         }
         r
+    }
+}
+
+/// A request body as UTF-8 text, whose rejections (over the limit, not
+/// UTF-8, unreadable) are JSON errors like every other.
+pub struct Body(pub String);
+
+impl<S: Send + Sync> axum::extract::FromRequest<S> for Body {
+    type Rejection = ApiError;
+
+    async fn from_request(req: axum::extract::Request, state: &S) -> Result<Self, ApiError> {
+        let bytes = axum::body::Bytes::from_request(req, state)
+            .await
+            .map_err(|e| ApiError::new(e.status(), e.body_text()))?;
+        String::from_utf8(bytes.to_vec())
+            .map(Body)
+            .map_err(|e| ApiError::bad_request(format!("the body is not UTF-8: {e}")))
     }
 }

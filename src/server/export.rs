@@ -130,15 +130,18 @@ fn fence(mission: &Mission) -> Value {
 /// (`MAV_CMD_NAV_WAYPOINT` = 16, frame 3 = global, relative altitude) per
 /// step it flew, at its type's altitude; the search area as the inclusion
 /// geofence and the denied areas, where the mission places them at t = 0,
-/// as exclusion polygons and circles. `None` when the run has no such UAV.
+/// as exclusion polygons and circles; the home position is its start.
+/// `None` when the mission has no such UAV (a run that has not flown yet
+/// gives a plan without waypoints).
 pub fn plan(mission: &Mission, series: &[StepRecord], uav: u32) -> Option<Value> {
     let o = origin(mission);
+    // UAV ids are 1-based in fleet order.
+    let entry = mission.fleet.get((uav as usize).checked_sub(1)?)?;
+    let kind = mission.vehicle_types.get(&entry.vehicle_type)?;
     let flown: Vec<_> = series
         .iter()
         .filter_map(|s| s.uavs.iter().find(|u| u.id == uav && u.active))
         .collect();
-    let first = series.first()?.uavs.iter().find(|u| u.id == uav)?;
-    let kind = mission.vehicle_types.get(&first.vehicle_type)?;
     let alt = kind.altitude;
     let items: Vec<Value> = flown
         .iter()
@@ -158,7 +161,7 @@ pub fn plan(mission: &Mission, series: &[StepRecord], uav: u32) -> Option<Value>
             })
         })
         .collect();
-    let [home_lat, home_lon] = lat_lon(&o, first.x, first.y);
+    let [home_lat, home_lon] = lat_lon(&o, entry.x, entry.y);
     Some(json!({
         "fileType": "Plan",
         "version": 1,

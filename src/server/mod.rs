@@ -40,7 +40,7 @@ use runner::Runner;
 
 /// Largest request body, bytes.
 pub const BODY_LIMIT: usize = 2 << 20;
-/// Runs waiting beyond the workers before `POST /api/runs` answers 503.
+/// Runs waiting beyond the workers before `POST /api/runs` answers 429.
 pub const QUEUE: usize = 64;
 /// A client must send a request's headers within this.
 pub const HEADER_TIMEOUT: Duration = Duration::from_secs(10);

@@ -61,6 +61,8 @@ pub enum Refusal {
     Invalid(CommandError),
     /// The run ended before it took the order.
     Ended,
+    /// The run is still queued.
+    NotStarted,
 }
 
 type Reply = oneshot::Sender<Result<Event, CommandError>>;
@@ -69,6 +71,8 @@ struct Inbox {
     orders: VecDeque<(Order, Reply)>,
     paused: bool,
     speed: f64,
+    /// The simulation is stepping: orders will be taken.
+    open: bool,
 }
 
 const GO: u8 = 0;
@@ -93,6 +97,7 @@ impl RunControl {
                 orders: VecDeque::new(),
                 paused: false,
                 speed,
+                open: false,
             }),
             wake: Condvar::new(),
             hub: Hub::default(),
@@ -458,6 +463,7 @@ fn simulate(
         }
     }
     let interval = |speed: f64| Duration::from_secs_f64(job.mission.dt / speed);
+    control.inbox().open = true;
     let mut due = Instant::now();
     let mut flushed = Instant::now();
     let mut applied: Vec<Event> = Vec::new();
@@ -533,7 +539,13 @@ fn simulate(
             flushed = Instant::now();
         }
     }
-    // Orders taken after the last step are kept for a resume.
+    // Orders taken after the last step are kept for a resume; later ones
+    // are refused.
+    {
+        let mut inbox = control.inbox();
+        inbox.open = false;
+        inbox.orders.clear();
+    }
     batch.events.append(&mut applied);
     handle.block_on(store.append(job.id, &batch))?;
     Ok(match control.stopping() {
