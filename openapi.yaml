@@ -479,9 +479,12 @@ paths:
         true `targets`, the resolved `mission`); then one `step` per step
         from `from_step` (the step's record: `t`, global metrics and
         `uavs`; `links` that delivered, targets `found`, `events`, denied
-        `areas` where they are, and `cells` — `{index, p, u}`, the global
-        map cells whose quantised values (`round(v * 255)`) changed; the
-        first frame past step 0 has `"full": true` and every cell); then
+        `areas` where they are (to the centimetre), and `cells` — base64 of
+        the global-map cells whose quantised values (`round(v * 255)`)
+        changed, as runs of consecutive indices: per run a little-endian
+        u32 first index and u16 length, then that many `p` bytes, then as
+        many `chi` bytes; the first frame past step 0 has `"full": true`
+        and every cell); then
         `done` (`status`, `summary`). A client that falls over 256 frames
         behind gets `lagged` (`missed`, `next_step`) and continues from
         storage. The server pings every 15 s and drops a client that has

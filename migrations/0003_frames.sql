@@ -5,9 +5,10 @@ CREATE TABLE frames (
     step    INTEGER NOT NULL,
     links   TEXT    NOT NULL,   -- JSON [[sender, receiver], ...] of links that delivered
     areas   TEXT    NOT NULL,   -- JSON denied-area geometries at this step
-    -- Global-map cells whose quantised values changed at this step: per
-    -- cell a little-endian u32 index, then p and chi as u8 (value * 255,
-    -- rounded). Step 0 holds every cell.
+    -- Global-map cells whose quantised values (round(v * 255)) changed at
+    -- this step, as runs of consecutive indices: per run a little-endian
+    -- u32 first index and u16 length, then that many p bytes, then as many
+    -- chi bytes. Step 0 holds every cell.
     cells   BLOB    NOT NULL,
     PRIMARY KEY (run_id, step)
 );

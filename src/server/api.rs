@@ -394,7 +394,18 @@ async fn run_metrics(
         let body = crate::cli::series_csv(&series);
         return Ok(([(header::CONTENT_TYPE, "text/csv; charset=utf-8")], body).into_response());
     }
-    Ok(Json(json!({"run": id, "series": series})).into_response())
+    #[derive(serde::Serialize)]
+    struct Metrics<'a> {
+        run: i64,
+        series: &'a [crate::engine::metrics::StepRecord],
+    }
+    // Straight to text: a 900-step run is megabytes, and a `Value` tree
+    // of it would cost more than the query.
+    Ok(Json(Metrics {
+        run: id,
+        series: &series,
+    })
+    .into_response())
 }
 
 async fn cancel_run(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<Response> {

@@ -29,7 +29,13 @@ pub struct AreaState {
 }
 
 /// Global-map cells, as parallel arrays.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+///
+/// On the wire (a base64 string) and in storage (a blob) they are packed
+/// as runs of consecutive indices: per run a little-endian `u32` first
+/// index and `u16` length, then that many `p` bytes, then as many `chi`
+/// bytes. A footprint's cells lie in a few row runs, so this takes about
+/// two bytes a cell.
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Cells {
     /// Row-major cell indices (`cy * nx + cx`).
     pub index: Vec<u32>,
@@ -40,31 +46,65 @@ pub struct Cells {
 }
 
 impl Cells {
-    /// Little-endian `u32` index, `p`, `u` per cell: six bytes a cell.
+    /// The packed runs.
     pub fn encode(&self) -> Vec<u8> {
-        let mut out = Vec::with_capacity(self.index.len() * 6);
-        for k in 0..self.index.len() {
-            out.extend_from_slice(&self.index[k].to_le_bytes());
-            out.push(self.p[k]);
-            out.push(self.u[k]);
+        let n = self.index.len();
+        let mut out = Vec::with_capacity(2 * n + 16);
+        let mut k = 0;
+        while k < n {
+            let start = self.index[k];
+            let mut len = 1;
+            while k + len < n
+                && len < usize::from(u16::MAX)
+                && u64::from(self.index[k + len]) == u64::from(start) + len as u64
+            {
+                len += 1;
+            }
+            out.extend_from_slice(&start.to_le_bytes());
+            out.extend_from_slice(&(len as u16).to_le_bytes());
+            out.extend_from_slice(&self.p[k..k + len]);
+            out.extend_from_slice(&self.u[k..k + len]);
+            k += len;
         }
         out
     }
 
-    /// The inverse of [`Cells::encode`]; `None` for a blob of the wrong
-    /// length.
+    /// The inverse of [`Cells::encode`]; `None` for a malformed blob.
     pub fn decode(blob: &[u8]) -> Option<Cells> {
-        if blob.len() % 6 != 0 {
-            return None;
-        }
         let mut c = Cells::default();
-        for rec in blob.chunks_exact(6) {
-            c.index
-                .push(u32::from_le_bytes([rec[0], rec[1], rec[2], rec[3]]));
-            c.p.push(rec[4]);
-            c.u.push(rec[5]);
+        let mut at = 0;
+        while at < blob.len() {
+            let head = blob.get(at..at + 6)?;
+            let start = u32::from_le_bytes([head[0], head[1], head[2], head[3]]);
+            let len = usize::from(u16::from_le_bytes([head[4], head[5]]));
+            at += 6;
+            let body = blob.get(at..at + 2 * len)?;
+            for i in 0..len as u32 {
+                c.index.push(start.checked_add(i)?);
+            }
+            c.p.extend_from_slice(&body[..len]);
+            c.u.extend_from_slice(&body[len..]);
+            at += 2 * len;
         }
         Some(c)
+    }
+}
+
+impl Serialize for Cells {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use base64::Engine;
+        s.serialize_str(&base64::engine::general_purpose::STANDARD.encode(self.encode()))
+    }
+}
+
+impl<'de> Deserialize<'de> for Cells {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use base64::Engine;
+        let text = String::deserialize(d)?;
+        let blob = base64::engine::general_purpose::STANDARD
+            .decode(text)
+            .map_err(serde::de::Error::custom)?;
+        Cells::decode(&blob).ok_or_else(|| serde::de::Error::custom("malformed cell runs"))
     }
 }
 
@@ -166,6 +206,12 @@ impl Maps {
     }
 }
 
+/// Centimetres: the areas are drawn, not planned with, from the frames.
+fn cm(v: f64) -> f64 {
+    (v * 100.0).round() / 100.0
+}
+
+/// The denied areas where they are now, to the centimetre.
 fn areas(sim: &Simulation) -> Vec<AreaState> {
     let t = sim.time();
     sim.world()
@@ -173,7 +219,16 @@ fn areas(sim: &Simulation) -> Vec<AreaState> {
         .iter()
         .map(|a| AreaState {
             id: a.id,
-            shape: a.geometry_at(t),
+            shape: match a.geometry_at(t) {
+                Geometry::Circle { x, y, radius } => Geometry::Circle {
+                    x: cm(x),
+                    y: cm(y),
+                    radius: cm(radius),
+                },
+                Geometry::Polygon { points } => Geometry::Polygon {
+                    points: points.iter().map(|p| [cm(p[0]), cm(p[1])]).collect(),
+                },
+            },
         })
         .collect()
 }
@@ -292,17 +347,28 @@ mod tests {
     }
 
     #[test]
-    fn cells_round_trip_through_their_blob() {
+    fn cells_pack_into_runs_of_consecutive_indices() {
         let c = Cells {
-            index: vec![0, 7, 70_000, u32::MAX],
-            p: vec![0, 1, 128, 255],
-            u: vec![255, 3, 9, 0],
+            index: vec![7, 8, 9, 300, u32::MAX],
+            p: vec![1, 2, 3, 128, 255],
+            u: vec![4, 5, 6, 9, 0],
         };
         let blob = c.encode();
-        assert_eq!(blob.len(), 24);
-        assert_eq!(&blob[6..12], &[7, 0, 0, 0, 1, 3]);
-        assert_eq!(Cells::decode(&blob), Some(c));
+        #[rustfmt::skip]
+        assert_eq!(blob, [
+            7, 0, 0, 0, 3, 0, 1, 2, 3, 4, 5, 6,     // run at 7: three cells
+            44, 1, 0, 0, 1, 0, 128, 9,              // run at 300: one
+            255, 255, 255, 255, 1, 0, 255, 0,       // run at u32::MAX: one
+        ]);
+        assert_eq!(Cells::decode(&blob), Some(c.clone()));
         assert_eq!(Cells::decode(&blob[..5]), None);
+        assert_eq!(Cells::decode(&blob[..11]), None);
+        // A run past u32::MAX is malformed.
+        assert_eq!(Cells::decode(&[255, 255, 255, 255, 2, 0, 0, 0, 0, 0]), None);
+        // On the wire: base64 of the runs.
+        let text = serde_json::to_string(&c).unwrap();
+        assert_eq!(text, "\"BwAAAAMAAQIDBAUGLAEAAAEAgAn/////AQD/AA==\"");
+        assert_eq!(serde_json::from_str::<Cells>(&text).unwrap(), c);
     }
 
     #[test]

@@ -41,6 +41,8 @@ pub const PONG_DEADLINE: Duration = Duration::from_secs(45);
 pub const SEND_DEADLINE: Duration = Duration::from_secs(60);
 /// Largest frame or message a client may send, bytes.
 pub const MAX_INCOMING: usize = 64 << 10;
+/// Read buffer of a stream connection, bytes.
+const READ_BUFFER: usize = 4 << 10;
 /// Steps read from storage at a time.
 const CHUNK: u32 = 100;
 
@@ -368,5 +370,9 @@ pub async fn upgrade(
     Ok(ws
         .max_message_size(MAX_INCOMING)
         .max_frame_size(MAX_INCOMING)
+        // Clients send only pongs and close frames. The read buffer is
+        // zero-filled at every poll, and the session polls once per frame
+        // it sends: the default 128 KiB cost more than the sending.
+        .read_buffer_size(READ_BUFFER)
         .on_upgrade(move |socket| session(socket, s, row, mission, q.from_step)))
 }

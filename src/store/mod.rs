@@ -134,6 +134,9 @@ impl Store {
             .journal_mode(SqliteJournalMode::Wal)
             .synchronous(SqliteSynchronous::Normal)
             .foreign_keys(true)
+            // Stream frames are rows of 1-3 KB: 16 KiB pages hold them with
+            // little waste (takes effect when the file is created).
+            .page_size(16384)
             .busy_timeout(Duration::from_secs(10));
         let writer = SqlitePoolOptions::new()
             .max_connections(1)
@@ -465,25 +468,27 @@ impl Store {
         .bind(to)
         .fetch_all(&self.pool)
         .await?;
+        // Columns by position (in the order selected): name lookups cost
+        // more than the decoding for thousands of rows.
         let mut out: Vec<StepRecord> = steps
             .into_iter()
             .map(|r| StepRecord {
-                step: r.get::<i64, _>("step") as u32,
-                t: r.get("t"),
-                uncertainty: r.get("uncertainty"),
-                residual_probability: r.get("residual_probability"),
-                targets_found: r.get::<i64, _>("targets_found") as u32,
-                false_confirmations: r.get::<i64, _>("false_confirmations") as u32,
-                coverage: r.get("coverage"),
-                repeated_looks: r.get::<i64, _>("repeated_looks") as u64,
-                messages: r.get::<i64, _>("messages") as u64,
-                bytes_sent: r.get::<i64, _>("bytes_sent") as u64,
+                step: r.get::<i64, _>(0) as u32,
+                t: r.get(1),
+                uncertainty: r.get(2),
+                residual_probability: r.get(3),
+                targets_found: r.get::<i64, _>(4) as u32,
+                false_confirmations: r.get::<i64, _>(5) as u32,
+                coverage: r.get(6),
+                repeated_looks: r.get::<i64, _>(7) as u64,
+                messages: r.get::<i64, _>(8) as u64,
+                bytes_sent: r.get::<i64, _>(9) as u64,
                 uavs: Vec::new(),
             })
             .collect();
         let mut k = 0;
         for r in uavs {
-            let step = r.get::<i64, _>("step") as u32;
+            let step = r.get::<i64, _>(0) as u32;
             while k < out.len() && out[k].step < step {
                 k += 1;
             }
@@ -491,23 +496,23 @@ impl Store {
                 continue;
             };
             rec.uavs.push(UavStep {
-                id: r.get::<i64, _>("uav") as u32,
-                vehicle_type: r.get("type"),
-                x: r.get("x"),
-                y: r.get("y"),
-                heading: r.get("heading"),
-                j: r.get::<i64, _>("j") as i32,
-                m: r.get::<i64, _>("m") as usize,
-                kw: [r.get("kw1"), r.get("kw2"), r.get("kw3")],
-                active: r.get("active"),
-                uncertainty: r.get("uncertainty"),
-                residual_probability: r.get("residual_probability"),
-                messages_sent: r.get::<i64, _>("messages_sent") as u64,
-                messages_received: r.get::<i64, _>("messages_received") as u64,
-                bytes_sent: r.get::<i64, _>("bytes_sent") as u64,
-                bytes_received: r.get::<i64, _>("bytes_received") as u64,
-                decision_ms: r.get("decision_ms"),
-                plan_value: r.get("plan_value"),
+                id: r.get::<i64, _>(1) as u32,
+                vehicle_type: r.get(2),
+                x: r.get(3),
+                y: r.get(4),
+                heading: r.get(5),
+                j: r.get::<i64, _>(6) as i32,
+                m: r.get::<i64, _>(7) as usize,
+                kw: [r.get(8), r.get(9), r.get(10)],
+                active: r.get(11),
+                uncertainty: r.get(12),
+                residual_probability: r.get(13),
+                messages_sent: r.get::<i64, _>(14) as u64,
+                messages_received: r.get::<i64, _>(15) as u64,
+                bytes_sent: r.get::<i64, _>(16) as u64,
+                bytes_received: r.get::<i64, _>(17) as u64,
+                decision_ms: r.get(18),
+                plan_value: r.get(19),
             });
         }
         Ok(out)
