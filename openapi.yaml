@@ -570,6 +570,30 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
   /api/experiments:
+    get:
+      summary: Experiments, newest first, without their results.
+      parameters:
+        - $ref: '#/components/parameters/Limit'
+        - $ref: '#/components/parameters/Offset'
+      responses:
+        '200':
+          description: The experiments.
+          content:
+            application/json:
+              schema:
+                type: array
+                items:
+                  type: object
+                  properties:
+                    id: {type: integer}
+                    status: {type: string, enum: [queued, running, done, failed, interrupted]}
+                    request: {type: object}
+                    runs_total: {type: integer}
+                    error: {type: [string, 'null']}
+                    created_at: {type: string}
+                    finished_at: {type: [string, 'null']}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
     post:
       operationId: createExperiment
       summary: Start a Monte Carlo experiment over seeds and variants (the paper's Figs. 21-22).

@@ -35,7 +35,7 @@ pub fn routes() -> Router<AppState> {
         .route("/runs/{id}/metrics", get(run_metrics))
         .route("/runs/{id}/events", get(run_events))
         .route("/runs/{id}/tracks", get(run_tracks))
-        .route("/experiments", post(create_experiment))
+        .route("/experiments", get(list_experiments).post(create_experiment))
         .route("/experiments/{id}", get(get_experiment))
 }
 
@@ -730,6 +730,15 @@ async fn create_experiment(State(s): State<AppState>, Body(body): Body) -> ApiRe
         Json(json!({"id": id, "status": "queued"})),
     )
         .into_response())
+}
+
+async fn list_experiments(
+    State(s): State<AppState>,
+    q: Result<Query<Page>, QueryRejection>,
+) -> ApiResult<Json<Value>> {
+    let Query(p) = q?;
+    let (limit, offset) = page(p.limit, p.offset)?;
+    Ok(Json(Value::Array(s.store.experiments(limit, offset).await?)))
 }
 
 async fn get_experiment(

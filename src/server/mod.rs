@@ -16,6 +16,7 @@ pub mod frame;
 pub mod hub;
 pub mod runner;
 pub mod stream;
+pub mod web;
 
 use std::future::Future;
 use std::sync::Arc;
@@ -123,6 +124,7 @@ pub fn app(state: AppState) -> Router {
     let mut router = Router::new()
         .nest("/api", api)
         .route("/openapi.yaml", axum::routing::get(api::openapi))
+        .merge(web::routes())
         .fallback(api::not_found)
         .layer(DefaultBodyLimit::max(BODY_LIMIT))
         .layer(TimeoutLayer::with_status_code(

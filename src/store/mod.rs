@@ -629,6 +629,32 @@ impl Store {
         Ok(())
     }
 
+    /// Experiments without their results, newest first:
+    /// `{id, status, request, runs_total, error, created_at, finished_at}`.
+    pub async fn experiments(&self, limit: i64, offset: i64) -> Result<Vec<serde_json::Value>> {
+        sqlx::query(
+            "SELECT id, status, request, runs_total, error, created_at, finished_at FROM experiments \
+             ORDER BY id DESC LIMIT ? OFFSET ?",
+        )
+        .bind(limit)
+        .bind(offset)
+        .fetch_all(&self.pool)
+        .await?
+        .into_iter()
+        .map(|r| {
+            Ok(serde_json::json!({
+                "id": r.get::<i64, _>(0),
+                "status": r.get::<String, _>(1),
+                "request": serde_json::from_str::<serde_json::Value>(r.get::<&str, _>(2))?,
+                "runs_total": r.get::<i64, _>(3),
+                "error": r.get::<Option<String>, _>(4),
+                "created_at": r.get::<String, _>(5),
+                "finished_at": r.get::<Option<String>, _>(6),
+            }))
+        })
+        .collect()
+    }
+
     /// An experiment: `{id, status, request, runs_total, result, error, created_at, finished_at}`.
     pub async fn experiment(&self, id: i64) -> Result<Option<serde_json::Value>> {
         let Some(r) = sqlx::query(

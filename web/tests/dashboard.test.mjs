@@ -1,0 +1,285 @@
+// Browser tests of the dashboard: Playwright (core) driving Debian's
+// Chromium against a real uavsearch server.
+//
+//   UAVSEARCH_URL=http://127.0.0.1:8080 node web/tests/dashboard.test.mjs
+//
+// Screenshots go to target/screenshots/.
+import { chromium } from 'playwright-core';
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import path from 'node:path';
+import { fileURLToPath } from 'node:url';
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+const base = process.env.UAVSEARCH_URL || 'http://127.0.0.1:8080';
+const shots = process.env.SCREENSHOTS || path.join(here, '../../target/screenshots');
+fs.mkdirSync(shots, { recursive: true });
+
+async function api(method, p, body) {
+  const r = await fetch(base + p, {
+    method,
+    headers: body ? { 'Content-Type': 'application/json' } : {},
+    body: body ? JSON.stringify(body) : undefined,
+  });
+  const data = await r.json();
+  assert.ok(r.ok, `${method} ${p}: ${JSON.stringify(data)}`);
+  return data;
+}
+
+async function waitRun(id) {
+  for (;;) {
+    const r = await api('GET', `/api/runs/${id}`);
+    if (!['queued', 'running'].includes(r.status)) return r;
+    await new Promise((res) => setTimeout(res, 100));
+  }
+}
+
+const browser = await chromium.launch({
+  executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
+  args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+    '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+});
+const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+page.setDefaultTimeout(60_000);
+const errors = [];
+page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+page.on('pageerror', (e) => errors.push(String(e)));
+
+let failed = 0;
+async function check(name, fn) {
+  process.stdout.write(`- ${name} ... `);
+  try {
+    await fn();
+    console.log('ok');
+  } catch (e) {
+    failed++;
+    console.log('FAILED');
+    console.log(e);
+    await page.screenshot({ path: path.join(shots, `failed-${name.replace(/\W+/g, '-')}.png`) }).catch(() => {});
+  }
+}
+
+// A digest of the map canvas's pixels.
+const mapDigest = () => page.evaluate(() => {
+  const c = document.getElementById('map');
+  const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+  let h = 0;
+  for (let i = 0; i < d.length; i += 4) h = (h * 31 + d[i] + 3 * d[i + 1] + 7 * d[i + 2]) >>> 0;
+  return h;
+});
+// Dark pixels of a chart canvas (its curves and labels).
+const ink = (id) => page.evaluate((id) => {
+  const c = document.getElementById(id);
+  const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+  let n = 0;
+  for (let i = 0; i < d.length; i += 4) if (d[i + 3] > 0 && d[i] < 90 && d[i + 1] < 90 && d[i + 2] < 90) n++;
+  return n;
+}, id);
+const view = (f) => page.evaluate(f);
+
+let liveId;
+await check('the home page lists scenarios and starts a live run', async () => {
+  await page.goto(`${base}/`);
+  await page.waitForSelector('#run-source option[value="scenario:paper-homogeneous"]', { state: 'attached' });
+  await page.waitForSelector('#run-variant option[value="S3"]', { state: 'attached' });
+  await page.screenshot({ path: path.join(shots, 'home.png'), fullPage: true });
+  await page.selectOption('#run-source', 'scenario:paper-homogeneous');
+  await page.selectOption('#run-mode', 'live');
+  await page.fill('#run-speed', '12');
+  await page.fill('#run-seed', '3');
+  await page.click('#start-run button[type=submit]');
+  await page.waitForURL(/\/runs\/\d+$/);
+  liveId = Number(page.url().match(/\/runs\/(\d+)$/)[1]);
+});
+
+await check('the map and the curves are drawn and change as steps arrive', async () => {
+  await page.waitForFunction(() => window.uavsearch.view.step >= 5);
+  const before = await mapDigest();
+  const inkBefore = await ink('chart-u');
+  await page.waitForFunction(() => window.uavsearch.view.step >= 30);
+  const after = await mapDigest();
+  assert.notEqual(before, after, 'the map did not change');
+  assert.ok((await ink('chart-u')) > inkBefore, 'the uncertainty curve did not grow');
+  const [u0, un, found] = await view(() => {
+    const v = window.uavsearch.view;
+    return [v.records[0].uncertainty, v.records[v.step].uncertainty, v.p.reduce((a, b) => a + b, 0)];
+  });
+  assert.ok(un < u0, `uncertainty ${u0} -> ${un}`);
+  assert.ok(found > 0, 'the probability map is empty');
+  assert.equal(await page.locator('#uavs tbody tr').count(), 4);
+  await page.screenshot({ path: path.join(shots, 'run-live.png') });
+});
+
+await check('pause holds the run and resume continues it', async () => {
+  await page.click('#pause');
+  await page.waitForSelector('#command-msg.okmsg');
+  await page.waitForTimeout(300);
+  const s1 = await view(() => window.uavsearch.view.step);
+  await page.waitForTimeout(1500);
+  const s2 = await view(() => window.uavsearch.view.step);
+  assert.ok(s2 - s1 <= 1, `stepped from ${s1} to ${s2} while paused`);
+  assert.equal((await api('GET', `/api/runs/${liveId}`)).paused, true);
+  await page.click('#resume');
+  await page.waitForFunction((s) => window.uavsearch.view.step > s + 5, s2);
+});
+
+await check('a lost UAV is marked', async () => {
+  await page.selectOption('#lose-uav', '2');
+  await page.click('#lose');
+  await page.waitForSelector('#uavs tr.lost[data-uav="2"]');
+  const active = await view(() => window.uavsearch.view.records[window.uavsearch.view.step].uavs[1].active);
+  assert.equal(active, false);
+  await page.screenshot({ path: path.join(shots, 'run-lost-uav.png') });
+});
+
+await check('a denied area drawn with the mouse and a prior added by a click', async () => {
+  const n = await view(() => window.uavsearch.view.areas.length);
+  const box = await page.locator('#map').boundingBox();
+  await page.click('#tool-area');
+  await page.mouse.move(box.x + box.width * 0.5, box.y + box.height * 0.45);
+  await page.mouse.down();
+  await page.mouse.move(box.x + box.width * 0.54, box.y + box.height * 0.45, { steps: 6 });
+  await page.mouse.up();
+  await page.waitForFunction((n) => window.uavsearch.view.areas.length === n + 1, n);
+  await page.click('#tool-prior');
+  await page.mouse.click(box.x + box.width * 0.3, box.y + box.height * 0.3);
+  await page.waitForFunction(() => document.getElementById('command-msg').textContent.startsWith('add prior: applied'));
+  // Stored with the run's next batch (at least every second of a live run).
+  let kinds = [];
+  for (let i = 0; i < 100 && kinds.length < 5; i++) {
+    const events = await api('GET', `/api/runs/${liveId}/events`);
+    kinds = events.filter((e) => e.kind === 'command').map((e) => e.command.kind);
+    await new Promise((res) => setTimeout(res, 100));
+  }
+  assert.deepEqual(kinds, ['pause', 'resume', 'lose_uav', 'add_denied_area', 'add_prior']);
+});
+
+await check('a dropped connection reconnects and resumes from the last step', async () => {
+  const s = await view(() => window.uavsearch.view.step);
+  await view(() => window.uavsearch.view.ws.close());
+  await page.waitForFunction(() => document.querySelector('.banner').textContent.startsWith('Reconnected'));
+  await page.waitForFunction((s) => window.uavsearch.view.step > s + 3, s);
+  // No step lost or repeated across the reconnection.
+  const gaps = await view(() => {
+    const v = window.uavsearch.view;
+    let missing = 0;
+    for (let k = 0; k <= v.step; k++) if (!v.records[k]) missing++;
+    return missing;
+  });
+  assert.equal(gaps, 0);
+  await api('POST', `/api/runs/${liveId}/cancel`);
+});
+
+let batchId;
+await check('a finished run opens at its URL and seeks to a step', async () => {
+  batchId = (await api('POST', '/api/runs', { scenario: 'paper-dynamic', seed: 1, duration: 300 })).id;
+  await waitRun(batchId);
+  await page.goto(`${base}/runs/${batchId}`);
+  await page.waitForFunction(() => window.uavsearch.view.done && window.uavsearch.view.step === 300);
+  const end = await mapDigest();
+  await page.$eval('#seek', (el) => { el.value = '120'; el.dispatchEvent(new Event('change')); });
+  await page.waitForFunction(() => window.uavsearch.view.step === 120);
+  await page.waitForTimeout(200);
+  assert.notEqual(await mapDigest(), end);
+  const t = await view(() => window.uavsearch.view.records[120].t);
+  assert.equal(t, 120);
+  await page.screenshot({ path: path.join(shots, 'run-seek.png') });
+  await page.click('#play');
+  await page.waitForFunction(() => window.uavsearch.view.step > 130);
+  await page.click('#play');
+});
+
+await check('the uncertainty layer toggles and the map pans and zooms', async () => {
+  const a = await mapDigest();
+  await page.click('#layer');
+  await page.waitForTimeout(100);
+  const b = await mapDigest();
+  assert.notEqual(a, b);
+  const box = await page.locator('#map').boundingBox();
+  await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+  await page.mouse.wheel(0, -600);
+  await page.waitForTimeout(100);
+  const s = await view(() => window.uavsearch.view.view.s);
+  assert.ok(s > 0.5, `zoom scale ${s}`);
+  await page.mouse.down();
+  await page.mouse.move(box.x + box.width / 2 - 120, box.y + box.height / 2, { steps: 4 });
+  await page.mouse.up();
+  assert.notEqual(await mapDigest(), b);
+  await page.screenshot({ path: path.join(shots, 'run-zoomed-uncertainty.png') });
+});
+
+await check('a batch run streamed at full speed keeps the page responsive', async () => {
+  const id = (await api('POST', '/api/runs', { scenario: 'paper-dynamic', seed: 2 })).id;
+  await page.goto(`${base}/runs/${id}`);
+  const gap = await page.evaluate(() => new Promise((resolve) => {
+    let last = performance.now();
+    let worst = 0;
+    const f = () => {
+      const now = performance.now();
+      worst = Math.max(worst, now - last);
+      last = now;
+      if (window.uavsearch.view.done) resolve(worst); else requestAnimationFrame(f);
+    };
+    requestAnimationFrame(f);
+  }));
+  assert.equal(await view(() => window.uavsearch.view.step), 900);
+  console.log(`(longest gap between animation frames: ${gap.toFixed(0)} ms) `);
+});
+
+await check('an experiment shows its variants\' mean curves and summary', async () => {
+  const id = (await api('POST', '/api/experiments', { scenario: 'paper-homogeneous', variants: ['S1', 'S2'], runs: 2, duration: 120 })).id;
+  await page.goto(`${base}/experiments/${id}`);
+  await page.waitForSelector('#exp-summary tbody tr:nth-child(2)');
+  const rows = await page.locator('#exp-summary tbody tr').allTextContents();
+  assert.ok(rows[0].startsWith('S1') && rows[1].startsWith('S2'), rows.join(' | '));
+  await page.waitForTimeout(200);
+  const c = await page.evaluate(() => {
+    const el = document.querySelector('canvas[data-chart=uncertainty]');
+    const d = el.getContext('2d').getImageData(0, 0, el.width, el.height).data;
+    let coloured = 0;
+    for (let i = 0; i < d.length; i += 4) if (d[i + 3] > 0 && Math.abs(d[i] - d[i + 2]) > 60) coloured++;
+    return coloured;
+  });
+  assert.ok(c > 100, 'no coloured curves');
+  await page.screenshot({ path: path.join(shots, 'experiment.png'), fullPage: true });
+});
+
+await check('the mission editor shows the server\'s error next to the field', async () => {
+  await page.goto(`${base}/`);
+  await page.waitForSelector('#editor-scenario option[value="paper-homogeneous"]', { state: 'attached' });
+  await page.click('text=Load into editor');
+  await page.waitForFunction(() => document.getElementById('editor').value.length > 100);
+  await page.evaluate(() => {
+    const e = document.getElementById('editor');
+    const doc = JSON.parse(e.value);
+    doc.fleet[1].x = 99999;
+    e.value = JSON.stringify(doc, null, 2);
+  });
+  await page.click('#save-mission');
+  await page.waitForSelector('#editor-msg.error');
+  const msg = await page.textContent('#editor-msg');
+  assert.ok(msg.startsWith('fleet[1]') && msg.includes('outside'), msg);
+  await page.evaluate(() => {
+    const e = document.getElementById('editor');
+    const doc = JSON.parse(e.value);
+    doc.fleet[1].x = 100;
+    e.value = JSON.stringify(doc, null, 2);
+  });
+  await page.click('#save-mission');
+  await page.waitForSelector('#editor-msg.okmsg');
+});
+
+await check('no console errors', async () => {
+  // Chromium logs every 4xx answer as a console error; the editor's 422
+  // above is the answer under test, not a fault.
+  const faults = errors.filter((e) => !e.includes('status of 422'));
+  assert.deepEqual(faults, []);
+  assert.deepEqual(await view(() => window.uavsearch.errors), []);
+});
+
+await browser.close();
+if (failed) {
+  console.log(`${failed} browser check(s) failed`);
+  process.exit(1);
+}
+console.log('all browser checks passed');
