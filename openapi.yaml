@@ -614,7 +614,7 @@ paths:
                 mission: {$ref: '#/components/schemas/Mission'}
                 scenario: {type: string, enum: [paper-homogeneous, paper-dynamic]}
                 variants: {type: array, items: {type: string}, maxItems: 16}
-                runs: {type: integer, minimum: 1, maximum: 100, default: 10}
+                runs: {type: integer, minimum: 1, maximum: 100, default: 10, description: 'Runs per variant; runs x variants x steps may not exceed 270,000 (422).'}
                 seed_base: {type: integer, minimum: 0}
                 duration: {type: number, exclusiveMinimum: 0}
       responses:

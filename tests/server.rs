@@ -369,15 +369,17 @@ async fn every_api_route_needs_the_token() {
 fn api_routes() -> std::collections::BTreeSet<(String, String)> {
     let src =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/src/server/api.rs")).unwrap();
+    let body = src
+        .split("pub fn routes()")
+        .nth(1)
+        .and_then(|b| b.split("\n}\n").next())
+        .unwrap();
+    let flat: String = body.split_whitespace().collect();
     let mut routed = std::collections::BTreeSet::new();
-    for line in src
-        .lines()
-        .map(str::trim)
-        .filter(|l| l.starts_with(".route(\""))
-    {
-        let path = line.split('"').nth(1).unwrap();
+    for call in flat.split(".route(").skip(1) {
+        let path = call.split('"').nth(1).unwrap();
         for m in ["get", "post", "put", "delete", "patch"] {
-            if line.contains(&format!("{m}(")) {
+            if call.contains(&format!("{m}(")) {
                 routed.insert((format!("/api{path}"), m.to_string()));
             }
         }

@@ -322,6 +322,23 @@ async fn live_commands_are_recorded_and_replay_to_the_same_series() {
     .await;
     let (s, e) = command(&app, batch, json!({"kind": "pause"})).await;
     assert_eq!(s, 409, "{e}");
+    assert_eq!(wait_run(&app, batch).await["status"], "done");
+
+    // A live run still queued (both workers busy) answers at once.
+    let slow = json!({"scenario": "paper-homogeneous", "mode": "live", "speed": 0.01});
+    let busy = [
+        start(&app, slow.clone()).await,
+        start(&app, slow.clone()).await,
+    ];
+    let queued = start(&app, slow).await;
+    let (s, e) = command(&app, queued, json!({"kind": "pause"})).await;
+    assert_eq!(s, 409, "{e}");
+    assert!(e["error"].as_str().unwrap().contains("is queued"), "{e}");
+    for id in busy.into_iter().chain([queued]) {
+        let (s, _) = post_json(&app, &format!("/api/runs/{id}/cancel"), "").await;
+        assert_eq!(s, 202);
+        assert_eq!(wait_run(&app, id).await["status"], "cancelled");
+    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -35,7 +35,10 @@ pub fn routes() -> Router<AppState> {
         .route("/runs/{id}/metrics", get(run_metrics))
         .route("/runs/{id}/events", get(run_events))
         .route("/runs/{id}/tracks", get(run_tracks))
-        .route("/experiments", get(list_experiments).post(create_experiment))
+        .route(
+            "/experiments",
+            get(list_experiments).post(create_experiment),
+        )
         .route("/experiments/{id}", get(get_experiment))
 }
 
@@ -391,7 +394,7 @@ async fn run_metrics(
     };
     let series = s.store.metrics(id).await?;
     if csv {
-        let body = crate::cli::series_csv(&series);
+        let body = off_thread(move || crate::cli::series_csv(&series)).await?;
         return Ok(([(header::CONTENT_TYPE, "text/csv; charset=utf-8")], body).into_response());
     }
     #[derive(serde::Serialize)]
@@ -466,12 +469,19 @@ async fn run_tracks(
     let Query(q) = q?;
     let (row, mission) = run_and_mission(&s, &raw).await?;
     let series = s.store.metrics(row.id).await?;
-    let body = super::export::tracks(&mission, &series, q.footprints);
-    Ok((
-        [(header::CONTENT_TYPE, "application/geo+json")],
-        body.to_string(),
-    )
-        .into_response())
+    let body =
+        off_thread(move || super::export::tracks(&mission, &series, q.footprints).to_string())
+            .await?;
+    Ok(([(header::CONTENT_TYPE, "application/geo+json")], body).into_response())
+}
+
+/// Runs `f` on the blocking pool: exports of long runs are megabytes of
+/// JSON, which must not hold up the async threads.
+async fn off_thread<T: Send + 'static>(f: impl FnOnce() -> T + Send + 'static) -> ApiResult<T> {
+    tokio::task::spawn_blocking(f).await.map_err(|e| {
+        tracing::error!(error = %e, "an export failed");
+        ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal error")
+    })
 }
 
 /// `GET /api/runs/{id}/uavs/{uav}/plan`: a QGroundControl plan.
@@ -621,6 +631,10 @@ async fn run_command(
 
 /// Most runs per variant an experiment over the API may ask for.
 pub const MAX_EXPERIMENT_RUNS: usize = 100;
+/// Most simulated steps (runs x variants x steps) of one experiment: about
+/// 300 paper-dynamic runs, minutes on two cores, so that one request cannot
+/// hold a worker for hours.
+pub const MAX_EXPERIMENT_STEPS: u64 = 270_000;
 
 /// `POST /api/experiments`.
 #[derive(Debug, serde::Serialize, Deserialize)]
@@ -704,8 +718,20 @@ async fn create_experiment(State(s): State<AppState>, Body(body): Body) -> ApiRe
                 .field("variants"),
         );
     }
+    let mut steps = 0u64;
     for v in &variants {
-        crate::experiment::resolve(&mission, Some(v), req.duration).map_err(ApiError::from)?;
+        let m =
+            crate::experiment::resolve(&mission, Some(v), req.duration).map_err(ApiError::from)?;
+        steps += u64::from(m.steps()) * req.runs as u64;
+    }
+    if steps > MAX_EXPERIMENT_STEPS {
+        return Err(ApiError::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            format!(
+                "the experiment would simulate {steps} steps (runs x variants x steps); at most {MAX_EXPERIMENT_STEPS}"
+            ),
+        )
+        .field("runs"));
     }
     let spec = crate::experiment::ExperimentSpec {
         mission,
@@ -738,7 +764,9 @@ async fn list_experiments(
 ) -> ApiResult<Json<Value>> {
     let Query(p) = q?;
     let (limit, offset) = page(p.limit, p.offset)?;
-    Ok(Json(Value::Array(s.store.experiments(limit, offset).await?)))
+    Ok(Json(Value::Array(
+        s.store.experiments(limit, offset).await?,
+    )))
 }
 
 async fn get_experiment(

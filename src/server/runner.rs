@@ -223,9 +223,19 @@ impl Runner {
         let (tx, rx) = oneshot::channel();
         {
             let mut inbox = control.inbox();
+            if !inbox.open {
+                return Err(if control.stopping() == GO {
+                    Refusal::NotStarted
+                } else {
+                    Refusal::Ended
+                });
+            }
             inbox.orders.push_back((order, tx));
             control.wake.notify_all();
         }
+        // Not holding the control while waiting: if the run ends first, its
+        // inbox (with the reply) is dropped and the wait ends.
+        drop(control);
         match rx.await {
             Ok(Ok(event)) => Ok(event),
             Ok(Err(e)) => Err(Refusal::Invalid(e)),
