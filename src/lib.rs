@@ -14,11 +14,14 @@
 //!   built-in scenarios.
 //! - [`experiment`]: Monte Carlo over seeds and variants, statistics, and
 //!   the decision-time study.
-//! - [`server`]: the HTTP service (axum) around the engine.
+//! - [`server`]: the HTTP and WebSocket service (axum on hyper) around the
+//!   engine: REST handlers, the run manager for batch and live runs, the
+//!   per-run frame hub and stream sessions, exports, and the dashboard
+//!   embedded from `web/`.
 //! - [`store`]: SQLite storage (sqlx); the only place that writes SQL.
 //! - [`cli`]: the `uavsearch` commands.
 //!
-//! Data flows one way: mission -> engine steps -> records.
+//! Data flows one way: mission -> engine steps -> frames -> (stream, store).
 
 pub mod cli;
 pub mod engine;
