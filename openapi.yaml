@@ -660,6 +660,7 @@ paths:
                   status: {type: string, enum: [queued, running, done, failed, interrupted]}
                   request: {type: object}
                   runs_total: {type: integer}
+                  runs_done: {type: integer, description: Runs finished so far.}
                   result: {type: [object, 'null']}
                   error: {type: [string, 'null']}
                   created_at: {type: string}

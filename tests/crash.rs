@@ -122,12 +122,7 @@ async fn a_killed_server_loses_nothing_finished_and_resumes_deterministically() 
     let id = live[1];
     let (s, v) = post_json(&addr, &format!("/api/runs/{id}/resume"), "").await;
     assert_eq!(s, 202, "{v}");
-    let (s, v) = post_json(
-        &addr,
-        &format!("/api/runs/{id}/commands"),
-        r#"{"kind": "set_speed", "speed": 1000}"#,
-    )
-    .await;
+    let (s, v) = command_once_running(&addr, id, r#"{"kind": "set_speed", "speed": 1000}"#).await;
     assert_eq!(s, 200, "{v}");
     assert_eq!(wait_run(&addr, id).await["status"], "done");
     let (_, m) = get_json(&addr, &format!("/api/runs/{id}/metrics")).await;

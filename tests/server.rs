@@ -496,6 +496,20 @@ async fn an_experiment_over_rest_equals_the_library() {
     };
     let local = uavsearch::experiment::run(&spec, &|| {}).unwrap();
     assert_eq!(exp["result"], serde_json::to_value(&local).unwrap());
+    assert_eq!(
+        (exp["runs_done"].as_i64(), exp["runs_total"].as_i64()),
+        (Some(4), Some(4))
+    );
+    let (s, list) = get_json(&app, "/api/experiments").await;
+    assert_eq!((s, list[0]["id"].as_i64()), (200, Some(id)));
+    // Too much work for one request.
+    let (s, v) = post_json(
+        &app,
+        "/api/experiments",
+        r#"{"scenario": "paper-dynamic", "runs": 100, "duration": 1000}"#,
+    )
+    .await;
+    assert_eq!((s, v["field"].as_str()), (422, Some("runs")), "{v}");
     let (s, v) = post_json(
         &app,
         "/api/experiments",

@@ -432,7 +432,7 @@ async fn shutdown_closes_streams_interrupts_runs_and_resume_carries_on() {
     assert_eq!((s, v["from_step"].as_i64()), (202, Some(stopped_at)), "{v}");
     let (s, _) = post_json(&app, &format!("/api/runs/{id}/resume"), "").await;
     assert_eq!(s, 409);
-    let (s, v) = command(&app, id, json!({"kind": "set_speed", "speed": 1000})).await;
+    let (s, v) = command_once_running(&app, id, r#"{"kind": "set_speed", "speed": 1000}"#).await;
     assert_eq!(s, 200, "{v}");
     let row = wait_run(&app, id).await;
     assert_eq!(row["status"], "done", "{row}");
@@ -536,4 +536,40 @@ async fn with_a_token_the_stream_takes_it_as_a_query_and_checks_origin() {
     )
     .await;
     assert_eq!(s, 400, "unknown query fields are refused");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_client_frame_over_the_limit_closes_the_stream() {
+    use futures_util::SinkExt;
+    let app = spawn_app(None).await;
+    // A slow live run: its stream would go on for minutes.
+    let id = start(
+        &app,
+        json!({"scenario": "paper-homogeneous", "mode": "live", "speed": 1}),
+    )
+    .await;
+    let mut ws = connect(&app, &format!("/api/runs/{id}/stream"), None).await;
+    assert_eq!(next_json(&mut ws).await.unwrap()["type"], "hello");
+    let big = "x".repeat(uavsearch::server::stream::MAX_INCOMING + 1);
+    let _ = ws.send(Message::Text(big.into())).await;
+    // The server drops the connection instead of reading on.
+    let mut ended = false;
+    for _ in 0..1000 {
+        match tokio::time::timeout(Duration::from_secs(10), ws.next()).await {
+            Ok(None) | Ok(Some(Err(_))) | Ok(Some(Ok(Message::Close(_)))) => {
+                ended = true;
+                break;
+            }
+            Ok(Some(Ok(_))) => {}
+            Err(_) => break,
+        }
+    }
+    assert!(ended, "the stream went on after an oversized frame");
+    // The server itself is fine.
+    let (s, _) = get_json(&app, "/api/health").await;
+    assert_eq!(s, 200);
+    let (_, row) = get_json(&app, &format!("/api/runs/{id}")).await;
+    assert_eq!(row["status"], "running", "the run went on");
+    let (s, _) = post_json(&app, &format!("/api/runs/{id}/cancel"), "").await;
+    assert_eq!(s, 202);
 }

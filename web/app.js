@@ -1000,7 +1000,10 @@ class ExperimentView {
     const req = x.request;
     this.title.textContent = `Experiment #${this.id} — ${req.scenario || 'mission'}: ${(req.variants || []).join(', ') || 'every variant'}, ${req.runs} runs each`;
     if (x.status === 'queued' || x.status === 'running') {
-      this.status.textContent = `${x.status}: ${x.runs_total} runs on the worker pool…`;
+      const pct = Math.round((100 * (x.runs_done || 0)) / Math.max(1, x.runs_total));
+      this.status.replaceChildren(`${x.status}: ${x.runs_done || 0} of ${x.runs_total} runs `,
+        h('span', { class: 'bar', style: 'display:inline-block;width:12rem;vertical-align:middle', role: 'progressbar', 'aria-valuenow': pct, 'aria-valuemin': 0, 'aria-valuemax': 100 },
+          h('span', { style: `width:${pct}%` })));
       this.timer = setTimeout(() => this.load(), 1000);
       return;
     }

@@ -774,9 +774,15 @@ async fn get_experiment(
     Path(raw): Path<String>,
 ) -> ApiResult<Json<Value>> {
     let id = id(&raw, "experiment")?;
-    s.store
+    let mut x = s
+        .store
         .experiment(id)
         .await?
-        .map(Json)
-        .ok_or_else(|| ApiError::not_found(format!("experiment {id}")))
+        .ok_or_else(|| ApiError::not_found(format!("experiment {id}")))?;
+    x["runs_done"] = match (s.runner.experiment_progress(id), x["status"].as_str()) {
+        (Some(n), _) => json!(n),
+        (None, Some("done")) => x["runs_total"].clone(),
+        _ => json!(0),
+    };
+    Ok(Json(x))
 }

@@ -152,6 +152,8 @@ pub struct Runner {
     capacity: usize,
     /// The runs this process is running or queueing.
     active: Arc<Mutex<HashMap<i64, Arc<RunControl>>>>,
+    /// Runs finished so far by each experiment this process is running.
+    experiments: Arc<Mutex<HashMap<i64, Arc<AtomicUsize>>>>,
 }
 
 /// Why a run could not be accepted.
@@ -168,6 +170,7 @@ impl Runner {
             pending: Arc::new(AtomicUsize::new(0)),
             capacity: workers + queue,
             active: Arc::default(),
+            experiments: Arc::default(),
         }
     }
 
@@ -212,6 +215,15 @@ impl Runner {
             tokio::time::sleep(Duration::from_millis(20)).await;
         }
         true
+    }
+
+    /// Runs finished so far by experiment `id`, while this process runs it.
+    pub fn experiment_progress(&self, id: i64) -> Option<usize> {
+        self.experiments
+            .lock()
+            .expect("no thread panics holding the lock")
+            .get(&id)
+            .map(|d| d.load(Ordering::Relaxed))
     }
 
     /// Hands `order` to live run `id` and waits until it is applied.
@@ -359,15 +371,23 @@ impl Runner {
     /// worker place and runs its simulations on the rayon pool.
     pub fn start_experiment(&self, id: i64, spec: ExperimentSpec) {
         let this = self.clone();
+        let done = Arc::new(AtomicUsize::new(0));
+        self.experiments
+            .lock()
+            .expect("no thread panics holding the lock")
+            .insert(id, done.clone());
         tokio::spawn(async move {
             let permit = this.permit().await;
             let store = this.store.clone();
             let outcome = async {
                 store.set_experiment_status(id, "running").await?;
-                let result =
-                    tokio::task::spawn_blocking(move || crate::experiment::run(&spec, &|| {}))
-                        .await
-                        .expect("experiments do not panic");
+                let result = tokio::task::spawn_blocking(move || {
+                    crate::experiment::run(&spec, &|| {
+                        done.fetch_add(1, Ordering::Relaxed);
+                    })
+                })
+                .await
+                .expect("experiments do not panic");
                 match result {
                     Ok(out) => {
                         let text = serde_json::to_string(&out).expect("results serialise");
@@ -388,6 +408,10 @@ impl Runner {
                     .finish_experiment(id, "failed", None, Some("internal error"))
                     .await;
             }
+            this.experiments
+                .lock()
+                .expect("no thread panics holding the lock")
+                .remove(&id);
             drop(permit);
             this.release();
         });

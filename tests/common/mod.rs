@@ -191,3 +191,17 @@ pub async fn wait_run(app: &impl Target, id: i64) -> Value {
     }
     panic!("run {id} did not end");
 }
+
+/// Posts a command to live run `id`, retrying while the run is still
+/// queued (a resumed run re-simulates before it takes orders).
+pub async fn command_once_running(app: &impl Target, id: i64, body: &str) -> (u16, Value) {
+    for _ in 0..600 {
+        let (s, v) = post_json(app, &format!("/api/runs/{id}/commands"), body).await;
+        let queued = s == 409 && v["error"].as_str().is_some_and(|e| e.contains("is queued"));
+        if !queued {
+            return (s, v);
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    panic!("run {id} stayed queued");
+}
