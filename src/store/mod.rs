@@ -82,6 +82,15 @@ pub struct RunFilter {
     pub offset: i64,
 }
 
+/// Each row's first column, JSON text, parsed.
+fn parse_data<T: serde::de::DeserializeOwned>(
+    rows: Vec<sqlx::sqlite::SqliteRow>,
+) -> Result<Vec<T>> {
+    rows.into_iter()
+        .map(|r| Ok(serde_json::from_str(r.get::<&str, _>(0))?))
+        .collect()
+}
+
 const NOW: &str = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
 
 /// The stream's part of a step (table `frames`).
@@ -550,28 +559,26 @@ impl Store {
 
     /// Events of steps `from..to` of a run, in order.
     pub async fn events_between(&self, run_id: i64, from: u32, to: u32) -> Result<Vec<Event>> {
-        sqlx::query(
+        let rows = sqlx::query(
             "SELECT data FROM events WHERE run_id = ? AND step >= ? AND step < ? ORDER BY id",
         )
         .bind(run_id)
         .bind(from as i64)
         .bind(to as i64)
         .fetch_all(&self.pool)
-        .await?
-        .into_iter()
-        .map(|r| Ok(serde_json::from_str(r.get::<&str, _>(0))?))
-        .collect()
+        .await?;
+        parse_data(rows)
     }
 
     /// The operators' commands of a run, in the order they were applied.
     pub async fn commands(&self, run_id: i64) -> Result<Vec<Event>> {
-        sqlx::query("SELECT data FROM events WHERE run_id = ? AND kind = 'command' ORDER BY id")
-            .bind(run_id)
-            .fetch_all(&self.pool)
-            .await?
-            .into_iter()
-            .map(|r| Ok(serde_json::from_str(r.get::<&str, _>(0))?))
-            .collect()
+        let rows = sqlx::query(
+            "SELECT data FROM events WHERE run_id = ? AND kind = 'command' ORDER BY id",
+        )
+        .bind(run_id)
+        .fetch_all(&self.pool)
+        .await?;
+        parse_data(rows)
     }
 
     /// Puts an interrupted run back in the queue; false when it is not
@@ -686,12 +693,10 @@ impl Store {
 
     /// Events of a run, in order.
     pub async fn events(&self, run_id: i64) -> Result<Vec<serde_json::Value>> {
-        sqlx::query("SELECT data FROM events WHERE run_id = ? ORDER BY id")
+        let rows = sqlx::query("SELECT data FROM events WHERE run_id = ? ORDER BY id")
             .bind(run_id)
             .fetch_all(&self.pool)
-            .await?
-            .into_iter()
-            .map(|r| Ok(serde_json::from_str(r.get::<&str, _>(0))?))
-            .collect()
+            .await?;
+        parse_data(rows)
     }
 }
