@@ -37,20 +37,20 @@ components:
     RunRequest:
       type: object
       additionalProperties: false
-      description: Exactly one of `mission_id`, `mission` and `scenario`; `null` is the same as absent.
+      description: Exactly one of `mission_id`, `mission` and `scenario`.
       oneOf:
         - required: [mission_id]
         - required: [mission]
         - required: [scenario]
       properties:
-        mission_id: {type: [integer, 'null'], minimum: 1}
-        mission: {oneOf: [{$ref: '#/components/schemas/Mission'}, {type: 'null'}]}
-        scenario: {type: [string, 'null'], enum: [paper-homogeneous, paper-dynamic, null]}
-        variant: {type: [string, 'null'], description: 'A variant of the mission (for the scenarios: S1, S2, S3, S1-offset, S2-offset, S3-offset).'}
+        mission_id: {type: integer, minimum: 1}
+        mission: {$ref: '#/components/schemas/Mission'}
+        scenario: {type: string, enum: [paper-homogeneous, paper-dynamic]}
+        variant: {type: string, description: 'A variant of the mission (for the scenarios: S1, S2, S3, S1-offset, S2-offset, S3-offset).'}
         seed: {type: integer, minimum: 0}
         mode: {type: string, enum: [batch, live]}
         speed: {type: number, minimum: 0.01, maximum: 1000, default: 1}
-        duration: {type: [number, 'null'], exclusiveMinimum: 0}
+        duration: {type: number, exclusiveMinimum: 0}
     Event:
       type: object
       required: [step, t, kind]
@@ -604,19 +604,19 @@ paths:
             schema:
               type: object
               additionalProperties: false
-              description: Exactly one of `mission_id`, `mission` and `scenario`; `null` is the same as absent.
+              description: Exactly one of `mission_id`, `mission` and `scenario`.
               oneOf:
                 - required: [mission_id]
                 - required: [mission]
                 - required: [scenario]
               properties:
-                mission_id: {type: [integer, 'null'], minimum: 1}
-                mission: {oneOf: [{$ref: '#/components/schemas/Mission'}, {type: 'null'}]}
-                scenario: {type: [string, 'null'], enum: [paper-homogeneous, paper-dynamic, null]}
+                mission_id: {type: integer, minimum: 1}
+                mission: {$ref: '#/components/schemas/Mission'}
+                scenario: {type: string, enum: [paper-homogeneous, paper-dynamic]}
                 variants: {type: array, items: {type: string}, maxItems: 16}
                 runs: {type: integer, minimum: 1, maximum: 100, default: 10, description: 'Runs per variant; runs x variants x steps may not exceed 270,000 (422).'}
                 seed_base: {type: integer, minimum: 0}
-                duration: {type: [number, 'null'], exclusiveMinimum: 0}
+                duration: {type: number, exclusiveMinimum: 0}
       responses:
         '202':
           description: Accepted and queued.

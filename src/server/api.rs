@@ -179,17 +179,27 @@ async fn get_mission(State(s): State<AppState>, Path(raw): Path<String>) -> ApiR
     Ok(Json(serde_json::to_value(m).expect("rows serialise")))
 }
 
+/// An optional field that, when given, must hold a value: `null` is
+/// refused (422) rather than read as absent, as the schema says.
+fn present<'de, D, T>(d: D) -> Result<Option<T>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    T::deserialize(d).map(Some)
+}
+
 /// `POST /api/runs`.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RunRequest {
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     mission_id: Option<i64>,
     #[serde(default)]
     mission: Option<Value>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     scenario: Option<String>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     variant: Option<String>,
     #[serde(default)]
     seed: u64,
@@ -197,7 +207,7 @@ pub struct RunRequest {
     mode: String,
     #[serde(default = "default_speed")]
     speed: f64,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     duration: Option<f64>,
 }
 
@@ -640,11 +650,11 @@ pub const MAX_EXPERIMENT_STEPS: u64 = 270_000;
 #[derive(Debug, serde::Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ExperimentRequest {
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     mission_id: Option<i64>,
     #[serde(default)]
     mission: Option<Value>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     scenario: Option<String>,
     /// Default: every variant of the mission (or the mission itself).
     #[serde(default)]
@@ -653,7 +663,7 @@ pub struct ExperimentRequest {
     runs: usize,
     #[serde(default)]
     seed_base: u64,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     duration: Option<f64>,
 }
 
