@@ -227,8 +227,10 @@ fn check_speed(speed: f64) -> ApiResult<()> {
     }
 }
 
-/// Takes a worker place, or answers 429 with `Retry-After`.
-fn reserve(s: &AppState) -> ApiResult<()> {
+/// Takes a worker place (or answers 429 with `Retry-After`) and does
+/// `work`, which records what will use it; gives the place back when
+/// `work` fails.
+async fn reserved<T>(s: &AppState, work: impl Future<Output = ApiResult<T>>) -> ApiResult<T> {
     s.runner.reserve().map_err(|_| {
         let mut e = ApiError::new(
             StatusCode::TOO_MANY_REQUESTS,
@@ -236,7 +238,12 @@ fn reserve(s: &AppState) -> ApiResult<()> {
         );
         e.retry_after = Some(5);
         e
-    })
+    })?;
+    let done = work.await;
+    if done.is_err() {
+        s.runner.release();
+    }
+    done
 }
 
 fn default_mode() -> String {
@@ -263,7 +270,6 @@ async fn create_run(State(s): State<AppState>, Body(body): Body) -> ApiResult<Re
     let base = source(&s, req.mission_id, &req.mission, &req.scenario).await?;
     let resolved = crate::experiment::resolve(&base, req.variant.as_deref(), req.duration)
         .map_err(ApiError::from)?;
-    reserve(&s)?;
     let new = NewRun {
         mission_id: req.mission_id,
         scenario: req.scenario.clone(),
@@ -274,13 +280,7 @@ async fn create_run(State(s): State<AppState>, Body(body): Body) -> ApiResult<Re
         steps_total: resolved.steps(),
         mission: serde_json::to_string(&resolved).expect("missions serialise"),
     };
-    let id = match s.store.insert_run(&new).await {
-        Ok(id) => id,
-        Err(e) => {
-            s.runner.release();
-            return Err(e.into());
-        }
-    };
+    let id = reserved(&s, async { Ok(s.store.insert_run(&new).await?) }).await?;
     s.runner.start(Job {
         id,
         mission: resolved,
@@ -532,21 +532,16 @@ async fn resume_run(State(s): State<AppState>, Path(raw): Path<String>) -> ApiRe
             ),
         ));
     }
-    reserve(&s)?;
-    match s.store.requeue(row.id).await {
-        Ok(true) => {}
-        Ok(false) => {
-            s.runner.release();
-            return Err(ApiError::new(
+    reserved(&s, async {
+        match s.store.requeue(row.id).await? {
+            true => Ok(()),
+            false => Err(ApiError::new(
                 StatusCode::CONFLICT,
                 format!("run {} is no longer interrupted", row.id),
-            ));
+            )),
         }
-        Err(e) => {
-            s.runner.release();
-            return Err(e.into());
-        }
-    }
+    })
+    .await?;
     s.runner.start(Job {
         id: row.id,
         mission,
@@ -750,16 +745,12 @@ async fn create_experiment(State(s): State<AppState>, Body(body): Body) -> ApiRe
         seed_base: req.seed_base,
         duration: req.duration,
     };
-    reserve(&s)?;
     let total = (req.runs * spec.variants.len().max(1)) as i64;
     let request = serde_json::to_string(&req).expect("requests serialise");
-    let id = match s.store.insert_experiment(&request, total).await {
-        Ok(id) => id,
-        Err(e) => {
-            s.runner.release();
-            return Err(e.into());
-        }
-    };
+    let id = reserved(&s, async {
+        Ok(s.store.insert_experiment(&request, total).await?)
+    })
+    .await?;
     s.runner.start_experiment(id, spec);
     Ok((
         StatusCode::ACCEPTED,
