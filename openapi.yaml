@@ -46,7 +46,7 @@ components:
         mission_id: {type: integer, minimum: 1}
         mission: {$ref: '#/components/schemas/Mission'}
         scenario: {type: string, enum: [paper-homogeneous, paper-dynamic]}
-        variant: {type: string, description: 'A variant of the mission (for the scenarios: S1, S2, S3, S1-offset, S2-offset, S3-offset).'}
+        variant: {type: string, description: 'A variant of the mission (for the scenarios: S1, S2, S3, S1-offset, S2-offset, S3-offset, and the baselines lawnmower and expanding-square).'}
         seed: {type: integer, minimum: 0}
         mode: {type: string, enum: [batch, live]}
         speed: {type: number, minimum: 0.01, maximum: 1000, default: 1}
@@ -617,6 +617,17 @@ paths:
                 runs: {type: integer, minimum: 1, maximum: 100, default: 10, description: 'Runs per variant; runs x variants x steps may not exceed 270,000 (422).'}
                 seed_base: {type: integer, minimum: 0}
                 duration: {type: number, exclusiveMinimum: 0}
+                paired:
+                  type: array
+                  maxItems: 16
+                  description: Pairs of the experiment's variants to compare seed by seed (mean differences a - b with bootstrap intervals).
+                  items:
+                    type: object
+                    additionalProperties: false
+                    required: [a, b]
+                    properties:
+                      a: {type: string}
+                      b: {type: string}
       responses:
         '202':
           description: Accepted and queued.

@@ -130,6 +130,16 @@ pub struct ExperimentArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Compare two variants seed by seed, `A:B` (repeatable).
+    #[arg(long, value_parser = parse_pair)]
+    pub paired: Vec<(String, String)>,
+}
+
+fn parse_pair(s: &str) -> Result<(String, String), String> {
+    match s.split_once(':') {
+        Some((a, b)) if !a.is_empty() && !b.is_empty() => Ok((a.to_string(), b.to_string())),
+        _ => Err(format!("expected A:B (two variant names), not {s:?}")),
+    }
 }
 
 #[derive(Args, Debug)]
@@ -344,7 +354,7 @@ fn print_summary(m: &Mission, variant: Option<&str>, seed: u64, out: &RunOutput,
 /// The per-step series as CSV: global columns, then per UAV.
 pub fn series_csv(series: &[crate::engine::metrics::StepRecord]) -> String {
     let mut s = String::from(
-        "step,t,uncertainty,residual_probability,targets_found,false_confirmations,coverage,repeated_looks,messages,bytes_sent",
+        "step,t,uncertainty,residual_probability,pos,targets_found,false_confirmations,coverage,repeated_looks,messages,bytes_sent",
     );
     if let Some(first) = series.first() {
         for u in &first.uavs {
@@ -365,11 +375,12 @@ pub fn series_csv(series: &[crate::engine::metrics::StepRecord]) -> String {
     s.push('\n');
     for r in series {
         s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{}",
             r.step,
             r.t,
             r.uncertainty,
             r.residual_probability,
+            r.pos,
             r.targets_found,
             r.false_confirmations,
             r.coverage,
@@ -408,6 +419,7 @@ fn experiment(a: ExperimentArgs) -> Result<(), CliError> {
         runs: a.runs,
         seed_base: a.seed_base,
         duration: a.duration,
+        paired: a.paired.clone(),
     };
     let total = spec.runs * spec.variants.len().max(1);
     let pb = bar(total as u64);
@@ -445,24 +457,38 @@ fn est(e: &experiment::Estimate, digits: usize) -> String {
 /// The experiment's summary table.
 pub fn experiment_table(out: &experiment::ExperimentOutput) -> String {
     let mut s = format!(
-        "{:<12} {:<22} {:<22} {:<24} {:<24} {:<20}\n",
+        "{:<17} {:<22} {:<22} {:<24} {:<24} {:<24} {:<20}\n",
         "variant",
         "all found",
         "all within 300 s",
         "time all found (s)",
         "uncertainty AUC (s)",
+        "POS AUC (s)",
         "targets found"
     );
     for v in &out.variants {
         let m = &v.summary;
         s.push_str(&format!(
-            "{:<12} {:<22} {:<22} {:<24} {:<24} {:<20}\n",
+            "{:<17} {:<22} {:<22} {:<24} {:<24} {:<24} {:<20}\n",
             v.name,
             est(&m.all_found_share, 2),
             est(&m.all_found_within_300s_share, 2),
             est(&m.time_all_found_mean, 0),
             est(&m.uncertainty_auc_mean, 0),
+            est(&m.pos_auc_mean, 0),
             est(&m.targets_found_mean, 1),
+        ));
+    }
+    for p in &out.paired {
+        s.push_str(&format!(
+            "\n{} - {} (paired, same seeds): time all found {} s, ratio {}; POS AUC {} s; uncertainty AUC {} s; targets found {}",
+            p.a,
+            p.b,
+            est(&p.time_all_found_diff, 0),
+            est(&p.time_all_found_ratio, 2),
+            est(&p.pos_auc_diff, 0),
+            est(&p.uncertainty_auc_diff, 0),
+            est(&p.targets_found_diff, 2),
         ));
     }
     s

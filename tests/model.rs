@@ -350,6 +350,7 @@ fn experiments_give_the_same_numbers_on_one_and_two_threads() {
         runs: 3,
         seed_base: 7,
         duration: None,
+        paired: vec![("S1".into(), "S3".into())],
     };
     let on = |threads| {
         rayon::ThreadPoolBuilder::new()
@@ -461,6 +462,7 @@ fn strategies_compare_as_in_the_paper() {
         runs: 20,
         seed_base: 0,
         duration: Some(400.0),
+        paired: Vec::new(),
     };
     let out = uavsearch::experiment::run(&spec, &|| {}).unwrap();
     let get = |name: &str| {

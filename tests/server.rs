@@ -473,7 +473,7 @@ async fn a_cancelled_run_stops_and_keeps_its_steps() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_experiment_over_rest_equals_the_library() {
     let app = spawn_app(None).await;
-    let body = r#"{"scenario": "paper-homogeneous", "variants": ["S1", "S2"], "runs": 2, "seed_base": 5, "duration": 40}"#;
+    let body = r#"{"scenario": "paper-homogeneous", "variants": ["S1", "S2"], "runs": 2, "seed_base": 5, "duration": 40, "paired": [{"a": "S1", "b": "S2"}]}"#;
     let (s, v) = post_json(&app, "/api/experiments", body).await;
     assert_eq!(s, 202, "{v}");
     let id = v["id"].as_i64().unwrap();
@@ -493,9 +493,19 @@ async fn an_experiment_over_rest_equals_the_library() {
         runs: 2,
         seed_base: 5,
         duration: Some(40.0),
+        paired: vec![("S1".into(), "S2".into())],
     };
     let local = uavsearch::experiment::run(&spec, &|| {}).unwrap();
     assert_eq!(exp["result"], serde_json::to_value(&local).unwrap());
+    assert_eq!(exp["result"]["paired"][0]["a"], "S1");
+    // A pair must name the experiment's variants.
+    let (s, v) = post_json(
+        &app,
+        "/api/experiments",
+        r#"{"scenario": "paper-homogeneous", "variants": ["S1"], "runs": 2, "paired": [{"a": "S1", "b": "S9"}]}"#,
+    )
+    .await;
+    assert_eq!((s, v["field"].as_str()), (422, Some("paired[0].b")), "{v}");
     assert_eq!(
         (exp["runs_done"].as_i64(), exp["runs_total"].as_i64()),
         (Some(4), Some(4))

@@ -137,6 +137,62 @@ pub enum Confirmation {
     Unconfirmed,
 }
 
+/// Probability of success as search theory defines it: the expected share
+/// of the prior's target mass that the looks so far have detected,
+/// `POS = sum_c p0(c) (1 - (1 - P_D)^looks(c)) / sum_c p0(c)`, with `p0`
+/// the prior map (eq. 4 with its floor) and `looks` the fleet's looks at
+/// each cell. Kept incrementally: a look at a cell looked at `k` times
+/// before adds `p0 P_D (1 - P_D)^k`.
+#[derive(Clone, Debug)]
+pub struct Pos {
+    prior: Vec<f64>,
+    total: f64,
+    detected: f64,
+    p_d: f64,
+}
+
+impl Pos {
+    /// From the prior's log-odds and no looks.
+    pub fn new(prior_log_odds: &[f64], p_d: f64) -> Pos {
+        let prior: Vec<f64> = prior_log_odds
+            .iter()
+            .map(|&l| 1.0 / (1.0 + (-l).exp()))
+            .collect();
+        Pos {
+            total: prior.iter().sum(),
+            prior,
+            detected: 0.0,
+            p_d,
+        }
+    }
+
+    /// A look at cell `index`, looked at `before` times already.
+    pub fn look(&mut self, index: usize, before: u32) {
+        self.detected += self.prior[index]
+            * self.p_d
+            * (1.0 - self.p_d).powi(before.min(i32::MAX as u32) as i32);
+    }
+
+    /// A new prior (an operator's command): recomputed from the looks.
+    pub fn reset(&mut self, prior_log_odds: &[f64], looks: &[u32]) {
+        *self = Pos::new(prior_log_odds, self.p_d);
+        self.detected = self
+            .prior
+            .iter()
+            .zip(looks)
+            .map(|(p, &k)| p * (1.0 - (1.0 - self.p_d).powi(k.min(i32::MAX as u32) as i32)))
+            .sum();
+    }
+
+    pub fn value(&self) -> f64 {
+        if self.total > 0.0 {
+            self.detected / self.total
+        } else {
+            0.0
+        }
+    }
+}
+
 /// One UAV's (or the global observer's) maps.
 #[derive(Clone, Debug)]
 pub struct Belief {

@@ -45,6 +45,9 @@ pub struct StepRecord {
     pub uncertainty: f64,
     /// `sum (1 - zeta) p` of the global map over its value at t = 0.
     pub residual_probability: f64,
+    /// Probability of success: the share of the prior's target mass the
+    /// fleet's looks have detected ([`crate::engine::belief::Pos`]).
+    pub pos: f64,
     /// True targets whose cell some UAV has confirmed.
     pub targets_found: u32,
     /// Confirmations in the global map away from every true target
@@ -123,6 +126,12 @@ pub struct Summary {
     pub final_coverage: f64,
     /// Trapezoidal area under the uncertainty curve, seconds.
     pub uncertainty_auc: f64,
+    /// Probability of success at the end.
+    #[serde(default)]
+    pub final_pos: f64,
+    /// Trapezoidal area under the POS curve, seconds (larger is better).
+    #[serde(default)]
+    pub pos_auc: f64,
     pub messages: u64,
     pub bytes_sent: u64,
     pub constraint_violations: u32,
@@ -144,6 +153,8 @@ pub struct Tally {
     pub time_all_found: Option<f64>,
     pub auc: f64,
     last: Option<(f64, f64)>,
+    pub pos_auc: f64,
+    last_pos: Option<(f64, f64)>,
     pub constraint_violations: u32,
     pub near_misses: u32,
     pub no_feasible_plan: u32,
@@ -161,6 +172,14 @@ impl Tally {
             self.auc += 0.5 * (u + u0) * (t - t0);
         }
         self.last = Some((t, u));
+    }
+
+    /// Adds a point of the POS curve (trapezoid rule).
+    pub fn pos_curve(&mut self, t: f64, p: f64) {
+        if let Some((t0, p0)) = self.last_pos {
+            self.pos_auc += 0.5 * (p + p0) * (t - t0);
+        }
+        self.last_pos = Some((t, p));
     }
 
     pub fn decision(&mut self, ms: f64) {
@@ -191,6 +210,8 @@ impl Tally {
             final_residual_probability: last.residual_probability,
             final_coverage: last.coverage,
             uncertainty_auc: self.auc,
+            final_pos: last.pos,
+            pos_auc: self.pos_auc,
             messages: last.messages,
             bytes_sent: last.bytes_sent,
             constraint_violations: self.constraint_violations,

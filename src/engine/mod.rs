@@ -14,9 +14,11 @@
 //! | [`threat`] | sec. V.B | denied-area geometry and motion |
 //! | [`comms`] | sec. VI | message packages, replay, forwarding |
 //! | [`world`] | sec. VII | true targets and denied areas |
+//! | [`baseline`] | — | lawnmower and expanding-square planners |
 //! | [`sim`] | — | the stepper |
 //! | [`metrics`] | sec. VII | per-step records, events, summaries |
 
+pub mod baseline;
 pub mod belief;
 pub mod comms;
 pub mod expert;

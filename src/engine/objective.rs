@@ -76,6 +76,13 @@ pub enum Reward<'a> {
     /// Age-of-information relay (spec 8): for each rotor `(position at
     /// each predicted step, weight, link range)`.
     Relay { rotors: &'a [RelayPeer] },
+    /// A baseline route's leg (`engine::baseline`): a state earns minus
+    /// its distance to `goal` and minus its distance from the line from
+    /// `from` to `goal`, in cells.
+    Track {
+        goal: (f64, f64),
+        from: Option<(f64, f64)>,
+    },
     /// Nothing to gain (a searcher without a footprint).
     Nothing,
 }
@@ -417,6 +424,12 @@ impl<'a> Problem<'a> {
     fn advance_uncovered(&self, q: usize, _from: Node, to: Node) -> Option<f64> {
         let [a, _, c] = self.weights;
         let mut gain = 0.0;
+        if let Reward::Track { goal, from } = &self.reward {
+            let p = self.grid.centre(to.cx, to.cy);
+            let off = from.map_or(0.0, |a| crate::engine::baseline::cross_track(p, a, *goal));
+            gain -=
+                (crate::engine::threat::hypot(p.0 - goal.0, p.1 - goal.1) + off) / self.grid.cell;
+        }
         if let Reward::Relay { rotors } = &self.reward {
             let p = self.grid.centre(to.cx, to.cy);
             for r in rotors.iter() {

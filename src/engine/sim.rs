@@ -21,7 +21,8 @@ use std::time::Instant;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use super::belief::{Belief, Confirmation, Prior, SensorModel, log_odds, prior_probability};
+use super::baseline::{self, Planner, Point, Route};
+use super::belief::{Belief, Confirmation, Pos, Prior, SensorModel, log_odds, prior_probability};
 use super::comms::{
     Knowledge, KnownArea, KnownTarget, Package, Plan, StateRecord, package, receive,
 };
@@ -124,6 +125,10 @@ impl VehicleRuntime {
             .get_or_init(|| JumpTable::build(&self.scored.unwrap_or(NO_FOOTPRINT), cell, j))
     }
 }
+
+/// What a route follower flies to at one decision: waypoint, start of the
+/// leg (none for a contact), `j`, horizon.
+type Track = ((f64, f64), Option<(f64, f64)>, i32, usize);
 
 /// One UAV of a run.
 #[derive(Clone, Debug)]
@@ -234,6 +239,11 @@ pub struct Simulation {
     changed_mark: Vec<bool>,
     changed: Vec<u32>,
     last: StepRecord,
+    pos: Pos,
+    /// Baseline routes by UAV (`None`: the MPC decides).
+    routes: Vec<Option<Route>>,
+    /// The waypoint and `j` each route follower flies to this decision.
+    track: Vec<Option<Track>>,
 }
 
 fn prior_map(grid: &Grid, priors: &[Prior], floor: f64) -> Arc<Vec<f64>> {
@@ -256,6 +266,7 @@ impl Simulation {
         let model = SensorModel::new(s.p_d, s.p_f, s.delta_p, s.confirm_detections)
             .with_tentative_weight(s.tentative_weight);
         let prior = prior_map(&grid, &mission.priors, mission.p_floor);
+        let pos = Pos::new(&prior, s.p_d);
         let names: Vec<&String> = mission.vehicle_types.keys().collect();
         let types = names
             .iter()
@@ -303,6 +314,7 @@ impl Simulation {
             })
             .collect();
         let n_targets = world.targets.len();
+        let routes = build_routes(mission, &types, &uavs, &grid);
         let mut sim = Simulation {
             mission: mission.clone(),
             seed,
@@ -325,6 +337,9 @@ impl Simulation {
             cov: Coverage::default(),
             changed: Vec::new(),
             last: empty_record(),
+            pos,
+            track: vec![None; fleet],
+            routes,
         };
         sim.perceive();
         for i in 0..fleet {
@@ -332,6 +347,7 @@ impl Simulation {
         }
         sim.last = sim.record();
         sim.tally.curve(0.0, sim.last.uncertainty);
+        sim.tally.pos_curve(0.0, sim.last.pos);
         Ok(sim)
     }
 
@@ -545,6 +561,7 @@ impl Simulation {
         }
 
         // Decide.
+        self.hand_over();
         for i in 0..self.uavs.len() {
             if self.uavs[i].active {
                 let infeasible = self.decide(i);
@@ -560,6 +577,7 @@ impl Simulation {
         }
         self.last = self.record();
         self.tally.curve(t, self.last.uncertainty);
+        self.tally.pos_curve(t, self.last.pos);
         // Cells a command changed since the last step count as this step's.
         let changed_cells = std::mem::take(&mut self.changed);
         for &c in &changed_cells {
@@ -683,6 +701,10 @@ impl Simulation {
             }
             let c = self.uavs[i].belief.observe(&self.model, idx, z);
             note_target(&mut self.uavs[i].know, &self.grid, idx, c, self.step);
+            if z {
+                self.note_contact(i, idx);
+            }
+            self.pos.look(idx, self.global.looks()[idx]);
             let g = self.global.observe(&self.model, idx, z);
             self.note_global(idx, g);
         }
@@ -713,6 +735,9 @@ impl Simulation {
             let z = rec.detections.binary_search(&(idx as u32)).is_ok();
             let conf = self.uavs[r].belief.observe(&self.model, idx, z);
             note_target(&mut self.uavs[r].know, &self.grid, idx, conf, self.step);
+            if z {
+                self.note_contact(r, idx);
+            }
         }
     }
 
@@ -802,6 +827,7 @@ impl Simulation {
     /// was feasible even at the smallest `j`.
     fn decide(&mut self, i: usize) -> bool {
         let started = Instant::now();
+        self.track[i] = self.route_goal(i);
         let mut cov = std::mem::take(&mut self.cov);
         let d = self.plan_for(i, &mut cov);
         self.cov = cov;
@@ -825,6 +851,86 @@ impl Simulation {
         }));
         u.plan = d.actions;
         d.infeasible
+    }
+
+    /// Gives the unflown waypoints of lost rotors to their neighbours.
+    fn hand_over(&mut self) {
+        if self.routes.iter().all(Option::is_none) {
+            return;
+        }
+        let active: Vec<bool> = self.uavs.iter().map(|u| u.active).collect();
+        baseline::hand_over(&mut self.routes, &active);
+    }
+
+    /// A route follower notes a detection its map holds tentative.
+    fn note_contact(&mut self, i: usize, idx: usize) {
+        if let Some(route) = self.routes[i].as_mut() {
+            let b = &self.uavs[i].belief;
+            if !b.is_confirmed(idx) && b.probability(&self.model, idx) >= self.model.delta_p {
+                route.contact(idx as u32);
+            }
+        }
+    }
+
+    /// A route follower's next waypoint and `j` (`engine::baseline`):
+    /// a tentative detection to look at again first, else its route.
+    fn route_goal(&mut self, i: usize) -> Option<Track> {
+        let u = &self.uavs[i];
+        let t = &self.types[u.kind];
+        let sensor = t.sensor?;
+        let now = self.time();
+        let at = self.grid.centre(u.pose.cx, u.pose.cy);
+        let r = self.grid.cell;
+        let spacing = baseline::track_spacing(sensor.width, r);
+        // Before the first step nothing is sensed yet: a waypoint counts
+        // as reached only once flown to.
+        let accept = if self.step == 0 {
+            0.0
+        } else {
+            (spacing / 4.0).max(2.0 * r)
+        };
+        let margin = self.mission.safety.denied_margin + r;
+        let altitude = t.spec.altitude;
+        let areas: Vec<_> = u
+            .know
+            .areas
+            .iter()
+            .flatten()
+            .filter(|k| k.area.affects(altitude))
+            .map(|k| k.area.geometry_at(now))
+            .collect();
+        let blocked = |p: (f64, f64)| areas.iter().any(|g| g.distance(p) <= margin);
+        let heading = u.pose.heading;
+        let (belief, model, grid) = (&u.belief, &self.model, &self.grid);
+        let tentative = |c: u32| {
+            let c = c as usize;
+            !belief.is_confirmed(c) && belief.probability(model, c) >= model.delta_p
+        };
+        let centre = |c: u32| grid.centre_of_index(c as usize);
+        let route = self.routes[i].as_mut()?;
+        let (goal, from) = match route.investigate(at, &tentative, &centre) {
+            // Aim so that the footprint's centre, `forward` ahead, is on it.
+            Some(c) => {
+                let d = baseline::dist(at, c).max(1e-9);
+                let back = sensor.forward.min(d);
+                (
+                    (c.0 - back * (c.0 - at.0) / d, c.1 - back * (c.1 - at.1) / d),
+                    None,
+                )
+            }
+            None => (route.goal(at, heading, accept, &blocked)?, route.last),
+        };
+        let detour = areas
+            .iter()
+            .any(|g| g.distance(at) <= margin + 2.0 * spacing);
+        let (lo, hi) = t.jumps;
+        let cruise = ((sensor.length / r).floor() as i32).clamp(lo, hi);
+        let turn = baseline::turning_jump(lo, hi, r, spacing).min(cruise);
+        let bearing = (goal.1 - at.1).atan2(goal.0 - at.0).to_degrees();
+        let off = super::motion::normalize_heading(bearing - heading);
+        let d = baseline::dist(at, goal);
+        let j = baseline::cruise_jump(d, off, r, turn, cruise, detour);
+        Some((goal, from, j, baseline::horizon(d, j, r)))
     }
 
     fn expert_output(&self, i: usize) -> ExpertOutput {
@@ -910,7 +1016,10 @@ impl Simulation {
     fn plan_for(&self, i: usize, cov: &mut Coverage) -> Decision {
         let u = &self.uavs[i];
         let t = &self.types[u.kind];
-        let expert = self.expert_output(i);
+        let expert = match self.track[i] {
+            Some((_, _, j, m)) => ExpertOutput { j, m, kw: [1.0; 3] },
+            None => self.expert_output(i),
+        };
         let (lo, hi) = t.jumps;
         let want = expert.j.clamp(lo, hi);
         // Speed recovers gradually: j rises by at most one per step.
@@ -1147,6 +1256,7 @@ impl Simulation {
             None => Vec::new(),
         };
         DecisionContext {
+            goal: self.track[i].map(|(g, from, _, _)| (g, from)),
             dt: self.mission.dt,
             terminal: true,
             current,
@@ -1197,6 +1307,7 @@ impl Simulation {
             t: self.time(),
             uncertainty: self.global.uncertainty(),
             residual_probability: self.global.residual_probability(),
+            pos: self.pos.value(),
             targets_found: self.found.iter().filter(|f| f.is_some()).count() as u32,
             false_confirmations: self.false_confirmations,
             coverage: self.global.coverage(),
@@ -1293,6 +1404,7 @@ impl Simulation {
                         note_target(&mut u.know, &self.grid, idx, c, step);
                     }
                 }
+                self.pos.reset(&map, self.global.looks());
                 for (idx, c) in self.global.set_prior(&self.model, map) {
                     self.note_global(idx, c);
                 }
@@ -1304,6 +1416,7 @@ impl Simulation {
                 }
             }
         }
+        self.hand_over();
         for i in 0..self.uavs.len() {
             if self.uavs[i].active {
                 self.decide(i);
@@ -1336,6 +1449,72 @@ impl Simulation {
             (m.speed * c, m.speed * s)
         })
     }
+}
+
+/// The baseline planner's routes (`engine::baseline`): one per searching
+/// rotor, ranked by start position along the lawnmower's split axis, or
+/// by fleet order for the expanding square's arms.
+fn build_routes(
+    mission: &Mission,
+    types: &[VehicleRuntime],
+    uavs: &[Uav],
+    grid: &Grid,
+) -> Vec<Option<Route>> {
+    let mut routes = vec![None; uavs.len()];
+    if mission.planner == Planner::Mpc {
+        return routes;
+    }
+    let searchers: Vec<usize> = (0..uavs.len())
+        .filter(|&i| {
+            let t = &types[uavs[i].kind];
+            t.objective == Objective::Search && t.sensor.is_some()
+        })
+        .collect();
+    let (w, h) = (mission.area.width, mission.area.height);
+    let n = searchers.len();
+    let start = |i: usize| grid.centre(uavs[i].pose.cx, uavs[i].pose.cy);
+    let mut order = searchers.clone();
+    if mission.planner == Planner::Lawnmower {
+        let key = |i: usize| {
+            let p = start(i);
+            if w >= h { (p.0, p.1) } else { (p.1, p.0) }
+        };
+        order.sort_by(|&a, &b| {
+            let (ka, kb) = (key(a), key(b));
+            ka.0.total_cmp(&kb.0)
+                .then(ka.1.total_cmp(&kb.1))
+                .then(a.cmp(&b))
+        });
+    }
+    let centre = mission
+        .priors
+        .iter()
+        .fold(None::<&Prior>, |best, p| match best {
+            Some(b) if b.c >= p.c => Some(b),
+            _ => Some(p),
+        })
+        .map_or((w / 2.0, h / 2.0), |p| (p.x, p.y));
+    for (rank, &i) in order.iter().enumerate() {
+        let sensor = types[uavs[i].kind].sensor.expect("searchers have sensors");
+        let spacing = baseline::track_spacing(sensor.width, grid.cell);
+        // Tracks end as near the edge as the border margin lets a rotor
+        // fly, so that the footprint reaches over it.
+        let inset = (mission.safety.border_cells as f64 + 1.5) * grid.cell;
+        let own = match mission.planner {
+            Planner::Lawnmower => baseline::oriented(
+                &baseline::lawnmower(w, h, n, rank, spacing, inset),
+                w,
+                h,
+                start(i),
+            ),
+            Planner::ExpandingSquare => {
+                baseline::expanding_square(w, h, centre, n, rank, spacing, inset)
+            }
+            Planner::Mpc => unreachable!("returned above"),
+        };
+        routes[i] = Some(Route::new(rank, own));
+    }
+    routes
 }
 
 /// Records a confirmation change of a UAV's own map in its target list.
@@ -1373,6 +1552,7 @@ fn empty_record() -> StepRecord {
         t: 0.0,
         uncertainty: 1.0,
         residual_probability: 1.0,
+        pos: 0.0,
         targets_found: 0,
         false_confirmations: 0,
         coverage: 0.0,
@@ -1413,6 +1593,9 @@ struct Decision {
 
 /// The parts of a decision problem that come from the UAV's knowledge.
 pub struct DecisionContext {
+    /// A baseline route's waypoint and leg start: the reward is closeness
+    /// to them.
+    goal: Option<(Point, Option<Point>)>,
     pub m: usize,
     pub weights: [f64; 3],
     pub others: Vec<Vec<(f64, f64)>>,
@@ -1437,16 +1620,17 @@ impl DecisionContext {
         pose: Pose,
         u: &'a Uav,
     ) -> Problem<'a> {
-        let reward = match (t.objective, t.scored) {
-            (Objective::Relay, _) => Reward::Relay {
+        let reward = match (self.goal, t.objective, t.scored) {
+            (Some((goal, from)), _, _) => Reward::Track { goal, from },
+            (None, Objective::Relay, _) => Reward::Relay {
                 rotors: &self.relay,
             },
-            (_, Some(_)) => Reward::Search {
+            (None, _, Some(_)) => Reward::Search {
                 revenue: u.belief.revenue(),
                 table: t.scored_table(pose.j, grid.cell),
                 current: &self.current,
             },
-            (_, None) => Reward::Nothing,
+            (None, _, None) => Reward::Nothing,
         };
         Problem {
             grid,

@@ -4,6 +4,13 @@
 //! Runs are independent and each is deterministic from its seed; they run
 //! in parallel on a rayon pool and are aggregated in seed order, so the
 //! numbers do not depend on the number of threads.
+//!
+//! Summary figures carry seeded percentile-bootstrap 95% intervals (shares:
+//! Wilson); the mean curves carry Student-t 95% bands, which cost one pass
+//! per step where a bootstrap would cost thousands. A paired comparison of
+//! two variants takes the per-seed differences of runs on the same seeds
+//! and bootstraps their mean (and the ratio of the means, resampling seeds
+//! jointly).
 
 pub mod bench;
 pub mod stats;
@@ -14,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use crate::engine::sim::{RunOutput, Simulation};
 use crate::mission::{Mission, MissionError};
 pub use stats::Estimate;
-use stats::{mean_interval, share_interval};
+use stats::{bootstrap, bootstrap_mean, key, mean_interval, share_interval};
 
 /// One step of a variant's mean curves.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -23,6 +30,7 @@ pub struct MeanStep {
     pub uncertainty: Estimate,
     pub residual_probability: Estimate,
     pub targets_found: Estimate,
+    pub pos: Estimate,
 }
 
 /// Aggregates of a variant.
@@ -35,6 +43,9 @@ pub struct VariantSummary {
     pub uncertainty_auc_mean: Estimate,
     pub targets_found_mean: Estimate,
     pub final_uncertainty_mean: Estimate,
+    /// Area under the POS curve, seconds.
+    pub pos_auc_mean: Estimate,
+    pub final_pos_mean: Estimate,
     pub constraint_violations_total: u64,
 }
 
@@ -46,7 +57,23 @@ pub struct RunBrief {
     pub time_all_found: Option<f64>,
     pub final_uncertainty: f64,
     pub uncertainty_auc: f64,
+    pub pos_auc: f64,
     pub constraint_violations: u32,
+}
+
+/// Variant `a` against variant `b` on the same seeds: means of the
+/// per-seed differences `a - b`, and the ratio of `a`'s mean time to find
+/// every target to `b`'s (below 1: `a` is faster).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Paired {
+    pub a: String,
+    pub b: String,
+    /// A run that did not find every target counts as the full duration.
+    pub time_all_found_diff: Estimate,
+    pub time_all_found_ratio: Estimate,
+    pub pos_auc_diff: Estimate,
+    pub uncertainty_auc_diff: Estimate,
+    pub targets_found_diff: Estimate,
 }
 
 /// A variant's results.
@@ -67,6 +94,8 @@ pub struct ExperimentOutput {
     pub seed_base: u64,
     pub duration: f64,
     pub variants: Vec<VariantResult>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub paired: Vec<Paired>,
 }
 
 /// What to run.
@@ -78,6 +107,8 @@ pub struct ExperimentSpec {
     pub runs: usize,
     pub seed_base: u64,
     pub duration: Option<f64>,
+    /// Pairs `(a, b)` of variants to compare seed by seed.
+    pub paired: Vec<(String, String)>,
 }
 
 /// The mission of a variant (`"base"` or empty for the mission itself),
@@ -126,6 +157,22 @@ pub fn run(
         .iter()
         .map(|n| resolve(&spec.mission, Some(n), spec.duration))
         .collect::<Result<Vec<_>, _>>()?;
+    let pairs = spec
+        .paired
+        .iter()
+        .enumerate()
+        .map(|(k, (a, b))| {
+            let find = |v: &str, side: &str| {
+                names.iter().position(|n| n == v).ok_or_else(|| {
+                    MissionError::new(
+                        format!("paired[{k}].{side}"),
+                        format!("{v:?} is not one of the experiment's variants"),
+                    )
+                })
+            };
+            Ok((find(a, "a")?, find(b, "b")?))
+        })
+        .collect::<Result<Vec<_>, MissionError>>()?;
     let jobs: Vec<(usize, u64)> = (0..missions.len())
         .flat_map(|v| (0..spec.runs as u64).map(move |k| (v, spec.seed_base + k)))
         .collect();
@@ -150,7 +197,52 @@ pub fn run(
                 .filter(|((vi, _), _)| *vi == v)
                 .map(|((_, s), o)| (*s, o))
                 .collect();
-            aggregate(name, &runs, missions[v].duration)
+            aggregate(
+                name,
+                &runs,
+                missions[v].duration,
+                key(&[spec.seed_base, v as u64]),
+            )
+        })
+        .collect();
+    let per_variant = |v: usize| -> Vec<&RunOutput> {
+        jobs.iter()
+            .zip(&outputs)
+            .filter(|((vi, _), _)| *vi == v)
+            .map(|(_, o)| o)
+            .collect()
+    };
+    let paired = pairs
+        .iter()
+        .enumerate()
+        .map(|(k, &(a, b))| {
+            let (ra, rb) = (per_variant(a), per_variant(b));
+            let stream = |metric: u64| key(&[spec.seed_base, 1_000 + k as u64, metric]);
+            let time = |r: &RunOutput, d: f64| r.summary.time_all_found.unwrap_or(d);
+            let (da, db) = (missions[a].duration, missions[b].duration);
+            let diff = |metric: u64, f: &dyn Fn(&RunOutput, f64) -> f64| {
+                let xs: Vec<f64> = ra
+                    .iter()
+                    .zip(&rb)
+                    .map(|(x, y)| f(x, da) - f(y, db))
+                    .collect();
+                bootstrap_mean(&xs, stream(metric))
+            };
+            let ta: Vec<f64> = ra.iter().map(|r| time(r, da)).collect();
+            let tb: Vec<f64> = rb.iter().map(|r| time(r, db)).collect();
+            Paired {
+                a: names[a].clone(),
+                b: names[b].clone(),
+                time_all_found_diff: diff(0, &time),
+                time_all_found_ratio: bootstrap(ta.len(), stream(1), |idx| {
+                    let sa: f64 = idx.iter().map(|&i| ta[i]).sum();
+                    let sb: f64 = idx.iter().map(|&i| tb[i]).sum();
+                    sa / sb
+                }),
+                pos_auc_diff: diff(2, &|r, _| r.summary.pos_auc),
+                uncertainty_auc_diff: diff(3, &|r, _| r.summary.uncertainty_auc),
+                targets_found_diff: diff(4, &|r, _| r.summary.targets_found as f64),
+            }
         })
         .collect();
     Ok(ExperimentOutput {
@@ -159,10 +251,11 @@ pub fn run(
         seed_base: spec.seed_base,
         duration,
         variants,
+        paired,
     })
 }
 
-fn aggregate(name: &str, runs: &[(u64, &RunOutput)], duration: f64) -> VariantResult {
+fn aggregate(name: &str, runs: &[(u64, &RunOutput)], duration: f64, stream: u64) -> VariantResult {
     let n = runs.len();
     let steps = runs.iter().map(|(_, r)| r.series.len()).min().unwrap_or(0);
     let mean_series = (0..steps)
@@ -180,6 +273,7 @@ fn aggregate(name: &str, runs: &[(u64, &RunOutput)], duration: f64) -> VariantRe
                 uncertainty: col(&|s| s.uncertainty),
                 residual_probability: col(&|s| s.residual_probability),
                 targets_found: col(&|s| s.targets_found as f64),
+                pos: col(&|s| s.pos),
             }
         })
         .collect();
@@ -191,16 +285,21 @@ fn aggregate(name: &str, runs: &[(u64, &RunOutput)], duration: f64) -> VariantRe
         .iter()
         .filter(|(_, r)| r.summary.time_all_found.is_some_and(|t| t <= 300.0))
         .count();
-    let of = |f: &dyn Fn(&RunOutput) -> f64| {
-        mean_interval(&runs.iter().map(|(_, r)| f(r)).collect::<Vec<_>>())
+    let of = |metric: u64, f: &dyn Fn(&RunOutput) -> f64| {
+        bootstrap_mean(
+            &runs.iter().map(|(_, r)| f(r)).collect::<Vec<_>>(),
+            key(&[stream, metric]),
+        )
     };
     let summary = VariantSummary {
         all_found_share: share_interval(all, n),
         all_found_within_300s_share: share_interval(within, n),
-        time_all_found_mean: of(&|r| r.summary.time_all_found.unwrap_or(duration)),
-        uncertainty_auc_mean: of(&|r| r.summary.uncertainty_auc),
-        targets_found_mean: of(&|r| r.summary.targets_found as f64),
-        final_uncertainty_mean: of(&|r| r.summary.final_uncertainty),
+        time_all_found_mean: of(0, &|r| r.summary.time_all_found.unwrap_or(duration)),
+        uncertainty_auc_mean: of(1, &|r| r.summary.uncertainty_auc),
+        targets_found_mean: of(2, &|r| r.summary.targets_found as f64),
+        final_uncertainty_mean: of(3, &|r| r.summary.final_uncertainty),
+        pos_auc_mean: of(4, &|r| r.summary.pos_auc),
+        final_pos_mean: of(5, &|r| r.summary.final_pos),
         constraint_violations_total: runs
             .iter()
             .map(|(_, r)| r.summary.constraint_violations as u64)
@@ -219,6 +318,7 @@ fn aggregate(name: &str, runs: &[(u64, &RunOutput)], duration: f64) -> VariantRe
                 time_all_found: r.summary.time_all_found,
                 final_uncertainty: r.summary.final_uncertainty,
                 uncertainty_auc: r.summary.uncertainty_auc,
+                pos_auc: r.summary.pos_auc,
                 constraint_violations: r.summary.constraint_violations,
             })
             .collect(),

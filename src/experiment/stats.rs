@@ -1,7 +1,17 @@
-//! Statistics of Monte Carlo runs: means with Student-t 95% intervals and
-//! shares with Wilson 95% intervals.
+//! Statistics of Monte Carlo runs: means with seeded percentile-bootstrap
+//! 95% intervals (and Student-t ones), shares with Wilson 95% intervals.
+//!
+//! The bootstrap resamples the runs [`RESAMPLES`] times with replacement
+//! from a ChaCha stream named by a caller-given key, so an interval is a
+//! pure function of the data and the key: experiments give the same
+//! intervals on every machine and any number of threads.
 
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+
+/// Bootstrap resamples per interval.
+pub const RESAMPLES: usize = 2_000;
 
 /// A mean (or share) with its 95% interval.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -54,6 +64,63 @@ pub fn mean_interval(xs: &[f64]) -> Estimate {
     }
 }
 
+/// Mean of `xs` with a percentile-bootstrap 95% interval from the stream
+/// `key` (a point for one sample).
+pub fn bootstrap_mean(xs: &[f64], key: u64) -> Estimate {
+    bootstrap(xs.len(), key, |idx| {
+        idx.iter().map(|&i| xs[i]).sum::<f64>() / idx.len() as f64
+    })
+}
+
+/// The statistic `f` of resampled index sets of `0..n` with its
+/// percentile-bootstrap 95% interval; `f(0..n)` is the estimate.
+pub fn bootstrap(n: usize, key: u64, f: impl Fn(&[usize]) -> f64) -> Estimate {
+    if n == 0 {
+        return Estimate {
+            mean: f64::NAN,
+            lo: f64::NAN,
+            hi: f64::NAN,
+        };
+    }
+    let all: Vec<usize> = (0..n).collect();
+    let mean = f(&all);
+    if n == 1 {
+        return Estimate {
+            mean,
+            lo: mean,
+            hi: mean,
+        };
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(key);
+    let mut idx = vec![0usize; n];
+    let mut stats: Vec<f64> = (0..RESAMPLES)
+        .map(|_| {
+            for k in idx.iter_mut() {
+                *k = rng.random_range(0..n);
+            }
+            f(&idx)
+        })
+        .collect();
+    stats.sort_by(f64::total_cmp);
+    let at = |q: f64| stats[((q * (RESAMPLES - 1) as f64).round() as usize).min(RESAMPLES - 1)];
+    Estimate {
+        mean,
+        lo: at(0.025),
+        hi: at(0.975),
+    }
+}
+
+/// A stream key from parts (experiment seed, variant, metric, step).
+pub fn key(parts: &[u64]) -> u64 {
+    // SplitMix64 over the parts: distinct parts give unrelated streams.
+    parts.iter().fold(0x853C_49E6_748F_EA9B, |h, &p| {
+        let mut z = (h ^ p).wrapping_add(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    })
+}
+
 /// Share of `hits` in `n` with the Wilson 95% interval.
 pub fn share_interval(hits: usize, n: usize) -> Estimate {
     if n == 0 {
@@ -85,6 +152,27 @@ mod tests {
         let e = mean_interval(&[1.0, 2.0, 3.0]);
         assert_eq!(e.mean, 2.0);
         assert!((e.hi - 2.0 - 4.303 / 3f64.sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bootstrap_is_seeded_and_brackets_the_mean() {
+        let xs: Vec<f64> = (0..20).map(|i| (i * 7 % 11) as f64).collect();
+        let a = bootstrap_mean(&xs, 42);
+        let b = bootstrap_mean(&xs, 42);
+        assert_eq!(a, b);
+        assert_eq!(a.mean, xs.iter().sum::<f64>() / 20.0);
+        assert!(a.lo < a.mean && a.mean < a.hi, "{a:?}");
+        // Close to the t interval for a sample like this one.
+        let t = mean_interval(&xs);
+        assert!((a.hi - a.lo) / (t.hi - t.lo) > 0.8 && (a.hi - a.lo) / (t.hi - t.lo) < 1.2);
+        assert_ne!(bootstrap_mean(&xs, 43), a);
+        // Constant data: a point.
+        let c = bootstrap_mean(&[3.0; 5], 1);
+        assert_eq!((c.lo, c.mean, c.hi), (3.0, 3.0, 3.0));
+        // By hand for two samples: resample means are 1, 1.5 or 2 with
+        // probabilities 1/4, 1/2, 1/4, so the 2.5% and 97.5% points are 1 and 2.
+        let two = bootstrap_mean(&[1.0, 2.0], 7);
+        assert_eq!((two.lo, two.mean, two.hi), (1.0, 1.5, 2.0));
     }
 
     #[test]

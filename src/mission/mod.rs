@@ -18,6 +18,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::engine::baseline::Planner;
 pub use crate::engine::belief::Prior;
 pub use crate::engine::sensor::Footprint;
 
@@ -75,6 +76,10 @@ pub struct Mission {
     pub comms: Comms,
     #[serde(default)]
     pub solver: Solver,
+    /// Who decides where the searching rotors fly: the MPC, or a survey
+    /// pattern to compare it against (`engine::baseline`).
+    #[serde(default, skip_serializing_if = "Planner::is_mpc")]
+    pub planner: Planner,
     #[serde(default)]
     pub weights: Weights,
     #[serde(default)]

@@ -9,6 +9,9 @@
 //!   the priors, so the priors are off the truth), and `S1-offset`,
 //!   `S3-offset` likewise.
 //!
+//! Both also have the variants `lawnmower` and `expanding-square`: `S1`
+//! with a baseline planner (`engine::baseline`) instead of the MPC.
+//!
 //! In both, denied areas are obstacles up to 100 m: the rotors at 40 m
 //! avoid them; the fixed-wing at 200 m flies over them and avoids only the
 //! boundary, as in the paper's Fig. 19.
@@ -50,6 +53,20 @@ fn uav(kind: &str, x: f64, y: f64, heading: f64, lost_at: Option<f64>) -> Value 
     v
 }
 
+/// Adds the baseline variants `lawnmower` and `expanding-square`: `S1`
+/// with another planner.
+fn with_baselines(mut variants: Value) -> Value {
+    for (name, planner) in [
+        ("lawnmower", "lawnmower"),
+        ("expanding-square", "expanding_square"),
+    ] {
+        let mut v = variants["S1"].clone();
+        v["planner"] = json!(planner);
+        variants[name] = v;
+    }
+    variants
+}
+
 fn homogeneous() -> Value {
     let targets = [
         (1030.0, 660.0),
@@ -89,14 +106,14 @@ fn homogeneous() -> Value {
         },
         "fleet": rotors,
         "comms": {"mode": "range", "history": 100},
-        "variants": {
+        "variants": with_baselines(json!({
             "S1": {"comms": {"mode": "ideal"}},
             "S2": {},
             "S3": {"fleet": with_relay},
             "S2-offset": {"targets": {"kind": "from_priors"}},
             "S1-offset": {"comms": {"mode": "ideal"}, "targets": {"kind": "from_priors"}},
             "S3-offset": {"fleet": with_relay_offset, "targets": {"kind": "from_priors"}}
-        }
+        }))
     })
 }
 
@@ -145,11 +162,11 @@ fn dynamic() -> Value {
         },
         "fleet": with_relay,
         "comms": {"mode": "range", "history": 100},
-        "variants": {
+        "variants": with_baselines(json!({
             "S1": {"comms": {"mode": "ideal"}, "fleet": rotors},
             "S2": {"fleet": rotors},
             "S3": {}
-        }
+        }))
     })
 }
 

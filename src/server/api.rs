@@ -660,6 +660,16 @@ pub struct ExperimentRequest {
     seed_base: u64,
     #[serde(default, deserialize_with = "present")]
     duration: Option<f64>,
+    /// Variant pairs to compare seed by seed.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    paired: Vec<PairRequest>,
+}
+
+#[derive(Debug, serde::Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PairRequest {
+    a: String,
+    b: String,
 }
 
 fn default_runs() -> usize {
@@ -723,6 +733,22 @@ async fn create_experiment(State(s): State<AppState>, Body(body): Body) -> ApiRe
                 .field("variants"),
         );
     }
+    if req.paired.len() > 16 {
+        return Err(
+            ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, "at most 16 pairs").field("paired"),
+        );
+    }
+    for (k, p) in req.paired.iter().enumerate() {
+        for (side, name) in [("a", &p.a), ("b", &p.b)] {
+            if !variants.contains(name) {
+                return Err(ApiError::new(
+                    StatusCode::UNPROCESSABLE_ENTITY,
+                    format!("{name:?} is not one of the experiment's variants"),
+                )
+                .field(format!("paired[{k}].{side}")));
+            }
+        }
+    }
     let mut steps = 0u64;
     for v in &variants {
         let m =
@@ -744,6 +770,11 @@ async fn create_experiment(State(s): State<AppState>, Body(body): Body) -> ApiRe
         runs: req.runs,
         seed_base: req.seed_base,
         duration: req.duration,
+        paired: req
+            .paired
+            .iter()
+            .map(|p| (p.a.clone(), p.b.clone()))
+            .collect(),
     };
     let total = (req.runs * spec.variants.len().max(1)) as i64;
     let request = serde_json::to_string(&req).expect("requests serialise");

@@ -359,7 +359,7 @@ impl Store {
         for chunk in batch.steps.chunks(64) {
             let mut q: QueryBuilder<Sqlite> = QueryBuilder::new(
                 "INSERT INTO steps (run_id, step, t, uncertainty, residual_probability, targets_found, \
-                 false_confirmations, coverage, repeated_looks, messages, bytes_sent) ",
+                 false_confirmations, coverage, repeated_looks, messages, bytes_sent, pos) ",
             );
             q.push_values(chunk, |mut b, s| {
                 b.push_bind(run_id)
@@ -372,7 +372,8 @@ impl Store {
                     .push_bind(s.coverage)
                     .push_bind(s.repeated_looks as i64)
                     .push_bind(s.messages as i64)
-                    .push_bind(s.bytes_sent as i64);
+                    .push_bind(s.bytes_sent as i64)
+                    .push_bind(s.pos);
             });
             q.build().execute(&mut *tx).await?;
         }
@@ -460,7 +461,7 @@ impl Store {
         let (from, to) = (from as i64, to as i64);
         let steps = sqlx::query(
             "SELECT step, t, uncertainty, residual_probability, targets_found, false_confirmations, coverage, \
-             repeated_looks, messages, bytes_sent FROM steps WHERE run_id = ? AND step >= ? AND step < ? ORDER BY step",
+             repeated_looks, messages, bytes_sent, pos FROM steps WHERE run_id = ? AND step >= ? AND step < ? ORDER BY step",
         )
         .bind(run_id)
         .bind(from)
@@ -492,6 +493,7 @@ impl Store {
                 repeated_looks: r.get::<i64, _>(7) as u64,
                 messages: r.get::<i64, _>(8) as u64,
                 bytes_sent: r.get::<i64, _>(9) as u64,
+                pos: r.get(10),
                 uavs: Vec::new(),
             })
             .collect();
