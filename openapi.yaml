@@ -678,3 +678,28 @@ paths:
                   finished_at: {type: [string, 'null']}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
+  /api/experiments/{id}/plot.svg:
+    get:
+      summary: One of a finished experiment's plots as SVG (mean curves with 95% bands, or per-variant means with bootstrap intervals).
+      parameters:
+        - $ref: '#/components/parameters/Id'
+        - name: metric
+          in: query
+          schema:
+            type: string
+            enum: [uncertainty, residual_probability, targets_found, pos, time_all_found, pos_auc, uncertainty_auc, targets_found_final]
+            default: uncertainty
+      responses:
+        '200':
+          description: The plot.
+          content:
+            image/svg+xml:
+              schema: {type: string}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409':
+          description: The experiment is not done yet (or was stored by an older version).
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Error'}

@@ -53,6 +53,9 @@ pub enum Command {
     Experiment(ExperimentArgs),
     /// Decision time by horizon and jump value for both solvers (Fig. 23).
     BenchDecision(BenchArgs),
+    /// A self-contained HTML report: the paper's figures, the baselines
+    /// and the solvers, each plot with a reading of what it shows.
+    Report(ReportArgs),
     /// List the built-in scenarios, or print one as JSON.
     Scenarios { name: Option<String> },
     /// Start the HTTP service.
@@ -143,6 +146,24 @@ fn parse_pair(s: &str) -> Result<(String, String), String> {
 }
 
 #[derive(Args, Debug)]
+pub struct ReportArgs {
+    #[command(flatten)]
+    pub source: Source,
+    /// Runs per variant.
+    #[arg(long, default_value_t = 10)]
+    pub runs: usize,
+    #[arg(long, default_value_t = 0)]
+    pub seed_base: u64,
+    #[arg(long)]
+    pub duration: Option<f64>,
+    #[arg(long, default_value = "report.html")]
+    pub out: PathBuf,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+#[derive(Args, Debug)]
 pub struct BenchArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -194,6 +215,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Simulate(a) => simulate(a),
         Command::Experiment(a) => experiment(a),
         Command::BenchDecision(a) => bench_decision(a),
+        Command::Report(a) => report(a),
         Command::Scenarios { name } => {
             match name {
                 None => {
@@ -404,6 +426,52 @@ pub fn series_csv(series: &[crate::engine::metrics::StepRecord]) -> String {
         s.push('\n');
     }
     s
+}
+
+fn report(a: ReportArgs) -> Result<(), CliError> {
+    let mission = load(&a.source)?;
+    let source = match (&a.source.scenario, &a.source.mission) {
+        (Some(s), _) => format!("--scenario {s}"),
+        (None, Some(p)) => format!("--mission {}", p.display()),
+        (None, None) => unreachable!("clap requires one source"),
+    };
+    if a.runs == 0 || a.runs > experiment::MAX_RUNS {
+        return Err(CliError::Usage(format!(
+            "--runs must lie in 1..={}",
+            experiment::MAX_RUNS
+        )));
+    }
+    let spec = crate::report::ReportSpec {
+        mission,
+        source,
+        runs: a.runs,
+        seed_base: a.seed_base,
+        duration: a.duration,
+    };
+    // Strategies plus the reference, two baselines and the GA.
+    let pb = bar((a.runs * 7) as u64);
+    let started = std::time::Instant::now();
+    let work = || crate::report::build(&spec, &|| pb.inc(1));
+    let html = match a.threads {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build()
+            .map_err(|e| CliError::Usage(format!("--threads: {e}")))?
+            .install(work),
+        None => work(),
+    }
+    .map_err(CliError::Usage)?;
+    pb.finish_and_clear();
+    std::fs::write(&a.out, html).map_err(|source| CliError::Io {
+        path: a.out.display().to_string(),
+        source,
+    })?;
+    println!(
+        "{}: report written in {:.1} s wall",
+        a.out.display(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
 }
 
 fn experiment(a: ExperimentArgs) -> Result<(), CliError> {

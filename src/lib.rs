@@ -27,5 +27,6 @@ pub mod cli;
 pub mod engine;
 pub mod experiment;
 pub mod mission;
+pub mod report;
 pub mod server;
 pub mod store;

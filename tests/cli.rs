@@ -213,3 +213,78 @@ fn a_bad_mission_file_is_refused_with_the_field() {
             .contains("unknown scenario")
     );
 }
+
+#[test]
+fn report_is_one_self_contained_page_with_every_plot() {
+    let dir = scratch("report");
+    let html = dir.join("report.html");
+    let out = bin()
+        .args([
+            "report",
+            "--scenario",
+            "paper-homogeneous",
+            "--runs",
+            "2",
+            "--duration",
+            "130",
+        ])
+        .arg("--out")
+        .arg(&html)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let page = std::fs::read_to_string(&html).unwrap();
+    assert!(page.starts_with("<!doctype html>") && page.trim_end().ends_with("</html>"));
+    // Self-contained: no scripts, styles or images from elsewhere; the only
+    // links are to its own sections.
+    for outside in ["<script", "<link", "<img", "src=", "url(", "@import"] {
+        assert!(!page.contains(outside), "the report refers to {outside}");
+    }
+    for href in page.split("href=\"").skip(1) {
+        assert!(
+            href.starts_with('#'),
+            "a link out: {}",
+            &href[..40.min(href.len())]
+        );
+    }
+    // Every plot: three single runs (S1, S2, S3), two strategy curves,
+    // decision time, two baseline plots, two GA plots; each with a reading.
+    assert_eq!(page.matches("<svg").count(), 10);
+    for id in [
+        "individual",
+        "strategies",
+        "decision-time",
+        "baselines",
+        "ga",
+    ] {
+        assert!(
+            page.contains(&format!("<section id=\"{id}\">")),
+            "{id} missing"
+        );
+    }
+    assert_eq!(page.matches("class=\"reading\"").count(), 5);
+    for figure in [
+        "Figs. 14, 18, 20",
+        "Figs. 21-22",
+        "Fig. 23",
+        "lawnmower",
+        "expanding-square",
+        "probability of success",
+        "gap",
+    ] {
+        assert!(page.contains(figure), "{figure} missing");
+    }
+    // Readings are written from the numbers, never left unfilled.
+    assert!(!page.contains("NaN") && !page.contains("{}"));
+    // Bad input is refused with a message.
+    let out = bin()
+        .args(["report", "--scenario", "paper-homogeneous", "--runs", "0"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--runs"));
+}

@@ -498,6 +498,32 @@ async fn an_experiment_over_rest_equals_the_library() {
     let local = uavsearch::experiment::run(&spec, &|| {}).unwrap();
     assert_eq!(exp["result"], serde_json::to_value(&local).unwrap());
     assert_eq!(exp["result"]["paired"][0]["a"], "S1");
+    // Its plots, as SVG.
+    for metric in ["pos", "time_all_found", "uncertainty"] {
+        let (s, head, body) = request(
+            &app,
+            "GET",
+            &format!("/api/experiments/{id}/plot.svg?metric={metric}"),
+            &[],
+            b"",
+        )
+        .await;
+        let svg = String::from_utf8(body).unwrap();
+        assert_eq!(s, 200, "{svg}");
+        assert!(
+            head.to_ascii_lowercase()
+                .contains("content-type: image/svg+xml")
+        );
+        assert!(svg.starts_with("<svg") && svg.contains("S1") && svg.contains("S2"));
+    }
+    let (s, v) = get_json(
+        &app,
+        &format!("/api/experiments/{id}/plot.svg?metric=speed"),
+    )
+    .await;
+    assert_eq!((s, v["field"].as_str()), (400, Some("metric")), "{v}");
+    let (s, _) = get_json(&app, "/api/experiments/999/plot.svg").await;
+    assert_eq!(s, 404);
     // A pair must name the experiment's variants.
     let (s, v) = post_json(
         &app,

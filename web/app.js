@@ -938,8 +938,9 @@ class RunView {
       series: [...perUav('uncertainty'), { color: '#000', width: 2.2, points: recs.map((r) => [r.t, r.uncertainty]) }],
     });
     drawChart(this.chartR, {
-      title: 'Residual probability', tmax, ymax: 1,
-      series: [...perUav('residual_probability'), { color: '#000', width: 2.2, points: recs.map((r) => [r.t, r.residual_probability]) }],
+      title: 'Residual probability (global: black) and POS (thick grey)', tmax, ymax: 1,
+      series: [...perUav('residual_probability'), { color: '#000', width: 2.2, points: recs.map((r) => [r.t, r.residual_probability]) },
+        { color: '#888', width: 3.5, points: recs.map((r) => [r.t, r.pos || 0]) }],
     });
     const total = this.hello.targets.length || 1;
     drawChart(this.chartT, {
@@ -988,11 +989,39 @@ class ExperimentView {
     this.status = h('p', { role: 'status', id: 'exp-status' }, 'Loading…');
     this.charts = h('div', { class: 'charts grid2' });
     this.table = h('div', {});
-    main.append(this.title, this.status, this.charts, this.table);
+    this.plots = h('div', {});
+    main.append(this.title, this.status, this.charts, this.table, this.plots);
     this.load();
   }
 
-  dispose() { clearTimeout(this.timer); }
+  dispose() {
+    clearTimeout(this.timer);
+    for (const u of this.urls || []) URL.revokeObjectURL(u);
+  }
+
+  // The server's SVG plots (GET /api/experiments/{id}/plot.svg), fetched
+  // with the API token and shown as images.
+  async showPlots() {
+    const metrics = [['time_all_found', 'Time to find every target'], ['pos_auc', 'Area under the POS curve'], ['pos', 'Probability of success'], ['uncertainty', 'Uncertainty']];
+    const grid = h('div', { class: 'grid2' });
+    this.plots.replaceChildren(h('section', { class: 'card' }, h('h2', {}, 'Plots (SVG, as in the report)'), grid));
+    this.urls = [];
+    for (const [metric, title] of metrics) {
+      const path = `/api/experiments/${this.id}/plot.svg?metric=${metric}`;
+      const headers = token() ? { Authorization: `Bearer ${token()}` } : {};
+      try {
+        const r = await fetch(path, { headers });
+        if (!r.ok) throw new Error(`${r.status}`);
+        const url = URL.createObjectURL(await r.blob());
+        this.urls.push(url);
+        grid.append(h('figure', { class: 'plot' },
+          h('img', { src: url, alt: title, 'data-plot': metric, style: 'max-width:100%' }),
+          h('figcaption', {}, title, ' — ', h('a', { href: url, download: `experiment-${this.id}-${metric}.svg` }, 'download SVG'))));
+      } catch (e) {
+        grid.append(h('p', {}, `${title}: the plot could not be loaded (${e.message}).`));
+      }
+    }
+  }
 
   async load() {
     let x;
@@ -1029,10 +1058,11 @@ class ExperimentView {
     chart('uncertainty', 'Mean uncertainty (95% band)', 1);
     chart('residual_probability', 'Mean residual probability (95% band)', 1);
     chart('targets_found', 'Mean targets found (95% band)', Math.max(1, Math.ceil(Math.max(...res.variants.flatMap((v) => v.mean_series.map((m) => m.targets_found.mean)))) + 1));
+    chart('pos', 'Mean probability of success (95% band)', 1);
     const fmt = (e, d = 2) => `${e.mean.toFixed(d)} [${e.lo.toFixed(d)}, ${e.hi.toFixed(d)}]`;
     this.table.replaceChildren(h('section', { class: 'card' }, h('h2', {}, 'Summary (mean [95% interval])'),
       h('table', { id: 'exp-summary' },
-        h('thead', {}, h('tr', {}, ...['Variant', 'Runs', 'All found', 'All within 300 s', 'Time all found (s)', 'Uncertainty AUC (s)', 'Violations'].map((t) => h('th', {}, t)))),
+        h('thead', {}, h('tr', {}, ...['Variant', 'Runs', 'All found', 'All within 300 s', 'Time all found (s)', 'Uncertainty AUC (s)', 'POS AUC (s)', 'Violations'].map((t) => h('th', {}, t)))),
         h('tbody', {}, ...res.variants.map((v, i) => h('tr', {},
           h('td', {}, h('span', { class: 'swatch', style: `background:${colours[i % 8]}` }), v.name),
           h('td', {}, v.runs),
@@ -1040,7 +1070,19 @@ class ExperimentView {
           h('td', {}, fmt(v.summary.all_found_within_300s_share)),
           h('td', {}, fmt(v.summary.time_all_found_mean, 0)),
           h('td', {}, fmt(v.summary.uncertainty_auc_mean, 0)),
-          h('td', {}, v.summary.constraint_violations_total)))))));
+          h('td', {}, v.summary.pos_auc_mean ? fmt(v.summary.pos_auc_mean, 0) : '—'),
+          h('td', {}, v.summary.constraint_violations_total))))),
+      ...(res.paired && res.paired.length ? [h('h2', {}, 'Paired comparisons (same seeds; a − b, mean [95% bootstrap interval])'),
+        h('table', { id: 'exp-paired' },
+          h('thead', {}, h('tr', {}, ...['a − b', 'Time all found (s)', 'Time ratio a / b', 'POS AUC (s)', 'Uncertainty AUC (s)', 'Targets found'].map((t) => h('th', {}, t)))),
+          h('tbody', {}, ...res.paired.map((p) => h('tr', {},
+            h('td', {}, `${p.a} − ${p.b}`),
+            h('td', {}, fmt(p.time_all_found_diff, 0)),
+            h('td', {}, fmt(p.time_all_found_ratio)),
+            h('td', {}, fmt(p.pos_auc_diff, 0)),
+            h('td', {}, fmt(p.uncertainty_auc_diff, 0)),
+            h('td', {}, fmt(p.targets_found_diff))))))] : [])));
+    this.showPlots();
   }
 }
 

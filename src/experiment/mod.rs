@@ -47,6 +47,10 @@ pub struct VariantSummary {
     pub pos_auc_mean: Estimate,
     pub final_pos_mean: Estimate,
     pub constraint_violations_total: u64,
+    /// Mean relative gap of the GA to the exact optimum, over the runs
+    /// that measured it (a GA solver with `measure_gap`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ga_gap_mean: Option<Estimate>,
 }
 
 /// One run's headline figures.
@@ -300,6 +304,13 @@ fn aggregate(name: &str, runs: &[(u64, &RunOutput)], duration: f64, stream: u64)
         final_uncertainty_mean: of(3, &|r| r.summary.final_uncertainty),
         pos_auc_mean: of(4, &|r| r.summary.pos_auc),
         final_pos_mean: of(5, &|r| r.summary.final_pos),
+        ga_gap_mean: {
+            let gaps: Vec<f64> = runs
+                .iter()
+                .filter_map(|(_, r)| r.summary.ga_gap_mean)
+                .collect();
+            (!gaps.is_empty()).then(|| bootstrap_mean(&gaps, key(&[stream, 6])))
+        },
         constraint_violations_total: runs
             .iter()
             .map(|(_, r)| r.summary.constraint_violations as u64)

@@ -40,6 +40,7 @@ pub fn routes() -> Router<AppState> {
             get(list_experiments).post(create_experiment),
         )
         .route("/experiments/{id}", get(get_experiment))
+        .route("/experiments/{id}/plot.svg", get(experiment_plot))
 }
 
 /// The OpenAPI document, embedded at build time.
@@ -799,6 +800,73 @@ async fn list_experiments(
     Ok(Json(Value::Array(
         s.store.experiments(limit, offset).await?,
     )))
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlotQuery {
+    #[serde(default)]
+    metric: Option<String>,
+}
+
+/// `GET /api/experiments/{id}/plot.svg?metric=...`: one of a finished
+/// experiment's plots (`report::experiment_svg`).
+async fn experiment_plot(
+    State(s): State<AppState>,
+    Path(raw): Path<String>,
+    q: Result<Query<PlotQuery>, QueryRejection>,
+) -> ApiResult<Response> {
+    let Query(q) = q?;
+    let metric = q.metric.unwrap_or_else(|| "uncertainty".to_string());
+    let known = crate::report::CURVES
+        .iter()
+        .chain(crate::report::BARS.iter())
+        .any(|m| *m == metric);
+    if !known {
+        return Err(ApiError::bad_request(format!(
+            "metric must be one of {}, not {metric:?}",
+            crate::report::CURVES
+                .iter()
+                .chain(crate::report::BARS.iter())
+                .copied()
+                .collect::<Vec<_>>()
+                .join(", ")
+        ))
+        .field("metric"));
+    }
+    let id = id(&raw, "experiment")?;
+    let mut x = s
+        .store
+        .experiment(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found(format!("experiment {id}")))?;
+    if x["status"] != "done" {
+        return Err(ApiError::new(
+            StatusCode::CONFLICT,
+            format!(
+                "experiment {id} is {}: its plots exist once it is done",
+                x["status"].as_str().unwrap_or("unknown")
+            ),
+        ));
+    }
+    let out: crate::experiment::ExperimentOutput = serde_json::from_value(x["result"].take())
+        .map_err(|_| {
+            ApiError::new(
+                StatusCode::CONFLICT,
+                format!("experiment {id} was stored by an older version without these figures"),
+            )
+        })?;
+    let svg = off_thread(move || crate::report::experiment_svg(&out, &metric))
+        .await?
+        .map_err(|e| {
+            tracing::error!(error = %e, "a plot failed");
+            ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal error")
+        })?;
+    Ok((
+        [(header::CONTENT_TYPE, "image/svg+xml; charset=utf-8")],
+        svg,
+    )
+        .into_response())
 }
 
 async fn get_experiment(

@@ -227,11 +227,16 @@ await check('a batch run streamed at full speed keeps the page responsive', asyn
 });
 
 await check('an experiment shows its variants\' mean curves and summary', async () => {
-  const id = (await api('POST', '/api/experiments', { scenario: 'paper-homogeneous', variants: ['S1', 'S2'], runs: 2, duration: 120 })).id;
+  const id = (await api('POST', '/api/experiments', { scenario: 'paper-homogeneous', variants: ['S1', 'lawnmower'], runs: 2, duration: 120, paired: [{ a: 'S1', b: 'lawnmower' }] })).id;
   await page.goto(`${base}/experiments/${id}`);
   await page.waitForSelector('#exp-summary tbody tr:nth-child(2)');
   const rows = await page.locator('#exp-summary tbody tr').allTextContents();
-  assert.ok(rows[0].startsWith('S1') && rows[1].startsWith('S2'), rows.join(' | '));
+  assert.ok(rows[0].startsWith('S1') && rows[1].startsWith('lawnmower'), rows.join(' | '));
+  const paired = await page.locator('#exp-paired tbody tr').allTextContents();
+  assert.ok(paired.length === 1 && paired[0].startsWith('S1 − lawnmower'), paired.join(' | '));
+  // The server's SVG plots load and are drawn.
+  await page.waitForFunction(() => document.querySelectorAll('img[data-plot]').length === 4
+    && [...document.querySelectorAll('img[data-plot]')].every((i) => i.complete && i.naturalWidth > 0));
   await page.waitForTimeout(200);
   const c = await page.evaluate(() => {
     const el = document.querySelector('canvas[data-chart=uncertainty]');
@@ -241,6 +246,7 @@ await check('an experiment shows its variants\' mean curves and summary', async 
     return coloured;
   });
   assert.ok(c > 100, 'no coloured curves');
+  assert.ok(await page.locator('canvas[data-chart=pos]').count() === 1);
   await page.screenshot({ path: path.join(shots, 'experiment.png'), fullPage: true });
 });
 
