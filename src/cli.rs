@@ -428,6 +428,22 @@ pub fn series_csv(series: &[crate::engine::metrics::StepRecord]) -> String {
     s
 }
 
+/// Runs `work` on a pool of `threads` workers (default: rayon's global
+/// pool, one per core).
+fn on_threads<T: Send>(
+    threads: Option<usize>,
+    work: impl FnOnce() -> T + Send,
+) -> Result<T, CliError> {
+    Ok(match threads {
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build()
+            .map_err(|e| CliError::Usage(format!("--threads: {e}")))?
+            .install(work),
+        None => work(),
+    })
+}
+
 fn report(a: ReportArgs) -> Result<(), CliError> {
     let mission = load(&a.source)?;
     let source = match (&a.source.scenario, &a.source.mission) {
@@ -448,19 +464,10 @@ fn report(a: ReportArgs) -> Result<(), CliError> {
         seed_base: a.seed_base,
         duration: a.duration,
     };
-    // Strategies plus the reference, two baselines and the GA.
-    let pb = bar((a.runs * 7) as u64);
+    let pb = bar(crate::report::runs_total(&spec).map_err(CliError::Usage)? as u64);
     let started = std::time::Instant::now();
-    let work = || crate::report::build(&spec, &|| pb.inc(1));
-    let html = match a.threads {
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n.max(1))
-            .build()
-            .map_err(|e| CliError::Usage(format!("--threads: {e}")))?
-            .install(work),
-        None => work(),
-    }
-    .map_err(CliError::Usage)?;
+    let html = on_threads(a.threads, || crate::report::build(&spec, &|| pb.inc(1)))?
+        .map_err(CliError::Usage)?;
     pb.finish_and_clear();
     std::fs::write(&a.out, html).map_err(|source| CliError::Io {
         path: a.out.display().to_string(),
@@ -492,15 +499,7 @@ fn experiment(a: ExperimentArgs) -> Result<(), CliError> {
     let total = spec.runs * spec.variants.len().max(1);
     let pb = bar(total as u64);
     let started = std::time::Instant::now();
-    let work = || experiment::run(&spec, &|| pb.inc(1));
-    let out = match a.threads {
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n.max(1))
-            .build()
-            .map_err(|e| CliError::Usage(format!("--threads: {e}")))?
-            .install(work),
-        None => work(),
-    }?;
+    let out = on_threads(a.threads, || experiment::run(&spec, &|| pb.inc(1)))??;
     pb.finish_and_clear();
     println!(
         "{}: {} runs per variant, seeds {}..{}, {} s each, {:.1} s wall",

@@ -205,8 +205,9 @@ struct Section {
     reading: String,
 }
 
-/// Builds the report; `progress(done, total)` is called as runs finish.
-pub fn build(spec: &ReportSpec, progress: &(dyn Fn() + Sync)) -> Result<String, String> {
+/// The report's experiment: the mission with its added variants, the
+/// variants to run, the strategies and the reference.
+fn plan(spec: &ReportSpec) -> Result<(Mission, Vec<String>, Vec<String>, String), String> {
     let (mission, strategies, refname) =
         with_report_variants(&spec.mission).map_err(|e| e.to_string())?;
     let mut variants = strategies.clone();
@@ -215,6 +216,18 @@ pub fn build(spec: &ReportSpec, progress: &(dyn Fn() + Sync)) -> Result<String, 
             variants.push(v.to_string());
         }
     }
+    Ok((mission, variants, strategies, refname))
+}
+
+/// How many runs [`build`] simulates in its experiment (its progress
+/// callback is called once per run).
+pub fn runs_total(spec: &ReportSpec) -> Result<usize, String> {
+    Ok(plan(spec)?.1.len() * spec.runs)
+}
+
+/// Builds the report; `progress` is called once per finished run.
+pub fn build(spec: &ReportSpec, progress: &(dyn Fn() + Sync)) -> Result<String, String> {
+    let (mission, variants, strategies, refname) = plan(spec)?;
     let pairs = vec![
         (refname.clone(), "lawnmower".to_string()),
         (refname.clone(), "expanding-square".to_string()),

@@ -3,6 +3,7 @@
 //! self-contained `<svg>` string (text is SVG `<text>`, rendered by the
 //! viewer), used by the report and by `GET /api/experiments/{id}/plot.svg`.
 
+use plotters::coord::ranged1d::AsRangedCoord;
 use plotters::prelude::*;
 
 /// The Okabe-Ito palette (distinguishable with colour-vision deficiency),
@@ -67,6 +68,29 @@ fn err(e: impl std::fmt::Display) -> String {
     format!("plot: {e}")
 }
 
+type Chart<'a, 'b, X, Y> = ChartContext<
+    'a,
+    SVGBackend<'b>,
+    Cartesian2d<<X as AsRangedCoord>::CoordDescType, <Y as AsRangedCoord>::CoordDescType>,
+>;
+
+/// A white chart with the title and room for the axis labels.
+fn frame<'a, 'b, X: AsRangedCoord, Y: AsRangedCoord>(
+    root: &'a DrawingArea<SVGBackend<'b>, plotters::coord::Shift>,
+    axes: &Axes,
+    x: X,
+    y: Y,
+) -> Result<Chart<'a, 'b, X, Y>, String> {
+    root.fill(&WHITE).map_err(err)?;
+    ChartBuilder::on(root)
+        .caption(axes.title, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(44)
+        .y_label_area_size(64)
+        .build_cartesian_2d(x, y)
+        .map_err(err)
+}
+
 fn range(values: impl Iterator<Item = f64>, zero: bool) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in values.filter(|v| v.is_finite()) {
@@ -100,14 +124,7 @@ pub fn lines(axes: &Axes, lines: &[Line]) -> Result<String, String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
-        root.fill(&WHITE).map_err(err)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(axes.title, ("sans-serif", 18))
-            .margin(12)
-            .x_label_area_size(44)
-            .y_label_area_size(64)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(err)?;
+        let mut chart = frame(&root, axes, x0..x1, y0..y1)?;
         chart
             .configure_mesh()
             .x_desc(axes.x)
@@ -171,14 +188,7 @@ pub fn bars(axes: &Axes, bars: &[Bar]) -> Result<String, String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
-        root.fill(&WHITE).map_err(err)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(axes.title, ("sans-serif", 18))
-            .margin(12)
-            .x_label_area_size(44)
-            .y_label_area_size(64)
-            .build_cartesian_2d(-0.5f64..(n as f64 - 0.5), y0..y1)
-            .map_err(err)?;
+        let mut chart = frame(&root, axes, -0.5f64..(n as f64 - 0.5), y0..y1)?;
         let label = |x: &f64| {
             let k = x.round();
             if (x - k).abs() < 1e-6 && k >= 0.0 {
@@ -242,14 +252,7 @@ pub fn log_lines(axes: &Axes, lines: &[Line]) -> Result<String, String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
-        root.fill(&WHITE).map_err(err)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(axes.title, ("sans-serif", 18))
-            .margin(12)
-            .x_label_area_size(44)
-            .y_label_area_size(64)
-            .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
-            .map_err(err)?;
+        let mut chart = frame(&root, axes, x0..x1, (y0..y1).log_scale())?;
         chart
             .configure_mesh()
             .x_desc(axes.x)

@@ -802,6 +802,17 @@ async fn list_experiments(
     )))
 }
 
+/// The stored experiment a path names, or 404.
+async fn stored_experiment(s: &AppState, raw: &str) -> ApiResult<(i64, Value)> {
+    let id = id(raw, "experiment")?;
+    let x = s
+        .store
+        .experiment(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found(format!("experiment {id}")))?;
+    Ok((id, x))
+}
+
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlotQuery {
@@ -834,12 +845,7 @@ async fn experiment_plot(
         ))
         .field("metric"));
     }
-    let id = id(&raw, "experiment")?;
-    let mut x = s
-        .store
-        .experiment(id)
-        .await?
-        .ok_or_else(|| ApiError::not_found(format!("experiment {id}")))?;
+    let (id, mut x) = stored_experiment(&s, &raw).await?;
     if x["status"] != "done" {
         return Err(ApiError::new(
             StatusCode::CONFLICT,
@@ -873,12 +879,7 @@ async fn get_experiment(
     State(s): State<AppState>,
     Path(raw): Path<String>,
 ) -> ApiResult<Json<Value>> {
-    let id = id(&raw, "experiment")?;
-    let mut x = s
-        .store
-        .experiment(id)
-        .await?
-        .ok_or_else(|| ApiError::not_found(format!("experiment {id}")))?;
+    let (id, mut x) = stored_experiment(&s, &raw).await?;
     x["runs_done"] = match (s.runner.experiment_progress(id), x["status"].as_str()) {
         (Some(n), _) => json!(n),
         (None, Some("done")) => x["runs_total"].clone(),
