@@ -69,6 +69,10 @@ pub enum EventKind {
         uav: u32,
         reason: String,
     },
+    /// A UAV lost for silence reported again (external-world sessions).
+    UavRejoined {
+        uav: u32,
+    },
     /// A UAV entered a denied area or left the area.
     ConstraintViolation {
         uav: u32,

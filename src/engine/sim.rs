@@ -40,6 +40,9 @@ use crate::mission::{
     Solver, VehicleType,
 };
 
+mod external;
+pub use external::{Observation, StepInput};
+
 /// Peers whose latest information is older than this do not repel, s.
 const STALE_PEER_S: f64 = 5.0;
 /// Age of information the relay objective counts at most, s.
@@ -234,6 +237,9 @@ pub struct Simulation {
     changed_mark: Vec<bool>,
     changed: Vec<u32>,
     last: StepRecord,
+    /// Set for a session whose world is outside the engine (no truth):
+    /// what the vehicles reported for the step being taken.
+    external: Option<Box<external::External>>,
 }
 
 fn prior_map(grid: &Grid, priors: &[Prior], floor: f64) -> Arc<Vec<f64>> {
@@ -325,6 +331,7 @@ impl Simulation {
             cov: Coverage::default(),
             changed: Vec::new(),
             last: empty_record(),
+            external: None,
         };
         sim.perceive();
         for i in 0..fleet {
@@ -449,7 +456,7 @@ impl Simulation {
                 continue;
             }
             let from = self.uavs[i].pose;
-            let to = self.uavs[i].next;
+            let to = self.flown(i);
             self.uavs[i].pose = to;
             self.uavs[i].j_flown = to.j;
             let altitude = self.types[self.uavs[i].kind].spec.altitude;
@@ -489,7 +496,7 @@ impl Simulation {
 
         // Sense (a UAV without a sensor still records where it is).
         for i in 0..self.uavs.len() {
-            if !self.uavs[i].active {
+            if !self.uavs[i].active || self.silent(i) {
                 continue;
             }
             if self.types[self.uavs[i].kind].sensor.is_some() {
@@ -634,7 +641,8 @@ impl Simulation {
             self.changed_mark[index] = true;
             self.changed.push(index as u32);
         }
-        if c == Confirmation::Confirmed && !self.near_true_target(index) {
+        if c == Confirmation::Confirmed && self.external.is_none() && !self.near_true_target(index)
+        {
             self.false_confirmations += 1;
         }
     }
@@ -650,49 +658,71 @@ impl Simulation {
     }
 
     /// UAV `i` senses its footprint: `z = 1` with `P_D` on a target's cell,
-    /// `P_F` elsewhere (spec 3).
+    /// `P_F` elsewhere (spec 3), drawn from the truth, or as the vehicle
+    /// reported it when the world is external.
     fn sense(&mut self, i: usize) {
         let pose = self.uavs[i].pose;
-        let t = &self.types[self.uavs[i].kind];
-        let cells = t
-            .sensor_table(pose.j, self.grid.cell)
-            .cells_for(
-                &t.sensor.expect("sensing needs a sensor"),
-                self.grid.cell,
-                pose.n,
-                pose.heading,
-            )
-            .into_owned();
-        let mut rng = stream(self.seed, Purpose::Sensing, i as u64, self.step as u64);
-        let mut detections = Vec::new();
+        let cells = self.footprint(i, pose);
+        let detections = match self.reported_detections(i) {
+            Some(d) => d,
+            None => self.draw(i, pose, self.step, &cells),
+        };
         for (dx, dy) in cells {
             let (x, y) = (pose.cx + dx, pose.cy + dy);
             if !self.grid.contains(x, y) {
                 continue;
             }
             let idx = self.grid.index(x, y);
-            let draw: f64 = rng.random();
-            let z = draw
-                < if self.target_cell[idx] {
-                    self.model.p_d
-                } else {
-                    self.model.p_f
-                };
-            if z {
-                detections.push(idx as u32);
-            }
+            let z = detections.binary_search(&(idx as u32)).is_ok();
             let c = self.uavs[i].belief.observe(&self.model, idx, z);
             note_target(&mut self.uavs[i].know, &self.grid, idx, c, self.step);
             let g = self.global.observe(&self.model, idx, z);
             self.note_global(idx, g);
         }
-        detections.sort_unstable();
         let record = StateRecord {
             step: self.step,
             pose,
             detections: detections.into_boxed_slice(),
         };
         self.uavs[i].know.peers[i].records.push(Arc::new(record));
+    }
+
+    /// The footprint cells of UAV `i` at `pose`, as offsets, in the order
+    /// sensing draws them.
+    fn footprint(&self, i: usize, pose: Pose) -> Vec<(i32, i32)> {
+        let t = &self.types[self.uavs[i].kind];
+        let Some(sensor) = t.sensor else {
+            return Vec::new();
+        };
+        t.sensor_table(pose.j, self.grid.cell)
+            .cells_for(&sensor, self.grid.cell, pose.n, pose.heading)
+            .into_owned()
+    }
+
+    /// The truth's detections of UAV `i` at `pose` at `step` (sorted cell
+    /// indices): one draw per footprint cell inside the grid, in footprint
+    /// order, from the stream (seed, sensing, UAV, step).
+    fn draw(&self, i: usize, pose: Pose, step: u32, cells: &[(i32, i32)]) -> Vec<u32> {
+        let mut rng = stream(self.seed, Purpose::Sensing, i as u64, step as u64);
+        let mut detections = Vec::new();
+        for &(dx, dy) in cells {
+            let (x, y) = (pose.cx + dx, pose.cy + dy);
+            if !self.grid.contains(x, y) {
+                continue;
+            }
+            let idx = self.grid.index(x, y);
+            let draw: f64 = rng.random();
+            let p = if self.target_cell[idx] {
+                self.model.p_d
+            } else {
+                self.model.p_f
+            };
+            if draw < p {
+                detections.push(idx as u32);
+            }
+        }
+        detections.sort_unstable();
+        detections
     }
 
     /// Replays another UAV's record on UAV `r`'s maps (spec 7).
