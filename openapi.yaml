@@ -23,6 +23,10 @@ components:
       properties:
         error: {type: string}
         field: {type: string}
+        reason:
+          type: string
+          description: Refused telemetry only.
+          enum: [late, ahead, duplicate, out_of_order, outside_area, unknown_uav, lost_uav, invalid, not_running]
     Mission:
       type: object
       description: A mission document (see the README and `GET /api/scenarios/{name}` for a complete example).
@@ -51,6 +55,64 @@ components:
         mode: {type: string, enum: [batch, live]}
         speed: {type: number, minimum: 0.01, maximum: 1000, default: 1}
         duration: {type: number, exclusiveMinimum: 0}
+        world:
+          type: string
+          enum: [simulated, external]
+          default: simulated
+          description: '`external` (with `mode: live`): a live planning session for vehicles that report telemetry; no simulated truth.'
+        heartbeat_timeout:
+          type: number
+          minimum: 0.05
+          maximum: 3600
+          description: External sessions only. Seconds of silence after which a vehicle is marked lost (default 3 dt).
+    Telemetry:
+      type: object
+      additionalProperties: false
+      required: [uav, step, t, heading]
+      description: |
+        One vehicle's report for one step. The position is `x`, `y` (local
+        metres, x east, y north from the area's south-west corner) or
+        `lat`, `lon` (WGS84 degrees; only when the mission has
+        `area.origin`). `detections` lists where the sensor saw something
+        this step (cells, local positions or lat/lon); the rest of its
+        footprint (known from its type) saw nothing.
+      properties:
+        uav: {type: integer, minimum: 1, maximum: 4294967295}
+        step: {type: integer, minimum: 0, maximum: 4294967295, description: 'The `step` of the next search point it flew to.'}
+        t: {type: number, minimum: 0, description: The vehicle's time, s; strictly increasing per vehicle.}
+        x: {type: number}
+        y: {type: number}
+        lat: {type: number}
+        lon: {type: number}
+        heading: {type: number, description: Degrees counterclockwise from east (the mission's convention).}
+        altitude: {type: number}
+        detections:
+          type: array
+          items:
+            oneOf:
+              - {type: object, additionalProperties: false, required: [cell], properties: {cell: {type: integer, minimum: 0, maximum: 4294967295}}}
+              - {type: object, additionalProperties: false, required: [x, y], properties: {x: {type: number}, y: {type: number}}}
+              - {type: object, additionalProperties: false, required: [lat, lon], properties: {lat: {type: number}, lon: {type: number}}}
+    Plan:
+      type: object
+      required: [type, run, step, t, uavs, confirmed]
+      description: |
+        Every vehicle's plan after step `step` of an external session. Each
+        of `uavs` has `uav`, `type`, `status` (`active`, `silent`: lost for
+        silence, rejoins when it reports; `lost`: by command or schedule)
+        and, when active, `next` (the next search point for step `step +
+        1`: `x`, `y`, `lat`, `lon`, `alt`, `heading`, `step`, and the exact
+        jump-grid `pose`), `sequence` (the planned points, next first) and
+        `mission_item` (the next point as a QGroundControl SimpleItem,
+        command 16, frame 3, params `[0, 0, 0, null, lat, lon, alt]`).
+        `confirmed`: cells the global map confirms as targets.
+      properties:
+        type: {type: string, enum: [plan]}
+        run: {type: integer}
+        step: {type: integer}
+        t: {type: number}
+        uavs: {type: array, items: {type: object}}
+        confirmed: {type: array, items: {type: object}}
     Event:
       type: object
       required: [step, t, kind]
@@ -92,6 +154,11 @@ components:
         created_at: {type: string}
         started_at: {type: [string, 'null']}
         finished_at: {type: [string, 'null']}
+        world: {type: string, enum: [simulated, external]}
+        heartbeat_timeout: {type: number}
+        session:
+          type: object
+          description: 'An external session in progress: `pending_step`, `heartbeat_timeout`, `telemetry` (reports by outcome: accepted, late, ahead, duplicate, out_of_order, outside_area, unknown_uav, lost_uav, invalid, outside_footprint) and `vehicles` (`uav`, `status`, `silent_for` s, `reported`).'
   responses:
     BadRequest:
       description: Malformed request.
@@ -292,7 +359,7 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
     post:
       operationId: createRun
-      summary: Start a run. `batch` runs as fast as it can; `live` paces its steps at `dt / speed` seconds and takes commands.
+      summary: Start a run. `batch` runs as fast as it can; `live` paces its steps at `dt / speed` seconds and takes commands; `live` with `world` `external` plans for vehicles that report telemetry (a step every `dt / speed` seconds or as soon as every active vehicle has reported).
       requestBody:
         required: true
         content:
@@ -340,6 +407,14 @@ paths:
                 id: '$response.body#/id'
             ResumeRun:
               operationId: resumeRun
+              parameters:
+                id: '$response.body#/id'
+            PostTelemetry:
+              operationId: postTelemetry
+              parameters:
+                id: '$response.body#/id'
+            GetRunNext:
+              operationId: getRunNext
               parameters:
                 id: '$response.body#/id'
         '400': {$ref: '#/components/responses/BadRequest'}
@@ -476,7 +551,8 @@ paths:
       description: |
         JSON text frames, each with a `type`: one `hello` (run, status,
         mode, current `step`, `steps_total`, `from_step`, `grid`, `origin`,
-        true `targets`, the resolved `mission`); then one `step` per step
+        true `targets` (none for an external session; `world` says which),
+        the resolved `mission`); then one `step` per step
         from `from_step` (the step's record: `t`, global metrics and
         `uavs`; `links` that delivered, targets `found`, `events`, denied
         `areas` where they are (to the centimetre), and `cells` — base64 of
@@ -484,8 +560,13 @@ paths:
         changed, as runs of consecutive indices: per run a little-endian
         u32 first index and u16 length, then that many `p` bytes, then as
         many `chi` bytes; the first frame past step 0 has `"full": true`
-        and every cell); then
-        `done` (`status`, `summary`). A client that falls over 256 frames
+        and every cell); external sessions also send a `plan` frame (as
+        `GET /api/runs/{id}/next`) after each step; then
+        `done` (`status`, `summary`). A client of an external session may
+        send `telemetry` frames (a Telemetry document with `"type":
+        "telemetry"`); each gets `telemetry_ack` (`uav`, `step`,
+        `rejoins`) or `telemetry_error` (`status`, `reason`, `error`,
+        `field`). A client that falls over 256 frames
         behind gets `lagged` (`missed`, `next_step`) and continues from
         storage. The server pings every 15 s and drops a client that has
         not answered for 45 s; client frames are limited to 64 KiB. With a
@@ -546,6 +627,108 @@ paths:
                   rallyPoints: {type: object}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
+  /api/runs/{id}/mission:
+    get:
+      operationId: getRunMission
+      summary: The resolved mission document the run runs.
+      parameters:
+        - $ref: '#/components/parameters/Id'
+      responses:
+        '200':
+          description: The mission.
+          content:
+            application/json:
+              schema: {type: object}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+  /api/runs/{id}/telemetry:
+    post:
+      operationId: postTelemetry
+      summary: One vehicle's report to an external session, for the step it is taking reports for. At most one per vehicle and step is used; every refusal is counted (`GET /api/runs/{id}`, `session.telemetry`).
+      parameters:
+        - $ref: '#/components/parameters/Id'
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: '#/components/schemas/Telemetry'}
+      responses:
+        '202':
+          description: Taken for `step`; `rejoins` when the vehicle was lost for silence.
+          content:
+            application/json:
+              schema:
+                type: object
+                properties:
+                  accepted: {type: boolean}
+                  uav: {type: integer}
+                  step: {type: integer}
+                  rejoins: {type: boolean}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409':
+          description: 'Not an external session, not running, or the report is `late`, `ahead`, a `duplicate`, `out_of_order`, or for a vehicle lost by command (`lost_uav`): see `reason`.'
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Error'}
+        '413': {$ref: '#/components/responses/TooLarge'}
+        '422':
+          description: Malformed (`invalid`), outside the area (`outside_area`) or for an unknown vehicle (`unknown_uav`); `field` names what.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Error'}
+  /api/runs/{id}/next:
+    get:
+      operationId: getRunNext
+      summary: The latest plan of a running external session.
+      parameters:
+        - $ref: '#/components/parameters/Id'
+        - name: after
+          in: query
+          description: Wait (up to 20 s) for the plan of a step after this one; the latest plan when none comes.
+          schema: {type: integer, minimum: 0, maximum: 4294967295}
+      responses:
+        '200':
+          description: The `plan` frame.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Plan'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409': {$ref: '#/components/responses/Conflict'}
+  /api/runs/{id}/uavs/{uav}/next:
+    get:
+      operationId: getUavNext
+      summary: One active vehicle's next search point, planned sequence and one-item mission (command 16), from the latest plan of a running external session.
+      parameters:
+        - $ref: '#/components/parameters/Id'
+        - name: uav
+          in: path
+          required: true
+          schema: {type: integer, minimum: 1}
+      responses:
+        '200':
+          description: The vehicle's entry of the plan frame, with the plan's `run`, `step` and `t`.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [uav, status, next, sequence, mission_item]
+                properties:
+                  uav: {type: integer}
+                  status: {type: string}
+                  next: {type: object}
+                  sequence: {type: array, items: {type: object}}
+                  mission_item: {type: object}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409':
+          description: Not a running external session, or the vehicle is lost (`silent` ones rejoin when they report).
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Error'}
   /api/runs/{id}/tracks:
     get:
       operationId: getRunTracks

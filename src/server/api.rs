@@ -12,6 +12,7 @@ use serde_json::{Value, json};
 use super::AppState;
 use super::error::{ApiError, Body};
 use super::runner::{Job, Order, Refusal};
+use super::session::{Accepted, ExternalSpec, Refused, Telemetry};
 use crate::engine::sim::Command;
 use crate::mission::{Mission, scenarios};
 use crate::store::{NewRun, RunFilter};
@@ -32,6 +33,10 @@ pub fn routes() -> Router<AppState> {
         .route("/runs/{id}/commands", post(run_command))
         .route("/runs/{id}/stream", get(super::stream::upgrade))
         .route("/runs/{id}/uavs/{uav}/plan", get(uav_plan))
+        .route("/runs/{id}/telemetry", post(post_telemetry))
+        .route("/runs/{id}/next", get(run_next))
+        .route("/runs/{id}/mission", get(run_mission))
+        .route("/runs/{id}/uavs/{uav}/next", get(uav_next))
         .route("/runs/{id}/metrics", get(run_metrics))
         .route("/runs/{id}/events", get(run_events))
         .route("/runs/{id}/tracks", get(run_tracks))
@@ -209,6 +214,17 @@ pub struct RunRequest {
     speed: f64,
     #[serde(default, deserialize_with = "present")]
     duration: Option<f64>,
+    /// `simulated` (default) or `external`: a live planning session for
+    /// vehicles that report telemetry.
+    #[serde(default = "default_world")]
+    world: String,
+    /// External sessions: seconds of silence before a vehicle is lost.
+    #[serde(default, deserialize_with = "present")]
+    heartbeat_timeout: Option<f64>,
+}
+
+fn default_world() -> String {
+    "simulated".into()
 }
 
 /// Slowest and fastest pacing a live run may ask for (times real time).
@@ -267,9 +283,49 @@ async fn create_run(State(s): State<AppState>, Body(body): Body) -> ApiResult<Re
         }
     }
     check_speed(req.speed)?;
+    let external = match req.world.as_str() {
+        "simulated" => {
+            if req.heartbeat_timeout.is_some() {
+                return Err(ApiError::new(
+                    StatusCode::UNPROCESSABLE_ENTITY,
+                    "heartbeat_timeout is for external-world sessions",
+                )
+                .field("heartbeat_timeout"));
+            }
+            false
+        }
+        "external" if req.mode == "live" => true,
+        "external" => {
+            return Err(ApiError::new(
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "an external world needs mode live",
+            )
+            .field("world"));
+        }
+        _ => {
+            return Err(ApiError::new(
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "world must be simulated or external",
+            )
+            .field("world"));
+        }
+    };
     let base = source(&s, req.mission_id, &req.mission, &req.scenario).await?;
     let resolved = crate::experiment::resolve(&base, req.variant.as_deref(), req.duration)
         .map_err(ApiError::from)?;
+    let heartbeat = match req.heartbeat_timeout {
+        Some(h) if (MIN_HEARTBEAT..=MAX_HEARTBEAT).contains(&h) => Some(h),
+        Some(_) => {
+            return Err(ApiError::new(
+                StatusCode::UNPROCESSABLE_ENTITY,
+                format!("heartbeat_timeout must lie in [{MIN_HEARTBEAT}, {MAX_HEARTBEAT}] s"),
+            )
+            .field("heartbeat_timeout"));
+        }
+        None => external.then(|| {
+            (resolved.dt * super::session::DEFAULT_HEARTBEAT_INTERVALS).min(MAX_HEARTBEAT)
+        }),
+    };
     let new = NewRun {
         mission_id: req.mission_id,
         scenario: req.scenario.clone(),
@@ -279,6 +335,8 @@ async fn create_run(State(s): State<AppState>, Body(body): Body) -> ApiResult<Re
         speed: req.speed,
         steps_total: resolved.steps(),
         mission: serde_json::to_string(&resolved).expect("missions serialise"),
+        world: req.world.clone(),
+        heartbeat_timeout: heartbeat,
     };
     let id = reserved(&s, async { Ok(s.store.insert_run(&new).await?) }).await?;
     s.runner.start(Job {
@@ -288,6 +346,9 @@ async fn create_run(State(s): State<AppState>, Body(body): Body) -> ApiResult<Re
         live: req.mode == "live",
         speed: req.speed,
         resume: false,
+        external: heartbeat.map(|h| ExternalSpec {
+            heartbeat_timeout: h,
+        }),
     });
     Ok((
         StatusCode::ACCEPTED,
@@ -368,6 +429,9 @@ async fn get_run(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResul
         if c.live {
             v["paused"] = json!(paused);
             v["speed"] = json!(speed);
+        }
+        if let Some(x) = &c.session {
+            v["session"] = x.status();
         }
     }
     Ok(Json(v))
@@ -542,6 +606,7 @@ async fn resume_run(State(s): State<AppState>, Path(raw): Path<String>) -> ApiRe
         }
     })
     .await?;
+    let dt = mission.dt;
     s.runner.start(Job {
         id: row.id,
         mission,
@@ -549,6 +614,11 @@ async fn resume_run(State(s): State<AppState>, Path(raw): Path<String>) -> ApiRe
         live: row.mode == "live",
         speed: row.speed,
         resume: true,
+        external: (row.world == "external").then(|| ExternalSpec {
+            heartbeat_timeout: row
+                .heartbeat_timeout
+                .unwrap_or(dt * super::session::DEFAULT_HEARTBEAT_INTERVALS),
+        }),
     });
     Ok((
         StatusCode::ACCEPTED,
@@ -632,6 +702,168 @@ async fn run_command(
             ))
         }
     }
+}
+
+use super::session::{MAX_HEARTBEAT, MIN_HEARTBEAT};
+
+/// Takes one telemetry report (JSON text) for external session `run`:
+/// what the REST route and the stream's `telemetry` frames share.
+pub(super) fn telemetry(s: &AppState, run: i64, body: &str) -> Result<Accepted, Refused> {
+    let not_running = |m: String| Refused {
+        status: StatusCode::CONFLICT,
+        reason: "not_running",
+        message: m,
+        field: None,
+    };
+    let control = s
+        .runner
+        .control(run)
+        .ok_or_else(|| not_running(format!("run {run} is not running: no reports are taken")))?;
+    let session = control.session.clone().ok_or_else(|| {
+        not_running(format!(
+            "run {run} is not an external-world session: it takes no telemetry"
+        ))
+    })?;
+    let t: Telemetry = parse(body).map_err(|e| {
+        session.count_invalid();
+        Refused {
+            status: e.status,
+            reason: "invalid",
+            message: e.message,
+            field: e.field,
+        }
+    })?;
+    let accepted = session.submit(&t)?;
+    control.poke();
+    Ok(accepted)
+}
+
+fn refusal(r: Refused) -> ApiError {
+    let mut e = ApiError::new(r.status, r.message);
+    e.field = r.field;
+    e.reason = Some(r.reason);
+    e
+}
+
+/// `POST /api/runs/{id}/telemetry`: one vehicle's report for a step.
+async fn post_telemetry(
+    State(s): State<AppState>,
+    Path(raw): Path<String>,
+    Body(body): Body,
+) -> ApiResult<Response> {
+    let row = stored_run(&s, &raw).await?;
+    if row.world != "external" {
+        return Err(ApiError::new(
+            StatusCode::CONFLICT,
+            format!(
+                "run {} is not an external-world session: it takes no telemetry",
+                row.id
+            ),
+        ));
+    }
+    let a = telemetry(&s, row.id, &body).map_err(refusal)?;
+    Ok((
+        StatusCode::ACCEPTED,
+        Json(json!({"accepted": true, "uav": a.uav, "step": a.step, "rejoins": a.rejoins})),
+    )
+        .into_response())
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NextQuery {
+    /// Wait (up to 20 s) for a plan of a step after this one.
+    #[serde(default)]
+    after: Option<u32>,
+}
+
+/// Longest wait of `GET .../next?after=`.
+const NEXT_WAIT: std::time::Duration = std::time::Duration::from_secs(20);
+
+/// The latest plan frame of external session `raw`, or why there is none.
+async fn latest_plan(s: &AppState, raw: &str, after: Option<u32>) -> ApiResult<Value> {
+    let row = stored_run(s, raw).await?;
+    if row.world != "external" {
+        return Err(ApiError::new(
+            StatusCode::CONFLICT,
+            format!(
+                "run {} is not an external-world session: it has no plans to follow",
+                row.id
+            ),
+        ));
+    }
+    let session = s.runner.control(row.id).and_then(|c| c.session.clone());
+    let Some(session) = session else {
+        return Err(ApiError::new(
+            StatusCode::CONFLICT,
+            format!("run {} is {}: no plans to follow", row.id, row.status),
+        ));
+    };
+    let plan = match after {
+        Some(k) => match session.plan_after(k, NEXT_WAIT).await {
+            Some(p) => Some(p),
+            None => session.plan(),
+        },
+        None => session.plan(),
+    };
+    plan.map(|p| (*p).clone()).ok_or_else(|| {
+        ApiError::new(
+            StatusCode::CONFLICT,
+            format!("run {} is queued: no plans yet", row.id),
+        )
+    })
+}
+
+/// `GET /api/runs/{id}/mission`: the resolved mission the run runs.
+async fn run_mission(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<Json<Value>> {
+    let (_, mission) = run_and_mission(&s, &raw).await?;
+    Ok(Json(
+        serde_json::to_value(mission).expect("missions serialise"),
+    ))
+}
+
+/// `GET /api/runs/{id}/next[?after=K]`: the latest `plan` frame.
+async fn run_next(
+    State(s): State<AppState>,
+    Path(raw): Path<String>,
+    q: Result<Query<NextQuery>, QueryRejection>,
+) -> ApiResult<Json<Value>> {
+    let Query(q) = q?;
+    Ok(Json(latest_plan(&s, &raw, q.after).await?))
+}
+
+/// `GET /api/runs/{id}/uavs/{uav}/next`: one vehicle's next search point,
+/// planned sequence and mission item.
+async fn uav_next(
+    State(s): State<AppState>,
+    Path((raw, uav)): Path<(String, String)>,
+) -> ApiResult<Json<Value>> {
+    let plan = latest_plan(&s, &raw, None).await?;
+    let id = uav.parse::<u64>().ok();
+    let entry = plan["uavs"]
+        .as_array()
+        .and_then(|a| a.iter().find(|u| u["uav"].as_u64() == id && id.is_some()))
+        .cloned()
+        .ok_or_else(|| ApiError::not_found(format!("UAV {uav:?} of run {raw}")))?;
+    if entry["status"] != "active" {
+        return Err(ApiError::new(
+            StatusCode::CONFLICT,
+            format!(
+                "UAV {uav} is {}: it has no next point{}",
+                entry["status"].as_str().unwrap_or("lost"),
+                if entry["status"] == "silent" {
+                    " until it reports again"
+                } else {
+                    ""
+                }
+            ),
+        ));
+    }
+    let mut out = entry;
+    out["run"] = plan["run"].clone();
+    out["step"] = plan["step"].clone();
+    out["t"] = plan["t"].clone();
+    Ok(Json(out))
 }
 
 /// Most runs per variant an experiment over the API may ask for.

@@ -16,6 +16,8 @@ struct ErrorBody<'a> {
     error: &'a str,
     #[serde(skip_serializing_if = "Option::is_none")]
     field: Option<&'a str>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    reason: Option<&'a str>,
 }
 
 /// An error answer.
@@ -26,6 +28,8 @@ pub struct ApiError {
     pub field: Option<String>,
     /// Seconds, for 429.
     pub retry_after: Option<u32>,
+    /// Machine-readable cause, where clients need one (refused telemetry).
+    pub reason: Option<&'static str>,
 }
 
 impl ApiError {
@@ -35,6 +39,7 @@ impl ApiError {
             message: message.into(),
             field: None,
             retry_after: None,
+            reason: None,
         }
     }
 
@@ -89,6 +94,7 @@ impl IntoResponse for ApiError {
         let body = ErrorBody {
             error: &self.message,
             field: self.field.as_deref(),
+            reason: self.reason,
         };
         let mut r = (self.status, Json(&body)).into_response();
         if let Some(s) = self.retry_after {

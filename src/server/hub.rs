@@ -37,13 +37,17 @@ pub enum Message {
     Step(Arc<LiveFrame>),
     /// The run ended; the text is the `done` frame.
     Done(Arc<str>),
+    /// An external session's `plan` frame (not kept among the recent
+    /// frames: only the latest plan matters, and clients get it from the
+    /// session).
+    Plan(Arc<str>),
 }
 
 impl Message {
     fn step(&self) -> Option<u32> {
         match self {
             Message::Step(f) => Some(f.frame.record.step),
-            Message::Done(_) => None,
+            Message::Done(_) | Message::Plan(_) => None,
         }
     }
 }
@@ -99,6 +103,11 @@ impl Hub {
         inner.recent.push_back(m.clone());
         // No receiver is not an error: nobody is watching.
         let _ = inner.tx.send(m);
+    }
+
+    /// Sends `m` to the clients subscribed now, without keeping it.
+    pub fn publish_transient(&self, m: Message) {
+        let _ = self.lock().tx.send(m);
     }
 
     pub fn subscribe(&self) -> Subscription {

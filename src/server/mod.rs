@@ -15,6 +15,7 @@ pub mod export;
 pub mod frame;
 pub mod hub;
 pub mod runner;
+pub mod session;
 pub mod stream;
 pub mod web;
 

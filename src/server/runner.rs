@@ -20,8 +20,9 @@ use tokio::sync::{Semaphore, oneshot};
 
 use super::frame::{Maps, StepFrame, done_json};
 use super::hub::{Hub, LiveFrame, Message};
+use super::session::{ExternalSpec, Session};
 use crate::engine::metrics::{Event, EventKind};
-use crate::engine::sim::{Command, CommandError, Simulation};
+use crate::engine::sim::{Command, CommandError, Simulation, StepInput};
 use crate::experiment::ExperimentSpec;
 use crate::mission::Mission;
 use crate::store::{Batch, Store};
@@ -86,11 +87,14 @@ pub struct RunControl {
     inbox: Mutex<Inbox>,
     wake: Condvar,
     pub hub: Hub,
+    /// External-world sessions: telemetry in, plans out.
+    pub session: Option<Arc<Session>>,
 }
 
 impl RunControl {
-    fn new(live: bool, speed: f64) -> Self {
+    fn new(live: bool, speed: f64, session: Option<Arc<Session>>) -> Self {
         RunControl {
+            session,
             live,
             stop: AtomicU8::new(GO),
             inbox: Mutex::new(Inbox {
@@ -119,6 +123,13 @@ impl RunControl {
         self.wake.notify_all();
     }
 
+    /// Wakes the run's thread (a report arrived: the step may not need to
+    /// wait for its interval).
+    pub fn poke(&self) {
+        let _guard = self.inbox();
+        self.wake.notify_all();
+    }
+
     fn stopping(&self) -> u8 {
         self.stop.load(Ordering::SeqCst)
     }
@@ -141,6 +152,8 @@ pub struct Job {
     /// Continue an interrupted run: re-simulate to its last stored step
     /// (applying its stored commands) and carry on from there.
     pub resume: bool,
+    /// Set for a live session whose world is outside the service.
+    pub external: Option<ExternalSpec>,
 }
 
 /// The pool of simulation workers.
@@ -288,7 +301,10 @@ impl Runner {
     /// Starts `job` (a reservation must be held).
     pub fn start(&self, job: Job) {
         let this = self.clone();
-        let control = Arc::new(RunControl::new(job.live, job.speed));
+        let session = job
+            .external
+            .map(|x| Arc::new(Session::new(&job.mission, x)));
+        let control = Arc::new(RunControl::new(job.live, job.speed, session));
         self.active().insert(job.id, control.clone());
         tokio::spawn(async move {
             let permit = this.permit().await;
@@ -347,9 +363,16 @@ impl Runner {
                         }
                     }
                     let check = self.store.records(job.id, last, last + 1).await?;
+                    let mut inputs = Vec::new();
+                    for (step, doc) in self.store.inputs(job.id).await? {
+                        let input = serde_json::from_value::<StepInput>(doc)
+                            .map_err(|e| RunError::Mission(e.to_string()))?;
+                        inputs.push((step, input));
+                    }
                     Some(Replay {
                         last,
                         commands,
+                        inputs,
                         check: check.into_iter().next(),
                     })
                 }
@@ -437,6 +460,8 @@ struct Replay {
     last: u32,
     /// Stored engine commands with the step each precedes.
     commands: Vec<(u32, Command)>,
+    /// External sessions: the stored input of each step.
+    inputs: Vec<(u32, StepInput)>,
     /// The stored record of `last`, to check the replay against.
     check: Option<crate::engine::metrics::StepRecord>,
 }
@@ -464,13 +489,17 @@ fn simulate(
     store: &Store,
     handle: &tokio::runtime::Handle,
 ) -> Result<(&'static str, Option<String>), RunError> {
-    let mut sim =
-        Simulation::new(&job.mission, job.seed).map_err(|e| RunError::Mission(e.to_string()))?;
+    let session = control.session.as_deref();
+    let mut sim = match session {
+        Some(_) => Simulation::external(&job.mission, job.seed),
+        None => Simulation::new(&job.mission, job.seed),
+    }
+    .map_err(|e| RunError::Mission(e.to_string()))?;
     let mut batch = Batch::default();
     let mut maps;
     match replay {
         Some(r) => {
-            let mut k = 0;
+            let (mut k, mut n) = (0, 0);
             loop {
                 while k < r.commands.len() && r.commands[k].0 <= sim.step_index() + 1 {
                     if let Err(e) = sim.apply(&r.commands[k].1) {
@@ -481,7 +510,19 @@ fn simulate(
                 if sim.step_index() >= r.last || sim.is_finished() {
                     break;
                 }
-                sim.step();
+                if session.is_some() {
+                    while n < r.inputs.len() && r.inputs[n].0 <= sim.step_index() {
+                        n += 1;
+                    }
+                    let empty = StepInput::default();
+                    let input = match r.inputs.get(n) {
+                        Some((s, i)) if *s == sim.step_index() + 1 => i,
+                        _ => &empty,
+                    };
+                    sim.step_external(input);
+                } else {
+                    sim.step();
+                }
             }
             if let Some(check) = &r.check {
                 if !same_record(check, sim.last_record()) {
@@ -496,9 +537,17 @@ fn simulate(
             publish(control, &mut batch, first);
         }
     }
+    if let Some(x) = session {
+        x.sync(&sim);
+        publish_plan(control, x, job.id, &sim);
+    }
     let interval = |speed: f64| Duration::from_secs_f64(job.mission.dt / speed);
     control.inbox().open = true;
     let mut due = Instant::now();
+    if session.is_some() {
+        // The vehicles have a whole interval to report the first step.
+        due += interval(control.pacing().1);
+    }
     let mut flushed = Instant::now();
     let mut applied: Vec<Event> = Vec::new();
     loop {
@@ -529,6 +578,12 @@ fn simulate(
             if let Ok(e) = &outcome {
                 applied.push(e.clone());
             }
+            if let Some(x) = session {
+                // Commands re-plan: the vehicles get the new plans (and
+                // the session the fleet's state) before the answer.
+                x.sync(&sim);
+                publish_plan(control, x, job.id, &sim);
+            }
             let _ = reply.send(outcome);
         }
         if control.stopping() != GO || sim.is_finished() {
@@ -545,7 +600,7 @@ fn simulate(
                 continue;
             }
             let now = Instant::now();
-            if now < due {
+            if now < due && !session.is_some_and(Session::ready) {
                 drop(
                     control
                         .wake
@@ -564,14 +619,34 @@ fn simulate(
             };
         }
         drop(inbox);
-        let report = sim.step();
+        let report = match session {
+            Some(x) => {
+                x.sync(&sim);
+                let input = x.take_input(Instant::now());
+                batch.inputs.push((
+                    sim.step_index() + 1,
+                    serde_json::to_string(&input).expect("inputs serialise"),
+                ));
+                // The interval counts from this step, early or not.
+                due = Instant::now() + interval(control.pacing().1);
+                sim.step_external(&input)
+            }
+            None => sim.step(),
+        };
         let frame = StepFrame::live(&sim, report, std::mem::take(&mut applied), &mut maps);
         publish(control, &mut batch, frame);
+        if let Some(x) = session {
+            x.sync(&sim);
+            publish_plan(control, x, job.id, &sim);
+        }
         if batch.steps.len() >= BATCH || (job.live && flushed.elapsed() >= LIVE_FLUSH) {
             handle.block_on(store.append(job.id, &batch))?;
             batch.clear();
             flushed = Instant::now();
         }
+    }
+    if let Some(x) = session {
+        x.close();
     }
     // Orders taken after the last step are kept for a resume; later ones
     // are refused.
@@ -591,6 +666,16 @@ fn simulate(
 
 fn summary(sim: &Simulation) -> String {
     serde_json::to_string(&sim.summary()).expect("summaries serialise")
+}
+
+/// Sends the plans after a step of an external session to the run's
+/// clients and to `GET .../next`.
+fn publish_plan(control: &RunControl, session: &Session, run: i64, sim: &Simulation) {
+    let plan = super::session::plan_frame(run, sim);
+    control
+        .hub
+        .publish_transient(Message::Plan(plan.to_string().into()));
+    session.set_plan(plan);
 }
 
 /// Sends a frame to the run's clients and adds it to the batch.

@@ -119,6 +119,18 @@ impl Feed {
                         self.deliver(m);
                     }
                     self.live = Some(sub.rx);
+                    // An external session's latest plan, if it is of the
+                    // step just delivered.
+                    let plan = self
+                        .state
+                        .runner
+                        .control(self.run)
+                        .and_then(|c| c.session.as_ref().and_then(|x| x.plan()));
+                    if let Some(p) = plan {
+                        if p["step"].as_u64() == Some(u64::from(self.next.saturating_sub(1))) {
+                            self.out.push_back(p.to_string());
+                        }
+                    }
                 }
                 None => {
                     let row = self.state.store.run(self.run).await?;
@@ -138,6 +150,12 @@ impl Feed {
             Message::Done(text) => {
                 self.out.push_back(text.to_string());
                 self.finished = true;
+            }
+            Message::Plan(text) => {
+                // Only to clients that follow the run live.
+                if self.shadow.is_none() && !self.finished && self.next > 0 {
+                    self.out.push_back(text.to_string());
+                }
             }
         }
     }
@@ -204,7 +222,16 @@ async fn stored(
 /// The `hello` frame.
 fn hello(row: &RunRow, mission: &Mission, from_step: u32) -> String {
     let grid = Grid::new(mission.area.width, mission.area.height, mission.area.cell);
-    let world = World::new(mission, &grid, row.seed as u64);
+    // An external session has no simulated truth: no true targets.
+    let targets: Vec<Value> = if row.world == "external" {
+        Vec::new()
+    } else {
+        World::new(mission, &grid, row.seed as u64)
+            .targets
+            .iter()
+            .map(|t| json!({"x": t.x, "y": t.y}))
+            .collect()
+    };
     let origin = mission
         .area
         .origin
@@ -214,6 +241,7 @@ fn hello(row: &RunRow, mission: &Mission, from_step: u32) -> String {
         "run": row.id,
         "status": row.status,
         "mode": row.mode,
+        "world": row.world,
         "seed": row.seed,
         "step": row.steps_done,
         "steps_total": row.steps_total,
@@ -221,7 +249,7 @@ fn hello(row: &RunRow, mission: &Mission, from_step: u32) -> String {
         "grid": {"nx": grid.nx, "ny": grid.ny, "cell": grid.cell,
                  "width": grid.width, "height": grid.height},
         "origin": {"lat": origin.lat, "lon": origin.lon},
-        "targets": world.targets.iter().map(|t| json!({"x": t.x, "y": t.y})).collect::<Vec<_>>(),
+        "targets": targets,
         "mission": mission,
     })
     .to_string()
@@ -268,6 +296,11 @@ pub async fn session(
             incoming = socket.recv() => match incoming {
                 Some(Ok(Ws::Pong(_))) => waiting = None,
                 Some(Ok(Ws::Close(_))) | None | Some(Err(_)) => break,
+                Some(Ok(Ws::Text(text))) => {
+                    if let Some(reply) = incoming_text(&feed.state, run, &text) {
+                        feed.out.push_back(reply);
+                    }
+                }
                 Some(Ok(_)) => {}
             },
             _ = ping.tick() => {
@@ -299,6 +332,36 @@ pub async fn session(
             },
         }
     }
+}
+
+/// A client's text frame: `telemetry` frames of an external session get a
+/// `telemetry_ack` or `telemetry_error`; anything else an `error` frame.
+fn incoming_text(state: &AppState, run: i64, text: &str) -> Option<String> {
+    let doc: Value = match serde_json::from_str(text) {
+        Ok(v) => v,
+        Err(e) => {
+            return Some(
+                json!({"type": "error", "error": format!("malformed JSON: {e}")}).to_string(),
+            );
+        }
+    };
+    if doc.get("type").and_then(Value::as_str) != Some("telemetry") {
+        return Some(
+            json!({"type": "error", "error": "clients may send only telemetry frames", "field": "type"})
+                .to_string(),
+        );
+    }
+    let mut body = doc;
+    if let Some(o) = body.as_object_mut() {
+        o.remove("type");
+    }
+    Some(match super::api::telemetry(state, run, &body.to_string()) {
+        Ok(a) => {
+            json!({"type": "telemetry_ack", "uav": a.uav, "step": a.step, "rejoins": a.rejoins})
+                .to_string()
+        }
+        Err(e) => e.frame(),
+    })
 }
 
 /// Query of the stream route.

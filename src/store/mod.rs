@@ -58,6 +58,12 @@ pub struct RunRow {
     pub created_at: String,
     pub started_at: Option<String>,
     pub finished_at: Option<String>,
+    /// `simulated` or `external` (a live planning session for vehicles
+    /// that report telemetry).
+    pub world: String,
+    /// External sessions: seconds of silence before a vehicle is lost.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub heartbeat_timeout: Option<f64>,
 }
 
 /// A run to create.
@@ -71,6 +77,8 @@ pub struct NewRun {
     pub speed: f64,
     pub steps_total: u32,
     pub mission: String,
+    pub world: String,
+    pub heartbeat_timeout: Option<f64>,
 }
 
 /// Filters of a run listing.
@@ -110,17 +118,23 @@ pub struct Batch {
     pub steps: Vec<StepRecord>,
     pub events: Vec<Event>,
     pub frames: Vec<FrameRow>,
+    /// External sessions: each step's input, JSON text.
+    pub inputs: Vec<(u32, String)>,
 }
 
 impl Batch {
     pub fn is_empty(&self) -> bool {
-        self.steps.is_empty() && self.events.is_empty() && self.frames.is_empty()
+        self.steps.is_empty()
+            && self.events.is_empty()
+            && self.frames.is_empty()
+            && self.inputs.is_empty()
     }
 
     pub fn clear(&mut self) {
         self.steps.clear();
         self.events.clear();
         self.frames.clear();
+        self.inputs.clear();
     }
 }
 
@@ -234,8 +248,9 @@ impl Store {
 
     pub async fn insert_run(&self, r: &NewRun) -> Result<i64> {
         let q = format!(
-            "INSERT INTO runs (mission_id, scenario, variant, seed, mode, speed, status, steps_total, mission, created_at) \
-             VALUES (?, ?, ?, ?, ?, ?, 'queued', ?, ?, {NOW}) RETURNING id"
+            "INSERT INTO runs (mission_id, scenario, variant, seed, mode, speed, status, steps_total, mission, \
+             world, heartbeat_timeout, created_at) \
+             VALUES (?, ?, ?, ?, ?, ?, 'queued', ?, ?, ?, ?, {NOW}) RETURNING id"
         );
         Ok(sqlx::query(&q)
             .bind(r.mission_id)
@@ -246,6 +261,8 @@ impl Store {
             .bind(r.speed)
             .bind(r.steps_total as i64)
             .bind(&r.mission)
+            .bind(&r.world)
+            .bind(r.heartbeat_timeout)
             .fetch_one(&self.writer)
             .await?
             .get(0))
@@ -269,11 +286,13 @@ impl Store {
             created_at: row.get("created_at"),
             started_at: row.get("started_at"),
             finished_at: row.get("finished_at"),
+            world: row.get("world"),
+            heartbeat_timeout: row.get("heartbeat_timeout"),
         })
     }
 
     const RUN_COLUMNS: &'static str = "id, mission_id, scenario, variant, seed, mode, speed, status, steps_total, \
-        steps_done, summary, error, created_at, started_at, finished_at";
+        steps_done, summary, error, created_at, started_at, finished_at, world, heartbeat_timeout";
 
     pub async fn run(&self, id: i64) -> Result<Option<RunRow>> {
         sqlx::query(&format!(
@@ -423,6 +442,14 @@ impl Store {
             .bind(&f.cells)
             .execute(&mut *tx)
             .await?;
+        }
+        for (step, input) in &batch.inputs {
+            sqlx::query("INSERT INTO session_inputs (run_id, step, input) VALUES (?, ?, ?)")
+                .bind(run_id)
+                .bind(*step as i64)
+                .bind(input)
+                .execute(&mut *tx)
+                .await?;
         }
         for e in &batch.events {
             let data = serde_json::to_string(e)?;
@@ -579,6 +606,22 @@ impl Store {
         .fetch_all(&self.pool)
         .await?;
         parse_data(rows)
+    }
+
+    /// The stored inputs of an external session, in step order.
+    pub async fn inputs(&self, run_id: i64) -> Result<Vec<(u32, serde_json::Value)>> {
+        sqlx::query("SELECT step, input FROM session_inputs WHERE run_id = ? ORDER BY step")
+            .bind(run_id)
+            .fetch_all(&self.pool)
+            .await?
+            .into_iter()
+            .map(|r| {
+                Ok((
+                    r.get::<i64, _>(0) as u32,
+                    serde_json::from_str(r.get::<&str, _>(1))?,
+                ))
+            })
+            .collect()
     }
 
     /// Puts an interrupted run back in the queue; false when it is not
