@@ -57,6 +57,29 @@ pub enum Command {
     Scenarios { name: Option<String> },
     /// Start the HTTP service.
     Serve(ServeArgs),
+    /// Fly an external-world session's vehicles in a simulated world
+    /// (software in the loop), following the service's plans.
+    Emulate(EmulateArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct EmulateArgs {
+    /// The service, http://HOST:PORT.
+    #[arg(long)]
+    pub server: String,
+    /// The session (a run with "world": "external").
+    #[arg(long)]
+    pub run: i64,
+    /// Seed of the simulated world (true targets, sensing); default the
+    /// session's.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Bearer token of the service.
+    #[arg(long)]
+    pub token: Option<String>,
+    /// Keep a vehicle quiet for steps FROM..TO: UAV:FROM:TO (repeatable).
+    #[arg(long, value_name = "UAV:FROM:TO")]
+    pub silence: Vec<crate::emulator::Silence>,
 }
 
 #[derive(Args, Debug)]
@@ -205,7 +228,30 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
             Ok(())
         }
         Command::Serve(a) => serve(a),
+        Command::Emulate(a) => emulate(a),
     }
+}
+
+fn emulate(a: EmulateArgs) -> Result<(), CliError> {
+    let o = crate::emulator::Options {
+        server: a.server,
+        run: a.run,
+        seed: a.seed,
+        token: a.token,
+        silence: a.silence,
+    };
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| CliError::Usage(format!("cannot start the runtime: {e}")))?;
+    let r = rt
+        .block_on(crate::emulator::run(&o))
+        .map_err(|e| CliError::Usage(e.to_string()))?;
+    println!(
+        "run {}: {} steps flown, {} reports accepted, {} refused, {} detections; session {}",
+        o.run, r.steps, r.reports_accepted, r.reports_refused, r.detections, r.status
+    );
+    Ok(())
 }
 
 fn serve(a: ServeArgs) -> Result<(), CliError> {

@@ -20,10 +20,13 @@
 //!   embedded from `web/`.
 //! - [`store`]: SQLite storage (sqlx); the only place that writes SQL.
 //! - [`cli`]: the `uavsearch` commands.
+//! - [`emulator`]: `uavsearch emulate`, simulated vehicles for an
+//!   external-world session (a client of the service).
 //!
 //! Data flows one way: mission -> engine steps -> frames -> (stream, store).
 
 pub mod cli;
+pub mod emulator;
 pub mod engine;
 pub mod experiment;
 pub mod mission;
