@@ -481,13 +481,16 @@ class RunView {
     this.playBtn = h('button', { type: 'button', id: 'play', onclick: () => this.togglePlay() }, 'Play');
     this.controls = h('div', { class: 'controls', id: 'live-controls', hidden: true });
     this.msg = h('div', { class: 'msg', role: 'status', id: 'command-msg' });
+    // External-world sessions: what the vehicles reported, and their state.
+    this.sessionBox = h('div', { class: 'msg', id: 'session', role: 'status', hidden: true });
+    this.plan = null;           // the latest `plan` frame of an external session
     this.eventsBox = h('div', { class: 'events', 'aria-label': 'Events' });
     main.append(this.title, this.banner,
       h('div', { class: 'run' },
         h('div', {},
           h('div', { class: 'mapwrap' }, this.canvas, legend),
           h('div', { class: 'timeline' }, this.playBtn, this.slider, this.sliderLabel),
-          this.controls, this.msg,
+          this.controls, this.msg, this.sessionBox,
           h('section', { class: 'card' }, h('h2', {}, 'Events'), this.eventsBox)),
         h('div', { class: 'charts' }, this.chartU, this.chartR, this.chartT,
           h('section', { class: 'card' }, h('h2', {}, 'UAVs'),
@@ -549,7 +552,19 @@ class RunView {
     }
     const r = this.row;
     const live = r.mode === 'live' && (r.status === 'running' || r.status === 'queued');
-    this.title.textContent = `Run #${this.id} — ${r.scenario || 'mission'}${r.variant ? ` ${r.variant}` : ''}, seed ${r.seed}, ${r.mode}${r.paused ? ', paused' : ''}: ${r.status}`;
+    const world = r.world === 'external' ? ' (external world)' : '';
+    this.title.textContent = `Run #${this.id} — ${r.scenario || 'mission'}${r.variant ? ` ${r.variant}` : ''}, seed ${r.seed}, ${r.mode}${world}${r.paused ? ', paused' : ''}: ${r.status}`;
+    if (r.session) {
+      const c = r.session.telemetry;
+      const refused = ['late', 'ahead', 'duplicate', 'out_of_order', 'outside_area', 'unknown_uav', 'lost_uav', 'invalid']
+        .filter((k) => c[k] > 0).map((k) => `${c[k]} ${k.replace(/_/g, ' ')}`);
+      const vehicles = r.session.vehicles.map((v) => `${v.uav} ${v.status}`).join(', ');
+      this.sessionBox.textContent = `External world: reports for step ${r.session.pending_step}; ${c.accepted} accepted${refused.length ? `, refused: ${refused.join(', ')}` : ''}. Vehicles: ${vehicles}.`;
+      this.sessionBox.hidden = false;
+    } else if (r.world === 'external') {
+      this.sessionBox.textContent = 'External world: no truth; the vehicles reported what the map shows.';
+      this.sessionBox.hidden = false;
+    }
     if (live && this.controls.hidden) this.buildControls();
     if (!live && !this.controls.hidden) { this.controls.hidden = true; this.tool = null; this.canvas.classList.remove('drawing'); }
   }
@@ -570,6 +585,7 @@ class RunView {
       if (f.type === 'step') this.queue.push(f);
       else if (f.type === 'hello') this.onHello(f, from);
       else if (f.type === 'done') { this.sawDone = true; this.queue.push(f); }
+      else if (f.type === 'plan') { this.plan = f; this.dirty = true; }
       else if (f.type === 'lagged') this.banner.textContent = `Fell ${f.missed} frames behind; catching up from storage at step ${f.next_step}.`;
     };
     ws.onclose = () => {
@@ -870,6 +886,21 @@ class RunView {
       }
       if (u.active) { const [px, py] = this.toScreen(u.x, u.y); x.lineTo(px, py); }
       x.stroke(); x.globalAlpha = 1;
+    }
+    // An external session's plans: dashed to each vehicle's next search
+    // points, a square at the next one.
+    if (this.plan && this.plan.step === this.step) {
+      for (const [i, p] of this.plan.uavs.entries()) {
+        if (!p.sequence || !p.sequence.length) continue;
+        const u = rec.uavs[i];
+        x.strokeStyle = OKABE_ITO[i % 8]; x.lineWidth = 1.5; x.setLineDash([3, 3]);
+        x.beginPath();
+        const [sx, sy] = this.toScreen(u.x, u.y); x.moveTo(sx, sy);
+        for (const q of p.sequence) { const [px, py] = this.toScreen(q.x, q.y); x.lineTo(px, py); }
+        x.stroke(); x.setLineDash([]);
+        const [nx, ny] = this.toScreen(p.next.x, p.next.y);
+        x.fillStyle = OKABE_ITO[i % 8]; x.fillRect(nx - 3, ny - 3, 6, 6);
+      }
     }
     // Links up this step.
     const byId = new Map(rec.uavs.map((u) => [u.id, u]));

@@ -6,6 +6,7 @@
 // Screenshots go to target/screenshots/.
 import { chromium } from 'playwright-core';
 import assert from 'node:assert/strict';
+import { spawn } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -267,6 +268,39 @@ await check('the mission editor shows the server\'s error next to the field', as
   });
   await page.click('#save-mission');
   await page.waitForSelector('#editor-msg.okmsg');
+});
+
+await check('an external-world session shows like a live run: map, curves, plans, no true targets', async () => {
+  // Vehicles that fly elsewhere: the emulator (target/debug/uavsearch),
+  // which reports what a simulated world shows them. UAV 4 stays quiet
+  // (but not lost: the timeout is an hour), so each step waits its
+  // quarter-second interval.
+  const run = await api('POST', '/api/runs', {
+    scenario: 'paper-homogeneous', duration: 400, seed: 3, mode: 'live', world: 'external', speed: 4,
+    heartbeat_timeout: 3600,
+  });
+  const bin = process.env.UAVSEARCH_BIN || path.join(here, '../../target/debug/uavsearch');
+  const emulator = spawn(bin, ['emulate', '--server', base, '--run', String(run.id), '--silence', '4:1:100000'], { stdio: 'ignore' });
+  try {
+    await page.goto(`${base}/runs/${run.id}`);
+    await page.waitForFunction(() => window.uavsearch.view.step >= 3);
+    const before = await mapDigest();
+    assert.equal(await view(() => window.uavsearch.view.hello.world), 'external');
+    assert.equal(await view(() => window.uavsearch.view.hello.targets.length), 0);
+    await page.waitForFunction(() => window.uavsearch.view.step >= 25);
+    await page.waitForFunction(() => window.uavsearch.view.plan && window.uavsearch.view.plan.uavs.length === 4);
+    await page.waitForTimeout(300);
+    assert.notEqual(await mapDigest(), before, 'the map did not change');
+    assert.ok(await ink('chart-u') > 50, 'no uncertainty curve');
+    await page.waitForFunction(() => document.getElementById('session').textContent.includes('accepted'));
+    const text = await page.textContent('#session');
+    assert.ok(/External world: reports for step \d+; [1-9]\d* accepted/.test(text), text);
+    assert.ok(await page.textContent('h1').then((t) => t.includes('external world')));
+    await page.screenshot({ path: path.join(shots, 'run-external.png') });
+  } finally {
+    emulator.kill();
+    await api('POST', `/api/runs/${run.id}/cancel`).catch(() => {});
+  }
 });
 
 await check('no console errors', async () => {
