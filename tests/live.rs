@@ -529,3 +529,75 @@ async fn a_silent_vehicle_is_lost_after_the_timeout_the_others_replan_and_it_rej
     assert!(differed, "UAV 1 re-planned once UAV 2 was lost");
     app.stop().await;
 }
+
+/// Flies every active vehicle of session `id` by `truth` until the plan of
+/// step `until` is out or the session ends.
+async fn drive(app: &App, id: i64, truth: &Simulation, until: u32) {
+    let total = truth.mission().steps();
+    let mut after: Option<u32> = None;
+    loop {
+        let path = match after {
+            None => format!("/api/runs/{id}/next"),
+            Some(k) => format!("/api/runs/{id}/next?after={k}"),
+        };
+        let (s, p) = get_json(app, &path).await;
+        if s != 200 {
+            return;
+        }
+        let step = p["step"].as_u64().unwrap() as u32;
+        if after.is_some_and(|k| step <= k) {
+            continue;
+        }
+        after = Some(step);
+        if step >= until {
+            return;
+        }
+        if step >= total {
+            continue;
+        }
+        for uav in 1..=4u32 {
+            if p["uavs"][(uav - 1) as usize]["status"] == "active" {
+                let (s, v) = post_json(
+                    app,
+                    &format!("/api/runs/{id}/telemetry"),
+                    &report_of(&p, uav, truth).to_string(),
+                )
+                .await;
+                assert_eq!(s, 202, "{v}");
+            }
+        }
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_interrupted_session_resumes_from_its_stored_inputs() {
+    let mut app = spawn_app(None).await;
+    let m = mission(60.0);
+    let truth = Simulation::new(&m, 3).unwrap();
+    let id = start(&app, &m, 3, 0.05, 60.0).await;
+    drive(&app, id, &truth, 25).await;
+    app.stop().await;
+
+    let app = spawn_app_on(None, Some(app.db.clone())).await;
+    let (_, row) = get_json(&app, &format!("/api/runs/{id}")).await;
+    assert_eq!(row["status"], "interrupted", "{row}");
+    assert_eq!(row["world"], "external");
+    let (s, v) = post_json(&app, &format!("/api/runs/{id}/resume"), "").await;
+    assert_eq!(s, 202, "{v}");
+    for _ in 0..400 {
+        if get_json(&app, &format!("/api/runs/{id}/next")).await.0 == 200 {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(25)).await;
+    }
+    drive(&app, id, &truth, u32::MAX).await;
+    let row = wait_run(&app, id).await;
+    assert_eq!(row["status"], "done", "{row}");
+    let (_, stored) = get_json(&app, &format!("/api/runs/{id}/metrics")).await;
+    let stored: Vec<StepRecord> = serde_json::from_value(stored["series"].clone()).unwrap();
+    let batch = Simulation::new(&m, 3).unwrap().run();
+    assert_eq!(stored.len(), batch.series.len());
+    for (a, b) in stored.iter().zip(&batch.series) {
+        assert_eq!(comparable(a), comparable(b), "step {}", a.step);
+    }
+}
