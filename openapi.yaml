@@ -417,6 +417,15 @@ paths:
               operationId: getRunNext
               parameters:
                 id: '$response.body#/id'
+            GetUavNext:
+              operationId: getUavNext
+              parameters:
+                id: '$response.body#/id'
+                uav: 1
+            GetRunMission:
+              operationId: getRunMission
+              parameters:
+                id: '$response.body#/id'
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404':

@@ -600,4 +600,22 @@ async fn an_interrupted_session_resumes_from_its_stored_inputs() {
     for (a, b) in stored.iter().zip(&batch.series) {
         assert_eq!(comparable(a), comparable(b), "step {}", a.step);
     }
+    // Re-planned offline from the stored inputs: the same last step.
+    let inputs: Vec<(u32, StepInput)> = app
+        .state
+        .store
+        .inputs(id)
+        .await
+        .unwrap()
+        .into_iter()
+        .map(|(s, d)| (s, serde_json::from_value(d).unwrap()))
+        .collect();
+    assert_eq!(inputs.len(), 60);
+    let offline = uavsearch::server::session::replay(&m, 3, &inputs, &[], u32::MAX).unwrap();
+    let mut last = offline.last_record().clone();
+    let mut want = stored.last().unwrap().clone();
+    for u in last.uavs.iter_mut().chain(want.uavs.iter_mut()) {
+        u.decision_ms = 0.0;
+    }
+    assert_eq!(last, want);
 }

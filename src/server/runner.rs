@@ -562,6 +562,10 @@ fn simulate(
                         Order::Resume => {
                             inbox.paused = false;
                             due = Instant::now();
+                            if let Some(x) = session {
+                                x.restart_clocks();
+                                due += interval(inbox.speed);
+                            }
                         }
                         Order::Speed(s) => inbox.speed = *s,
                         Order::Engine(_) => unreachable!(),

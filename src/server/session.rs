@@ -288,7 +288,12 @@ impl Session {
             )
             .field(prefix(name)));
         }
-        Ok(p)
+        // The area's far edges belong to its last cells.
+        let edge = 1e-6 * self.grid.cell;
+        Ok((
+            p.0.min(self.grid.width - edge),
+            p.1.min(self.grid.height - edge),
+        ))
     }
 
     fn cell_of(&self, d: &Position, k: usize) -> Result<u32, Refused> {
@@ -536,6 +541,15 @@ impl Session {
         }
     }
 
+    /// Silence counts from now (the session resumes after a pause: no
+    /// plan came while it was paused, so no report was due).
+    pub fn restart_clocks(&self) {
+        let now = Instant::now();
+        for v in &mut self.lock().vehicles {
+            v.last_heard = now;
+        }
+    }
+
     /// No more reports (the run ended).
     pub fn close(&self) {
         {
@@ -700,4 +714,67 @@ pub fn replay(
         sim.step_external(input);
     }
     Ok(sim)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn local_positions_invert_the_exports_lat_lon() {
+        let o = GeoOrigin {
+            lat: 47.3,
+            lon: 8.5,
+        };
+        for (x, y) in [(0.0, 0.0), (1234.5, 678.9), (1600.0, 800.0)] {
+            let [lon, lat] = o.lon_lat(x, y);
+            let (bx, by) = local_of(&o, lat, lon);
+            assert!((bx - x).abs() < 1e-6 && (by - y).abs() < 1e-6, "{x} {y}");
+        }
+    }
+
+    #[test]
+    fn a_report_names_one_position_inside_the_area() {
+        let mut m = crate::mission::scenarios::scenario("paper-homogeneous").unwrap();
+        m.area.origin = Some(GeoOrigin {
+            lat: 47.3,
+            lon: 8.5,
+        });
+        let s = Session::new(
+            &m,
+            ExternalSpec {
+                heartbeat_timeout: 1.0,
+            },
+        );
+        let t = |v: Value| -> Telemetry { serde_json::from_value(v).unwrap() };
+        let [lon, lat] = m.area.origin.unwrap().lon_lat(302.0, 402.0);
+        let geo = s
+            .check(&t(json!({"uav": 1, "step": 1, "t": 1.0, "lat": lat, "lon": lon, "heading": 0.0,
+                             "detections": [{"lat": lat, "lon": lon}, {"cell": 7}, {"x": 2.0, "y": 2.0}]})))
+            .unwrap();
+        assert!((geo.x - 302.0).abs() < 1e-6 && (geo.y - 402.0).abs() < 1e-6);
+        let idx = s.grid.index(75, 100) as u32;
+        assert_eq!(geo.detections, vec![idx, 7, 0]);
+        // The far corner is the last cell.
+        let corner = s
+            .check(&t(
+                json!({"uav": 1, "step": 1, "t": 1.0, "x": 1600.0, "y": 800.0, "heading": 0.0,
+                             "detections": [{"x": 1600.0, "y": 800.0}]}),
+            ))
+            .unwrap();
+        assert_eq!(corner.detections, vec![s.grid.len() as u32 - 1]);
+        assert_eq!(s.grid.cell_of(corner.x, corner.y), (399, 199));
+        // Not both forms, not neither, not outside.
+        for bad in [
+            json!({"uav": 1, "step": 1, "t": 1.0, "x": 1.0, "y": 1.0, "lat": lat, "lon": lon, "heading": 0.0}),
+            json!({"uav": 1, "step": 1, "t": 1.0, "heading": 0.0}),
+            json!({"uav": 1, "step": 1, "t": 1.0, "x": 1.0, "heading": 0.0}),
+            json!({"uav": 1, "step": 1, "t": 1.0, "x": 1600.5, "y": 1.0, "heading": 0.0}),
+        ] {
+            assert!(s.check(&t(bad.clone())).is_err(), "{bad}");
+        }
+        // Not taken before the session opens.
+        let ok = t(json!({"uav": 1, "step": 1, "t": 1.0, "x": 1.0, "y": 1.0, "heading": 0.0}));
+        assert_eq!(s.submit(&ok).unwrap_err().reason, "not_running");
+    }
 }
