@@ -619,3 +619,33 @@ async fn an_interrupted_session_resumes_from_its_stored_inputs() {
     }
     assert_eq!(last, want);
 }
+
+#[test]
+fn the_emulator_refuses_a_bad_server_url_and_an_unreachable_server() {
+    for (server, says) in [
+        ("ftp://127.0.0.1:1", "http://HOST:PORT"),
+        ("http://127.0.0.1:1", "refused"),
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_uavsearch"))
+            .args(["emulate", "--server", server, "--run", "1"])
+            .output()
+            .unwrap();
+        assert!(!out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.to_lowercase().contains(&says.to_lowercase()), "{err}");
+    }
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_uavsearch"))
+        .args([
+            "emulate",
+            "--server",
+            "http://127.0.0.1:1",
+            "--run",
+            "1",
+            "--silence",
+            "2:x",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("UAV:FROM:TO"));
+}

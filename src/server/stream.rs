@@ -11,6 +11,11 @@
 //! Frames carry the quantised map cells that changed since the previous
 //! step; a client starting past step 0 gets the whole map in its first
 //! frame (`"full": true`), folded from the stored frames before it.
+//!
+//! An external-world session also sends a `plan` frame after each step to
+//! the clients that follow it live, and takes `telemetry` frames from its
+//! clients (answered with `telemetry_ack` or `telemetry_error`; see
+//! [`session`](super::session)).
 
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
@@ -433,7 +438,8 @@ pub async fn upgrade(
     Ok(ws
         .max_message_size(MAX_INCOMING)
         .max_frame_size(MAX_INCOMING)
-        // Clients send only pongs and close frames. The read buffer is
+        // Clients send pongs, close frames and (external sessions) small
+        // telemetry frames. The read buffer is
         // zero-filled at every poll, and the session polls once per frame
         // it sends: the default 128 KiB cost more than the sending.
         .read_buffer_size(READ_BUFFER)
