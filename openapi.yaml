@@ -426,6 +426,10 @@ paths:
               operationId: getRunMission
               parameters:
                 id: '$response.body#/id'
+            GetRunInputs:
+              operationId: getRunInputs
+              parameters:
+                id: '$response.body#/id'
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404':
@@ -648,6 +652,31 @@ paths:
           content:
             application/json:
               schema: {type: object}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+  /api/runs/{id}/inputs:
+    get:
+      operationId: getRunInputs
+      summary: 'An external session''s stored input of every step: the reports used (`uav`, `x`, `y`, `heading`, `detections` as cells) and the vehicles marked lost for silence. With the mission, the seed and the command events they re-plan the session offline to the same steps and plans. Empty for other runs.'
+      parameters:
+        - $ref: '#/components/parameters/Id'
+      responses:
+        '200':
+          description: One entry per step, in step order.
+          content:
+            application/json:
+              schema:
+                type: array
+                items:
+                  type: object
+                  required: [step, input]
+                  properties:
+                    step: {type: integer}
+                    input:
+                      type: object
+                      properties:
+                        lost: {type: array, items: {type: integer}}
+                        reports: {type: array, items: {type: object}}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
   /api/runs/{id}/telemetry:

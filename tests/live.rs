@@ -600,15 +600,18 @@ async fn an_interrupted_session_resumes_from_its_stored_inputs() {
     for (a, b) in stored.iter().zip(&batch.series) {
         assert_eq!(comparable(a), comparable(b), "step {}", a.step);
     }
-    // Re-planned offline from the stored inputs: the same last step.
-    let inputs: Vec<(u32, StepInput)> = app
-        .state
-        .store
-        .inputs(id)
-        .await
+    // Re-planned offline from the stored inputs (as the API serves them):
+    // the same last step.
+    let (s, served) = get_json(&app, &format!("/api/runs/{id}/inputs")).await;
+    assert_eq!(s, 200);
+    let inputs: Vec<(u32, StepInput)> = served
+        .as_array()
         .unwrap()
-        .into_iter()
-        .map(|(s, d)| (s, serde_json::from_value(d).unwrap()))
+        .iter()
+        .map(|e| {
+            let step = e["step"].as_u64().unwrap() as u32;
+            (step, serde_json::from_value(e["input"].clone()).unwrap())
+        })
         .collect();
     assert_eq!(inputs.len(), 60);
     let offline = uavsearch::server::session::replay(&m, 3, &inputs, &[], u32::MAX).unwrap();

@@ -36,6 +36,7 @@ pub fn routes() -> Router<AppState> {
         .route("/runs/{id}/telemetry", post(post_telemetry))
         .route("/runs/{id}/next", get(run_next))
         .route("/runs/{id}/mission", get(run_mission))
+        .route("/runs/{id}/inputs", get(run_inputs))
         .route("/runs/{id}/uavs/{uav}/next", get(uav_next))
         .route("/runs/{id}/metrics", get(run_metrics))
         .route("/runs/{id}/events", get(run_events))
@@ -820,6 +821,20 @@ async fn run_mission(State(s): State<AppState>, Path(raw): Path<String>) -> ApiR
     Ok(Json(
         serde_json::to_value(mission).expect("missions serialise"),
     ))
+}
+
+/// `GET /api/runs/{id}/inputs`: an external session's stored input of
+/// every step (what re-plans it offline, with the mission, the seed and
+/// the command events); empty for other runs.
+async fn run_inputs(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<Json<Value>> {
+    let row = stored_run(&s, &raw).await?;
+    let inputs = s.store.inputs(row.id).await?;
+    Ok(Json(Value::Array(
+        inputs
+            .into_iter()
+            .map(|(step, input)| json!({"step": step, "input": input}))
+            .collect(),
+    )))
 }
 
 /// `GET /api/runs/{id}/next[?after=K]`: the latest `plan` frame.
