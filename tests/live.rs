@@ -652,3 +652,56 @@ fn the_emulator_refuses_a_bad_server_url_and_an_unreachable_server() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("UAV:FROM:TO"));
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_emulator_keeps_a_vehicle_quiet_and_it_is_lost_and_rejoins() {
+    let mut app = spawn_app(None).await;
+    // Steps every 0.1 s at the latest; 0.3 s of silence is a loss.
+    let m = mission(60.0);
+    let id = start(&app, &m, 2, 10.0, 0.3).await;
+    let addr = app.addr;
+    let out = tokio::task::spawn_blocking(move || {
+        std::process::Command::new(env!("CARGO_BIN_EXE_uavsearch"))
+            .args([
+                "emulate",
+                "--server",
+                &format!("http://{addr}"),
+                "--run",
+                &id.to_string(),
+            ])
+            .args(["--silence", "2:3:40"])
+            .output()
+            .unwrap()
+    })
+    .await
+    .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text} {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("session done"), "{text}");
+    let row = wait_run(&app, id).await;
+    assert_eq!(row["status"], "done");
+    let (_, events) = get_json(&app, &format!("/api/runs/{id}/events")).await;
+    let events = events.as_array().unwrap();
+    let lost = events
+        .iter()
+        .find(|e| e["kind"] == "uav_lost" && e["uav"] == 2 && e["reason"] == "silent")
+        .expect("UAV 2 lost for silence");
+    let back = events
+        .iter()
+        .find(|e| e["kind"] == "uav_rejoined" && e["uav"] == 2)
+        .expect("UAV 2 rejoined");
+    let (l, b) = (
+        lost["step"].as_u64().unwrap(),
+        back["step"].as_u64().unwrap(),
+    );
+    assert!((4..40).contains(&l) && b == 40, "lost at {l}, back at {b}");
+    // It was active again to the end.
+    let (_, stored) = get_json(&app, &format!("/api/runs/{id}/metrics")).await;
+    let last = stored["series"].as_array().unwrap().last().unwrap().clone();
+    assert_eq!(last["uavs"][1]["active"], true);
+    app.stop().await;
+}
