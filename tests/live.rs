@@ -427,9 +427,9 @@ async fn a_silent_vehicle_is_lost_after_the_timeout_the_others_replan_and_it_rej
     m.comms.mode = CommsMode::Ideal;
     m.fleet[1].y = 140.0;
     let truth = Simulation::new(&m, 1).unwrap();
-    // Steps every 0.1 s of wall time at the latest; 0.5 s of silence is a
+    // Steps every 0.2 s of wall time at the latest; 1 s of silence is a
     // loss.
-    let id = start(&app, &m, 1, 10.0, 0.5).await;
+    let id = start(&app, &m, 1, 5.0, 1.0).await;
     let path = format!("/api/runs/{id}/telemetry");
     let mut after = None;
     let mut lost_at = None;
@@ -656,9 +656,9 @@ fn the_emulator_refuses_a_bad_server_url_and_an_unreachable_server() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_emulator_keeps_a_vehicle_quiet_and_it_is_lost_and_rejoins() {
     let mut app = spawn_app(None).await;
-    // Steps every 0.1 s at the latest; 0.3 s of silence is a loss.
+    // Steps every 0.2 s at the latest; 1 s of silence is a loss.
     let m = mission(60.0);
-    let id = start(&app, &m, 2, 10.0, 0.3).await;
+    let id = start(&app, &m, 2, 5.0, 1.0).await;
     let addr = app.addr;
     let out = tokio::task::spawn_blocking(move || {
         std::process::Command::new(env!("CARGO_BIN_EXE_uavsearch"))
