@@ -387,10 +387,14 @@ pub fn build(spec: &ReportSpec, progress: &(dyn Fn() + Sync)) -> Result<String, 
         &bench::BenchSpec {
             mission: bench_mission,
             seed: spec.seed_base,
-            snapshots: [60, 120].into_iter().filter(|s| *s < steps).collect(),
+            // As `bench-decision` measures it.
+            snapshots: [60, 120, 180, 240]
+                .into_iter()
+                .filter(|s| *s < steps)
+                .collect(),
             horizons: vec![4, 6, 8, 10, 12],
             jumps: vec![2, 4, 8, 12],
-            repeats: 1,
+            repeats: 3,
             ga: Default::default(),
         },
         &|_, _| {},
@@ -461,8 +465,9 @@ pub fn build(spec: &ReportSpec, progress: &(dyn Fn() + Sync)) -> Result<String, 
         reading: format!(
             "The exact solver's slowest median is {} and the GA's {}; at m = 8 the slowest j takes {:.2} ms exact and {:.2} ms GA. \
              From m = 4 to m = 12 the sequences grow 3^8 = 6,561 times; the exact solver's slowest time grows {:.0} times and the GA's {:.1} times. \
-             The exact search grows far slower than the tree because distinct states are far fewer than sequences and its bound cuts most branches; \
-             the GA's cost is set by its population and generations, and its mean gap to the optimum reaches {:.1}% in the worst cell of the grid.",
+             The exact search grows far slower than the tree because distinct states are far fewer than sequences and its bound cuts most branches. \
+             The GA evaluates at most population x generations sequences and stops early once its best value settles, so its time depends on the state as much as on m; \
+             its mean gap to the optimum reaches {:.1}% in the worst cell of the grid.",
             slowest("exact"),
             slowest("ga"),
             m8("exact"),
