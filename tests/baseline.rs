@@ -63,9 +63,12 @@ fn each_lawnmower_rotor_sweeps_its_own_strip() {
     // by a few cells).
     assert!(max_x_of_uav1 < 216.0, "UAV 1 reached x = {max_x_of_uav1}");
     assert!(min_x_of_uav2 > 184.0, "UAV 2 reached x = {min_x_of_uav2}");
-    // Both strips are covered, edge to edge.
-    assert!(strip_coverage(&sim, 0.0, 200.0) > 0.99);
-    assert!(strip_coverage(&sim, 200.0, 400.0) > 0.99);
+    // Both strips are covered, edge to edge, but for a few corner cells
+    // that turns cut (1.5%, 37 of the 2,500 cells).
+    for (x0, x1) in [(0.0, 200.0), (200.0, 400.0)] {
+        let c = strip_coverage(&sim, x0, x1);
+        assert!(c >= 0.985, "strip {x0}..{x1}: {c}");
+    }
 }
 
 #[test]
@@ -297,4 +300,25 @@ fn pos_in_a_run_matches_the_definition() {
         .sum();
     assert!((out.summary.pos_auc - auc).abs() < 1e-6);
     assert_eq!(out.summary.final_pos, out.series.last().unwrap().pos);
+}
+
+#[test]
+fn baselines_keep_out_of_moving_denied_areas() {
+    // paper-dynamic's areas move at 4 m/s; these seeds once drove a slow
+    // route follower into one (a one-step horizon while looking again at a
+    // contact).
+    let m = scenario("paper-dynamic").unwrap();
+    for (variant, seed) in [
+        ("lawnmower", 15),
+        ("lawnmower", 18),
+        ("expanding-square", 3),
+    ] {
+        let out = Simulation::new(&m.with_variant(variant).unwrap(), seed)
+            .unwrap()
+            .run();
+        assert_eq!(
+            out.summary.constraint_violations, 0,
+            "{variant} seed {seed}"
+        );
+    }
 }

@@ -394,10 +394,15 @@ pub fn cross_track(p: Point, a: Point, b: Point) -> f64 {
 }
 
 /// The horizon for a waypoint `d` metres away at `j`: the steps to reach
-/// it, within `1..=TRACK_HORIZON`, so that a plan does not overshoot it.
+/// it, so that a plan does not overshoot it far, but at least
+/// [`MIN_TRACK_HORIZON`], so that the constraints look a few steps ahead
+/// (a moving denied area can close in on a slow rotor).
 pub fn horizon(d: f64, j: i32, cell: f64) -> usize {
-    ((d / (j.max(1) as f64 * cell)).ceil() as usize).clamp(1, TRACK_HORIZON)
+    ((d / (j.max(1) as f64 * cell)).ceil() as usize).clamp(MIN_TRACK_HORIZON, TRACK_HORIZON)
 }
+
+/// The shortest horizon of the route follower.
+pub const MIN_TRACK_HORIZON: usize = 3;
 
 #[cfg(test)]
 mod tests {
@@ -550,6 +555,6 @@ mod tests {
         assert_eq!(cross_track((5.0, 3.0), (1.0, 0.0), (1.0, 0.0)), 5.0);
         assert_eq!(horizon(100.0, 8, 4.0), 4);
         assert_eq!(horizon(1000.0, 8, 4.0), TRACK_HORIZON);
-        assert_eq!(horizon(1.0, 8, 4.0), 1);
+        assert_eq!(horizon(1.0, 8, 4.0), MIN_TRACK_HORIZON);
     }
 }

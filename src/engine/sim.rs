@@ -939,14 +939,11 @@ impl Simulation {
         let centre = |c: u32| grid.centre_of_index(c as usize);
         let route = self.routes[i].as_mut()?;
         let (goal, from) = match route.investigate(at, &tentative, &centre) {
-            // Aim so that the footprint's centre, `forward` ahead, is on it.
+            // Aim so that the footprint's centre, `forward` ahead along
+            // the heading, comes onto it.
             Some(c) => {
-                let d = baseline::dist(at, c).max(1e-9);
-                let back = sensor.forward.min(d);
-                (
-                    (c.0 - back * (c.0 - at.0) / d, c.1 - back * (c.1 - at.1) / d),
-                    None,
-                )
+                let (s, co) = heading.to_radians().sin_cos();
+                ((c.0 - sensor.forward * co, c.1 - sensor.forward * s), None)
             }
             None => (route.goal(at, heading, accept, &blocked)?, route.last),
         };
