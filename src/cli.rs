@@ -144,18 +144,10 @@ pub struct ExperimentArgs {
     /// mission itself when it has none).
     #[arg(long, value_delimiter = ',')]
     pub variants: Vec<String>,
-    #[arg(long, default_value_t = 10)]
-    pub runs: usize,
-    /// Seeds are seed_base .. seed_base + runs - 1.
-    #[arg(long, default_value_t = 0)]
-    pub seed_base: u64,
-    #[arg(long)]
-    pub duration: Option<f64>,
+    #[command(flatten)]
+    pub seeds: Seeds,
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
-    pub threads: Option<usize>,
     /// Compare two variants seed by seed, `A:B` (repeatable).
     #[arg(long, value_parser = parse_pair)]
     pub paired: Vec<(String, String)>,
@@ -168,22 +160,30 @@ fn parse_pair(s: &str) -> Result<(String, String), String> {
     }
 }
 
+/// The Monte Carlo runs of `experiment` and `report`.
 #[derive(Args, Debug)]
-pub struct ReportArgs {
-    #[command(flatten)]
-    pub source: Source,
+pub struct Seeds {
     /// Runs per variant.
     #[arg(long, default_value_t = 10)]
     pub runs: usize,
+    /// Seeds are seed_base .. seed_base + runs - 1.
     #[arg(long, default_value_t = 0)]
     pub seed_base: u64,
     #[arg(long)]
     pub duration: Option<f64>,
-    #[arg(long, default_value = "report.html")]
-    pub out: PathBuf,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+}
+
+#[derive(Args, Debug)]
+pub struct ReportArgs {
+    #[command(flatten)]
+    pub source: Source,
+    #[command(flatten)]
+    pub seeds: Seeds,
+    #[arg(long, default_value = "report.html")]
+    pub out: PathBuf,
 }
 
 #[derive(Args, Debug)]
@@ -497,7 +497,7 @@ fn report(a: ReportArgs) -> Result<(), CliError> {
         (None, Some(p)) => format!("--mission {}", p.display()),
         (None, None) => unreachable!("clap requires one source"),
     };
-    if a.runs == 0 || a.runs > experiment::MAX_RUNS {
+    if a.seeds.runs == 0 || a.seeds.runs > experiment::MAX_RUNS {
         return Err(CliError::Usage(format!(
             "--runs must lie in 1..={}",
             experiment::MAX_RUNS
@@ -506,14 +506,16 @@ fn report(a: ReportArgs) -> Result<(), CliError> {
     let spec = crate::report::ReportSpec {
         mission,
         source,
-        runs: a.runs,
-        seed_base: a.seed_base,
-        duration: a.duration,
+        runs: a.seeds.runs,
+        seed_base: a.seeds.seed_base,
+        duration: a.seeds.duration,
     };
     let pb = bar(crate::report::runs_total(&spec).map_err(CliError::Usage)? as u64);
     let started = std::time::Instant::now();
-    let html = on_threads(a.threads, || crate::report::build(&spec, &|| pb.inc(1)))?
-        .map_err(CliError::Usage)?;
+    let html = on_threads(a.seeds.threads, || {
+        crate::report::build(&spec, &|| pb.inc(1))
+    })?
+    .map_err(CliError::Usage)?;
     pb.finish_and_clear();
     std::fs::write(&a.out, html).map_err(|source| CliError::Io {
         path: a.out.display().to_string(),
@@ -537,15 +539,15 @@ fn experiment(a: ExperimentArgs) -> Result<(), CliError> {
     let spec = ExperimentSpec {
         mission,
         variants,
-        runs: a.runs,
-        seed_base: a.seed_base,
-        duration: a.duration,
+        runs: a.seeds.runs,
+        seed_base: a.seeds.seed_base,
+        duration: a.seeds.duration,
         paired: a.paired.clone(),
     };
     let total = spec.runs * spec.variants.len().max(1);
     let pb = bar(total as u64);
     let started = std::time::Instant::now();
-    let out = on_threads(a.threads, || experiment::run(&spec, &|| pb.inc(1)))??;
+    let out = on_threads(a.seeds.threads, || experiment::run(&spec, &|| pb.inc(1)))??;
     pb.finish_and_clear();
     println!(
         "{}: {} runs per variant, seeds {}..{}, {} s each, {:.1} s wall",

@@ -2,21 +2,13 @@
 //! detections by an emulator flies and plans exactly as the batch
 //! simulation of the same mission and seed.
 
+mod common;
+
+use common::comparable;
 use uavsearch::engine::metrics::{EventKind, StepRecord};
 use uavsearch::engine::sim::{Observation, Simulation, StepInput};
 use uavsearch::mission::scenarios::scenario;
 use uavsearch::mission::{CommsMode, Mission};
-
-/// What an external session cannot know (the truth), and wall times.
-fn comparable(r: &StepRecord) -> StepRecord {
-    let mut r = r.clone();
-    r.targets_found = 0;
-    r.false_confirmations = 0;
-    for u in &mut r.uavs {
-        u.decision_ms = 0.0;
-    }
-    r
-}
 
 /// Every active vehicle's report of the step after `session`'s: it flew
 /// its plan, and saw what `truth` draws there.

@@ -6,10 +6,8 @@ mod common;
 
 use std::time::Duration;
 
-use futures_util::{SinkExt, StreamExt};
+use futures_util::SinkExt;
 use serde_json::{Value, json};
-use tokio::net::TcpStream;
-use tokio_tungstenite::WebSocketStream;
 use tokio_tungstenite::tungstenite::Message;
 
 use common::*;
@@ -17,40 +15,6 @@ use uavsearch::engine::metrics::{EventKind, StepRecord};
 use uavsearch::engine::sim::{Observation, Simulation, StepInput};
 use uavsearch::mission::scenarios::scenario;
 use uavsearch::mission::{CommsMode, Mission};
-
-type Ws = WebSocketStream<TcpStream>;
-
-async fn connect(app: &App, path: &str) -> Ws {
-    let stream = TcpStream::connect(app.addr).await.unwrap();
-    let (ws, _) = tokio_tungstenite::client_async(format!("ws://{}{path}", app.addr), stream)
-        .await
-        .unwrap();
-    ws
-}
-
-async fn next_json(ws: &mut Ws) -> Option<Value> {
-    loop {
-        match tokio::time::timeout(Duration::from_secs(120), ws.next())
-            .await
-            .expect("a frame within two minutes")?
-        {
-            Ok(Message::Text(t)) => return Some(serde_json::from_str(&t).unwrap()),
-            Ok(Message::Close(_)) | Err(_) => return None,
-            Ok(_) => {}
-        }
-    }
-}
-
-/// What an external session cannot know (the truth), and wall times.
-fn comparable(r: &StepRecord) -> StepRecord {
-    let mut r = r.clone();
-    r.targets_found = 0;
-    r.false_confirmations = 0;
-    for u in &mut r.uavs {
-        u.decision_ms = 0.0;
-    }
-    r
-}
 
 fn mission(duration: f64) -> Mission {
     let mut m = scenario("paper-homogeneous").unwrap();
@@ -101,6 +65,21 @@ fn report_of(plan: &Value, uav: u32, truth: &Simulation) -> Value {
            "detections": cells.iter().map(|c| json!({"cell": c})).collect::<Vec<_>>()})
 }
 
+/// Runs the real `uavsearch emulate` against session `id` (blocking).
+fn emulate(addr: std::net::SocketAddr, id: i64, extra: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_uavsearch"))
+        .args([
+            "emulate",
+            "--server",
+            &format!("http://{addr}"),
+            "--run",
+            &id.to_string(),
+        ])
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_emulator_driven_session_flies_and_plans_as_the_batch_simulation() {
     let mut app = spawn_app(None).await;
@@ -109,7 +88,7 @@ async fn an_emulator_driven_session_flies_and_plans_as_the_batch_simulation() {
     // every step waits for every vehicle's report.
     let m = mission(120.0);
     let id = start(&app, &m, 3, 0.05, 60.0).await;
-    let mut ws = connect(&app, &format!("/api/runs/{id}/stream")).await;
+    let mut ws = connect(&app, &format!("/api/runs/{id}/stream"), None).await;
     let hello = next_json(&mut ws).await.unwrap();
     assert_eq!(hello["type"], "hello");
     assert_eq!(hello["world"], "external");
@@ -120,18 +99,7 @@ async fn an_emulator_driven_session_flies_and_plans_as_the_batch_simulation() {
     );
 
     let addr = app.addr;
-    let emulator = tokio::task::spawn_blocking(move || {
-        std::process::Command::new(env!("CARGO_BIN_EXE_uavsearch"))
-            .args([
-                "emulate",
-                "--server",
-                &format!("http://{addr}"),
-                "--run",
-                &id.to_string(),
-            ])
-            .output()
-            .unwrap()
-    });
+    let emulator = tokio::task::spawn_blocking(move || emulate(addr, id, &[]));
     let mut plans = std::collections::BTreeMap::new();
     let mut steps = 0;
     while let Some(f) = next_json(&mut ws).await {
@@ -289,7 +257,7 @@ async fn bad_telemetry_of_every_kind_is_refused_and_counted_never_applied_twice(
     assert_eq!((s, v["reason"].as_str()), (409, Some("duplicate")), "{v}");
 
     // Over the WebSocket: the same checks, answered in frames.
-    let mut ws = connect(&app, &format!("/api/runs/{id}/stream")).await;
+    let mut ws = connect(&app, &format!("/api/runs/{id}/stream"), None).await;
     let mut frame = report_of(&p0, 2, &truth);
     frame["type"] = json!("telemetry");
     let mut dup = good.clone();
@@ -660,21 +628,9 @@ async fn the_emulator_keeps_a_vehicle_quiet_and_it_is_lost_and_rejoins() {
     let m = mission(60.0);
     let id = start(&app, &m, 2, 5.0, 1.0).await;
     let addr = app.addr;
-    let out = tokio::task::spawn_blocking(move || {
-        std::process::Command::new(env!("CARGO_BIN_EXE_uavsearch"))
-            .args([
-                "emulate",
-                "--server",
-                &format!("http://{addr}"),
-                "--run",
-                &id.to_string(),
-            ])
-            .args(["--silence", "2:3:40"])
-            .output()
-            .unwrap()
-    })
-    .await
-    .unwrap();
+    let out = tokio::task::spawn_blocking(move || emulate(addr, id, &["--silence", "2:3:40"]))
+        .await
+        .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),

@@ -8,43 +8,13 @@ use std::time::Duration;
 
 use futures_util::StreamExt;
 use serde_json::{Value, json};
-use tokio::net::{TcpSocket, TcpStream};
-use tokio_tungstenite::WebSocketStream;
+use tokio::net::TcpStream;
 use tokio_tungstenite::tungstenite::Message;
 
 use common::*;
 use uavsearch::engine::metrics::EventKind;
 use uavsearch::engine::sim::{Command, Simulation};
 use uavsearch::server::frame::{Cells, Maps};
-
-type Ws = WebSocketStream<TcpStream>;
-
-/// A WebSocket client; `rcvbuf` shrinks its socket's receive buffer.
-async fn connect(app: &App, path: &str, rcvbuf: Option<u32>) -> Ws {
-    let socket = TcpSocket::new_v4().unwrap();
-    if let Some(b) = rcvbuf {
-        socket.set_recv_buffer_size(b).unwrap();
-    }
-    let stream = socket.connect(app.addr).await.unwrap();
-    let (ws, _) = tokio_tungstenite::client_async(format!("ws://{}{path}", app.addr), stream)
-        .await
-        .unwrap();
-    ws
-}
-
-/// The next JSON text frame; `None` once the server closed.
-async fn next_json(ws: &mut Ws) -> Option<Value> {
-    loop {
-        match tokio::time::timeout(Duration::from_secs(120), ws.next())
-            .await
-            .expect("a frame within two minutes")?
-        {
-            Ok(Message::Text(t)) => return Some(serde_json::from_str(&t).unwrap()),
-            Ok(Message::Close(_)) | Err(_) => return None,
-            Ok(_) => {}
-        }
-    }
-}
 
 /// Every frame up to and including `done`.
 async fn read_all(ws: &mut Ws) -> Vec<Value> {

@@ -6,8 +6,14 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
 
+use futures_util::StreamExt;
 use serde_json::Value;
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tokio::net::{TcpSocket, TcpStream};
+use tokio_tungstenite::WebSocketStream;
+use tokio_tungstenite::tungstenite::Message;
+
+use uavsearch::engine::metrics::StepRecord;
 
 use uavsearch::server::{AppState, bind, serve};
 use uavsearch::store::Store;
@@ -204,4 +210,44 @@ pub async fn command_once_running(app: &impl Target, id: i64, body: &str) -> (u1
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
     panic!("run {id} stayed queued");
+}
+
+pub type Ws = WebSocketStream<TcpStream>;
+
+/// A WebSocket client on `path`, optionally with a small receive buffer.
+pub async fn connect(app: &App, path: &str, rcvbuf: Option<u32>) -> Ws {
+    let socket = TcpSocket::new_v4().unwrap();
+    if let Some(b) = rcvbuf {
+        socket.set_recv_buffer_size(b).unwrap();
+    }
+    let stream = socket.connect(app.addr).await.unwrap();
+    let (ws, _) = tokio_tungstenite::client_async(format!("ws://{}{path}", app.addr), stream)
+        .await
+        .unwrap();
+    ws
+}
+
+/// The next JSON text frame; `None` once the server closed.
+pub async fn next_json(ws: &mut Ws) -> Option<Value> {
+    loop {
+        match tokio::time::timeout(Duration::from_secs(120), ws.next())
+            .await
+            .expect("a frame within two minutes")?
+        {
+            Ok(Message::Text(t)) => return Some(serde_json::from_str(&t).unwrap()),
+            Ok(Message::Close(_)) | Err(_) => return None,
+            Ok(_) => {}
+        }
+    }
+}
+
+/// What an external session cannot know (the truth), and wall times.
+pub fn comparable(r: &StepRecord) -> StepRecord {
+    let mut r = r.clone();
+    r.targets_found = 0;
+    r.false_confirmations = 0;
+    for u in &mut r.uavs {
+        u.decision_ms = 0.0;
+    }
+    r
 }
