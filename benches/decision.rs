@@ -12,7 +12,7 @@ fn mid_mission() -> Simulation {
         .unwrap()
         .with_variant("S1")
         .unwrap();
-    let mut sim = Simulation::new(&m, 0).unwrap();
+    let mut sim = m.simulation(0).unwrap();
     while sim.step_index() < 120 {
         sim.step();
     }

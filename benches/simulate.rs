@@ -2,7 +2,6 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
-use uavsearch::engine::sim::Simulation;
 use uavsearch::mission::scenarios::scenario;
 
 fn runs(c: &mut Criterion) {
@@ -10,14 +9,14 @@ fn runs(c: &mut Criterion) {
     g.sample_size(10);
     let dynamic = scenario("paper-dynamic").unwrap();
     g.bench_function("paper-dynamic 900 s", |b| {
-        b.iter(|| Simulation::new(&dynamic, 0).unwrap().run().summary)
+        b.iter(|| dynamic.simulation(0).unwrap().run().summary)
     });
     let s1 = scenario("paper-homogeneous")
         .unwrap()
         .with_variant("S1")
         .unwrap();
     g.bench_function("paper-homogeneous S1 900 s", |b| {
-        b.iter(|| Simulation::new(&s1, 0).unwrap().run().summary)
+        b.iter(|| s1.simulation(0).unwrap().run().summary)
     });
     g.finish();
 }

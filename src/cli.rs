@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::engine::sim::{RunOutput, Simulation};
+use crate::engine::sim::{RunOutput, RunTiming};
 use crate::experiment::{self, ExperimentSpec, bench};
 use crate::mission::{Mission, MissionError, scenarios};
 
@@ -337,15 +337,17 @@ fn simulate(a: SimulateArgs) -> Result<(), CliError> {
     let mission = load(&a.source)?;
     let m = experiment::resolve(&mission, a.variant.as_deref(), a.duration)?;
     let started = std::time::Instant::now();
-    let sim = Simulation::new(&m, a.seed)?;
+    let sim = m.simulation(a.seed)?;
     let steps = m.steps();
     let pb = bar(steps as u64);
     let mut sim = sim;
     let mut series = vec![sim.last_record().clone()];
+    let mut decision_ms = vec![sim.decision_ms()];
     let mut events = Vec::new();
     while !sim.is_finished() {
         let r = sim.step();
         series.push(r.record);
+        decision_ms.push(r.decision_ms);
         events.extend(r.events);
         if sim.step_index() % 50 == 0 {
             pb.set_position(sim.step_index() as u64);
@@ -357,13 +359,17 @@ fn simulate(a: SimulateArgs) -> Result<(), CliError> {
         summary: sim.summary(),
         series,
         events,
+        timing: RunTiming {
+            decision_ms,
+            times: sim.decision_times(),
+        },
     };
     print_summary(&m, a.variant.as_deref(), a.seed, &out, wall);
-    if let Some(p) = &a.out {
-        write_json(p, &out)?;
-    }
     if let Some(p) = &a.csv {
         std::fs::write(p, series_csv(&out.series)).map_err(io_err(p))?;
+    }
+    if let Some(p) = &a.out {
+        write_json(p, &crate::protocol::RunDocument::from(out))?;
     }
     Ok(())
 }
@@ -415,7 +421,7 @@ fn print_summary(m: &Mission, variant: Option<&str>, seed: u64, out: &RunOutput,
     let _ = writeln!(
         o,
         "  decisions       mean {:.3} ms, max {:.3} ms",
-        s.decision_ms_mean, s.decision_ms_max
+        out.timing.times.decision_ms_mean, out.timing.times.decision_ms_max
     );
 }
 

@@ -24,7 +24,6 @@ use serde_json::{Value, json};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 
 use crate::engine::motion::Pose;
-use crate::engine::sim::Simulation;
 use crate::mission::Mission;
 
 /// What can go wrong.
@@ -217,8 +216,9 @@ pub async fn run(o: &Options) -> Result<Report, EmulatorError> {
         .or_else(|| row["seed"].as_u64())
         .ok_or_else(|| EmulatorError::Answer("the run has no seed".into()))?;
     // The truth: targets and sensing draws as a batch run from the seed.
-    let truth =
-        Simulation::new(&mission, seed).map_err(|e| EmulatorError::Mission(e.to_string()))?;
+    let truth = mission
+        .simulation(seed)
+        .map_err(|e| EmulatorError::Mission(e.to_string()))?;
     let grid = truth.grid().clone();
     let mut at: Vec<Option<Pose>> = vec![None; mission.fleet.len()];
     let mut report = Report::default();

@@ -18,6 +18,8 @@
 //!   engine: REST handlers, the run manager for batch and live runs, the
 //!   per-run frame hub and stream sessions, exports, and the dashboard
 //!   embedded from `web/`.
+//! - [`protocol`]: the typed frames and payloads the server, its clients
+//!   and the store share.
 //! - [`store`]: SQLite storage (sqlx); the only place that writes SQL.
 //! - [`cli`]: the `uavsearch` commands.
 //! - [`emulator`]: `uavsearch emulate`, simulated vehicles for an
@@ -30,6 +32,7 @@ pub mod emulator;
 pub mod engine;
 pub mod experiment;
 pub mod mission;
+pub mod protocol;
 pub mod report;
 pub mod server;
 pub mod store;

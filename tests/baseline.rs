@@ -5,7 +5,8 @@ use serde_json::{Value, json};
 
 use uavsearch::engine::belief::{Pos, log_odds, prior_probability};
 use uavsearch::engine::metrics::EventKind;
-use uavsearch::engine::sim::{Command, Simulation};
+use uavsearch::engine::sim::Simulation;
+use uavsearch::mission::Command;
 use uavsearch::mission::{Mission, from_value, scenarios::scenario};
 
 /// A 400 x 200 m area, cell 4 m, two rotors with 40 x 40 m footprints
@@ -50,7 +51,7 @@ fn strip_coverage(sim: &Simulation, x0: f64, x1: f64) -> f64 {
 
 #[test]
 fn each_lawnmower_rotor_sweeps_its_own_strip() {
-    let mut sim = Simulation::new(&mission(small("lawnmower", 300.0)), 0).unwrap();
+    let mut sim = mission(small("lawnmower", 300.0)).simulation(0).unwrap();
     let mut max_x_of_uav1 = 0.0f64;
     let mut min_x_of_uav2 = f64::INFINITY;
     // Five lanes of 160 m at up to 32 m/s, with turns: well within 150 s.
@@ -74,9 +75,7 @@ fn each_lawnmower_rotor_sweeps_its_own_strip() {
 #[test]
 fn route_followers_keep_the_vehicle_limits() {
     for planner in ["lawnmower", "expanding_square"] {
-        let out = Simulation::new(&mission(small(planner, 300.0)), 3)
-            .unwrap()
-            .run();
+        let out = mission(small(planner, 300.0)).simulation(3).unwrap().run();
         for w in out.series.windows(2) {
             for (a, b) in w[0].uavs.iter().zip(&w[1].uavs) {
                 // j rises by at most one per step; it may drop at once.
@@ -109,13 +108,13 @@ fn lawnmower_detours_around_a_known_denied_area() {
     let mut doc = small("lawnmower", 300.0);
     doc["denied_areas"] = json!([{"shape": {"kind": "circle", "x": 100, "y": 100, "radius": 30}}]);
     let m = mission(doc);
-    let out = Simulation::new(&m, 1).unwrap().run();
+    let out = m.simulation(1).unwrap().run();
     assert_eq!(out.summary.constraint_violations, 0);
     assert_eq!(out.summary.no_feasible_plan, 0);
     // It went around, on both sides, and covered what lies beyond: the
     // cells of its strip away from the circle (farther than its 20 m
     // margin and half a footprint), all but a few where turns cut corners.
-    let mut sim = Simulation::new(&m, 1).unwrap();
+    let mut sim = m.simulation(1).unwrap();
     for _ in 0..300 {
         sim.step();
     }
@@ -149,7 +148,7 @@ fn the_others_take_over_a_lost_rotors_strip() {
     let mut doc = small("lawnmower", 400.0);
     doc["fleet"][1]["lost_at"] = json!(20.0);
     let m = mission(doc);
-    let mut sim = Simulation::new(&m, 0).unwrap();
+    let mut sim = m.simulation(0).unwrap();
     let mut lost_at = None;
     for _ in 0..400 {
         let r = sim.step();
@@ -172,11 +171,12 @@ fn the_others_take_over_a_lost_rotors_strip() {
     );
 
     // The same with a command instead of a schedule.
-    let mut sim = Simulation::new(&mission(small("expanding_square", 400.0)), 0).unwrap();
+    let m = mission(small("expanding_square", 400.0));
+    let mut sim = m.simulation(0).unwrap();
     for _ in 0..10 {
         sim.step();
     }
-    sim.apply(&Command::LoseUav { uav: 1 }).unwrap();
+    m.apply(&mut sim, &Command::LoseUav { uav: 1 }).unwrap();
     for _ in 0..390 {
         sim.step();
     }
@@ -193,7 +193,7 @@ fn expanding_square_starts_at_the_highest_prior_peak() {
         {"x": 100, "y": 60, "c": 0.2, "v": 30},
         {"x": 300, "y": 140, "c": 0.5, "v": 30}
     ]);
-    let out = Simulation::new(&mission(doc), 0).unwrap().run();
+    let out = (mission(doc)).simulation(0).unwrap().run();
     // Both arms start about the 0.5 peak: arm k's first corner is
     // (k + 1/2) track spacings (36 m) from it on either axis.
     for (k, within) in [(0, 30.0), (1, 80.0)] {
@@ -229,7 +229,8 @@ fn the_mpc_finds_every_target_sooner_than_the_lawnmower() {
     // scenario; the full figures come from `experiment --runs 20`.
     let m = scenario("paper-homogeneous").unwrap();
     let time = |variant: &str, seed: u64| {
-        let out = Simulation::new(&m.with_variant(variant).unwrap(), seed)
+        let out = (m.with_variant(variant).unwrap())
+            .simulation(seed)
             .unwrap()
             .run();
         out.summary.time_all_found.unwrap_or(out.summary.duration)
@@ -268,7 +269,7 @@ fn pos_in_a_run_matches_the_definition() {
         .unwrap()
         .with_variant("S1")
         .unwrap();
-    let mut sim = Simulation::new(&m, 2).unwrap();
+    let mut sim = m.simulation(2).unwrap();
     let mut last = 0.0;
     for _ in 0..120 {
         let r = sim.step();
@@ -292,7 +293,7 @@ fn pos_in_a_run_matches_the_definition() {
     );
     assert!(want > 0.1);
     // The summary's AUC is the trapezoid of the curve.
-    let out = Simulation::new(&m, 2).unwrap().run();
+    let out = m.simulation(2).unwrap().run();
     let auc: f64 = out
         .series
         .windows(2)
@@ -313,7 +314,8 @@ fn baselines_keep_out_of_moving_denied_areas() {
         ("lawnmower", 18),
         ("expanding-square", 3),
     ] {
-        let out = Simulation::new(&m.with_variant(variant).unwrap(), seed)
+        let out = (m.with_variant(variant).unwrap())
+            .simulation(seed)
             .unwrap()
             .run();
         assert_eq!(

@@ -15,7 +15,6 @@ use serde_json::{Value, json};
 use sqlx::Connection;
 
 use common::*;
-use uavsearch::engine::sim::Simulation;
 
 /// Starts `uavsearch serve` on a free port; returns it and its address.
 fn serve(db: &Path) -> (Child, SocketAddr) {
@@ -61,7 +60,7 @@ fn expected(seed: u64, duration: f64) -> Value {
         Some(duration),
     )
     .unwrap();
-    without_timing(serde_json::to_value(Simulation::new(&m, seed).unwrap().run().series).unwrap())
+    without_timing(serde_json::to_value(m.simulation(seed).unwrap().run().series).unwrap())
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

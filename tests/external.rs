@@ -45,8 +45,8 @@ fn mission(name: &str, duration: f64) -> Mission {
 }
 
 fn closed_loop(m: &Mission, seed: u64) -> (Vec<StepRecord>, Vec<EventKind>) {
-    let truth = Simulation::new(m, seed).unwrap();
-    let mut session = Simulation::external(m, seed).unwrap();
+    let truth = m.simulation(seed).unwrap();
+    let mut session = m.external_session(seed).unwrap();
     assert!(session.world().targets.is_empty());
     let mut series = vec![session.last_record().clone()];
     let mut events = Vec::new();
@@ -60,7 +60,7 @@ fn closed_loop(m: &Mission, seed: u64) -> (Vec<StepRecord>, Vec<EventKind>) {
 }
 
 fn assert_same_as_batch(m: &Mission, seed: u64) {
-    let batch = Simulation::new(m, seed).unwrap().run();
+    let batch = m.simulation(seed).unwrap().run();
     let (series, events) = closed_loop(m, seed);
     assert_eq!(series.len(), batch.series.len());
     for (a, b) in series.iter().zip(&batch.series) {
@@ -105,9 +105,9 @@ fn a_silent_vehicle_is_lost_senses_nothing_and_rejoins_where_it_reports() {
     let mut m = mission("paper-homogeneous", 120.0);
     m.comms.mode = CommsMode::Ideal;
     m.fleet[1].y = 140.0;
-    let truth = Simulation::new(&m, 1).unwrap();
-    let mut quiet = Simulation::external(&m, 1).unwrap();
-    let mut full = Simulation::external(&m, 1).unwrap();
+    let truth = m.simulation(1).unwrap();
+    let mut quiet = m.external_session(1).unwrap();
+    let mut full = m.external_session(1).unwrap();
     let mut differed = false;
     for step in 1..=120u32 {
         let all = reports(&full, &truth);
@@ -146,7 +146,7 @@ fn a_silent_vehicle_is_lost_senses_nothing_and_rejoins_where_it_reports() {
     }
     assert!(differed, "the others re-planned without UAV 2");
     // A vehicle off its plan is where it says it is.
-    let mut off = Simulation::external(&m, 1).unwrap();
+    let mut off = m.external_session(1).unwrap();
     let mut input = reports(&off, &truth);
     input.reports[0].x = 300.0 + 2.0;
     input.reports[0].y = 402.0;
@@ -160,9 +160,9 @@ fn a_silent_vehicle_is_lost_senses_nothing_and_rejoins_where_it_reports() {
 #[test]
 fn detections_outside_the_footprint_are_ignored_and_counted() {
     let m = mission("paper-homogeneous", 20.0);
-    let truth = Simulation::new(&m, 2).unwrap();
-    let mut a = Simulation::external(&m, 2).unwrap();
-    let mut b = Simulation::external(&m, 2).unwrap();
+    let truth = m.simulation(2).unwrap();
+    let mut a = m.external_session(2).unwrap();
+    let mut b = m.external_session(2).unwrap();
     let input = reports(&a, &truth);
     let mut noisy = input.clone();
     // A cell far from every vehicle, twice (applied at most once anyway).

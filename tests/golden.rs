@@ -15,7 +15,8 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use serde_json::{Value, json};
-use uavsearch::engine::sim::{Command, Observation, Simulation, StepInput};
+use uavsearch::engine::sim::{Observation, StepInput};
+use uavsearch::mission::Command;
 use uavsearch::mission::scenarios::{NAMES, scenario};
 
 const SEED: u64 = 7;
@@ -70,11 +71,10 @@ fn scenario_runs() -> Vec<(String, String)> {
             .iter()
             .map(|(key, m)| {
                 s.spawn(move || {
-                    let out = Simulation::new(m, SEED).expect("valid").run();
-                    (
-                        key.clone(),
-                        hash(serde_json::to_value(out).expect("runs serialise")),
-                    )
+                    let out = m.simulation(SEED).expect("valid").run();
+                    let run =
+                        json!({"summary": out.summary, "series": out.series, "events": out.events});
+                    (key.clone(), hash(run))
                 })
             })
             .collect();
@@ -90,7 +90,7 @@ fn scenario_runs() -> Vec<(String, String)> {
 fn commanded_run() -> String {
     let mut m = scenario("paper-dynamic").expect("valid");
     m.duration = 300.0;
-    let mut sim = Simulation::new(&m, SEED).expect("valid");
+    let mut sim = m.simulation(SEED).expect("valid");
     let commands: Vec<(u32, Value)> = vec![
         (20, json!({"kind": "lose_uav", "uav": 2})),
         (
@@ -115,7 +115,8 @@ fn commanded_run() -> String {
                 break;
             }
             let c: Command = serde_json::from_value(c.clone()).expect("a command");
-            events.push(serde_json::to_value(sim.apply(&c).expect("accepted")).expect("ok"));
+            events
+                .push(serde_json::to_value(m.apply(&mut sim, &c).expect("accepted")).expect("ok"));
             next.next();
         }
         let r = sim.step();
@@ -135,8 +136,8 @@ fn commanded_run() -> String {
 fn external_session() -> String {
     let mut m = scenario("paper-homogeneous").expect("valid");
     m.duration = 200.0;
-    let truth = Simulation::new(&m, SEED + 1).expect("valid");
-    let mut session = Simulation::external(&m, SEED).expect("valid");
+    let truth = m.simulation(SEED + 1).expect("valid");
+    let mut session = m.external_session(SEED).expect("valid");
     let mut series = vec![serde_json::to_value(session.last_record()).expect("serialises")];
     let mut events = Vec::new();
     while !session.is_finished() {

@@ -133,7 +133,7 @@ async fn an_emulator_driven_session_flies_and_plans_as_the_batch_simulation() {
     // The same per-step series and trajectories as the batch simulation.
     let (_, resolved) = get_json(&app, &format!("/api/runs/{id}/mission")).await;
     let resolved: Mission = serde_json::from_value(resolved).unwrap();
-    let batch = Simulation::new(&resolved, 3).unwrap().run();
+    let batch = resolved.simulation(3).unwrap().run();
     let (_, stored) = get_json(&app, &format!("/api/runs/{id}/metrics")).await;
     let stored: Vec<StepRecord> = serde_json::from_value(stored["series"].clone()).unwrap();
     assert_eq!(stored.len(), batch.series.len());
@@ -160,7 +160,7 @@ async fn an_emulator_driven_session_flies_and_plans_as_the_batch_simulation() {
     // Offline: the stored inputs re-plan to the same plans, step by step.
     let inputs = app.state.store.inputs(id).await.unwrap();
     assert_eq!(inputs.len(), 120);
-    let mut sim = Simulation::external(&resolved, 3).unwrap();
+    let mut sim = resolved.external_session(3).unwrap();
     let mut compared = 0;
     for (step, doc) in inputs {
         let input: StepInput = serde_json::from_value(doc).unwrap();
@@ -183,7 +183,7 @@ async fn an_emulator_driven_session_flies_and_plans_as_the_batch_simulation() {
 async fn bad_telemetry_of_every_kind_is_refused_and_counted_never_applied_twice() {
     let mut app = spawn_app(None).await;
     let m = mission(60.0);
-    let truth = Simulation::new(&m, 4).unwrap();
+    let truth = m.simulation(4).unwrap();
     // A 100 s interval: the session waits for the reports.
     let id = start(&app, &m, 4, 0.01, 600.0).await;
     let path = format!("/api/runs/{id}/telemetry");
@@ -394,7 +394,7 @@ async fn a_silent_vehicle_is_lost_after_the_timeout_the_others_replan_and_it_rej
     let mut m = mission(80.0);
     m.comms.mode = CommsMode::Ideal;
     m.fleet[1].y = 140.0;
-    let truth = Simulation::new(&m, 1).unwrap();
+    let truth = m.simulation(1).unwrap();
     // Steps every 0.2 s of wall time at the latest; 1 s of silence is a
     // loss.
     let id = start(&app, &m, 1, 5.0, 1.0).await;
@@ -480,8 +480,8 @@ async fn a_silent_vehicle_is_lost_after_the_timeout_the_others_replan_and_it_rej
     // The others re-planned without it: replayed from the stored inputs,
     // the session's plans for UAV 1 are those of the batch simulation (UAV
     // 2 always heard) until UAV 2 falls silent, and differ after its loss.
-    let mut session = Simulation::external(&m, 1).unwrap();
-    let mut batch = Simulation::new(&m, 1).unwrap();
+    let mut session = m.external_session(1).unwrap();
+    let mut batch = m.simulation(1).unwrap();
     let mut differed = false;
     for (step, input) in &inputs {
         session.step_external(input);
@@ -541,7 +541,7 @@ async fn drive(app: &App, id: i64, truth: &Simulation, until: u32) {
 async fn an_interrupted_session_resumes_from_its_stored_inputs() {
     let mut app = spawn_app(None).await;
     let m = mission(60.0);
-    let truth = Simulation::new(&m, 3).unwrap();
+    let truth = m.simulation(3).unwrap();
     let id = start(&app, &m, 3, 0.05, 60.0).await;
     drive(&app, id, &truth, 25).await;
     app.stop().await;
@@ -563,7 +563,7 @@ async fn an_interrupted_session_resumes_from_its_stored_inputs() {
     assert_eq!(row["status"], "done", "{row}");
     let (_, stored) = get_json(&app, &format!("/api/runs/{id}/metrics")).await;
     let stored: Vec<StepRecord> = serde_json::from_value(stored["series"].clone()).unwrap();
-    let batch = Simulation::new(&m, 3).unwrap().run();
+    let batch = m.simulation(3).unwrap().run();
     assert_eq!(stored.len(), batch.series.len());
     for (a, b) in stored.iter().zip(&batch.series) {
         assert_eq!(comparable(a), comparable(b), "step {}", a.step);
@@ -583,12 +583,7 @@ async fn an_interrupted_session_resumes_from_its_stored_inputs() {
         .collect();
     assert_eq!(inputs.len(), 60);
     let offline = uavsearch::server::session::replay(&m, 3, &inputs, &[], u32::MAX).unwrap();
-    let mut last = offline.last_record().clone();
-    let mut want = stored.last().unwrap().clone();
-    for u in last.uavs.iter_mut().chain(want.uavs.iter_mut()) {
-        u.decision_ms = 0.0;
-    }
-    assert_eq!(last, want);
+    assert_eq!(offline.last_record(), stored.last().unwrap());
 }
 
 #[test]

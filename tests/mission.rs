@@ -261,7 +261,7 @@ proptest! {
                 prop_assert!(m.steps() <= limits::MAX_STEPS);
                 let mut short = m.clone();
                 short.duration = short.dt;
-                let mut sim = uavsearch::engine::sim::Simulation::new(&short, 0).unwrap();
+                let mut sim = short.simulation(0).unwrap();
                 sim.step();
             }
         }

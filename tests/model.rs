@@ -12,9 +12,9 @@ use uavsearch::engine::grid::Grid;
 use uavsearch::engine::motion::{Pose, heading_of, ring_offset, wrap_ring};
 use uavsearch::engine::objective::{Coverage, Problem, Repulsion, Reward};
 use uavsearch::engine::sensor::{Footprint, JumpTable};
-use uavsearch::engine::sim::{Command, Simulation};
 use uavsearch::engine::solver::{exact, ga};
 use uavsearch::engine::threat::{Geometry, Obstacle};
+use uavsearch::mission::Command;
 use uavsearch::mission::scenarios::scenario;
 
 const FP: Footprint = Footprint {
@@ -290,7 +290,7 @@ fn under_ideal_comms_every_uav_sees_the_global_maps() {
         .unwrap()
         .with_variant("S1")
         .unwrap();
-    let mut sim = Simulation::new(&m, 5).unwrap();
+    let mut sim = m.simulation(5).unwrap();
     for _ in 0..40 {
         sim.step();
         for u in sim.uavs().iter().filter(|u| u.active) {
@@ -307,37 +307,26 @@ fn under_ideal_comms_every_uav_sees_the_global_maps() {
 #[test]
 fn under_range_comms_maps_differ_and_then_merge_by_replay() {
     let m = scenario("paper-homogeneous").unwrap();
-    let mut sim = Simulation::new(&m, 5).unwrap();
+    let mut sim = m.simulation(5).unwrap();
     sim.step();
     // UAVs 1 and 2 start 200 m apart: out of rotor range (160 m).
     let (a, b) = (&sim.uavs()[0], &sim.uavs()[1]);
     assert!(!a.belief.same_maps(sim.global()) && !b.belief.same_maps(sim.global()));
 }
 
-fn without_timing(mut v: serde_json::Value) -> serde_json::Value {
-    fn strip(v: &mut serde_json::Value) {
-        match v {
-            serde_json::Value::Object(o) => {
-                o.retain(|k, _| !k.starts_with("decision_ms"));
-                o.values_mut().for_each(strip);
-            }
-            serde_json::Value::Array(a) => a.iter_mut().for_each(strip),
-            _ => {}
-        }
-    }
-    strip(&mut v);
-    v
-}
-
 #[test]
 fn the_same_mission_and_seed_give_the_same_run_bit_for_bit() {
     let mut m = scenario("paper-dynamic").unwrap();
     m.duration = 120.0;
-    let a = serde_json::to_value(Simulation::new(&m, 11).unwrap().run()).unwrap();
-    let b = serde_json::to_value(Simulation::new(&m, 11).unwrap().run()).unwrap();
-    assert_eq!(without_timing(a.clone()), without_timing(b));
-    let c = serde_json::to_value(Simulation::new(&m, 12).unwrap().run()).unwrap();
-    assert_ne!(without_timing(a), without_timing(c));
+    // Records, events and summaries compare with `==`: the decision wall
+    // times are kept beside them (`timing`).
+    let run = |seed| {
+        let o = m.simulation(seed).unwrap().run();
+        (o.series, o.events, o.summary)
+    };
+    let a = run(11);
+    assert_eq!(a, run(11));
+    assert_ne!(a, run(12));
 }
 
 #[test]
@@ -368,7 +357,7 @@ fn experiments_give_the_same_numbers_on_one_and_two_threads() {
 fn no_uav_enters_a_denied_area_or_leaves_the_area_in_paper_dynamic() {
     let m = scenario("paper-dynamic").unwrap();
     for seed in 0..6 {
-        let mut sim = Simulation::new(&m, seed).unwrap();
+        let mut sim = m.simulation(seed).unwrap();
         while !sim.is_finished() {
             let r = sim.step();
             // The engine's own account: no violation event...
@@ -405,7 +394,7 @@ fn no_uav_enters_a_denied_area_or_leaves_the_area_in_paper_dynamic() {
 fn a_violation_is_an_event() {
     // A denied area dropped on top of a UAV: it cannot avoid entering it.
     let m = scenario("paper-homogeneous").unwrap();
-    let mut sim = Simulation::new(&m, 0).unwrap();
+    let mut sim = m.simulation(0).unwrap();
     sim.step();
     let u = &sim.uavs()[0];
     let (x, y) = sim.grid().centre(u.pose.cx, u.pose.cy);
@@ -414,7 +403,7 @@ fn a_violation_is_an_event() {
         "area": {"shape": {"kind": "circle", "x": x, "y": y, "radius": 30.0}}
     }))
     .unwrap();
-    sim.apply(&cmd).unwrap();
+    m.apply(&mut sim, &cmd).unwrap();
     let mut events = Vec::new();
     for _ in 0..3 {
         events.extend(sim.step().events);
@@ -439,7 +428,7 @@ fn a_violation_is_an_event() {
 fn scheduled_loss_stops_a_uav() {
     let mut m = scenario("paper-homogeneous").unwrap();
     m.duration = 110.0;
-    let out = Simulation::new(&m, 0).unwrap().run();
+    let out = m.simulation(0).unwrap().run();
     let at = |t: usize| &out.series[t].uavs[3];
     assert!(at(99).active && !at(100).active);
     assert_eq!((at(100).x, at(100).y), (at(110).x, at(110).y));
@@ -558,7 +547,7 @@ fn eq27_to_29_expert_inputs_at_the_start() {
     // E1 = 3.77 -> j = 8, kw3 = 0.8; nothing found, E2 = 0 -> m = 4.
     // UAV 3 at (1202, 702): b = 177 m to (1030, 660), E1 = 1.11 -> j = 4, kw3 = 1.
     let m = scenario("paper-homogeneous").unwrap();
-    let sim = Simulation::new(&m, 0).unwrap();
+    let sim = m.simulation(0).unwrap();
     let e = |i: usize| sim.uavs()[i].expert;
     assert_eq!((e(0).j, e(0).m, e(0).kw), (8, 4, [1.0, 1.0, 0.8]));
     assert_eq!((e(2).j, e(2).m, e(2).kw), (4, 4, [1.0, 1.0, 1.0]));

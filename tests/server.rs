@@ -7,7 +7,6 @@ use std::time::Duration;
 use serde_json::{Value, json};
 
 use common::*;
-use uavsearch::engine::sim::Simulation;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn health_scenarios_and_missions() {
@@ -66,7 +65,7 @@ async fn a_run_stores_the_same_series_as_the_engine() {
         Some(120.0),
     )
     .unwrap();
-    let expected = Simulation::new(&mission, 3).unwrap().run();
+    let expected = mission.simulation(3).unwrap().run();
     assert_eq!(m["series"].as_array().unwrap().len(), 121);
     let (got, want) = (
         without_timing(m["series"].clone()),

@@ -13,7 +13,7 @@ use tokio_tungstenite::tungstenite::Message;
 
 use common::*;
 use uavsearch::engine::metrics::EventKind;
-use uavsearch::engine::sim::{Command, Simulation};
+use uavsearch::mission::Command;
 use uavsearch::server::frame::{Cells, Maps};
 
 /// Every frame up to and including `done`.
@@ -77,7 +77,7 @@ async fn every_streamed_frame_matches_the_engine_and_storage() {
     // Frame by frame against the engine: records, links, found targets
     // and the quantised maps a client folds from the cells.
     let mission = resolved("paper-dynamic", 120.0);
-    let mut sim = Simulation::new(&mission, 4).unwrap();
+    let mut sim = mission.simulation(4).unwrap();
     let mut client = Maps::zero(sim.grid().len());
     let record = |v: &Value| {
         let mut v = v.clone();
@@ -256,13 +256,13 @@ async fn live_commands_are_recorded_and_replay_to_the_same_series() {
         ]
     );
     let mission = resolved("paper-homogeneous", 300.0);
-    let mut sim = Simulation::new(&mission, 1).unwrap();
+    let mut sim = mission.simulation(1).unwrap();
     let mut series = vec![sim.last_record().clone()];
     let mut k = 0;
     while !sim.is_finished() {
         while k < commands.len() && commands[k].0 == u64::from(sim.step_index()) + 1 {
             if let Ok(c) = serde_json::from_value::<Command>(commands[k].1.clone()) {
-                sim.apply(&c).unwrap();
+                mission.apply(&mut sim, &c).unwrap();
             }
             k += 1;
         }
@@ -407,7 +407,8 @@ async fn shutdown_closes_streams_interrupts_runs_and_resume_carries_on() {
     let row = wait_run(&app, id).await;
     assert_eq!(row["status"], "done", "{row}");
     let (_, m) = get_json(&app, &format!("/api/runs/{id}/metrics")).await;
-    let expected = Simulation::new(&resolved("paper-homogeneous", 400.0), 2)
+    let expected = (resolved("paper-homogeneous", 400.0))
+        .simulation(2)
         .unwrap()
         .run();
     assert_eq!(
@@ -429,7 +430,9 @@ async fn shutdown_closes_streams_interrupts_runs_and_resume_carries_on() {
     for f in steps(&frames) {
         maps.apply(&cells(f));
     }
-    let mut sim = Simulation::new(&resolved("paper-homogeneous", 400.0), 2).unwrap();
+    let mut sim = (resolved("paper-homogeneous", 400.0))
+        .simulation(2)
+        .unwrap();
     while !sim.is_finished() {
         sim.step();
     }

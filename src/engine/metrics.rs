@@ -29,9 +29,6 @@ pub struct UavStep {
     pub messages_received: u64,
     pub bytes_sent: u64,
     pub bytes_received: u64,
-    /// Wall time of this step's decision, milliseconds (a measurement: not
-    /// part of the deterministic record).
-    pub decision_ms: f64,
     /// Value of the chosen sequence; `None` when no sequence was feasible.
     pub plan_value: Option<f64>,
 }
@@ -143,11 +140,18 @@ pub struct Summary {
     pub false_confirmations: u32,
     pub no_feasible_plan: u32,
     pub repeated_looks: u64,
-    pub decision_ms_mean: f64,
-    pub decision_ms_max: f64,
     /// Mean relative gap of the GA to the exact optimum, when measured.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ga_gap_mean: Option<f64>,
+}
+
+/// Decision wall times of a run, milliseconds: measurements, kept beside
+/// the deterministic [`Summary`] and never inside it, so that summaries
+/// (and records) of the same mission and seed compare equal with `==`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DecisionTimes {
+    pub decision_ms_mean: f64,
+    pub decision_ms_max: f64,
 }
 
 /// Keeps the running totals a summary is made of.
@@ -201,6 +205,18 @@ impl Tally {
         }
     }
 
+    /// The decision wall times so far.
+    pub fn decision_times(&self) -> DecisionTimes {
+        DecisionTimes {
+            decision_ms_mean: if self.decisions > 0 {
+                self.decision_ms_sum / self.decisions as f64
+            } else {
+                0.0
+            },
+            decision_ms_max: self.decision_ms_max,
+        }
+    }
+
     /// The summary at the end of (or during) a run.
     pub fn summary(&self, last: &StepRecord, targets_total: u32, duration: f64) -> Summary {
         Summary {
@@ -223,12 +239,6 @@ impl Tally {
             false_confirmations: last.false_confirmations,
             no_feasible_plan: self.no_feasible_plan,
             repeated_looks: last.repeated_looks,
-            decision_ms_mean: if self.decisions > 0 {
-                self.decision_ms_sum / self.decisions as f64
-            } else {
-                0.0
-            },
-            decision_ms_max: self.decision_ms_max,
             ga_gap_mean: (self.gap_count > 0).then(|| self.gap_sum / self.gap_count as f64),
         }
     }

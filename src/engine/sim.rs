@@ -28,7 +28,7 @@ use super::comms::{
 };
 use super::expert::{ExpertOutput, ExpertTable};
 use super::grid::Grid;
-use super::metrics::{Event, EventKind, StepRecord, Summary, Tally, UavStep};
+use super::metrics::{DecisionTimes, Event, EventKind, StepRecord, Summary, Tally, UavStep};
 use super::motion::{MAX_JUMP, Pose};
 use super::objective::{Coverage, Orbit, OrbitPath, Problem, RelayPeer, Repulsion, Reward};
 use super::rng::{Purpose, stream};
@@ -201,6 +201,9 @@ fn command_error(field: &str, message: impl Into<String>) -> CommandError {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct StepReport {
     pub record: StepRecord,
+    /// Each UAV's decision wall time at this step, milliseconds, in fleet
+    /// order (a measurement, kept beside the deterministic record).
+    pub decision_ms: Vec<f64>,
     pub events: Vec<Event>,
     /// Directed links `(sender, receiver)` that delivered a message.
     pub links: Vec<(u32, u32)>,
@@ -216,6 +219,18 @@ pub struct RunOutput {
     pub summary: Summary,
     pub series: Vec<StepRecord>,
     pub events: Vec<Event>,
+    /// The measurements beside them: each step's decision wall times by
+    /// UAV, and the run's mean and largest.
+    pub timing: RunTiming,
+}
+
+/// Decision wall times of a run: measurements, the only values of a run
+/// that are not a function of its mission, seed and commands.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunTiming {
+    /// By step (as `series`), by UAV in fleet order, milliseconds.
+    pub decision_ms: Vec<Vec<f64>>,
+    pub times: DecisionTimes,
 }
 
 /// One run of a mission.
@@ -419,19 +434,35 @@ impl Simulation {
             .summary(&self.last, self.world.targets.len() as u32, self.time())
     }
 
+    /// Each UAV's latest decision wall time, milliseconds, in fleet order.
+    pub fn decision_ms(&self) -> Vec<f64> {
+        self.uavs.iter().map(|u| u.decision_ms).collect()
+    }
+
+    /// The decision wall times so far.
+    pub fn decision_times(&self) -> DecisionTimes {
+        self.tally.decision_times()
+    }
+
     /// Runs to the end and returns everything recorded.
     pub fn run(mut self) -> RunOutput {
         let mut series = vec![self.last.clone()];
+        let mut decision_ms = vec![self.decision_ms()];
         let mut events = Vec::new();
         while !self.is_finished() {
             let r = self.step();
             series.push(r.record);
+            decision_ms.push(r.decision_ms);
             events.extend(r.events);
         }
         RunOutput {
             summary: self.summary(),
             series,
             events,
+            timing: RunTiming {
+                decision_ms,
+                times: self.decision_times(),
+            },
         }
     }
 
@@ -592,6 +623,7 @@ impl Simulation {
         }
         StepReport {
             record: self.last.clone(),
+            decision_ms: self.decision_ms(),
             events,
             links,
             found: found_now,
@@ -1324,7 +1356,6 @@ impl Simulation {
                     messages_received: u.messages_received,
                     bytes_sent: u.bytes_sent,
                     bytes_received: u.bytes_received,
-                    decision_ms: u.decision_ms,
                     plan_value: u.plan_value.is_finite().then_some(u.plan_value),
                 }
             })

@@ -11,7 +11,6 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::engine::sim::Simulation;
 use crate::mission::{Mission, MissionError, Solver};
 
 /// One row of the study.
@@ -79,7 +78,7 @@ fn median(xs: &mut [f64]) -> f64 {
 
 /// Runs the study; `progress(done, total)` after each row.
 pub fn run(spec: &BenchSpec, progress: &dyn Fn(usize, usize)) -> Result<BenchOutput, MissionError> {
-    let mut sim = Simulation::new(&spec.mission, spec.seed)?;
+    let mut sim = spec.mission.simulation(spec.seed)?;
     let mut states = Vec::new();
     let mut snaps = spec.snapshots.clone();
     snaps.sort_unstable();

@@ -18,7 +18,7 @@ pub mod stats;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::engine::sim::{RunOutput, Simulation};
+use crate::engine::sim::RunOutput;
 use crate::mission::{Mission, MissionError};
 pub use stats::Estimate;
 use stats::{bootstrap, bootstrap_mean, key, mean_interval, share_interval};
@@ -183,9 +183,7 @@ pub fn run(
     let outputs: Vec<RunOutput> = jobs
         .par_iter()
         .map(|&(v, seed)| {
-            let out = Simulation::new(&missions[v], seed)
-                .expect("validated above")
-                .run();
+            let out = missions[v].simulation(seed).expect("validated above").run();
             progress();
             out
         })

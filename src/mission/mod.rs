@@ -18,9 +18,15 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
+use crate::engine::metrics::Event;
+use crate::engine::sim::Simulation;
+
 pub use crate::engine::baseline::Planner;
 pub use crate::engine::belief::Prior;
 pub use crate::engine::sensor::Footprint;
+/// An operator's command (service spec "Commands"), applied between steps
+/// by [`Mission::apply`].
+pub use crate::engine::sim::{Command, CommandError};
 
 /// What is wrong with a mission, and where.
 #[derive(Clone, Debug, PartialEq, thiserror::Error, Serialize)]
@@ -637,6 +643,25 @@ impl Mission {
         m.validate()
             .map_err(|e| MissionError::new(format!("variants.{name}: {}", e.field), e.message))?;
         Ok(m)
+    }
+
+    /// A simulated run of this mission from `seed`, at step 0.
+    pub fn simulation(&self, seed: u64) -> Result<Simulation, MissionError> {
+        Simulation::new(self, seed)
+    }
+
+    /// A session of this mission whose world is outside the engine (real
+    /// or emulated vehicles report; no simulated truth). `seed` drives
+    /// what the engine itself draws (packet loss, the genetic solver).
+    pub fn external_session(&self, seed: u64) -> Result<Simulation, MissionError> {
+        Simulation::external(self, seed)
+    }
+
+    /// Checks an operator's `command` by this mission's rules and applies
+    /// it to `sim` (a run of this mission) between steps; returns the
+    /// event that records it, whose `step` is the first step it affects.
+    pub fn apply(&self, sim: &mut Simulation, command: &Command) -> Result<Event, CommandError> {
+        sim.apply(command)
     }
 
     /// The vehicle type of UAV `index` (0-based); validated missions only.

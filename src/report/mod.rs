@@ -22,7 +22,7 @@ use std::fmt::Write as _;
 use rayon::prelude::*;
 use serde_json::json;
 
-use crate::engine::sim::{RunOutput, Simulation};
+use crate::engine::sim::RunOutput;
 use crate::experiment::{self, Estimate, ExperimentOutput, ExperimentSpec, bench};
 use crate::mission::{Mission, MissionError};
 use plot::{Axes, Bar, Line, colour};
@@ -259,7 +259,7 @@ pub fn build(spec: &ReportSpec, progress: &(dyn Fn() + Sync)) -> Result<String, 
         .par_iter()
         .map(|v| {
             let m = experiment::resolve(&mission, Some(v), spec.duration)?;
-            Ok((v.clone(), Simulation::new(&m, spec.seed_base)?.run()))
+            Ok((v.clone(), m.simulation(spec.seed_base)?.run()))
         })
         .collect::<Result<_, MissionError>>()
         .map_err(|e| e.to_string())?;

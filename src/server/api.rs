@@ -13,8 +13,7 @@ use super::AppState;
 use super::error::{ApiError, Body};
 use super::runner::{Job, Order, Refusal};
 use super::session::{Accepted, ExternalSpec, Refused, Telemetry};
-use crate::engine::sim::Command;
-use crate::mission::{Mission, scenarios};
+use crate::mission::{Command, Mission, scenarios};
 use crate::store::{NewRun, RunFilter};
 
 type ApiResult<T> = Result<T, ApiError>;
@@ -470,13 +469,17 @@ async fn run_metrics(
     };
     let series = s.store.metrics(id).await?;
     if csv {
-        let body = off_thread(move || crate::cli::series_csv(&series)).await?;
+        let body = off_thread(move || {
+            let records: Vec<_> = series.into_iter().map(|t| t.record).collect();
+            crate::cli::series_csv(&records)
+        })
+        .await?;
         return Ok(([(header::CONTENT_TYPE, "text/csv; charset=utf-8")], body).into_response());
     }
     #[derive(serde::Serialize)]
     struct Metrics<'a> {
         run: i64,
-        series: &'a [crate::engine::metrics::StepRecord],
+        series: &'a [crate::protocol::TimedRecord],
     }
     // Straight to text: a 900-step run is megabytes, and a `Value` tree
     // of it would cost more than the query.
@@ -544,7 +547,7 @@ async fn run_tracks(
 ) -> ApiResult<Response> {
     let Query(q) = q?;
     let (row, mission) = run_and_mission(&s, &raw).await?;
-    let series = s.store.metrics(row.id).await?;
+    let series = s.store.series(row.id).await?;
     let body =
         off_thread(move || super::export::tracks(&mission, &series, q.footprints).to_string())
             .await?;
@@ -569,7 +572,7 @@ async fn uav_plan(
     let uav_id = uav
         .parse::<u32>()
         .map_err(|_| ApiError::not_found(format!("UAV {uav:?} of run {}", row.id)))?;
-    let series = s.store.metrics(row.id).await?;
+    let series = s.store.series(row.id).await?;
     let plan = super::export::plan(&mission, &series, uav_id)
         .ok_or_else(|| ApiError::not_found(format!("UAV {uav_id} in run {}", row.id)))?;
     Ok((

@@ -16,9 +16,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::engine::metrics::{Event, EventKind, StepRecord};
+use crate::engine::metrics::{Event, EventKind};
 use crate::engine::sim::{Simulation, StepReport};
 use crate::engine::threat::Geometry;
+use crate::protocol::TimedRecord;
 use crate::store::{FrameRow, StoreError};
 
 /// A denied area where it is at a step.
@@ -112,7 +113,7 @@ impl<'de> Deserialize<'de> for Cells {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StepFrame {
     #[serde(flatten)]
-    pub record: StepRecord,
+    pub record: TimedRecord,
     /// Directed links `(sender, receiver)` that delivered a message.
     pub links: Vec<(u32, u32)>,
     /// True targets confirmed at this step.
@@ -237,7 +238,7 @@ impl StepFrame {
     /// The frame of step 0: the initial record, every cell.
     pub fn initial(sim: &Simulation, maps: &Maps) -> StepFrame {
         StepFrame {
-            record: sim.last_record().clone(),
+            record: TimedRecord::new(sim.last_record().clone(), sim.decision_ms()),
             links: Vec::new(),
             found: Vec::new(),
             events: Vec::new(),
@@ -258,7 +259,7 @@ impl StepFrame {
         let cells = maps.update(sim, &report.changed_cells);
         events.extend(report.events);
         StepFrame {
-            record: report.record,
+            record: TimedRecord::new(report.record, report.decision_ms),
             links: report.links,
             found: report.found,
             events,
@@ -271,7 +272,7 @@ impl StepFrame {
     /// What the `frames` table keeps of it.
     pub fn row(&self) -> FrameRow {
         FrameRow {
-            step: self.record.step,
+            step: self.record.record.step,
             links: serde_json::to_string(&self.links).expect("links serialise"),
             areas: serde_json::to_string(&self.areas).expect("areas serialise"),
             cells: self.cells.encode(),
@@ -281,7 +282,7 @@ impl StepFrame {
     /// The frame rebuilt from storage: its record, its stored row and the
     /// events of its step.
     pub fn from_stored(
-        record: StepRecord,
+        record: TimedRecord,
         row: &FrameRow,
         events: Vec<Event>,
     ) -> Result<StepFrame, StoreError> {
@@ -374,7 +375,7 @@ mod tests {
     #[test]
     fn applying_every_frame_rebuilds_the_quantised_maps() {
         let mission = crate::mission::scenarios::scenario("paper-homogeneous").unwrap();
-        let mut sim = Simulation::new(&mission, 3).unwrap();
+        let mut sim = mission.simulation(3).unwrap();
         let mut maps = Maps::of(&sim);
         let mut client = Maps::zero(maps.p.len());
         client.apply(&StepFrame::initial(&sim, &maps).cells);
@@ -382,16 +383,16 @@ mod tests {
             if step == 30 {
                 // A command between steps changes cells: the next frame
                 // carries them.
-                let c: crate::engine::sim::Command = serde_json::from_value(serde_json::json!({
+                let c: crate::mission::Command = serde_json::from_value(serde_json::json!({
                     "kind": "add_prior", "prior": {"x": 400.0, "y": 400.0, "c": 0.9, "v": 80.0}
                 }))
                 .unwrap();
-                sim.apply(&c).unwrap();
+                mission.apply(&mut sim, &c).unwrap();
             }
             let r = sim.step();
             let f = StepFrame::live(&sim, r, Vec::new(), &mut maps);
             client.apply(&f.cells);
-            assert_eq!(client, Maps::of(&sim), "step {}", f.record.step);
+            assert_eq!(client, Maps::of(&sim), "step {}", f.record.record.step);
             if step == 30 {
                 assert!(f.cells.index.len() > 1000, "the new prior's cells");
             }

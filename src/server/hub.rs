@@ -46,7 +46,7 @@ pub enum Message {
 impl Message {
     fn step(&self) -> Option<u32> {
         match self {
-            Message::Step(f) => Some(f.frame.record.step),
+            Message::Step(f) => Some(f.frame.record.record.step),
             Message::Done(_) | Message::Plan(_) => None,
         }
     }
@@ -134,14 +134,14 @@ impl Hub {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::engine::sim::Simulation;
+
     use crate::server::frame::Maps;
 
     fn frame(step: u32) -> Message {
         let mission = crate::mission::scenarios::scenario("paper-homogeneous").unwrap();
-        let sim = Simulation::new(&mission, 0).unwrap();
+        let sim = mission.simulation(0).unwrap();
         let mut f = StepFrame::initial(&sim, &Maps::zero(0));
-        f.record.step = step;
+        f.record.record.step = step;
         Message::Step(Arc::new(LiveFrame {
             json: f.to_json(),
             frame: f,
@@ -159,7 +159,7 @@ mod tests {
         };
         for step in 0..(CAPACITY as u32 + 40) {
             let mut g = f.frame.clone();
-            g.record.step = step;
+            g.record.record.step = step;
             hub.publish(Message::Step(Arc::new(LiveFrame {
                 json: String::new(),
                 frame: g,

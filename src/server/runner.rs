@@ -22,9 +22,10 @@ use super::frame::{Maps, StepFrame, done_json};
 use super::hub::{Hub, LiveFrame, Message};
 use super::session::{ExternalSpec, Session};
 use crate::engine::metrics::{Event, EventKind};
-use crate::engine::sim::{Command, CommandError, Simulation, StepInput};
+use crate::engine::sim::{Simulation, StepInput};
 use crate::experiment::ExperimentSpec;
 use crate::mission::Mission;
+use crate::mission::{Command, CommandError};
 use crate::store::{Batch, Store};
 
 /// Steps written per transaction (at most).
@@ -373,7 +374,7 @@ impl Runner {
                         last,
                         commands,
                         inputs,
-                        check: check.into_iter().next(),
+                        check: check.into_iter().next().map(|c| c.record),
                     })
                 }
                 None => None,
@@ -466,21 +467,6 @@ struct Replay {
     check: Option<crate::engine::metrics::StepRecord>,
 }
 
-/// The same record, but for wall-clock decision times.
-fn same_record(
-    a: &crate::engine::metrics::StepRecord,
-    b: &crate::engine::metrics::StepRecord,
-) -> bool {
-    let strip = |r: &crate::engine::metrics::StepRecord| {
-        let mut r = r.clone();
-        for u in &mut r.uavs {
-            u.decision_ms = 0.0;
-        }
-        r
-    };
-    strip(a) == strip(b)
-}
-
 /// The blocking body of a run.
 fn simulate(
     job: &Job,
@@ -491,8 +477,8 @@ fn simulate(
 ) -> Result<(&'static str, Option<String>), RunError> {
     let session = control.session.as_deref();
     let mut sim = match session {
-        Some(_) => Simulation::external(&job.mission, job.seed),
-        None => Simulation::new(&job.mission, job.seed),
+        Some(_) => job.mission.external_session(job.seed),
+        None => job.mission.simulation(job.seed),
     }
     .map_err(|e| RunError::Mission(e.to_string()))?;
     let mut batch = Batch::default();
@@ -502,7 +488,7 @@ fn simulate(
             let (mut k, mut n) = (0, 0);
             loop {
                 while k < r.commands.len() && r.commands[k].0 <= sim.step_index() + 1 {
-                    if let Err(e) = sim.apply(&r.commands[k].1) {
+                    if let Err(e) = job.mission.apply(&mut sim, &r.commands[k].1) {
                         tracing::warn!(run = job.id, error = %e, "a stored command no longer applies");
                     }
                     k += 1;
@@ -525,7 +511,7 @@ fn simulate(
                 }
             }
             if let Some(check) = &r.check {
-                if !same_record(check, sim.last_record()) {
+                if check != sim.last_record() {
                     return Err(RunError::Diverged(r.last));
                 }
             }
@@ -555,7 +541,7 @@ fn simulate(
         let mut inbox = control.inbox();
         while let Some((order, reply)) = inbox.orders.pop_front() {
             let outcome = match &order {
-                Order::Engine(c) => sim.apply(c),
+                Order::Engine(c) => job.mission.apply(&mut sim, c),
                 other => {
                     match other {
                         Order::Pause => inbox.paused = true,
@@ -669,7 +655,11 @@ fn simulate(
 }
 
 fn summary(sim: &Simulation) -> String {
-    serde_json::to_string(&sim.summary()).expect("summaries serialise")
+    let timed = crate::protocol::TimedSummary {
+        summary: sim.summary(),
+        times: sim.decision_times(),
+    };
+    serde_json::to_string(&timed).expect("summaries serialise")
 }
 
 /// Sends the plans after a step of an external session to the run's

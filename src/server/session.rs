@@ -690,14 +690,14 @@ pub fn replay(
     mission: &Mission,
     seed: u64,
     inputs: &[(u32, StepInput)],
-    commands: &[(u32, crate::engine::sim::Command)],
+    commands: &[(u32, crate::mission::Command)],
     until: u32,
 ) -> Result<Simulation, crate::mission::MissionError> {
-    let mut sim = Simulation::external(mission, seed)?;
+    let mut sim = mission.external_session(seed)?;
     let (mut k, mut c) = (0, 0);
     loop {
         while c < commands.len() && commands[c].0 <= sim.step_index() + 1 {
-            let _ = sim.apply(&commands[c].1);
+            let _ = mission.apply(&mut sim, &commands[c].1);
             c += 1;
         }
         if sim.step_index() >= until || sim.is_finished() {

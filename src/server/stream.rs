@@ -166,7 +166,7 @@ impl Feed {
     }
 
     fn deliver_frame(&mut self, frame: &StepFrame, json: Option<&str>) {
-        let step = frame.record.step;
+        let step = frame.record.record.step;
         if step != self.next || self.finished {
             if step > self.next {
                 // A hole (the hub moved on while we read storage): fetch it.
@@ -209,14 +209,15 @@ async fn stored(
         .peekable();
     let mut out = Vec::with_capacity(rows.len());
     for (record, row) in records.into_iter().zip(rows) {
-        if record.step != row.step {
+        let step = record.record.step;
+        if step != row.step {
             break;
         }
-        while events.peek().is_some_and(|e| e.step < record.step) {
+        while events.peek().is_some_and(|e| e.step < step) {
             events.next();
         }
         let mut mine = Vec::new();
-        while let Some(e) = events.next_if(|e| e.step == record.step) {
+        while let Some(e) = events.next_if(|e| e.step == step) {
             mine.push(e);
         }
         out.push(StepFrame::from_stored(record, &row, mine)?);

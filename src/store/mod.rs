@@ -17,6 +17,7 @@ use sqlx::sqlite::{
 use sqlx::{QueryBuilder, Row, Sqlite};
 
 use crate::engine::metrics::{Event, StepRecord, UavStep};
+use crate::protocol::TimedRecord;
 
 /// What can go wrong in storage.
 #[derive(Debug, thiserror::Error)]
@@ -115,7 +116,7 @@ pub struct FrameRow {
 /// What one transaction of a running run writes.
 #[derive(Clone, Debug, Default)]
 pub struct Batch {
-    pub steps: Vec<StepRecord>,
+    pub steps: Vec<TimedRecord>,
     pub events: Vec<Event>,
     pub frames: Vec<FrameRow>,
     /// External sessions: each step's input, JSON text.
@@ -381,6 +382,7 @@ impl Store {
                  false_confirmations, coverage, repeated_looks, messages, bytes_sent, pos) ",
             );
             q.push_values(chunk, |mut b, s| {
+                let s = &s.record;
                 b.push_bind(run_id)
                     .push_bind(s.step as i64)
                     .push_bind(s.t)
@@ -396,10 +398,16 @@ impl Store {
             });
             q.build().execute(&mut *tx).await?;
         }
-        let rows: Vec<(u32, &UavStep)> = batch
+        let rows: Vec<(u32, &UavStep, f64)> = batch
             .steps
             .iter()
-            .flat_map(|s| s.uavs.iter().map(move |u| (s.step, u)))
+            .flat_map(|s| {
+                s.record
+                    .uavs
+                    .iter()
+                    .zip(s.decision_ms.iter().chain(std::iter::repeat(&0.0)))
+                    .map(move |(u, ms)| (s.record.step, u, *ms))
+            })
             .collect();
         for chunk in rows.chunks(40) {
             let mut q: QueryBuilder<Sqlite> = QueryBuilder::new(
@@ -407,7 +415,7 @@ impl Store {
                  uncertainty, residual_probability, messages_sent, messages_received, bytes_sent, bytes_received, \
                  decision_ms, plan_value) ",
             );
-            q.push_values(chunk, |mut b, (step, u)| {
+            q.push_values(chunk, |mut b, (step, u, ms)| {
                 b.push_bind(run_id)
                     .push_bind(*step as i64)
                     .push_bind(u.id as i64)
@@ -427,7 +435,7 @@ impl Store {
                     .push_bind(u.messages_received as i64)
                     .push_bind(u.bytes_sent as i64)
                     .push_bind(u.bytes_received as i64)
-                    .push_bind(u.decision_ms)
+                    .push_bind(*ms)
                     .push_bind(u.plan_value);
             });
             q.build().execute(&mut *tx).await?;
@@ -469,7 +477,7 @@ impl Store {
         }
         if let Some(last) = batch.steps.last() {
             sqlx::query("UPDATE runs SET steps_done = ? WHERE id = ?")
-                .bind(last.step as i64)
+                .bind(last.record.step as i64)
                 .bind(run_id)
                 .execute(&mut *tx)
                 .await?;
@@ -478,13 +486,19 @@ impl Store {
         Ok(())
     }
 
+    /// The stored series of a run without its decision times.
+    pub async fn series(&self, run_id: i64) -> Result<Vec<StepRecord>> {
+        let timed = self.metrics(run_id).await?;
+        Ok(timed.into_iter().map(|t| t.record).collect())
+    }
+
     /// The stored series of a run, with every UAV's rows, in step order.
-    pub async fn metrics(&self, run_id: i64) -> Result<Vec<StepRecord>> {
+    pub async fn metrics(&self, run_id: i64) -> Result<Vec<TimedRecord>> {
         self.records(run_id, 0, u32::MAX).await
     }
 
     /// Stored steps `from..to` of a run, with every UAV's rows.
-    pub async fn records(&self, run_id: i64, from: u32, to: u32) -> Result<Vec<StepRecord>> {
+    pub async fn records(&self, run_id: i64, from: u32, to: u32) -> Result<Vec<TimedRecord>> {
         let (from, to) = (from as i64, to as i64);
         let steps = sqlx::query(
             "SELECT step, t, uncertainty, residual_probability, targets_found, false_confirmations, coverage, \
@@ -507,33 +521,39 @@ impl Store {
         .await?;
         // Columns by position (in the order selected): name lookups cost
         // more than the decoding for thousands of rows.
-        let mut out: Vec<StepRecord> = steps
+        let mut out: Vec<TimedRecord> = steps
             .into_iter()
-            .map(|r| StepRecord {
-                step: r.get::<i64, _>(0) as u32,
-                t: r.get(1),
-                uncertainty: r.get(2),
-                residual_probability: r.get(3),
-                targets_found: r.get::<i64, _>(4) as u32,
-                false_confirmations: r.get::<i64, _>(5) as u32,
-                coverage: r.get(6),
-                repeated_looks: r.get::<i64, _>(7) as u64,
-                messages: r.get::<i64, _>(8) as u64,
-                bytes_sent: r.get::<i64, _>(9) as u64,
-                pos: r.get(10),
-                uavs: Vec::new(),
+            .map(|r| {
+                TimedRecord::new(
+                    StepRecord {
+                        step: r.get::<i64, _>(0) as u32,
+                        t: r.get(1),
+                        uncertainty: r.get(2),
+                        residual_probability: r.get(3),
+                        targets_found: r.get::<i64, _>(4) as u32,
+                        false_confirmations: r.get::<i64, _>(5) as u32,
+                        coverage: r.get(6),
+                        repeated_looks: r.get::<i64, _>(7) as u64,
+                        messages: r.get::<i64, _>(8) as u64,
+                        bytes_sent: r.get::<i64, _>(9) as u64,
+                        pos: r.get(10),
+                        uavs: Vec::new(),
+                    },
+                    Vec::new(),
+                )
             })
             .collect();
         let mut k = 0;
         for r in uavs {
             let step = r.get::<i64, _>(0) as u32;
-            while k < out.len() && out[k].step < step {
+            while k < out.len() && out[k].record.step < step {
                 k += 1;
             }
-            let Some(rec) = out.get_mut(k).filter(|s| s.step == step) else {
+            let Some(rec) = out.get_mut(k).filter(|s| s.record.step == step) else {
                 continue;
             };
-            rec.uavs.push(UavStep {
+            rec.decision_ms.push(r.get(18));
+            rec.record.uavs.push(UavStep {
                 id: r.get::<i64, _>(1) as u32,
                 vehicle_type: r.get(2),
                 x: r.get(3),
@@ -549,7 +569,6 @@ impl Store {
                 messages_received: r.get::<i64, _>(15) as u64,
                 bytes_sent: r.get::<i64, _>(16) as u64,
                 bytes_received: r.get::<i64, _>(17) as u64,
-                decision_ms: r.get(18),
                 plan_value: r.get(19),
             });
         }

@@ -241,13 +241,10 @@ pub async fn next_json(ws: &mut Ws) -> Option<Value> {
     }
 }
 
-/// What an external session cannot know (the truth), and wall times.
+/// The record without what an external session cannot know (the truth).
 pub fn comparable(r: &StepRecord) -> StepRecord {
     let mut r = r.clone();
     r.targets_found = 0;
     r.false_confirmations = 0;
-    for u in &mut r.uavs {
-        u.decision_ms = 0.0;
-    }
     r
 }
