@@ -1,0 +1,197 @@
+//! The fleet as the engine runs it: vehicle types with their jump range,
+//! expert table and lazily built span tables, the UAVs' own state, and
+//! the baseline planners' routes.
+
+use std::sync::OnceLock;
+
+use super::*;
+
+/// A vehicle type as the engine runs it.
+#[derive(Clone)]
+pub(super) struct VehicleRuntime {
+    pub(super) name: String,
+    pub(super) spec: VehicleType,
+    pub(super) jumps: (i32, i32),
+    pub(super) expert: Option<ExpertTable>,
+    pub(super) fixed: Option<(i32, usize)>,
+    pub(super) objective: Objective,
+    pub(super) sensor: Option<Footprint>,
+    pub(super) scored: Option<Footprint>,
+    pub(super) sensor_tables: Vec<OnceLock<JumpTable>>,
+    pub(super) scored_tables: Vec<OnceLock<JumpTable>>,
+    /// Full circles by `j` (the terminal constraint), built on first use.
+    pub(super) orbits: Vec<OnceLock<Vec<[OrbitPath; 2]>>>,
+}
+
+impl VehicleRuntime {
+    pub(super) fn new(
+        name: &str,
+        spec: &VehicleType,
+        cell: f64,
+        dt: f64,
+    ) -> Result<Self, MissionError> {
+        let jumps = crate::engine::motion::usable_jumps(
+            spec.speed_min,
+            spec.speed_max,
+            spec.accel_max,
+            cell,
+            dt,
+        )
+        .map_err(|e| MissionError::new(format!("vehicle_types.{name}"), e.to_string()))?;
+        let (expert, fixed) = match spec.expert_spec() {
+            ExpertSpec::Fixed { j, m } => (None, Some((j, m))),
+            other => (ExpertTable::preset(&other), None),
+        };
+        let tables = || (0..=MAX_JUMP).map(|_| OnceLock::new()).collect();
+        Ok(VehicleRuntime {
+            name: name.to_string(),
+            spec: spec.clone(),
+            jumps,
+            expert,
+            fixed,
+            objective: spec.objective(),
+            sensor: spec.sensor,
+            scored: spec.scored_footprint(),
+            sensor_tables: tables(),
+            scored_tables: tables(),
+            orbits: (0..=MAX_JUMP).map(|_| OnceLock::new()).collect(),
+        })
+    }
+
+    pub(super) fn sensor_table(&self, j: i32, cell: f64) -> &JumpTable {
+        self.sensor_tables[j as usize]
+            .get_or_init(|| JumpTable::build(&self.sensor.unwrap_or(NO_FOOTPRINT), cell, j))
+    }
+
+    /// The `j` of the terminal circle for plans at `j`: a vehicle that can
+    /// hover (`speed_min = 0`) can always slow to its smallest `j`, so its
+    /// circle is the smallest; one that cannot (the fixed-wing) must keep
+    /// room for a circle at the plan's own `j`, which makes every plan
+    /// recursively feasible (the shifted plan plus one more step of the
+    /// circle is again a plan).
+    pub(super) fn orbit_jump(&self, j: i32) -> i32 {
+        if self.spec.speed_min > 0.0 {
+            j
+        } else {
+            self.jumps.0
+        }
+    }
+
+    pub(super) fn orbit(&self, j: i32, cell: f64) -> &[[OrbitPath; 2]] {
+        self.orbits[j as usize].get_or_init(|| crate::engine::objective::orbits(j, cell))
+    }
+
+    pub(super) fn scored_table(&self, j: i32, cell: f64) -> &JumpTable {
+        if self.scored == self.sensor {
+            return self.sensor_table(j, cell);
+        }
+        self.scored_tables[j as usize]
+            .get_or_init(|| JumpTable::build(&self.scored.unwrap_or(NO_FOOTPRINT), cell, j))
+    }
+}
+
+/// What a route follower flies to at one decision: waypoint, start of the
+/// leg (none for a contact), `j`, horizon.
+pub(super) type Track = ((f64, f64), Option<(f64, f64)>, i32, usize);
+
+/// One UAV of a run.
+#[derive(Clone, Debug)]
+pub struct Uav {
+    /// 1-based, in fleet order.
+    pub id: u32,
+    pub(super) kind: usize,
+    pub pose: Pose,
+    /// Where its plan takes it next step.
+    pub(super) next: Pose,
+    pub active: bool,
+    pub(super) lost_at: Option<f64>,
+    pub belief: Belief,
+    pub know: Knowledge,
+    pub plan: Vec<i8>,
+    pub plan_value: f64,
+    pub expert: ExpertOutput,
+    /// Step at which its package last reached each UAV.
+    pub(super) last_contact: Vec<u32>,
+    pub messages_sent: u64,
+    pub messages_received: u64,
+    pub bytes_sent: u64,
+    pub bytes_received: u64,
+    pub decision_ms: f64,
+    /// The `j` it flew this step: decisions repeated between steps (after
+    /// an operator's command) rise from it by at most one.
+    pub(super) j_flown: i32,
+}
+
+/// The baseline planner's routes (`engine::baseline`): one per searching
+/// rotor, ranked by start position along the lawnmower's split axis, or
+/// by fleet order for the expanding square's arms.
+pub(super) fn build_routes(
+    mission: &Mission,
+    types: &[VehicleRuntime],
+    uavs: &[Uav],
+    grid: &Grid,
+) -> Vec<Option<Route>> {
+    let mut routes = vec![None; uavs.len()];
+    if mission.planner == Planner::Mpc {
+        return routes;
+    }
+    let searchers: Vec<usize> = (0..uavs.len())
+        .filter(|&i| {
+            let t = &types[uavs[i].kind];
+            t.objective == Objective::Search && t.sensor.is_some()
+        })
+        .collect();
+    let (w, h) = (mission.area.width, mission.area.height);
+    let n = searchers.len();
+    let start = |i: usize| grid.centre(uavs[i].pose.cx, uavs[i].pose.cy);
+    let mut order = searchers.clone();
+    if mission.planner == Planner::Lawnmower {
+        let key = |i: usize| {
+            let p = start(i);
+            if w >= h { (p.0, p.1) } else { (p.1, p.0) }
+        };
+        order.sort_by(|&a, &b| {
+            let (ka, kb) = (key(a), key(b));
+            ka.0.total_cmp(&kb.0)
+                .then(ka.1.total_cmp(&kb.1))
+                .then(a.cmp(&b))
+        });
+    }
+    let centre = mission
+        .priors
+        .iter()
+        .fold(None::<&Prior>, |best, p| match best {
+            Some(b) if b.c >= p.c => Some(b),
+            _ => Some(p),
+        })
+        .map_or((w / 2.0, h / 2.0), |p| (p.x, p.y));
+    for (rank, &i) in order.iter().enumerate() {
+        let sensor = types[uavs[i].kind].sensor.expect("searchers have sensors");
+        let spacing = baseline::track_spacing(sensor.width, grid.cell);
+        // Tracks end as near the edge as the border margin lets a rotor
+        // fly, so that the footprint reaches over it.
+        let inset = (mission.safety.border_cells as f64 + 1.5) * grid.cell;
+        let own = match mission.planner {
+            Planner::Lawnmower => baseline::oriented(
+                &baseline::lawnmower(w, h, n, rank, spacing, inset),
+                w,
+                h,
+                start(i),
+            ),
+            Planner::ExpandingSquare => {
+                baseline::expanding_square(w, h, centre, n, rank, spacing, inset)
+            }
+            Planner::Mpc => unreachable!("returned above"),
+        };
+        routes[i] = Some(Route::new(rank, own));
+    }
+    routes
+}
+
+pub(super) fn initial_output(t: &VehicleRuntime) -> ExpertOutput {
+    match (t.fixed, &t.expert) {
+        (Some((j, m)), _) => ExpertOutput { j, m, kw: [1.0; 3] },
+        (None, Some(table)) => table.evaluate(f64::INFINITY, 0.0, false),
+        (None, None) => unreachable!("a type has a table or fixed values"),
+    }
+}

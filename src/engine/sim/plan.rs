@@ -1,0 +1,564 @@
+//! Planning: the expert systems and the solver decide a UAV's next plan
+//! from what it knows (its maps, its peers' records and plans, the denied
+//! areas it has perceived), or a baseline route's next waypoint. Everything
+//! here reads the state; [`Simulation::decide`] alone writes the decision.
+
+use std::time::Instant;
+
+use super::*;
+
+impl Simulation {
+    /// Expert systems and solver for UAV `i`; returns true when no sequence
+    /// was feasible even at the smallest `j`.
+    pub(super) fn decide(&mut self, i: usize) -> bool {
+        let started = Instant::now();
+        self.track[i] = self.route_goal(i);
+        let mut cov = std::mem::take(&mut self.cov);
+        let d = self.plan_for(i, &mut cov);
+        self.cov = cov;
+        let ms = started.elapsed().as_secs_f64() * 1e3;
+        self.tally.decision(ms);
+        if let Some(gap) = d.gap {
+            self.tally.gap_sum += gap;
+            self.tally.gap_count += 1;
+        }
+        let step = self.step;
+        let u = &mut self.uavs[i];
+        u.decision_ms = ms;
+        u.expert = d.expert;
+        u.pose = d.pose;
+        u.next = d.pose.step(d.actions[0]);
+        u.plan_value = d.value;
+        u.know.peers[i].plan = Some(Arc::new(Plan {
+            step,
+            pose: d.pose,
+            actions: d.actions.clone(),
+        }));
+        u.plan = d.actions;
+        d.infeasible
+    }
+
+    /// Gives the unflown waypoints of lost rotors to their neighbours.
+    pub(super) fn hand_over(&mut self) {
+        if self.routes.iter().all(Option::is_none) {
+            return;
+        }
+        let active: Vec<bool> = self.uavs.iter().map(|u| u.active).collect();
+        baseline::hand_over(&mut self.routes, &active);
+    }
+
+    /// A route follower notes a detection its map holds tentative.
+    pub(super) fn note_contact(&mut self, i: usize, idx: usize) {
+        if let Some(route) = self.routes[i].as_mut() {
+            let b = &self.uavs[i].belief;
+            if !b.is_confirmed(idx) && b.probability(&self.model, idx) >= self.model.delta_p {
+                route.contact(idx as u32);
+            }
+        }
+    }
+
+    /// A route follower's next waypoint and `j` (`engine::baseline`):
+    /// a tentative detection to look at again first, else its route.
+    pub(super) fn route_goal(&mut self, i: usize) -> Option<Track> {
+        let u = &self.uavs[i];
+        let t = &self.types[u.kind];
+        let sensor = t.sensor?;
+        let now = self.time();
+        let at = self.grid.centre(u.pose.cx, u.pose.cy);
+        let r = self.grid.cell;
+        let spacing = baseline::track_spacing(sensor.width, r);
+        // Before the first step nothing is sensed yet: a waypoint counts
+        // as reached only once flown to.
+        let accept = if self.step == 0 {
+            0.0
+        } else {
+            (spacing / 4.0).max(2.0 * r)
+        };
+        let margin = self.mission.safety.denied_margin + r;
+        let altitude = t.spec.altitude;
+        let areas: Vec<_> = u
+            .know
+            .areas
+            .iter()
+            .flatten()
+            .filter(|k| k.area.affects(altitude))
+            .map(|k| k.area.geometry_at(now))
+            .collect();
+        let blocked = |p: (f64, f64)| areas.iter().any(|g| g.distance(p) <= margin);
+        let heading = u.pose.heading;
+        let (belief, model, grid) = (&u.belief, &self.model, &self.grid);
+        let tentative = |c: u32| {
+            let c = c as usize;
+            !belief.is_confirmed(c) && belief.probability(model, c) >= model.delta_p
+        };
+        let centre = |c: u32| grid.centre_of_index(c as usize);
+        let route = self.routes[i].as_mut()?;
+        let (goal, from) = match route.investigate(at, &tentative, &centre) {
+            // Aim so that the footprint's centre, `forward` ahead along
+            // the heading, comes onto it.
+            Some(c) => {
+                let (s, co) = heading.to_radians().sin_cos();
+                ((c.0 - sensor.forward * co, c.1 - sensor.forward * s), None)
+            }
+            None => (route.goal(at, heading, accept, &blocked)?, route.last),
+        };
+        let detour = areas
+            .iter()
+            .any(|g| g.distance(at) <= margin + 2.0 * spacing);
+        let (lo, hi) = t.jumps;
+        let cruise = ((sensor.length / r).floor() as i32).clamp(lo, hi);
+        let turn = baseline::turning_jump(lo, hi, r, spacing).min(cruise);
+        let bearing = (goal.1 - at.1).atan2(goal.0 - at.0).to_degrees();
+        let off = crate::engine::motion::normalize_heading(bearing - heading);
+        let d = baseline::dist(at, goal);
+        let j = baseline::cruise_jump(d, off, r, turn, cruise, detour);
+        Some((goal, from, j, baseline::horizon(d, j, r)))
+    }
+
+    pub(super) fn expert_output(&self, i: usize) -> ExpertOutput {
+        let u = &self.uavs[i];
+        let t = &self.types[u.kind];
+        if let Some((j, m)) = t.fixed {
+            return ExpertOutput { j, m, kw: [1.0; 3] };
+        }
+        let table = t
+            .expert
+            .as_ref()
+            .expect("a type has a table or fixed values");
+        let p = self.grid.centre(u.pose.cx, u.pose.cy);
+        // Prior peaks claimed by known targets (each the nearest within 2 v).
+        let mut claimed = vec![false; self.priors.len()];
+        for k in &u.know.targets {
+            let (x, y) = self.grid.centre_of_index(k.cell as usize);
+            let best = self
+                .priors
+                .iter()
+                .enumerate()
+                .filter(|(n, pr)| !claimed[*n] && (pr.x - x).hypot(pr.y - y) <= 2.0 * pr.v)
+                .min_by(|a, b| {
+                    let da = (a.1.x - x).hypot(a.1.y - y);
+                    let db = (b.1.x - x).hypot(b.1.y - y);
+                    da.total_cmp(&db)
+                });
+            if let Some((n, _)) = best {
+                claimed[n] = true;
+            }
+        }
+        // Eq. 27: distance to the nearest target estimate not yet confirmed.
+        let b = self
+            .priors
+            .iter()
+            .enumerate()
+            .filter(|(n, _)| !claimed[*n])
+            .map(|(_, pr)| (pr.x - p.0).hypot(pr.y - p.1))
+            .fold(f64::INFINITY, f64::min);
+        let e1 = b / table.b_star;
+        let e2 = if self.priors.is_empty() {
+            0.0
+        } else {
+            u.know.targets.len() as f64 / self.priors.len() as f64
+        };
+        let near_border = table.border.is_some_and(|r| {
+            let (w, h) = (self.mission.area.width, self.mission.area.height);
+            p.0 < r.x_share * w
+                || p.0 > (1.0 - r.x_share) * w
+                || p.1 < r.y_share * h
+                || p.1 > (1.0 - r.y_share) * h
+        });
+        table.evaluate(e1, e2, near_border)
+    }
+
+    /// Predicted positions of peer `c` as UAV `i` knows it, for steps
+    /// `step + 1 ..= step + m`.
+    pub(super) fn predict_peer(&self, i: usize, c: usize, m: usize) -> Option<Vec<(f64, f64)>> {
+        let log = &self.uavs[i].know.peers[c];
+        let last = log.records.last()?;
+        let mut out = Vec::with_capacity(m);
+        match &log.plan {
+            // A plan is announced after the step's record (sense, talk,
+            // decide), so the newest plan is one step older than the
+            // newest record.
+            Some(plan) if plan.step + 1 >= last.step => {
+                let mut p = plan.pose;
+                let mut done = 0u32;
+                for q in 1..=m as u32 {
+                    let want = (self.step + q).saturating_sub(plan.step);
+                    while done < want && (done as usize) < plan.actions.len() {
+                        p = p.step(plan.actions[done as usize]);
+                        done += 1;
+                    }
+                    out.push(self.grid.centre(p.cx, p.cy));
+                }
+            }
+            _ => out.resize(m, self.grid.centre(last.pose.cx, last.pose.cy)),
+        }
+        Some(out)
+    }
+
+    pub(super) fn plan_for(&self, i: usize, cov: &mut Coverage) -> Decision {
+        let u = &self.uavs[i];
+        let t = &self.types[u.kind];
+        let expert = match self.track[i] {
+            Some((_, _, j, m)) => ExpertOutput { j, m, kw: [1.0; 3] },
+            None => self.expert_output(i),
+        };
+        let (lo, hi) = t.jumps;
+        let want = expert.j.clamp(lo, hi);
+        // Speed recovers gradually: j rises by at most one per step.
+        let j_top = want.min(u.j_flown + 1).max(lo);
+        let m = expert.m;
+        // Fig. 8: lower j until a feasible plan exists, with the terminal
+        // constraint (room for a safe circle at the end); failing that, the
+        // slowest j without it; failing that, the largest clearance.
+        for terminal in [true, false] {
+            // Without the terminal constraint, a vehicle that cannot hover
+            // tries only its slowest j (faster, it would fly into the trap
+            // the constraint is there to avoid).
+            let top = if terminal || t.spec.speed_min == 0.0 {
+                j_top
+            } else {
+                lo
+            };
+            for j in (lo..=top).rev() {
+                let pose = u.pose.at_jump(j);
+                let mut ctx = self.context(i, pose, m, expert);
+                ctx.terminal = terminal;
+                let problem = ctx.problem(t, &self.grid, pose, u);
+                let warm = warm_starts(&u.plan, m);
+                if let Some((sol, gap)) = self.solve(&problem, cov, &warm, i) {
+                    return Decision {
+                        pose,
+                        actions: sol.actions,
+                        value: sol.value,
+                        expert: ExpertOutput { j, ..expert },
+                        infeasible: false,
+                        gap,
+                    };
+                }
+            }
+        }
+        // Nothing feasible at any j: of the steady turns and straight
+        // flight at every j it may use now, the one whose smallest
+        // clearance over the horizon is largest (a moving denied area can
+        // only be outrun, not waited out).
+        let mut best: Option<(f64, Pose, i8)> = None;
+        for j in lo..=(u.pose.j + 1).clamp(lo, hi) {
+            let pose = u.pose.at_jump(j);
+            let ctx = self.context(i, pose, m, expert);
+            let problem = ctx.problem(t, &self.grid, pose, u);
+            for a in [0i8, -1, 1] {
+                let (mut node, mut worst) = (problem.root(), f64::INFINITY);
+                for q in 1..=m {
+                    let next = problem.child(node, a);
+                    worst = worst.min(problem.clearance(q, node, next));
+                    node = next;
+                }
+                if best.is_none_or(|b| worst > b.0) {
+                    best = Some((worst, pose, a));
+                }
+            }
+        }
+        let (_, pose, a) = best.expect("the j range is never empty");
+        Decision {
+            pose,
+            actions: vec![a; m],
+            value: f64::NEG_INFINITY,
+            expert: ExpertOutput {
+                j: pose.j,
+                ..expert
+            },
+            infeasible: true,
+            gap: None,
+        }
+    }
+
+    /// The decision-time study (paper Fig. 23): UAV `i`'s decision with the
+    /// expert systems off at fixed `j` and `m` (weight corrections 1), with
+    /// the `j`-reduction loop down to 1, solved by `solver`. `j` may exceed
+    /// what the vehicle type flies: the study covers the paper's grid.
+    pub fn study_decision(&self, i: usize, j: i32, m: usize, solver: &Solver) -> StudyDecision {
+        let started = Instant::now();
+        let u = &self.uavs[i];
+        let t = &self.types[u.kind];
+        let expert = ExpertOutput { j, m, kw: [1.0; 3] };
+        let mut cov = Coverage::default();
+        for jj in (1..=j.clamp(1, MAX_JUMP)).rev() {
+            let pose = u.pose.at_jump(jj);
+            let ctx = self.context(i, pose, m, expert);
+            let problem = ctx.problem(t, &self.grid, pose, u);
+            let sol = match solver {
+                Solver::Exact => exact::solve(&problem, &mut cov, &warm_starts(&u.plan, m)),
+                Solver::Ga(p) => {
+                    let mut rng = stream(
+                        self.seed,
+                        Purpose::Solver,
+                        i as u64,
+                        1_000_000 + self.step as u64,
+                    );
+                    ga::solve(&problem, &mut cov, p, &mut rng)
+                }
+            };
+            if let Some(sol) = sol {
+                return StudyDecision {
+                    ms: started.elapsed().as_secs_f64() * 1e3,
+                    value: Some(sol.value),
+                    j: jj,
+                    work: sol.work,
+                };
+            }
+        }
+        StudyDecision {
+            ms: started.elapsed().as_secs_f64() * 1e3,
+            value: None,
+            j: 1,
+            work: 0,
+        }
+    }
+
+    pub(super) fn solve(
+        &self,
+        problem: &Problem,
+        cov: &mut Coverage,
+        warm: &[Vec<i8>],
+        i: usize,
+    ) -> Option<(Solution, Option<f64>)> {
+        match &self.mission.solver {
+            Solver::Exact => exact::solve(problem, cov, warm).map(|s| (s, None)),
+            Solver::Ga(params) => {
+                let mut rng = stream(self.seed, Purpose::Solver, i as u64, self.step as u64);
+                let sol = ga::solve(problem, cov, params, &mut rng)?;
+                let gap = params.measure_gap.then(|| {
+                    let best = exact::solve(problem, cov, warm).map_or(sol.value, |e| e.value);
+                    if best.abs() > 1e-12 {
+                        (best - sol.value) / best.abs()
+                    } else {
+                        0.0
+                    }
+                });
+                Some((sol, gap))
+            }
+        }
+    }
+
+    pub(super) fn context(
+        &self,
+        i: usize,
+        pose: Pose,
+        m: usize,
+        expert: ExpertOutput,
+    ) -> DecisionContext {
+        let u = &self.uavs[i];
+        let t = &self.types[u.kind];
+        let w = self.mission.weights;
+        let weights = [
+            w.w1 * expert.kw[0],
+            w.w2 * expert.kw[1],
+            w.w3 * expert.kw[2],
+        ];
+        let r = self.grid.cell;
+        let me = self.grid.centre(pose.cx, pose.cy);
+        let reach = (m as f64 * pose.j as f64 * r) * std::f64::consts::SQRT_2 + r;
+        let margin = self.mission.safety.denied_margin;
+        // Known denied areas that the horizon could reach, at each step.
+        let near_areas: Vec<&MovingArea> = u
+            .know
+            .areas
+            .iter()
+            .flatten()
+            .filter(|k| k.area.affects(t.spec.altitude))
+            .filter(|k| {
+                let g = k.area.geometry_at(self.time());
+                // The terminal circle reaches beyond the horizon, and the
+                // area keeps moving while it is flown.
+                let jo = t.orbit_jump(pose.j);
+                let circle = 2.0 * crate::engine::motion::grid_turn_radius_cells(jo) * r + 2.0 * r;
+                let speed = crate::engine::threat::hypot(k.area.velocity.0, k.area.velocity.1);
+                let drift = speed * (m as f64 + 8.0 * jo as f64) * self.mission.dt;
+                g.distance(me) <= reach + circle + margin + drift
+            })
+            .map(|k| &k.area)
+            .collect();
+        let threats = (1..=m)
+            .map(|q| {
+                let at = (self.step + q as u32) as f64 * self.mission.dt;
+                near_areas
+                    .iter()
+                    .map(|a| {
+                        Obstacle::moving(
+                            a.geometry_at(at),
+                            crate::engine::threat::hypot(a.velocity.0, a.velocity.1),
+                        )
+                    })
+                    .collect()
+            })
+            .collect();
+        // Other UAVs in the same altitude band with recent information.
+        let band = self.mission.collision.altitude_band;
+        let alt = t.spec.altitude;
+        let stale = (STALE_PEER_S / self.mission.dt) as u32;
+        let mut others = vec![Vec::new(); m];
+        let mut relay = Vec::new();
+        for c in 0..self.uavs.len() {
+            if c == i {
+                continue;
+            }
+            let ct = &self.types[self.uavs[c].kind];
+            let Some(latest) = u.know.peers[c].latest_step() else {
+                continue;
+            };
+            let Some(path) = self.predict_peer(i, c, m) else {
+                continue;
+            };
+            if t.objective == Objective::Relay && ct.spec.role == Role::Rotor {
+                let age = |s: u32| {
+                    ((self.step.saturating_sub(s)) as f64 * self.mission.dt).min(RELAY_AGE_CAP_S)
+                };
+                relay.push(RelayPeer {
+                    path: path.clone(),
+                    staleness: age(latest),
+                    range: ct.spec.comm_range,
+                });
+                relay.push(RelayPeer {
+                    path: path.clone(),
+                    staleness: age(u.last_contact[c]),
+                    range: t.spec.comm_range,
+                });
+            }
+            let near = path
+                .iter()
+                .any(|p| (p.0 - me.0).hypot(p.1 - me.1) <= self.mission.collision.d_max + reach);
+            if (ct.spec.altitude - alt).abs() <= band
+                && self.step.saturating_sub(latest) <= stale
+                && near
+            {
+                for (q, p) in path.into_iter().enumerate() {
+                    others[q].push(p);
+                }
+            }
+        }
+        let current = match t.scored {
+            Some(fp) => t
+                .scored_table(pose.j, r)
+                .cells_for(&fp, r, pose.n, pose.heading)
+                .into_owned(),
+            None => Vec::new(),
+        };
+        DecisionContext {
+            goal: self.track[i].map(|(g, from, _, _)| (g, from)),
+            dt: self.mission.dt,
+            terminal: true,
+            current,
+            m,
+            weights,
+            others,
+            threats,
+            relay,
+            margin,
+            border: self.mission.safety.border_cells,
+            repulsion: Repulsion {
+                k: self.mission.collision.k,
+                mu: self.mission.collision.mu,
+                d_max: self.mission.collision.d_max,
+            },
+        }
+    }
+}
+
+/// Incumbents for the exact search: the previous plan shifted by a step,
+/// and straight flight.
+pub(super) fn warm_starts(plan: &[i8], m: usize) -> Vec<Vec<i8>> {
+    let mut shifted: Vec<i8> = plan.iter().skip(1).copied().take(m).collect();
+    shifted.resize(m, 0);
+    vec![shifted, vec![0; m]]
+}
+
+/// One decision of the timing study.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StudyDecision {
+    pub ms: f64,
+    /// Value of the chosen sequence; `None` when nothing was feasible.
+    pub value: Option<f64>,
+    /// The `j` the reduction loop ended at.
+    pub j: i32,
+    pub work: u64,
+}
+
+pub(super) struct Decision {
+    pub(super) pose: Pose,
+    pub(super) actions: Vec<i8>,
+    pub(super) value: f64,
+    pub(super) expert: ExpertOutput,
+    pub(super) infeasible: bool,
+    pub(super) gap: Option<f64>,
+}
+
+/// The parts of a decision problem that come from the UAV's knowledge.
+pub struct DecisionContext {
+    /// A baseline route's waypoint and leg start: the reward is closeness
+    /// to them.
+    pub(super) goal: Option<(Point, Option<Point>)>,
+    pub m: usize,
+    pub weights: [f64; 3],
+    pub others: Vec<Vec<(f64, f64)>>,
+    pub threats: Vec<Vec<Obstacle>>,
+    pub(super) relay: Vec<RelayPeer>,
+    /// The scored footprint at the current pose (already sensed).
+    pub(super) current: Vec<(i32, i32)>,
+    pub margin: f64,
+    pub border: i32,
+    /// Whether the terminal constraint applies.
+    pub terminal: bool,
+    /// Decision interval, s.
+    pub(super) dt: f64,
+    pub repulsion: Repulsion,
+}
+
+impl DecisionContext {
+    pub(super) fn problem<'a>(
+        &'a self,
+        t: &'a VehicleRuntime,
+        grid: &'a Grid,
+        pose: Pose,
+        u: &'a Uav,
+    ) -> Problem<'a> {
+        let reward = match (self.goal, t.objective, t.scored) {
+            (Some((goal, from)), _, _) => Reward::Track { goal, from },
+            (None, Objective::Relay, _) => Reward::Relay {
+                rotors: &self.relay,
+            },
+            (None, _, Some(_)) => Reward::Search {
+                revenue: u.belief.revenue(),
+                table: t.scored_table(pose.j, grid.cell),
+                current: &self.current,
+            },
+            (None, _, None) => Reward::Nothing,
+        };
+        Problem {
+            grid,
+            start: pose,
+            m: self.m,
+            weights: self.weights,
+            reward,
+            offsets: &t.sensor_table(pose.j, grid.cell).offsets,
+            directions: &t.sensor_table(pose.j, grid.cell).directions,
+            repulsion: self.repulsion,
+            others: &self.others,
+            threats: &self.threats,
+            margin: self.margin,
+            border: self.border,
+            orbit: self.terminal.then(|| {
+                let jo = t.orbit_jump(pose.j);
+                Orbit {
+                    start: t
+                        .sensor_table(pose.j, grid.cell)
+                        .headings
+                        .iter()
+                        .map(|&h| slot(jo, crate::engine::motion::ring_from_heading(jo, h)))
+                        .collect(),
+                    paths: t.orbit(jo, grid.cell),
+                    seconds: 8.0 * jo as f64 * self.dt,
+                }
+            }),
+        }
+    }
+}
