@@ -4,8 +4,9 @@
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 
+use uavsearch::engine::config::Solver;
 use uavsearch::engine::sim::Simulation;
-use uavsearch::mission::{Solver, scenarios::scenario};
+use uavsearch::mission::scenarios::scenario;
 
 fn mid_mission() -> Simulation {
     let m = scenario("paper-homogeneous")

@@ -52,7 +52,7 @@ fn closed_loop(m: &Mission, seed: u64) -> (Vec<StepRecord>, Vec<EventKind>) {
     let mut events = Vec::new();
     while !session.is_finished() {
         let input = reports(&session, &truth);
-        let r = session.step_external(&input);
+        let r = session.step_external(&input).unwrap();
         series.push(r.record);
         events.extend(r.events.into_iter().map(|e| e.kind));
     }
@@ -111,7 +111,7 @@ fn a_silent_vehicle_is_lost_senses_nothing_and_rejoins_where_it_reports() {
     let mut differed = false;
     for step in 1..=120u32 {
         let all = reports(&full, &truth);
-        full.step_external(&all);
+        full.step_external(&all).unwrap();
         let mut input = reports(&quiet, &truth);
         if (5..60).contains(&step) {
             input.reports.retain(|r| r.uav != 2);
@@ -119,7 +119,7 @@ fn a_silent_vehicle_is_lost_senses_nothing_and_rejoins_where_it_reports() {
         if step == 8 {
             input.lost.push(2);
         }
-        let r = quiet.step_external(&input);
+        let r = quiet.step_external(&input).unwrap();
         match step {
             8 => {
                 assert!(!quiet.uavs()[1].active && quiet.is_silent(2));
@@ -151,7 +151,7 @@ fn a_silent_vehicle_is_lost_senses_nothing_and_rejoins_where_it_reports() {
     input.reports[0].x = 300.0 + 2.0;
     input.reports[0].y = 402.0;
     input.reports[0].heading = 90.0;
-    off.step_external(&input);
+    off.step_external(&input).unwrap();
     let rec = off.last_record();
     assert_eq!((rec.uavs[0].x, rec.uavs[0].y), (302.0, 402.0));
     assert_eq!(rec.uavs[0].heading, 90.0);
@@ -168,8 +168,8 @@ fn detections_outside_the_footprint_are_ignored_and_counted() {
     // A cell far from every vehicle, twice (applied at most once anyway).
     noisy.reports[0].detections.push(0);
     noisy.reports[0].detections.push(0);
-    let ra = a.step_external(&input);
-    let rb = b.step_external(&noisy);
+    let ra = a.step_external(&input).unwrap();
+    let rb = b.step_external(&noisy).unwrap();
     assert_eq!(comparable(&ra.record), comparable(&rb.record));
     assert_eq!(b.ignored_detections(), 1);
     assert_eq!(a.ignored_detections(), 0);

@@ -170,7 +170,7 @@ fn external_session() -> String {
                 })
             })
             .collect();
-        let r = session.step_external(&StepInput { lost, reports });
+        let r = session.step_external(&StepInput { lost, reports }).unwrap();
         series.push(serde_json::to_value(&r.record).expect("serialises"));
         events.extend(
             r.events

@@ -165,10 +165,10 @@ async fn an_emulator_driven_session_flies_and_plans_as_the_batch_simulation() {
     for (step, doc) in inputs {
         let input: StepInput = serde_json::from_value(doc).unwrap();
         assert_eq!(step, sim.step_index() + 1);
-        sim.step_external(&input);
+        sim.step_external(&input).unwrap();
         if let Some(live) = plans.get(&step) {
             assert_eq!(
-                &uavsearch::server::session::plan_frame(id, &sim),
+                &uavsearch::server::session::plan_frame(id, &resolved, &sim),
                 live,
                 "plan of step {step}"
             );
@@ -484,7 +484,7 @@ async fn a_silent_vehicle_is_lost_after_the_timeout_the_others_replan_and_it_rej
     let mut batch = m.simulation(1).unwrap();
     let mut differed = false;
     for (step, input) in &inputs {
-        session.step_external(input);
+        session.step_external(input).unwrap();
         batch.step();
         let same = session.uavs()[0].plan == batch.uavs()[0].plan;
         if *step < 3 {
@@ -501,7 +501,7 @@ async fn a_silent_vehicle_is_lost_after_the_timeout_the_others_replan_and_it_rej
 /// Flies every active vehicle of session `id` by `truth` until the plan of
 /// step `until` is out or the session ends.
 async fn drive(app: &App, id: i64, truth: &Simulation, until: u32) {
-    let total = truth.mission().steps();
+    let total = truth.steps_total();
     let mut after: Option<u32> = None;
     loop {
         let path = match after {

@@ -10,8 +10,6 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::mission::ExpertSpec;
-
 /// A row of expert system 1.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -186,61 +184,6 @@ impl ExpertTable {
             r.m = 4;
         }
         t
-    }
-
-    /// The table of a named preset; `None` for `fixed` and `table`.
-    pub fn preset(spec: &ExpertSpec) -> Option<Self> {
-        match spec {
-            ExpertSpec::Paper => Some(Self::paper()),
-            ExpertSpec::Published => Some(Self::published()),
-            ExpertSpec::FixedWing => Some(Self::fixed_wing()),
-            ExpertSpec::Table(t) => Some(t.clone()),
-            ExpertSpec::Fixed { .. } => None,
-        }
-    }
-
-    /// Structural checks: `(field, message)` on failure.
-    pub fn check(&self) -> Result<(), (String, String)> {
-        let bad = |f: String, m: &str| Err((f, m.to_string()));
-        if !(self.b_star.is_finite() && self.b_star > 0.0) {
-            return bad("b_star".into(), "must be > 0");
-        }
-        if self.e1.is_empty() || self.e2.is_empty() || self.e1.len() > 32 || self.e2.len() > 32 {
-            return bad("e1".into(), "e1 and e2 need 1 to 32 rows each");
-        }
-        for (i, r) in self.e1.iter().enumerate() {
-            if !(1..=crate::engine::motion::MAX_JUMP).contains(&r.j) {
-                return bad(format!("e1[{i}].j"), "must lie in 1..=32");
-            }
-            if !(r.kw3.is_finite() && r.kw3 >= 0.0 && r.from.is_finite()) {
-                return bad(format!("e1[{i}]"), "kw3 must be >= 0 and from finite");
-            }
-            if i > 0 && r.from <= self.e1[i - 1].from {
-                return bad(format!("e1[{i}].from"), "rows must be in increasing order");
-            }
-        }
-        for (i, r) in self.e2.iter().enumerate() {
-            if !(1..=crate::mission::limits::MAX_HORIZON).contains(&r.m) {
-                return bad(format!("e2[{i}].m"), "must lie in 1..=12");
-            }
-            if !(r.kw1.is_finite() && r.kw1 >= 0.0 && r.kw2.is_finite() && r.kw2 >= 0.0) {
-                return bad(format!("e2[{i}]"), "kw1 and kw2 must be >= 0");
-            }
-            if r.j
-                .is_some_and(|j| !(1..=crate::engine::motion::MAX_JUMP).contains(&j))
-            {
-                return bad(format!("e2[{i}].j"), "must lie in 1..=32");
-            }
-            if !r.from.is_finite() || (i > 0 && r.from <= self.e2[i - 1].from) {
-                return bad(format!("e2[{i}].from"), "rows must be in increasing order");
-            }
-        }
-        if let Some(b) = self.border {
-            if !(1..=crate::mission::limits::MAX_HORIZON).contains(&b.m) {
-                return bad("border.m".into(), "must lie in 1..=12");
-            }
-        }
-        Ok(())
     }
 
     /// Largest horizon the table can ask for.

@@ -15,12 +15,14 @@
 //! | [`comms`] | sec. VI | message packages, replay, forwarding |
 //! | [`world`] | sec. VII | true targets and denied areas |
 //! | [`baseline`] | — | lawnmower and expanding-square planners |
+//! | [`config`] | — | what a run is made of (from `mission::Mission::compile`) |
 //! | [`sim`] | — | the stepper |
 //! | [`metrics`] | sec. VII | per-step records, events, summaries |
 
 pub mod baseline;
 pub mod belief;
 pub mod comms;
+pub mod config;
 pub mod expert;
 pub mod grid;
 pub mod metrics;

@@ -5,10 +5,10 @@
 
 use serde::Serialize;
 
+use super::config::{Config, Targets};
 use super::grid::Grid;
 use super::rng::{Purpose, normal, stream};
-use super::threat::{Geometry, MovingArea};
-use crate::mission::{Mission, Shape, Targets};
+use super::threat::MovingArea;
 
 /// A true target: a point; it occupies the cell containing it.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -26,27 +26,13 @@ pub struct World {
     pub areas: Vec<MovingArea>,
 }
 
-/// The geometry of a mission shape.
-pub fn geometry(shape: &Shape) -> Geometry {
-    match shape {
-        Shape::Circle { x, y, radius } => Geometry::Circle {
-            x: *x,
-            y: *y,
-            radius: *radius,
-        },
-        Shape::Polygon { points } => Geometry::Polygon {
-            points: points.clone(),
-        },
-    }
-}
-
 impl World {
-    /// The world of `mission` for `seed`: denied areas with their (possibly
+    /// The world of `config` for `seed`: denied areas with their (possibly
     /// drawn) headings, targets given or drawn from the priors.
-    pub fn new(mission: &Mission, grid: &Grid, seed: u64) -> World {
-        let (w, h) = (mission.area.width, mission.area.height);
+    pub fn new(config: &Config, grid: &Grid, seed: u64) -> World {
+        let (w, h) = (config.width, config.height);
         let mut rng = stream(seed, Purpose::DeniedAreas, 0, 0);
-        let areas: Vec<MovingArea> = mission
+        let areas: Vec<MovingArea> = config
             .denied_areas
             .iter()
             .enumerate()
@@ -59,15 +45,15 @@ impl World {
                     let (s, c) = heading.to_radians().sin_cos();
                     (m.speed * c, m.speed * s)
                 });
-                MovingArea::new(i as u32, geometry(&d.shape), 0.0, velocity, w, h)
+                MovingArea::new(i as u32, d.geometry.clone(), 0.0, velocity, w, h)
                     .with_ceiling(d.ceiling)
             })
             .collect();
-        let points: Vec<(f64, f64)> = match &mission.targets {
-            Targets::Explicit { positions } => positions.iter().map(|p| (p.x, p.y)).collect(),
+        let points: Vec<(f64, f64)> = match &config.targets {
+            Targets::Explicit(positions) => positions.clone(),
             Targets::FromPriors => {
                 let mut rng = stream(seed, Purpose::Targets, 0, 0);
-                mission
+                config
                     .priors
                     .iter()
                     .map(|p| {

@@ -11,7 +11,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::mission::{Mission, MissionError, Solver};
+use crate::engine::config::Solver;
+use crate::mission::{Mission, MissionError};
 
 /// One row of the study.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

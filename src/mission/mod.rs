@@ -10,23 +10,27 @@
 //!
 //! This module holds plain data and checks; it never runs anything.
 
+mod command;
+mod compile;
 pub mod limits;
 pub mod scenarios;
 mod validate;
+
+pub use command::Command;
 
 use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::engine::metrics::Event;
+use crate::engine::grid::Grid;
 use crate::engine::sim::Simulation;
+use crate::engine::world::{TrueTarget, World};
 
 pub use crate::engine::baseline::Planner;
 pub use crate::engine::belief::Prior;
 pub use crate::engine::sensor::Footprint;
-/// An operator's command (service spec "Commands"), applied between steps
-/// by [`Mission::apply`].
-pub use crate::engine::sim::{Command, CommandError};
+/// Why an operator's command was refused.
+pub use crate::engine::sim::CommandError;
 
 /// What is wrong with a mission, and where.
 #[derive(Clone, Debug, PartialEq, thiserror::Error, Serialize)]
@@ -647,21 +651,23 @@ impl Mission {
 
     /// A simulated run of this mission from `seed`, at step 0.
     pub fn simulation(&self, seed: u64) -> Result<Simulation, MissionError> {
-        Simulation::new(self, seed)
+        Simulation::new(&self.compile()?, seed).map_err(|e| MissionError::new(e.field, e.message))
     }
 
     /// A session of this mission whose world is outside the engine (real
     /// or emulated vehicles report; no simulated truth). `seed` drives
     /// what the engine itself draws (packet loss, the genetic solver).
     pub fn external_session(&self, seed: u64) -> Result<Simulation, MissionError> {
-        Simulation::external(self, seed)
+        Simulation::external(&self.compile()?, seed)
+            .map_err(|e| MissionError::new(e.field, e.message))
     }
 
-    /// Checks an operator's `command` by this mission's rules and applies
-    /// it to `sim` (a run of this mission) between steps; returns the
-    /// event that records it, whose `step` is the first step it affects.
-    pub fn apply(&self, sim: &mut Simulation, command: &Command) -> Result<Event, CommandError> {
-        sim.apply(command)
+    /// The true targets a simulation of this mission from `seed` has
+    /// (given, or drawn from the priors).
+    pub fn true_targets(&self, seed: u64) -> Result<Vec<TrueTarget>, MissionError> {
+        let config = self.compile()?;
+        let grid = Grid::new(config.width, config.height, config.cell);
+        Ok(World::new(&config, &grid, seed).targets)
     }
 
     /// The vehicle type of UAV `index` (0-based); validated missions only.

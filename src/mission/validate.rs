@@ -3,7 +3,7 @@
 use super::limits::*;
 use super::*;
 use crate::engine::expert::ExpertTable;
-use crate::engine::motion::usable_jumps;
+use crate::engine::motion::{MAX_JUMP, usable_jumps};
 
 type Check = Result<(), MissionError>;
 
@@ -90,11 +90,7 @@ impl Mission {
         self.check_sensing()?;
         at_most("priors", self.priors.len(), MAX_PRIORS)?;
         for (i, p) in self.priors.iter().enumerate() {
-            let f = format!("priors[{i}]");
-            within(&format!("{f}.x"), p.x, -a.width, 2.0 * a.width)?;
-            within(&format!("{f}.y"), p.y, -a.height, 2.0 * a.height)?;
-            within(&format!("{f}.c"), p.c, 0.0, 1.0)?;
-            positive(&format!("{f}.v"), p.v)?;
+            self.check_prior(&format!("priors[{i}]"), p)?;
         }
         self.check_targets()?;
         self.check_denied_areas()?;
@@ -112,7 +108,18 @@ impl Mission {
         Ok(())
     }
 
-    fn inside(&self, field: &str, x: f64, y: f64) -> Check {
+    /// A prior (of the document or an operator's): its peak within one
+    /// area size of the area, `c` in [0, 1], `v > 0`.
+    pub(super) fn check_prior(&self, f: &str, p: &Prior) -> Check {
+        let a = &self.area;
+        within(&format!("{f}.x"), p.x, -a.width, 2.0 * a.width)?;
+        within(&format!("{f}.y"), p.y, -a.height, 2.0 * a.height)?;
+        within(&format!("{f}.c"), p.c, 0.0, 1.0)?;
+        positive(&format!("{f}.v"), p.v)
+    }
+
+    /// A point of the area (`x`, `y` finite, inside).
+    pub(super) fn inside(&self, field: &str, x: f64, y: f64) -> Check {
         finite(&format!("{field}.x"), x)?;
         finite(&format!("{field}.y"), y)?;
         if x < 0.0 || y < 0.0 || x >= self.area.width || y >= self.area.height {
@@ -170,46 +177,57 @@ impl Mission {
 
     fn check_denied_areas(&self) -> Check {
         at_most("denied_areas", self.denied_areas.len(), MAX_DENIED_AREAS)?;
-        let diag = self.area.width.hypot(self.area.height);
         for (i, d) in self.denied_areas.iter().enumerate() {
-            let f = format!("denied_areas[{i}]");
-            match &d.shape {
-                Shape::Circle { x, y, radius } => {
-                    self.inside(&format!("{f}.shape"), *x, *y)?;
-                    within(&format!("{f}.shape.radius"), *radius, 0.1, diag)?;
-                }
-                Shape::Polygon { points } => {
-                    if points.len() < 3 {
-                        return Err(MissionError::new(
-                            format!("{f}.shape.points"),
-                            "a polygon needs at least 3 points",
-                        ));
-                    }
-                    at_most(
-                        &format!("{f}.shape.points"),
-                        points.len(),
-                        MAX_POLYGON_POINTS,
-                    )?;
-                    for (k, p) in points.iter().enumerate() {
-                        self.inside(&format!("{f}.shape.points[{k}]"), p[0], p[1])?;
-                    }
-                    if crate::engine::threat::polygon_area(points).abs() < 1e-6 {
-                        return Err(MissionError::new(
-                            format!("{f}.shape.points"),
-                            "the polygon has no area",
-                        ));
-                    }
-                }
+            self.check_denied_area(&format!("denied_areas[{i}]"), d)?;
+        }
+        Ok(())
+    }
+
+    /// A denied area (of the document or an operator's).
+    pub(super) fn check_denied_area(&self, f: &str, d: &DeniedAreaSpec) -> Check {
+        let diag = self.area.width.hypot(self.area.height);
+        match &d.shape {
+            Shape::Circle { x, y, radius } => {
+                self.inside(&format!("{f}.shape"), *x, *y)?;
+                within(&format!("{f}.shape.radius"), *radius, 0.1, diag)?;
             }
-            if let Some(c) = d.ceiling {
-                within(&format!("{f}.ceiling"), c, 0.0, 1e5)?;
-            }
-            if let Some(m) = d.motion {
-                within(&format!("{f}.motion.speed"), m.speed, 0.0, 100.0)?;
-                if let Some(h) = m.heading {
-                    finite(&format!("{f}.motion.heading"), h)?;
+            Shape::Polygon { points } => {
+                if points.len() < 3 {
+                    return Err(MissionError::new(
+                        format!("{f}.shape.points"),
+                        "a polygon needs at least 3 points",
+                    ));
+                }
+                at_most(
+                    &format!("{f}.shape.points"),
+                    points.len(),
+                    MAX_POLYGON_POINTS,
+                )?;
+                for (k, p) in points.iter().enumerate() {
+                    self.inside(&format!("{f}.shape.points[{k}]"), p[0], p[1])?;
+                }
+                if crate::engine::threat::polygon_area(points).abs() < 1e-6 {
+                    return Err(MissionError::new(
+                        format!("{f}.shape.points"),
+                        "the polygon has no area",
+                    ));
                 }
             }
+        }
+        if let Some(c) = d.ceiling {
+            within(&format!("{f}.ceiling"), c, 0.0, 1e5)?;
+        }
+        if let Some(m) = &d.motion {
+            self.check_motion(&format!("{f}.motion"), m)?;
+        }
+        Ok(())
+    }
+
+    /// A denied area's motion: speed in [0, 100] m/s, a finite heading.
+    pub(super) fn check_motion(&self, f: &str, m: &Motion) -> Check {
+        within(&format!("{f}.speed"), m.speed, 0.0, 100.0)?;
+        if let Some(h) = m.heading {
+            finite(&format!("{f}.heading"), h)?;
         }
         Ok(())
     }
@@ -231,96 +249,10 @@ impl Mission {
         }
         let mut largest_m = 1usize;
         for (name, t) in &self.vehicle_types {
-            let f = format!("vehicle_types.{name}");
-            within(&format!("{f}.altitude"), t.altitude, 0.0, 20_000.0)?;
-            within(&format!("{f}.speed_min"), t.speed_min, 0.0, 1_000.0)?;
-            within(&format!("{f}.speed_max"), t.speed_max, 0.0, 1_000.0)?;
-            positive(&format!("{f}.accel_max"), t.accel_max)?;
-            non_negative(&format!("{f}.comm_range"), t.comm_range)?;
-            non_negative(&format!("{f}.perception_range"), t.perception_range)?;
-            if t.speed_max < t.speed_min {
-                return Err(MissionError::new(
-                    format!("{f}.speed_max"),
-                    "must be >= speed_min",
-                ));
-            }
-            let (lo, hi) = usable_jumps(
-                t.speed_min,
-                t.speed_max,
-                t.accel_max,
-                self.area.cell,
-                self.dt,
-            )
-            .map_err(|e| MissionError::new(f.clone(), format!("vehicle type {name:?}: {e}")))?;
-            for (label, fp) in [
-                ("sensor", t.sensor),
-                ("planning_footprint", t.planning_footprint),
-            ] {
-                if let Some(fp) = fp {
-                    let ff = format!("{f}.{label}");
-                    within(&format!("{ff}.width"), fp.width, 0.0, 1e5)?;
-                    within(&format!("{ff}.length"), fp.length, 0.0, 1e5)?;
-                    within(&format!("{ff}.forward"), fp.forward, -1e5, 1e5)?;
-                    let n = (fp.width / self.area.cell + 1.0) * (fp.length / self.area.cell + 1.0);
-                    if n > MAX_FOOTPRINT_CELLS as f64 {
-                        return Err(MissionError::new(
-                            ff,
-                            format!(
-                                "covers about {n:.0} cells; the limit is {MAX_FOOTPRINT_CELLS}"
-                            ),
-                        ));
-                    }
-                    let reach = fp.forward.abs() + 0.5 * fp.width.hypot(fp.length);
-                    if reach > 4.0 * self.area.width.max(self.area.height) {
-                        return Err(MissionError::new(ff, "reaches far beyond the area"));
-                    }
-                }
-            }
-            let m = match t.expert_spec() {
-                ExpertSpec::Fixed { j, m } => {
-                    if !(1..=MAX_HORIZON).contains(&m) {
-                        return Err(MissionError::new(
-                            format!("{f}.expert.m"),
-                            format!("horizon must lie in 1..={MAX_HORIZON}"),
-                        ));
-                    }
-                    if j < lo || j > hi {
-                        return Err(MissionError::new(
-                            format!("{f}.expert.j"),
-                            format!("vehicle type {name:?} can use j in {lo}..={hi} (eqs. 17, 20)"),
-                        ));
-                    }
-                    m
-                }
-                ExpertSpec::Table(table) => {
-                    table.check().map_err(|(field, msg)| {
-                        MissionError::new(format!("{f}.expert.{field}"), msg)
-                    })?;
-                    table.largest_horizon()
-                }
-                other => ExpertTable::preset(&other)
-                    .expect("every non-fixed, non-table spec is a preset")
-                    .largest_horizon(),
-            };
-            largest_m = largest_m.max(m);
+            largest_m = largest_m.max(self.check_vehicle_type(name, t)?);
         }
         for (i, e) in self.fleet.iter().enumerate() {
-            let f = format!("fleet[{i}]");
-            if !self.vehicle_types.contains_key(&e.vehicle_type) {
-                return Err(MissionError::new(
-                    format!("{f}.type"),
-                    format!(
-                        "unknown vehicle type {:?}; known: {:?}",
-                        e.vehicle_type,
-                        self.vehicle_types.keys().collect::<Vec<_>>()
-                    ),
-                ));
-            }
-            self.inside(&f, e.x, e.y)?;
-            finite(&format!("{f}.heading"), e.heading)?;
-            if let Some(t) = e.lost_at {
-                non_negative(&format!("{f}.lost_at"), t)?;
-            }
+            self.check_fleet_entry(i, e)?;
         }
         let nodes =
             self.steps() as f64 * self.fleet.len() as f64 * 1.5 * 3f64.powi(largest_m as i32);
@@ -333,6 +265,104 @@ impl Mission {
                     self.fleet.len()
                 ),
             ));
+        }
+        Ok(())
+    }
+
+    /// One vehicle type; returns the largest horizon it can ask for.
+    fn check_vehicle_type(&self, name: &str, t: &VehicleType) -> Result<usize, MissionError> {
+        let f = format!("vehicle_types.{name}");
+        within(&format!("{f}.altitude"), t.altitude, 0.0, 20_000.0)?;
+        within(&format!("{f}.speed_min"), t.speed_min, 0.0, 1_000.0)?;
+        within(&format!("{f}.speed_max"), t.speed_max, 0.0, 1_000.0)?;
+        positive(&format!("{f}.accel_max"), t.accel_max)?;
+        non_negative(&format!("{f}.comm_range"), t.comm_range)?;
+        non_negative(&format!("{f}.perception_range"), t.perception_range)?;
+        if t.speed_max < t.speed_min {
+            return Err(MissionError::new(
+                format!("{f}.speed_max"),
+                "must be >= speed_min",
+            ));
+        }
+        let (lo, hi) = usable_jumps(
+            t.speed_min,
+            t.speed_max,
+            t.accel_max,
+            self.area.cell,
+            self.dt,
+        )
+        .map_err(|e| MissionError::new(f.clone(), format!("vehicle type {name:?}: {e}")))?;
+        for (label, fp) in [
+            ("sensor", t.sensor),
+            ("planning_footprint", t.planning_footprint),
+        ] {
+            if let Some(fp) = fp {
+                self.check_footprint(&format!("{f}.{label}"), &fp)?;
+            }
+        }
+        match t.expert_spec() {
+            ExpertSpec::Fixed { j, m } => {
+                if !(1..=MAX_HORIZON).contains(&m) {
+                    return Err(MissionError::new(
+                        format!("{f}.expert.m"),
+                        format!("horizon must lie in 1..={MAX_HORIZON}"),
+                    ));
+                }
+                if j < lo || j > hi {
+                    return Err(MissionError::new(
+                        format!("{f}.expert.j"),
+                        format!("vehicle type {name:?} can use j in {lo}..={hi} (eqs. 17, 20)"),
+                    ));
+                }
+                Ok(m)
+            }
+            ExpertSpec::Table(table) => {
+                check_expert_table(&table).map_err(|(field, msg)| {
+                    MissionError::new(format!("{f}.expert.{field}"), msg)
+                })?;
+                Ok(table.largest_horizon())
+            }
+            other => Ok(other
+                .table()
+                .expect("every non-fixed, non-table spec is a preset")
+                .largest_horizon()),
+        }
+    }
+
+    fn check_footprint(&self, ff: &str, fp: &Footprint) -> Check {
+        within(&format!("{ff}.width"), fp.width, 0.0, 1e5)?;
+        within(&format!("{ff}.length"), fp.length, 0.0, 1e5)?;
+        within(&format!("{ff}.forward"), fp.forward, -1e5, 1e5)?;
+        let n = (fp.width / self.area.cell + 1.0) * (fp.length / self.area.cell + 1.0);
+        if n > MAX_FOOTPRINT_CELLS as f64 {
+            return Err(MissionError::new(
+                ff,
+                format!("covers about {n:.0} cells; the limit is {MAX_FOOTPRINT_CELLS}"),
+            ));
+        }
+        let reach = fp.forward.abs() + 0.5 * fp.width.hypot(fp.length);
+        if reach > 4.0 * self.area.width.max(self.area.height) {
+            return Err(MissionError::new(ff, "reaches far beyond the area"));
+        }
+        Ok(())
+    }
+
+    fn check_fleet_entry(&self, i: usize, e: &FleetEntry) -> Check {
+        let f = format!("fleet[{i}]");
+        if !self.vehicle_types.contains_key(&e.vehicle_type) {
+            return Err(MissionError::new(
+                format!("{f}.type"),
+                format!(
+                    "unknown vehicle type {:?}; known: {:?}",
+                    e.vehicle_type,
+                    self.vehicle_types.keys().collect::<Vec<_>>()
+                ),
+            ));
+        }
+        self.inside(&f, e.x, e.y)?;
+        finite(&format!("{f}.heading"), e.heading)?;
+        if let Some(t) = e.lost_at {
+            non_negative(&format!("{f}.lost_at"), t)?;
         }
         Ok(())
     }
@@ -389,4 +419,46 @@ impl Mission {
         }
         Ok(())
     }
+}
+
+/// An expert table's structure: `(field, message)` on failure.
+fn check_expert_table(table: &ExpertTable) -> Result<(), (String, String)> {
+    let bad = |f: String, m: &str| Err((f, m.to_string()));
+    if !(table.b_star.is_finite() && table.b_star > 0.0) {
+        return bad("b_star".into(), "must be > 0");
+    }
+    if table.e1.is_empty() || table.e2.is_empty() || table.e1.len() > 32 || table.e2.len() > 32 {
+        return bad("e1".into(), "e1 and e2 need 1 to 32 rows each");
+    }
+    for (i, r) in table.e1.iter().enumerate() {
+        if !(1..=MAX_JUMP).contains(&r.j) {
+            return bad(format!("e1[{i}].j"), "must lie in 1..=32");
+        }
+        if !(r.kw3.is_finite() && r.kw3 >= 0.0 && r.from.is_finite()) {
+            return bad(format!("e1[{i}]"), "kw3 must be >= 0 and from finite");
+        }
+        if i > 0 && r.from <= table.e1[i - 1].from {
+            return bad(format!("e1[{i}].from"), "rows must be in increasing order");
+        }
+    }
+    for (i, r) in table.e2.iter().enumerate() {
+        if !(1..=MAX_HORIZON).contains(&r.m) {
+            return bad(format!("e2[{i}].m"), "must lie in 1..=12");
+        }
+        if !(r.kw1.is_finite() && r.kw1 >= 0.0 && r.kw2.is_finite() && r.kw2 >= 0.0) {
+            return bad(format!("e2[{i}]"), "kw1 and kw2 must be >= 0");
+        }
+        if r.j.is_some_and(|j| !(1..=MAX_JUMP).contains(&j)) {
+            return bad(format!("e2[{i}].j"), "must lie in 1..=32");
+        }
+        if !r.from.is_finite() || (i > 0 && r.from <= table.e2[i - 1].from) {
+            return bad(format!("e2[{i}].from"), "rows must be in increasing order");
+        }
+    }
+    if let Some(b) = table.border {
+        if !(1..=MAX_HORIZON).contains(&b.m) {
+            return bad("border.m".into(), "must lie in 1..=12");
+        }
+    }
+    Ok(())
 }

@@ -11,7 +11,6 @@ use serde_json::{Value, json};
 use crate::engine::metrics::StepRecord;
 use crate::engine::sensor::Footprint;
 use crate::engine::threat::Geometry;
-use crate::engine::world::geometry;
 use crate::mission::{GeoOrigin, Mission, Role};
 
 fn origin(mission: &Mission) -> GeoOrigin {
@@ -110,7 +109,7 @@ fn fence(mission: &Mission) -> Value {
     })];
     let mut circles = Vec::new();
     for area in &mission.denied_areas {
-        match geometry(&area.shape) {
+        match area.shape.geometry() {
             Geometry::Circle { x, y, radius } => circles.push(json!({
                 "circle": {"center": lat_lon(&o, x, y), "radius": radius},
                 "inclusion": false,

@@ -505,7 +505,8 @@ fn simulate(
                         Some((s, i)) if *s == sim.step_index() + 1 => i,
                         _ => &empty,
                     };
-                    sim.step_external(input);
+                    sim.step_external(input)
+                        .map_err(|e| RunError::Mission(e.to_string()))?;
                 } else {
                     sim.step();
                 }
@@ -525,7 +526,7 @@ fn simulate(
     }
     if let Some(x) = session {
         x.sync(&sim);
-        publish_plan(control, x, job.id, &sim);
+        publish_plan(control, x, job.id, &job.mission, &sim);
     }
     let interval = |speed: f64| Duration::from_secs_f64(job.mission.dt / speed);
     control.inbox().open = true;
@@ -572,7 +573,7 @@ fn simulate(
                 // Commands re-plan: the vehicles get the new plans (and
                 // the session the fleet's state) before the answer.
                 x.sync(&sim);
-                publish_plan(control, x, job.id, &sim);
+                publish_plan(control, x, job.id, &job.mission, &sim);
             }
             let _ = reply.send(outcome);
         }
@@ -620,6 +621,7 @@ fn simulate(
                 // The interval counts from this step, early or not.
                 due = Instant::now() + interval(control.pacing().1);
                 sim.step_external(&input)
+                    .map_err(|e| RunError::Mission(e.to_string()))?
             }
             None => sim.step(),
         };
@@ -627,7 +629,7 @@ fn simulate(
         publish(control, &mut batch, frame);
         if let Some(x) = session {
             x.sync(&sim);
-            publish_plan(control, x, job.id, &sim);
+            publish_plan(control, x, job.id, &job.mission, &sim);
         }
         if batch.steps.len() >= BATCH || (job.live && flushed.elapsed() >= LIVE_FLUSH) {
             handle.block_on(store.append(job.id, &batch))?;
@@ -664,8 +666,14 @@ fn summary(sim: &Simulation) -> String {
 
 /// Sends the plans after a step of an external session to the run's
 /// clients and to `GET .../next`.
-fn publish_plan(control: &RunControl, session: &Session, run: i64, sim: &Simulation) {
-    let plan = super::session::plan_frame(run, sim);
+fn publish_plan(
+    control: &RunControl,
+    session: &Session,
+    run: i64,
+    mission: &Mission,
+    sim: &Simulation,
+) {
+    let plan = super::session::plan_frame(run, mission, sim);
     control
         .hub
         .publish_transient(Message::Plan(plan.to_string().into()));

@@ -624,8 +624,7 @@ fn point(grid: &Grid, o: &GeoOrigin, pose: crate::engine::motion::Pose, alt: f64
 /// sequence, and the next point as a one-item QGroundControl mission item
 /// (`MAV_CMD_NAV_WAYPOINT` = 16, frame 3: global, altitude relative to
 /// home), for bridges that forward it over MAVLink.
-pub fn plan_frame(run: i64, sim: &Simulation) -> Value {
-    let m = sim.mission();
+pub fn plan_frame(run: i64, m: &Mission, sim: &Simulation) -> Value {
     let grid = sim.grid();
     let o = m.area.origin.unwrap_or(GeoOrigin::DEFAULT);
     let step = sim.step_index();
@@ -711,7 +710,8 @@ pub fn replay(
             Some((s, i)) if *s == sim.step_index() + 1 => i,
             _ => &empty,
         };
-        sim.step_external(input);
+        sim.step_external(input)
+            .map_err(|e| crate::mission::MissionError::new("world", e.to_string()))?;
     }
     Ok(sim)
 }

@@ -34,7 +34,6 @@ use super::error::ApiError;
 use super::frame::{Maps, StepFrame, done_json};
 use super::hub::Message;
 use crate::engine::grid::Grid;
-use crate::engine::world::World;
 use crate::mission::Mission;
 use crate::store::{RunRow, StoreError};
 
@@ -232,8 +231,9 @@ fn hello(row: &RunRow, mission: &Mission, from_step: u32) -> String {
     let targets: Vec<Value> = if row.world == "external" {
         Vec::new()
     } else {
-        World::new(mission, &grid, row.seed as u64)
-            .targets
+        mission
+            .true_targets(row.seed as u64)
+            .unwrap_or_default()
             .iter()
             .map(|t| json!({"x": t.x, "y": t.y}))
             .collect()

@@ -4,22 +4,24 @@
 use rand::Rng;
 
 use super::*;
+use crate::engine::config::{DeniedArea, Motion};
 
-/// An operator's command, applied between steps.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+/// An operator's command as the engine applies it. The mission checks
+/// the wire form by the document's rules and compiles it to this
+/// (`mission::Mission::apply`); the engine checks only what needs the
+/// run's state (the UAV or denied area exists).
+#[derive(Clone, Debug, PartialEq)]
 pub enum Command {
     /// The UAV stops deciding, sensing and sending.
     LoseUav { uav: u32 },
     /// A new denied area appears (UAVs learn of it by perception).
-    AddDeniedArea { area: DeniedAreaSpec },
+    AddDeniedArea { area: DeniedArea },
     /// Denied area `id` jumps so that its anchor (circle centre, polygon
     /// bounding-box centre) is at `(x, y)`, optionally with a new motion.
     MoveDeniedArea {
         id: u32,
         x: f64,
         y: f64,
-        #[serde(default, skip_serializing_if = "Option::is_none")]
         motion: Option<Motion>,
     },
     /// New prior knowledge, shared with every UAV.
@@ -42,10 +44,9 @@ pub(super) fn command_error(field: &str, message: impl Into<String>) -> CommandE
 }
 
 impl Simulation {
-    /// Applies an operator's command between steps; returns the event that
-    /// records it, whose `step` is the next step (the first it affects) and
-    /// whose `t` is now.
-    pub fn apply(&mut self, command: &Command) -> Result<Event, CommandError> {
+    /// Applies an operator's command between steps (it affects the next
+    /// step on), and every active UAV decides again.
+    pub fn apply(&mut self, command: &Command) -> Result<(), CommandError> {
         match command {
             Command::LoseUav { uav } => {
                 let u = self
@@ -59,19 +60,11 @@ impl Simulation {
                 u.active = false;
             }
             Command::AddDeniedArea { area } => {
-                if self.world.areas.len() >= crate::mission::limits::MAX_DENIED_AREAS {
-                    return Err(command_error("area", "too many denied areas"));
-                }
-                let mut probe = self.mission.clone();
-                probe.denied_areas = vec![area.clone()];
-                probe.validate().map_err(|e| {
-                    command_error(&e.field.replace("denied_areas[0]", "area"), e.message)
-                })?;
                 let id = self.world.areas.len() as u32;
                 let velocity = self.velocity(area.motion, id);
-                let (w, h) = (self.mission.area.width, self.mission.area.height);
+                let (w, h) = (self.config.width, self.config.height);
                 self.world.areas.push(
-                    MovingArea::new(id, geometry(&area.shape), self.time(), velocity, w, h)
+                    MovingArea::new(id, area.geometry.clone(), self.time(), velocity, w, h)
                         .with_ceiling(area.ceiling),
                 );
             }
@@ -82,60 +75,34 @@ impl Simulation {
                     .areas
                     .get(*id as usize)
                     .ok_or_else(|| command_error("id", format!("no denied area {id}")))?;
-                if !(x.is_finite() && y.is_finite() && self.grid.inside(*x, *y)) {
-                    return Err(command_error(
-                        "x",
-                        "the new position must lie inside the area",
-                    ));
-                }
                 let now = area.geometry_at(t);
                 let (c, _) = now.anchor();
                 let moved = now.translated(x - c.0, y - c.1);
                 let velocity = match motion {
-                    Some(m) => {
-                        if !(m.speed.is_finite() && (0.0..=100.0).contains(&m.speed)) {
-                            return Err(command_error("motion.speed", "must lie in [0, 100]"));
-                        }
-                        self.velocity(Some(*m), *id)
-                    }
+                    Some(m) => self.velocity(Some(*m), *id),
                     None => area.state_at(t).1,
                 };
-                let (w, h) = (self.mission.area.width, self.mission.area.height);
+                let (w, h) = (self.config.width, self.config.height);
                 self.world.areas[*id as usize] =
                     MovingArea::new(*id, moved, t, velocity, w, h).with_ceiling(Some(area.ceiling));
             }
             Command::AddPrior { prior } => {
-                if self.priors.len() >= crate::mission::limits::MAX_PRIORS {
-                    return Err(command_error("prior", "too many priors"));
-                }
-                let ok = prior.x.is_finite()
-                    && prior.y.is_finite()
-                    && self.grid.inside(prior.x, prior.y)
-                    && (0.0..=1.0).contains(&prior.c)
-                    && prior.v.is_finite()
-                    && prior.v > 0.0;
-                if !ok {
-                    return Err(command_error(
-                        "prior",
-                        "needs x, y inside the area, c in [0, 1] and v > 0",
-                    ));
-                }
                 self.priors.push(*prior);
-                let map = prior_map(&self.grid, &self.priors, self.mission.p_floor);
+                let map = prior_map(&self.grid, &self.priors, self.config.p_floor);
                 let step = self.step;
                 for u in &mut self.uavs {
                     for (idx, c) in u.belief.set_prior(&self.model, map.clone()) {
                         note_target(&mut u.know, &self.grid, idx, c, step);
                     }
                 }
-                self.pos.reset(&map, self.global.looks());
-                for (idx, c) in self.global.set_prior(&self.model, map) {
+                self.observer.pos.reset(&map, self.observer.global.looks());
+                for (idx, c) in self.observer.global.set_prior(&self.model, map) {
                     self.note_global(idx, c);
                 }
                 for i in 0..self.grid.len() {
-                    if !self.changed_mark[i] {
-                        self.changed_mark[i] = true;
-                        self.changed.push(i as u32);
+                    if !self.observer.changed_mark[i] {
+                        self.observer.changed_mark[i] = true;
+                        self.observer.changed.push(i as u32);
                     }
                 }
             }
@@ -146,16 +113,17 @@ impl Simulation {
                 self.decide(i);
             }
         }
-        // Recorded at the first step it affects: a replay applies it just
-        // before stepping to `event.step`.
-        let event = Event {
-            step: self.step + 1,
-            t: self.time(),
-            kind: EventKind::Command {
-                command: serde_json::to_value(command).expect("commands serialise"),
-            },
-        };
-        Ok(event)
+        Ok(())
+    }
+
+    /// Denied areas in the world (the mission's and the operators').
+    pub fn denied_area_count(&self) -> usize {
+        self.world.areas.len()
+    }
+
+    /// Priors in force (the mission's and the operators').
+    pub fn priors(&self) -> &[Prior] {
+        &self.priors
     }
 
     pub(super) fn velocity(&self, motion: Option<Motion>, id: u32) -> (f64, f64) {

@@ -22,9 +22,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{Event, EventKind, MissionError, Pose, Simulation, StepReport};
+use super::{Event, EventKind, Pose, Simulation, Source, StepReport};
+use crate::engine::config::{Config, ConfigError};
+use crate::engine::grid::Grid;
 use crate::engine::motion::{normalize_heading, ring_from_heading};
-use crate::mission::Mission;
+use crate::engine::world::World;
 
 /// What one vehicle reported for one step, in the engine's terms.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -54,6 +56,12 @@ pub struct StepInput {
     pub reports: Vec<Observation>,
 }
 
+/// [`Simulation::step_external`] on a simulation, whose observations come
+/// from its truth.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("not an external-world session: its observations come from its simulated truth")]
+pub struct NotExternal;
+
 /// The external world's state kept by the simulation.
 #[derive(Clone, Debug)]
 pub(super) struct External {
@@ -70,47 +78,55 @@ impl Simulation {
     /// A session of `mission` whose world is outside the engine: no truth,
     /// steps taken by [`Simulation::step_external`]. `seed` drives what
     /// the engine itself draws (packet loss, the genetic solver).
-    pub fn external(mission: &Mission, seed: u64) -> Result<Simulation, MissionError> {
-        let mut sim = Simulation::new(mission, seed)?;
-        let n = sim.uavs.len();
-        sim.world.targets.clear();
-        sim.target_cell.iter_mut().for_each(|c| *c = false);
-        sim.found.clear();
-        sim.external = Some(Box::new(External {
+    pub fn external(config: &Config, seed: u64) -> Result<Simulation, ConfigError> {
+        let grid = Grid::new(config.width, config.height, config.cell);
+        let mut world = World::new(config, &grid, seed);
+        world.targets.clear();
+        let n = config.fleet.len();
+        let external = External {
             reports: vec![None; n],
             silent: vec![false; n],
             ignored: 0,
-        }));
-        Ok(sim)
+        };
+        Simulation::with_source(
+            config,
+            seed,
+            grid,
+            world,
+            Source::External(Box::new(external)),
+        )
     }
 
     /// True for a session built by [`Simulation::external`].
     pub fn is_external(&self) -> bool {
-        self.external.is_some()
+        matches!(self.source, Source::External(_))
+    }
+
+    fn ext(&self) -> Option<&External> {
+        match &self.source {
+            Source::External(e) => Some(e),
+            Source::Truth(_) => None,
+        }
     }
 
     /// True when UAV `id` is lost for silence (and may rejoin).
     pub fn is_silent(&self, id: u32) -> bool {
         let i = id.wrapping_sub(1) as usize;
-        self.external
-            .as_ref()
+        self.ext()
             .is_some_and(|e| e.silent.get(i).copied().unwrap_or(false))
     }
 
     /// One step of an external-world session. Reports for unknown UAVs,
     /// and for UAVs lost otherwise than for silence, are ignored (the
-    /// service refuses them before they get here).
-    ///
-    /// # Panics
-    /// When the simulation is not external.
-    pub fn step_external(&mut self, input: &StepInput) -> StepReport {
+    /// service refuses them before they get here). A simulation (whose
+    /// observations come from its truth) takes no reports: [`NotExternal`].
+    pub fn step_external(&mut self, input: &StepInput) -> Result<StepReport, NotExternal> {
         let n = self.uavs.len();
         let mut before = Vec::new();
         {
-            let ext = self
-                .external
-                .as_mut()
-                .expect("step_external needs an external session");
+            let Source::External(ext) = &mut self.source else {
+                return Err(NotExternal);
+            };
             for &id in &input.lost {
                 let i = id.wrapping_sub(1) as usize;
                 if i < n && self.uavs[i].active {
@@ -147,7 +163,7 @@ impl Simulation {
         let mut report = self.step();
         let mut events = Vec::with_capacity(before.len() + report.events.len());
         for kind in before {
-            self.tally.event(&kind);
+            self.observer.tally.event(&kind);
             events.push(Event {
                 step: self.step,
                 t: self.time(),
@@ -156,16 +172,16 @@ impl Simulation {
         }
         events.append(&mut report.events);
         report.events = events;
-        if let Some(ext) = self.external.as_mut() {
+        if let Source::External(ext) = &mut self.source {
             ext.reports.iter_mut().for_each(|r| *r = None);
         }
-        report
+        Ok(report)
     }
 
     /// Reported detections outside the reporting vehicle's footprint so
     /// far (the engine ignores them).
     pub fn ignored_detections(&self) -> u64 {
-        self.external.as_ref().map_or(0, |e| e.ignored)
+        self.ext().map_or(0, |e| e.ignored)
     }
 
     /// Drops (and counts) the detections of UAV `i`'s report outside the
@@ -183,8 +199,12 @@ impl Simulation {
             .map(|(x, y)| self.grid.index(x, y) as u32)
             .collect();
         inside.sort_unstable();
-        let ext = self.external.as_mut().expect("checked above");
-        let r = ext.reports[i].as_mut().expect("checked above");
+        let Source::External(ext) = &mut self.source else {
+            return;
+        };
+        let Some(r) = ext.reports[i].as_mut() else {
+            return;
+        };
         let before = r.detections.len();
         r.detections.retain(|c| inside.binary_search(c).is_ok());
         ext.ignored += (before - r.detections.len()) as u64;
@@ -219,8 +239,8 @@ impl Simulation {
 
     /// The global map's confirmed cells (row-major indices).
     pub fn confirmed_cells(&self) -> Vec<u32> {
-        (0..self.global.len())
-            .filter(|&c| self.global.is_confirmed(c))
+        (0..self.observer.global.len())
+            .filter(|&c| self.observer.global.is_confirmed(c))
             .map(|c| c as u32)
             .collect()
     }
@@ -228,7 +248,7 @@ impl Simulation {
     /// The pose UAV `i` flies to this step: its report's, else its plan's.
     pub(super) fn flown(&self, i: usize) -> Pose {
         let next = self.uavs[i].next;
-        let Some(o) = self.external.as_ref().and_then(|e| e.reports[i].as_ref()) else {
+        let Some(o) = self.ext().and_then(|e| e.reports[i].as_ref()) else {
             return next;
         };
         let (cx, cy) = self.grid.cell_of(o.x, o.y);
@@ -245,15 +265,12 @@ impl Simulation {
     /// True when the world is external and UAV `i` did not report this
     /// step: it senses nothing.
     pub(super) fn silent(&self, i: usize) -> bool {
-        self.external
-            .as_ref()
-            .is_some_and(|e| e.reports[i].is_none())
+        self.ext().is_some_and(|e| e.reports[i].is_none())
     }
 
     /// UAV `i`'s reported detections this step, when the world is external.
     pub(super) fn reported_detections(&self, i: usize) -> Option<Vec<u32>> {
-        self.external
-            .as_ref()
+        self.ext()
             .and_then(|e| e.reports[i].as_ref())
             .map(|o| o.detections.clone())
     }

@@ -5,6 +5,7 @@
 use std::sync::OnceLock;
 
 use super::*;
+use crate::engine::config::{Expert, FleetEntry, VehicleType};
 
 /// A vehicle type as the engine runs it.
 #[derive(Clone)]
@@ -24,12 +25,7 @@ pub(super) struct VehicleRuntime {
 }
 
 impl VehicleRuntime {
-    pub(super) fn new(
-        name: &str,
-        spec: &VehicleType,
-        cell: f64,
-        dt: f64,
-    ) -> Result<Self, MissionError> {
+    pub(super) fn new(spec: &VehicleType, cell: f64, dt: f64) -> Result<Self, ConfigError> {
         let jumps = crate::engine::motion::usable_jumps(
             spec.speed_min,
             spec.speed_max,
@@ -37,21 +33,24 @@ impl VehicleRuntime {
             cell,
             dt,
         )
-        .map_err(|e| MissionError::new(format!("vehicle_types.{name}"), e.to_string()))?;
-        let (expert, fixed) = match spec.expert_spec() {
-            ExpertSpec::Fixed { j, m } => (None, Some((j, m))),
-            other => (ExpertTable::preset(&other), None),
+        .map_err(|e| ConfigError {
+            field: format!("vehicle_types.{}", spec.name),
+            message: e.to_string(),
+        })?;
+        let (expert, fixed) = match &spec.expert {
+            Expert::Fixed { j, m } => (None, Some((*j, *m))),
+            Expert::Table(t) => (Some(t.clone()), None),
         };
         let tables = || (0..=MAX_JUMP).map(|_| OnceLock::new()).collect();
         Ok(VehicleRuntime {
-            name: name.to_string(),
+            name: spec.name.clone(),
             spec: spec.clone(),
             jumps,
             expert,
             fixed,
-            objective: spec.objective(),
+            objective: spec.objective,
             sensor: spec.sensor,
-            scored: spec.scored_footprint(),
+            scored: spec.scored,
             sensor_tables: tables(),
             scored_tables: tables(),
             orbits: (0..=MAX_JUMP).map(|_| OnceLock::new()).collect(),
@@ -122,17 +121,55 @@ pub struct Uav {
     pub(super) j_flown: i32,
 }
 
+impl Uav {
+    /// UAV `i` (0-based) of the fleet at its start, before its first
+    /// decision.
+    pub(super) fn new(
+        i: usize,
+        e: &FleetEntry,
+        t: &VehicleRuntime,
+        grid: &Grid,
+        prior: &Arc<Vec<f64>>,
+        fleet: usize,
+        areas: usize,
+    ) -> Uav {
+        let (cx, cy) = grid.cell_of(e.x, e.y);
+        let expert = initial_output(t);
+        let pose = Pose::new(cx, cy, e.heading, expert.j.clamp(t.jumps.0, t.jumps.1));
+        Uav {
+            id: i as u32 + 1,
+            kind: e.kind,
+            pose,
+            next: pose,
+            active: true,
+            lost_at: e.lost_at,
+            belief: Belief::new(prior.clone()),
+            know: Knowledge::new(fleet, areas),
+            plan: Vec::new(),
+            plan_value: 0.0,
+            expert,
+            last_contact: vec![0; fleet],
+            messages_sent: 0,
+            messages_received: 0,
+            bytes_sent: 0,
+            bytes_received: 0,
+            decision_ms: 0.0,
+            j_flown: pose.j,
+        }
+    }
+}
+
 /// The baseline planner's routes (`engine::baseline`): one per searching
 /// rotor, ranked by start position along the lawnmower's split axis, or
 /// by fleet order for the expanding square's arms.
 pub(super) fn build_routes(
-    mission: &Mission,
+    config: &Config,
     types: &[VehicleRuntime],
     uavs: &[Uav],
     grid: &Grid,
 ) -> Vec<Option<Route>> {
     let mut routes = vec![None; uavs.len()];
-    if mission.planner == Planner::Mpc {
+    if config.planner == Planner::Mpc {
         return routes;
     }
     let searchers: Vec<usize> = (0..uavs.len())
@@ -141,11 +178,11 @@ pub(super) fn build_routes(
             t.objective == Objective::Search && t.sensor.is_some()
         })
         .collect();
-    let (w, h) = (mission.area.width, mission.area.height);
+    let (w, h) = (config.width, config.height);
     let n = searchers.len();
     let start = |i: usize| grid.centre(uavs[i].pose.cx, uavs[i].pose.cy);
     let mut order = searchers.clone();
-    if mission.planner == Planner::Lawnmower {
+    if config.planner == Planner::Lawnmower {
         let key = |i: usize| {
             let p = start(i);
             if w >= h { (p.0, p.1) } else { (p.1, p.0) }
@@ -157,7 +194,7 @@ pub(super) fn build_routes(
                 .then(a.cmp(&b))
         });
     }
-    let centre = mission
+    let centre = config
         .priors
         .iter()
         .fold(None::<&Prior>, |best, p| match best {
@@ -170,8 +207,8 @@ pub(super) fn build_routes(
         let spacing = baseline::track_spacing(sensor.width, grid.cell);
         // Tracks end as near the edge as the border margin lets a rotor
         // fly, so that the footprint reaches over it.
-        let inset = (mission.safety.border_cells as f64 + 1.5) * grid.cell;
-        let own = match mission.planner {
+        let inset = (config.safety.border_cells as f64 + 1.5) * grid.cell;
+        let own = match config.planner {
             Planner::Lawnmower => baseline::oriented(
                 &baseline::lawnmower(w, h, n, rank, spacing, inset),
                 w,

@@ -24,6 +24,7 @@ use super::belief::{Belief, Confirmation, Pos, Prior, SensorModel, log_odds, pri
 use super::comms::{
     Knowledge, KnownArea, KnownTarget, Package, Plan, StateRecord, package, receive,
 };
+use super::config::{Config, ConfigError, Objective, Role, Solver};
 use super::expert::{ExpertOutput, ExpertTable};
 use super::grid::Grid;
 use super::metrics::{DecisionTimes, Event, EventKind, StepRecord, Summary, Tally, UavStep};
@@ -33,22 +34,19 @@ use super::rng::{Purpose, stream};
 use super::sensor::{Footprint, JumpTable, slot};
 use super::solver::{Solution, exact, ga};
 use super::threat::{MovingArea, Obstacle};
-use super::world::{World, geometry};
-use crate::mission::{
-    CommsMode, DeniedAreaSpec, ExpertSpec, Forward, Mission, MissionError, Motion, Objective, Role,
-    Solver, VehicleType,
-};
+use super::world::World;
 
 mod command;
 mod external;
 mod fleet;
+mod flight;
 mod phases;
 mod plan;
 
 pub use command::{Command, CommandError};
-pub use external::{Observation, StepInput};
+pub use external::{NotExternal, Observation, StepInput};
 pub use fleet::Uav;
-use fleet::{Track, VehicleRuntime, build_routes, initial_output};
+use fleet::{Track, VehicleRuntime, build_routes};
 use phases::{empty_record, note_target};
 pub use plan::{DecisionContext, StudyDecision};
 
@@ -102,35 +100,61 @@ pub struct RunTiming {
 /// One run of a mission.
 #[derive(Clone)]
 pub struct Simulation {
-    mission: Mission,
+    config: Config,
     seed: u64,
     grid: Grid,
     model: SensorModel,
+    /// The priors in force: the mission's and the operators'.
     priors: Vec<Prior>,
     types: Vec<VehicleRuntime>,
     world: World,
-    target_cell: Vec<bool>,
     uavs: Vec<Uav>,
-    global: Belief,
     step: u32,
-    found: Vec<Option<u32>>,
-    false_confirmations: u32,
-    messages: u64,
-    bytes_sent: u64,
-    near: Vec<bool>,
-    tally: Tally,
-    cov: Coverage,
-    changed_mark: Vec<bool>,
-    changed: Vec<u32>,
-    last: StepRecord,
-    pos: Pos,
     /// Baseline routes by UAV (`None`: the MPC decides).
     routes: Vec<Option<Route>>,
     /// The waypoint and `j` each route follower flies to this decision.
     track: Vec<Option<Track>>,
-    /// Set for a session whose world is outside the engine (no truth):
-    /// what the vehicles reported for the step being taken.
-    external: Option<Box<external::External>>,
+    observer: Observer,
+    /// Where observations come from, fixed at construction.
+    source: Source,
+    /// The solver's scratch buffers.
+    cov: Coverage,
+}
+
+/// What an observer with every message holds: the global maps, POS, and
+/// the run's totals (model spec 9).
+#[derive(Clone)]
+struct Observer {
+    global: Belief,
+    pos: Pos,
+    tally: Tally,
+    false_confirmations: u32,
+    messages: u64,
+    bytes_sent: u64,
+    /// Pairs of UAVs closer than the near-miss distance at the last check.
+    near: Vec<bool>,
+    /// Global-map cells changed since the last record (marks and list).
+    changed_mark: Vec<bool>,
+    changed: Vec<u32>,
+    last: StepRecord,
+}
+
+/// Where a run's observations come from.
+#[derive(Clone)]
+enum Source {
+    /// A simulation: sensing draws from the true targets.
+    Truth(Truth),
+    /// A session whose world is outside the engine: the vehicles report.
+    External(Box<external::External>),
+}
+
+/// The simulated truth's bookkeeping.
+#[derive(Clone)]
+struct Truth {
+    /// By cell: a true target is there.
+    target_cell: Vec<bool>,
+    /// By true target: the step some UAV confirmed its cell.
+    found: Vec<Option<u32>>,
 }
 
 fn prior_map(grid: &Grid, priors: &[Prior], floor: f64) -> Arc<Vec<f64>> {
@@ -145,103 +169,92 @@ fn prior_map(grid: &Grid, priors: &[Prior], floor: f64) -> Arc<Vec<f64>> {
 }
 
 impl Simulation {
-    /// A run of a validated `mission` from `seed`, at step 0.
-    pub fn new(mission: &Mission, seed: u64) -> Result<Simulation, MissionError> {
-        mission.validate()?;
-        let grid = Grid::new(mission.area.width, mission.area.height, mission.area.cell);
-        let s = &mission.sensing;
-        let model = SensorModel::new(s.p_d, s.p_f, s.delta_p, s.confirm_detections)
-            .with_tentative_weight(s.tentative_weight);
-        let prior = prior_map(&grid, &mission.priors, mission.p_floor);
-        let pos = Pos::new(&prior, s.p_d);
-        let names: Vec<&String> = mission.vehicle_types.keys().collect();
-        let types = names
-            .iter()
-            .map(|n| VehicleRuntime::new(n, &mission.vehicle_types[*n], grid.cell, mission.dt))
-            .collect::<Result<Vec<_>, _>>()?;
-        let world = World::new(mission, &grid, seed);
+    /// A run of `config` from `seed`, at step 0, sensing from the
+    /// simulated truth.
+    pub fn new(config: &Config, seed: u64) -> Result<Simulation, ConfigError> {
+        let grid = Grid::new(config.width, config.height, config.cell);
+        let world = World::new(config, &grid, seed);
         let mut target_cell = vec![false; grid.len()];
         for t in &world.targets {
             target_cell[t.cell] = true;
         }
-        let fleet = mission.fleet.len();
-        let uavs: Vec<Uav> = mission
+        let truth = Truth {
+            target_cell,
+            found: vec![None; world.targets.len()],
+        };
+        Simulation::with_source(config, seed, grid, world, Source::Truth(truth))
+    }
+
+    fn with_source(
+        config: &Config,
+        seed: u64,
+        grid: Grid,
+        world: World,
+        source: Source,
+    ) -> Result<Simulation, ConfigError> {
+        let s = &config.sensing;
+        let model = SensorModel::new(s.p_d, s.p_f, s.delta_p, s.confirm_detections)
+            .with_tentative_weight(s.tentative_weight);
+        let prior = prior_map(&grid, &config.priors, config.p_floor);
+        let pos = Pos::new(&prior, s.p_d);
+        let types = config
+            .vehicle_types
+            .iter()
+            .map(|t| VehicleRuntime::new(t, grid.cell, config.dt))
+            .collect::<Result<Vec<_>, _>>()?;
+        let fleet = config.fleet.len();
+        let uavs: Vec<Uav> = config
             .fleet
             .iter()
             .enumerate()
             .map(|(i, e)| {
-                let kind = names
-                    .iter()
-                    .position(|n| **n == e.vehicle_type)
-                    .expect("validated type");
-                let t = &types[kind];
-                let (cx, cy) = grid.cell_of(e.x, e.y);
-                let expert = initial_output(t);
-                let pose = Pose::new(cx, cy, e.heading, expert.j.clamp(t.jumps.0, t.jumps.1));
-                Uav {
-                    id: i as u32 + 1,
-                    kind,
-                    pose,
-                    next: pose,
-                    active: true,
-                    lost_at: e.lost_at,
-                    belief: Belief::new(prior.clone()),
-                    know: Knowledge::new(fleet, world.areas.len()),
-                    plan: Vec::new(),
-                    plan_value: 0.0,
-                    expert,
-                    last_contact: vec![0; fleet],
-                    messages_sent: 0,
-                    messages_received: 0,
-                    bytes_sent: 0,
-                    bytes_received: 0,
-                    decision_ms: 0.0,
-                    j_flown: pose.j,
-                }
+                Uav::new(
+                    i,
+                    e,
+                    &types[e.kind],
+                    &grid,
+                    &prior,
+                    fleet,
+                    world.areas.len(),
+                )
             })
             .collect();
-        let n_targets = world.targets.len();
-        let routes = build_routes(mission, &types, &uavs, &grid);
+        let routes = build_routes(config, &types, &uavs, &grid);
         let mut sim = Simulation {
-            mission: mission.clone(),
+            config: config.clone(),
             seed,
-            changed_mark: vec![false; grid.len()],
-            global: Belief::new(prior),
+            observer: Observer {
+                global: Belief::new(prior),
+                pos,
+                tally: Tally::default(),
+                false_confirmations: 0,
+                messages: 0,
+                bytes_sent: 0,
+                near: vec![false; fleet * fleet],
+                changed_mark: vec![false; grid.len()],
+                changed: Vec::new(),
+                last: empty_record(),
+            },
             grid,
             model,
-            priors: mission.priors.clone(),
+            priors: config.priors.clone(),
             types,
             world,
-            target_cell,
             uavs,
             step: 0,
-            found: vec![None; n_targets],
-            false_confirmations: 0,
-            messages: 0,
-            bytes_sent: 0,
-            near: vec![false; fleet * fleet],
-            tally: Tally::default(),
             cov: Coverage::default(),
-            changed: Vec::new(),
-            last: empty_record(),
-            pos,
             track: vec![None; fleet],
             routes,
-            external: None,
+            source,
         };
         sim.perceive();
         for i in 0..fleet {
             sim.decide(i);
         }
-        sim.last = sim.record();
-        sim.tally.curve(0.0, sim.last.uncertainty);
-        sim.tally.pos_curve(0.0, sim.last.pos);
+        sim.observer.last = sim.record();
+        sim.observer.tally.curve(0.0, sim.observer.last.uncertainty);
+        sim.observer.tally.pos_curve(0.0, sim.observer.last.pos);
         Ok(sim)
-    }
-
-    /// The mission being run.
-    pub fn mission(&self) -> &Mission {
-        &self.mission
     }
 
     /// The run's seed.
@@ -261,12 +274,17 @@ impl Simulation {
 
     /// Simulated time, seconds.
     pub fn time(&self) -> f64 {
-        self.step as f64 * self.mission.dt
+        self.step as f64 * self.config.dt
+    }
+
+    /// Steps the run takes in all.
+    pub fn steps_total(&self) -> u32 {
+        self.config.steps
     }
 
     /// True once the mission's duration is simulated.
     pub fn is_finished(&self) -> bool {
-        self.step >= self.mission.steps()
+        self.step >= self.config.steps
     }
 
     /// The UAVs.
@@ -281,7 +299,7 @@ impl Simulation {
 
     /// The global observer's maps.
     pub fn global(&self) -> &Belief {
-        &self.global
+        &self.observer.global
     }
 
     /// The sensor model.
@@ -291,13 +309,16 @@ impl Simulation {
 
     /// The latest record (step 0 before any step).
     pub fn last_record(&self) -> &StepRecord {
-        &self.last
+        &self.observer.last
     }
 
     /// The summary so far.
     pub fn summary(&self) -> Summary {
-        self.tally
-            .summary(&self.last, self.world.targets.len() as u32, self.time())
+        self.observer.tally.summary(
+            &self.observer.last,
+            self.world.targets.len() as u32,
+            self.time(),
+        )
     }
 
     /// Each UAV's latest decision wall time, milliseconds, in fleet order.
@@ -307,12 +328,12 @@ impl Simulation {
 
     /// The decision wall times so far.
     pub fn decision_times(&self) -> DecisionTimes {
-        self.tally.decision_times()
+        self.observer.tally.decision_times()
     }
 
     /// Runs to the end and returns everything recorded.
     pub fn run(mut self) -> RunOutput {
-        let mut series = vec![self.last.clone()];
+        let mut series = vec![self.observer.last.clone()];
         let mut decision_ms = vec![self.decision_ms()];
         let mut events = Vec::new();
         while !self.is_finished() {
@@ -333,7 +354,7 @@ impl Simulation {
     }
 
     fn event(&mut self, events: &mut Vec<Event>, kind: EventKind) {
-        self.tally.event(&kind);
+        self.observer.tally.event(&kind);
         events.push(Event {
             step: self.step,
             t: self.time(),
@@ -341,159 +362,23 @@ impl Simulation {
         });
     }
 
-    /// Advances one decision interval.
+    /// Advances one decision interval (model spec 1): scheduled losses,
+    /// flight and the constraint checks, perception, sensing, the exchange
+    /// of message packages, the targets found, the decisions, the record.
+    /// In an external-world session this is a step in which no vehicle
+    /// reported: each flies its plan and senses nothing.
     pub fn step(&mut self) -> StepReport {
         self.step += 1;
         let t = self.time();
         let mut events = Vec::new();
-
-        // Scheduled losses.
-        for i in 0..self.uavs.len() {
-            let u = &self.uavs[i];
-            if u.active && u.lost_at.is_some_and(|at| at <= t + 1e-9) {
-                self.uavs[i].active = false;
-                let id = self.uavs[i].id;
-                self.event(
-                    &mut events,
-                    EventKind::UavLost {
-                        uav: id,
-                        reason: "scheduled".into(),
-                    },
-                );
-            }
-        }
-
-        // Move, and check the truth.
-        for i in 0..self.uavs.len() {
-            if !self.uavs[i].active {
-                continue;
-            }
-            let from = self.uavs[i].pose;
-            let to = self.flown(i);
-            self.uavs[i].pose = to;
-            self.uavs[i].j_flown = to.j;
-            let altitude = self.types[self.uavs[i].kind].spec.altitude;
-            let id = self.uavs[i].id;
-            let a = self.grid.centre(from.cx, from.cy);
-            let b = self.grid.centre(to.cx, to.cy);
-            if !self.grid.contains(to.cx, to.cy) {
-                self.event(
-                    &mut events,
-                    EventKind::ConstraintViolation {
-                        uav: id,
-                        what: "left the area".into(),
-                    },
-                );
-            }
-            let entered: Vec<u32> = self
-                .world
-                .areas
-                .iter()
-                .filter(|area| {
-                    area.affects(altitude) && area.geometry_at(t).segment_distance(a, b) <= 0.0
-                })
-                .map(|area| area.id)
-                .collect();
-            for k in entered {
-                self.event(
-                    &mut events,
-                    EventKind::ConstraintViolation {
-                        uav: id,
-                        what: format!("entered denied area {k}"),
-                    },
-                );
-            }
-        }
+        self.scheduled_losses(t, &mut events);
+        self.fly(t, &mut events);
         self.near_misses(&mut events);
         self.perceive();
-
-        // Sense (a UAV without a sensor still records where it is).
-        for i in 0..self.uavs.len() {
-            if !self.uavs[i].active || self.silent(i) {
-                continue;
-            }
-            if self.types[self.uavs[i].kind].sensor.is_some() {
-                self.sense(i);
-            } else {
-                let record = StateRecord {
-                    step: self.step,
-                    pose: self.uavs[i].pose,
-                    detections: Box::new([]),
-                };
-                self.uavs[i].know.peers[i].records.push(Arc::new(record));
-            }
-        }
-
-        // Talk.
+        self.sense_all();
         let links = self.exchange();
-
-        // Which true targets are now found.
-        let mut found_now = Vec::new();
-        for k in 0..self.found.len() {
-            if self.found[k].is_some() {
-                continue;
-            }
-            let cell = self.world.targets[k].cell;
-            if let Some(u) = self
-                .uavs
-                .iter()
-                .find(|u| u.active && u.belief.is_confirmed(cell))
-            {
-                let id = u.id;
-                self.found[k] = Some(self.step);
-                found_now.push(k as u32);
-                let tg = self.world.targets[k];
-                self.event(
-                    &mut events,
-                    EventKind::TargetFound {
-                        target: k as u32,
-                        uav: id,
-                        x: tg.x,
-                        y: tg.y,
-                    },
-                );
-                if self.tally.time_first_found.is_none() {
-                    self.tally.time_first_found = Some(t);
-                }
-            }
-        }
-        if !self.found.is_empty()
-            && self.tally.time_all_found.is_none()
-            && self.found.iter().all(|f| f.is_some())
-        {
-            self.tally.time_all_found = Some(t);
-        }
-
-        // Decide.
-        self.hand_over();
-        for i in 0..self.uavs.len() {
-            if self.uavs[i].active {
-                let infeasible = self.decide(i);
-                if infeasible {
-                    let id = self.uavs[i].id;
-                    self.event(&mut events, EventKind::NoFeasiblePlan { uav: id });
-                }
-            }
-        }
-        let history = self.mission.comms.history;
-        for u in &mut self.uavs {
-            u.know.trim(history);
-        }
-        self.last = self.record();
-        self.tally.curve(t, self.last.uncertainty);
-        self.tally.pos_curve(t, self.last.pos);
-        // Cells a command changed since the last step count as this step's.
-        let changed_cells = std::mem::take(&mut self.changed);
-        for &c in &changed_cells {
-            self.changed_mark[c as usize] = false;
-        }
-        StepReport {
-            record: self.last.clone(),
-            decision_ms: self.decision_ms(),
-            events,
-            links,
-            found: found_now,
-            changed_cells,
-        }
+        let found = self.found_targets(t, &mut events);
+        self.decide_all(&mut events);
+        self.finish_step(t, events, links, found)
     }
 }

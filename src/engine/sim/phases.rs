@@ -8,69 +8,123 @@ use rand::Rng;
 use super::*;
 
 impl Simulation {
-    pub(super) fn near_misses(&mut self, events: &mut Vec<Event>) {
-        let n = self.uavs.len();
-        let band = self.mission.collision.altitude_band;
-        let limit = self.mission.safety.near_miss;
-        for a in 0..n {
-            for b in (a + 1)..n {
-                let (ua, ub) = (&self.uavs[a], &self.uavs[b]);
-                let alt = |u: &Uav| self.types[u.kind].spec.altitude;
-                let close = ua.active && ub.active && (alt(ua) - alt(ub)).abs() <= band && {
-                    let (pa, pb) = (
-                        self.grid.centre(ua.pose.cx, ua.pose.cy),
-                        self.grid.centre(ub.pose.cx, ub.pose.cy),
-                    );
-                    (pa.0 - pb.0).hypot(pa.1 - pb.1) < limit
+    /// True when observations come from the simulated truth.
+    fn is_truth(&self) -> bool {
+        matches!(self.source, Source::Truth(_))
+    }
+
+    /// True when a true target occupies cell `idx` (never in a session).
+    fn is_target(&self, idx: usize) -> bool {
+        match &self.source {
+            Source::Truth(t) => t.target_cell[idx],
+            Source::External(_) => false,
+        }
+    }
+
+    /// Every active UAV that is not silent senses (a UAV without a sensor
+    /// still records where it is).
+    pub(super) fn sense_all(&mut self) {
+        for i in 0..self.uavs.len() {
+            if !self.uavs[i].active || self.silent(i) {
+                continue;
+            }
+            if self.types[self.uavs[i].kind].sensor.is_some() {
+                self.sense(i);
+            } else {
+                let record = StateRecord {
+                    step: self.step,
+                    pose: self.uavs[i].pose,
+                    detections: Box::new([]),
                 };
-                let was = std::mem::replace(&mut self.near[a * n + b], close);
-                if close && !was {
-                    let (pa, pb) = (
-                        self.grid.centre(ua.pose.cx, ua.pose.cy),
-                        self.grid.centre(ub.pose.cx, ub.pose.cy),
-                    );
-                    let (ia, ib) = (ua.id, ub.id);
-                    self.event(
-                        events,
-                        EventKind::NearMiss {
-                            a: ia,
-                            b: ib,
-                            distance: (pa.0 - pb.0).hypot(pa.1 - pb.1),
-                        },
-                    );
-                }
+                self.uavs[i].know.peers[i].records.push(Arc::new(record));
             }
         }
     }
 
-    /// Every active UAV sees the denied areas within its perception range.
-    pub(super) fn perceive(&mut self) {
-        let t = self.time();
-        for u in &mut self.uavs {
-            if !u.active {
+    /// The true targets some active UAV's map now confirms (a simulation
+    /// only: an external session has no truth).
+    pub(super) fn found_targets(&mut self, t: f64, events: &mut Vec<Event>) -> Vec<u32> {
+        let Source::Truth(truth) = &mut self.source else {
+            return Vec::new();
+        };
+        let mut now = Vec::new();
+        for (k, found) in truth.found.iter_mut().enumerate() {
+            if found.is_some() {
                 continue;
             }
-            let range = self.types[u.kind].spec.perception_range;
-            let p = self.grid.centre(u.pose.cx, u.pose.cy);
-            for area in &self.world.areas {
-                if area.geometry_at(t).distance(p) <= range {
-                    u.know.learn_area(KnownArea {
-                        area: area.snapshot(t),
-                        seen_step: self.step,
-                    });
-                }
+            let tg = self.world.targets[k];
+            let Some(u) = self
+                .uavs
+                .iter()
+                .find(|u| u.active && u.belief.is_confirmed(tg.cell))
+            else {
+                continue;
+            };
+            *found = Some(self.step);
+            now.push(k as u32);
+            let kind = EventKind::TargetFound {
+                target: k as u32,
+                uav: u.id,
+                x: tg.x,
+                y: tg.y,
+            };
+            self.observer.tally.event(&kind);
+            events.push(Event {
+                step: self.step,
+                t,
+                kind,
+            });
+            if self.observer.tally.time_first_found.is_none() {
+                self.observer.tally.time_first_found = Some(t);
             }
+        }
+        if !truth.found.is_empty()
+            && self.observer.tally.time_all_found.is_none()
+            && truth.found.iter().all(|f| f.is_some())
+        {
+            self.observer.tally.time_all_found = Some(t);
+        }
+        now
+    }
+
+    /// Trims the message histories, writes the step's record and what the
+    /// step report carries beside it.
+    pub(super) fn finish_step(
+        &mut self,
+        t: f64,
+        events: Vec<Event>,
+        links: Vec<(u32, u32)>,
+        found: Vec<u32>,
+    ) -> StepReport {
+        let history = self.config.comms.history;
+        for u in &mut self.uavs {
+            u.know.trim(history);
+        }
+        self.observer.last = self.record();
+        self.observer.tally.curve(t, self.observer.last.uncertainty);
+        self.observer.tally.pos_curve(t, self.observer.last.pos);
+        // Cells a command changed since the last step count as this step's.
+        let changed_cells = std::mem::take(&mut self.observer.changed);
+        for &c in &changed_cells {
+            self.observer.changed_mark[c as usize] = false;
+        }
+        StepReport {
+            record: self.observer.last.clone(),
+            decision_ms: self.decision_ms(),
+            events,
+            links,
+            found,
+            changed_cells,
         }
     }
 
     pub(super) fn note_global(&mut self, index: usize, c: Confirmation) {
-        if !self.changed_mark[index] {
-            self.changed_mark[index] = true;
-            self.changed.push(index as u32);
+        if !self.observer.changed_mark[index] {
+            self.observer.changed_mark[index] = true;
+            self.observer.changed.push(index as u32);
         }
-        if c == Confirmation::Confirmed && self.external.is_none() && !self.near_true_target(index)
-        {
-            self.false_confirmations += 1;
+        if c == Confirmation::Confirmed && self.is_truth() && !self.near_true_target(index) {
+            self.observer.false_confirmations += 1;
         }
     }
 
@@ -79,7 +133,7 @@ impl Simulation {
         (-1..=1).any(|dy| {
             (-1..=1).any(|dx| {
                 let (x, y) = (cx + dx, cy + dy);
-                self.grid.contains(x, y) && self.target_cell[self.grid.index(x, y)]
+                self.grid.contains(x, y) && self.is_target(self.grid.index(x, y))
             })
         })
     }
@@ -106,8 +160,10 @@ impl Simulation {
             if z {
                 self.note_contact(i, idx);
             }
-            self.pos.look(idx, self.global.looks()[idx]);
-            let g = self.global.observe(&self.model, idx, z);
+            self.observer
+                .pos
+                .look(idx, self.observer.global.looks()[idx]);
+            let g = self.observer.global.observe(&self.model, idx, z);
             self.note_global(idx, g);
         }
         let record = StateRecord {
@@ -143,7 +199,7 @@ impl Simulation {
             }
             let idx = self.grid.index(x, y);
             let draw: f64 = rng.random();
-            let p = if self.target_cell[idx] {
+            let p = if self.is_target(idx) {
                 self.model.p_d
             } else {
                 self.model.p_f
@@ -184,8 +240,8 @@ impl Simulation {
     /// replays what is new. Returns the links that delivered.
     pub(super) fn exchange(&mut self) -> Vec<(u32, u32)> {
         let n = self.uavs.len();
-        let comms = self.mission.comms;
-        let ideal = comms.mode == CommsMode::Ideal;
+        let comms = self.config.comms;
+        let ideal = comms.ideal;
         let pos: Vec<(f64, f64)> = self
             .uavs
             .iter()
@@ -214,8 +270,8 @@ impl Simulation {
                 if !self.uavs[s].active {
                     return None;
                 }
-                let all = comms.forward == Forward::All
-                    || self.types[self.uavs[s].kind].spec.role == Role::FixedWing;
+                let all =
+                    comms.forward_all || self.types[self.uavs[s].kind].spec.role == Role::FixedWing;
                 Some(package(s, &self.uavs[s].know, comms.history, |c| {
                     all || c == s
                 }))
@@ -225,7 +281,7 @@ impl Simulation {
             if let Some(p) = p {
                 self.uavs[s].messages_sent += 1;
                 self.uavs[s].bytes_sent += p.bytes;
-                self.bytes_sent += p.bytes;
+                self.observer.bytes_sent += p.bytes;
             }
         }
         for &(s, r) in &links {
@@ -254,7 +310,7 @@ impl Simulation {
             self.uavs[r].messages_received += 1;
             self.uavs[r].bytes_received += pkg.bytes;
             self.uavs[s].last_contact[r] = self.step;
-            self.messages += 1;
+            self.observer.messages += 1;
         }
         links
             .into_iter()
@@ -291,15 +347,18 @@ impl Simulation {
         StepRecord {
             step: self.step,
             t: self.time(),
-            uncertainty: self.global.uncertainty(),
-            residual_probability: self.global.residual_probability(),
-            pos: self.pos.value(),
-            targets_found: self.found.iter().filter(|f| f.is_some()).count() as u32,
-            false_confirmations: self.false_confirmations,
-            coverage: self.global.coverage(),
-            repeated_looks: self.global.repeated_looks(),
-            messages: self.messages,
-            bytes_sent: self.bytes_sent,
+            uncertainty: self.observer.global.uncertainty(),
+            residual_probability: self.observer.global.residual_probability(),
+            pos: self.observer.pos.value(),
+            targets_found: match &self.source {
+                Source::Truth(t) => t.found.iter().filter(|f| f.is_some()).count() as u32,
+                Source::External(_) => 0,
+            },
+            false_confirmations: self.observer.false_confirmations,
+            coverage: self.observer.global.coverage(),
+            repeated_looks: self.observer.global.repeated_looks(),
+            messages: self.observer.messages,
+            bytes_sent: self.observer.bytes_sent,
             uavs,
         }
     }

@@ -8,6 +8,17 @@ use std::time::Instant;
 use super::*;
 
 impl Simulation {
+    /// Hands lost rotors' routes over, then every active UAV decides.
+    pub(super) fn decide_all(&mut self, events: &mut Vec<Event>) {
+        self.hand_over();
+        for i in 0..self.uavs.len() {
+            if self.uavs[i].active && self.decide(i) {
+                let id = self.uavs[i].id;
+                self.event(events, EventKind::NoFeasiblePlan { uav: id });
+            }
+        }
+    }
+
     /// Expert systems and solver for UAV `i`; returns true when no sequence
     /// was feasible even at the smallest `j`.
     pub(super) fn decide(&mut self, i: usize) -> bool {
@@ -17,10 +28,10 @@ impl Simulation {
         let d = self.plan_for(i, &mut cov);
         self.cov = cov;
         let ms = started.elapsed().as_secs_f64() * 1e3;
-        self.tally.decision(ms);
+        self.observer.tally.decision(ms);
         if let Some(gap) = d.gap {
-            self.tally.gap_sum += gap;
-            self.tally.gap_count += 1;
+            self.observer.tally.gap_sum += gap;
+            self.observer.tally.gap_count += 1;
         }
         let step = self.step;
         let u = &mut self.uavs[i];
@@ -74,7 +85,7 @@ impl Simulation {
         } else {
             (spacing / 4.0).max(2.0 * r)
         };
-        let margin = self.mission.safety.denied_margin + r;
+        let margin = self.config.safety.denied_margin + r;
         let altitude = t.spec.altitude;
         let areas: Vec<_> = u
             .know
@@ -159,7 +170,7 @@ impl Simulation {
             u.know.targets.len() as f64 / self.priors.len() as f64
         };
         let near_border = table.border.is_some_and(|r| {
-            let (w, h) = (self.mission.area.width, self.mission.area.height);
+            let (w, h) = (self.config.width, self.config.height);
             p.0 < r.x_share * w
                 || p.0 > (1.0 - r.x_share) * w
                 || p.1 < r.y_share * h
@@ -322,7 +333,7 @@ impl Simulation {
         warm: &[Vec<i8>],
         i: usize,
     ) -> Option<(Solution, Option<f64>)> {
-        match &self.mission.solver {
+        match &self.config.solver {
             Solver::Exact => exact::solve(problem, cov, warm).map(|s| (s, None)),
             Solver::Ga(params) => {
                 let mut rng = stream(self.seed, Purpose::Solver, i as u64, self.step as u64);
@@ -349,16 +360,16 @@ impl Simulation {
     ) -> DecisionContext {
         let u = &self.uavs[i];
         let t = &self.types[u.kind];
-        let w = self.mission.weights;
+        let w = self.config.weights;
         let weights = [
-            w.w1 * expert.kw[0],
-            w.w2 * expert.kw[1],
-            w.w3 * expert.kw[2],
+            w[0] * expert.kw[0],
+            w[1] * expert.kw[1],
+            w[2] * expert.kw[2],
         ];
         let r = self.grid.cell;
         let me = self.grid.centre(pose.cx, pose.cy);
         let reach = (m as f64 * pose.j as f64 * r) * std::f64::consts::SQRT_2 + r;
-        let margin = self.mission.safety.denied_margin;
+        let margin = self.config.safety.denied_margin;
         // Known denied areas that the horizon could reach, at each step.
         let near_areas: Vec<&MovingArea> = u
             .know
@@ -373,14 +384,14 @@ impl Simulation {
                 let jo = t.orbit_jump(pose.j);
                 let circle = 2.0 * crate::engine::motion::grid_turn_radius_cells(jo) * r + 2.0 * r;
                 let speed = crate::engine::threat::hypot(k.area.velocity.0, k.area.velocity.1);
-                let drift = speed * (m as f64 + 8.0 * jo as f64) * self.mission.dt;
+                let drift = speed * (m as f64 + 8.0 * jo as f64) * self.config.dt;
                 g.distance(me) <= reach + circle + margin + drift
             })
             .map(|k| &k.area)
             .collect();
         let threats = (1..=m)
             .map(|q| {
-                let at = (self.step + q as u32) as f64 * self.mission.dt;
+                let at = (self.step + q as u32) as f64 * self.config.dt;
                 near_areas
                     .iter()
                     .map(|a| {
@@ -393,9 +404,9 @@ impl Simulation {
             })
             .collect();
         // Other UAVs in the same altitude band with recent information.
-        let band = self.mission.collision.altitude_band;
+        let band = self.config.collision.altitude_band;
         let alt = t.spec.altitude;
-        let stale = (STALE_PEER_S / self.mission.dt) as u32;
+        let stale = (STALE_PEER_S / self.config.dt) as u32;
         let mut others = vec![Vec::new(); m];
         let mut relay = Vec::new();
         for c in 0..self.uavs.len() {
@@ -411,7 +422,7 @@ impl Simulation {
             };
             if t.objective == Objective::Relay && ct.spec.role == Role::Rotor {
                 let age = |s: u32| {
-                    ((self.step.saturating_sub(s)) as f64 * self.mission.dt).min(RELAY_AGE_CAP_S)
+                    ((self.step.saturating_sub(s)) as f64 * self.config.dt).min(RELAY_AGE_CAP_S)
                 };
                 relay.push(RelayPeer {
                     path: path.clone(),
@@ -426,7 +437,7 @@ impl Simulation {
             }
             let near = path
                 .iter()
-                .any(|p| (p.0 - me.0).hypot(p.1 - me.1) <= self.mission.collision.d_max + reach);
+                .any(|p| (p.0 - me.0).hypot(p.1 - me.1) <= self.config.collision.d_max + reach);
             if (ct.spec.altitude - alt).abs() <= band
                 && self.step.saturating_sub(latest) <= stale
                 && near
@@ -445,7 +456,7 @@ impl Simulation {
         };
         DecisionContext {
             goal: self.track[i].map(|(g, from, _, _)| (g, from)),
-            dt: self.mission.dt,
+            dt: self.config.dt,
             terminal: true,
             current,
             m,
@@ -454,11 +465,11 @@ impl Simulation {
             threats,
             relay,
             margin,
-            border: self.mission.safety.border_cells,
+            border: self.config.safety.border_cells,
             repulsion: Repulsion {
-                k: self.mission.collision.k,
-                mu: self.mission.collision.mu,
-                d_max: self.mission.collision.d_max,
+                k: self.config.collision.k,
+                mu: self.config.collision.mu,
+                d_max: self.config.collision.d_max,
             },
         }
     }

@@ -1,0 +1,127 @@
+//! The phases of a step that move the fleet and check it against the
+//! world: scheduled losses, flight with the constraint checks (the area's
+//! edge, denied areas entered), near misses, and the perception of denied
+//! areas within range.
+
+use super::*;
+
+impl Simulation {
+    /// UAVs whose scheduled loss time has come stop.
+    pub(super) fn scheduled_losses(&mut self, t: f64, events: &mut Vec<Event>) {
+        for i in 0..self.uavs.len() {
+            let u = &self.uavs[i];
+            if u.active && u.lost_at.is_some_and(|at| at <= t + 1e-9) {
+                self.uavs[i].active = false;
+                let id = self.uavs[i].id;
+                self.event(
+                    events,
+                    EventKind::UavLost {
+                        uav: id,
+                        reason: "scheduled".into(),
+                    },
+                );
+            }
+        }
+    }
+
+    /// Every active UAV flies the first action of its plan (or where it
+    /// reported it flew); leaving the area and entering a denied area are
+    /// violations.
+    pub(super) fn fly(&mut self, t: f64, events: &mut Vec<Event>) {
+        for i in 0..self.uavs.len() {
+            if !self.uavs[i].active {
+                continue;
+            }
+            let from = self.uavs[i].pose;
+            let to = self.flown(i);
+            self.uavs[i].pose = to;
+            self.uavs[i].j_flown = to.j;
+            let altitude = self.types[self.uavs[i].kind].spec.altitude;
+            let id = self.uavs[i].id;
+            let a = self.grid.centre(from.cx, from.cy);
+            let b = self.grid.centre(to.cx, to.cy);
+            if !self.grid.contains(to.cx, to.cy) {
+                self.event(
+                    events,
+                    EventKind::ConstraintViolation {
+                        uav: id,
+                        what: "left the area".into(),
+                    },
+                );
+            }
+            let entered: Vec<u32> = self
+                .world
+                .areas
+                .iter()
+                .filter(|area| {
+                    area.affects(altitude) && area.geometry_at(t).segment_distance(a, b) <= 0.0
+                })
+                .map(|area| area.id)
+                .collect();
+            for k in entered {
+                self.event(
+                    events,
+                    EventKind::ConstraintViolation {
+                        uav: id,
+                        what: format!("entered denied area {k}"),
+                    },
+                );
+            }
+        }
+    }
+
+    pub(super) fn near_misses(&mut self, events: &mut Vec<Event>) {
+        let n = self.uavs.len();
+        let band = self.config.collision.altitude_band;
+        let limit = self.config.safety.near_miss;
+        for a in 0..n {
+            for b in (a + 1)..n {
+                let (ua, ub) = (&self.uavs[a], &self.uavs[b]);
+                let alt = |u: &Uav| self.types[u.kind].spec.altitude;
+                let close = ua.active && ub.active && (alt(ua) - alt(ub)).abs() <= band && {
+                    let (pa, pb) = (
+                        self.grid.centre(ua.pose.cx, ua.pose.cy),
+                        self.grid.centre(ub.pose.cx, ub.pose.cy),
+                    );
+                    (pa.0 - pb.0).hypot(pa.1 - pb.1) < limit
+                };
+                let was = std::mem::replace(&mut self.observer.near[a * n + b], close);
+                if close && !was {
+                    let (pa, pb) = (
+                        self.grid.centre(ua.pose.cx, ua.pose.cy),
+                        self.grid.centre(ub.pose.cx, ub.pose.cy),
+                    );
+                    let (ia, ib) = (ua.id, ub.id);
+                    self.event(
+                        events,
+                        EventKind::NearMiss {
+                            a: ia,
+                            b: ib,
+                            distance: (pa.0 - pb.0).hypot(pa.1 - pb.1),
+                        },
+                    );
+                }
+            }
+        }
+    }
+
+    /// Every active UAV sees the denied areas within its perception range.
+    pub(super) fn perceive(&mut self) {
+        let t = self.time();
+        for u in &mut self.uavs {
+            if !u.active {
+                continue;
+            }
+            let range = self.types[u.kind].spec.perception_range;
+            let p = self.grid.centre(u.pose.cx, u.pose.cy);
+            for area in &self.world.areas {
+                if area.geometry_at(t).distance(p) <= range {
+                    u.know.learn_area(KnownArea {
+                        area: area.snapshot(t),
+                        seen_step: self.step,
+                    });
+                }
+            }
+        }
+    }
+}

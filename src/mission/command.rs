@@ -1,0 +1,109 @@
+//! Operator commands (service spec "Commands") as clients send them, and
+//! how a mission checks one by its own rules before the engine applies it:
+//! a new denied area or prior obeys exactly the rules of the document's
+//! `denied_areas` and `priors`, a motion the rules of a denied area's
+//! `motion` (one place for each rule, `validate.rs`).
+
+use serde::{Deserialize, Serialize};
+
+use super::limits::{MAX_DENIED_AREAS, MAX_PRIORS};
+use super::{DeniedAreaSpec, Mission, MissionError, Motion, Prior};
+use crate::engine::metrics::{Event, EventKind};
+use crate::engine::sim::{self, CommandError, Simulation};
+
+/// An operator's command, applied between steps.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Command {
+    /// The UAV stops deciding, sensing and sending.
+    LoseUav { uav: u32 },
+    /// A new denied area appears (UAVs learn of it by perception).
+    AddDeniedArea { area: DeniedAreaSpec },
+    /// Denied area `id` jumps so that its anchor (circle centre, polygon
+    /// bounding-box centre) is at `(x, y)`, optionally with a new motion.
+    MoveDeniedArea {
+        id: u32,
+        x: f64,
+        y: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        motion: Option<Motion>,
+    },
+    /// New prior knowledge, shared with every UAV.
+    AddPrior { prior: Prior },
+}
+
+fn refused(e: MissionError) -> CommandError {
+    CommandError {
+        field: e.field,
+        message: e.message,
+    }
+}
+
+fn limit(field: &str, what: &str, n: usize, max: usize) -> Result<(), CommandError> {
+    if n < max {
+        Ok(())
+    } else {
+        Err(CommandError {
+            field: field.into(),
+            message: format!("too many {what} (the limit is {max})"),
+        })
+    }
+}
+
+impl Mission {
+    /// Checks `command` by this mission's rules and applies it to `sim` (a
+    /// run of this mission) between steps; returns the event that records
+    /// it, whose `step` is the next step (the first it affects; a replay
+    /// applies it just before stepping there) and whose `t` is now.
+    pub fn apply(&self, sim: &mut Simulation, command: &Command) -> Result<Event, CommandError> {
+        let engine = match command {
+            Command::LoseUav { uav } => sim::Command::LoseUav { uav: *uav },
+            Command::AddDeniedArea { area } => {
+                limit(
+                    "area",
+                    "denied areas",
+                    sim.denied_area_count(),
+                    MAX_DENIED_AREAS,
+                )?;
+                self.check_denied_area("area", area).map_err(refused)?;
+                sim::Command::AddDeniedArea {
+                    area: area.compile(),
+                }
+            }
+            Command::MoveDeniedArea { id, x, y, motion } => {
+                if *id as usize >= sim.denied_area_count() {
+                    return Err(CommandError {
+                        field: "id".into(),
+                        message: format!("no denied area {id}"),
+                    });
+                }
+                self.inside("", *x, *y).map_err(|e| CommandError {
+                    field: "x".into(),
+                    message: format!("the new position {}", e.message),
+                })?;
+                if let Some(m) = motion {
+                    self.check_motion("motion", m).map_err(refused)?;
+                }
+                sim::Command::MoveDeniedArea {
+                    id: *id,
+                    x: *x,
+                    y: *y,
+                    motion: motion.map(|m| m.compile()),
+                }
+            }
+            Command::AddPrior { prior } => {
+                limit("prior", "priors", sim.priors().len(), MAX_PRIORS)?;
+                self.check_prior("prior", prior).map_err(refused)?;
+                sim::Command::AddPrior { prior: *prior }
+            }
+        };
+        sim.apply(&engine)?;
+        Ok(Event {
+            step: sim.step_index() + 1,
+            t: sim.time(),
+            kind: EventKind::Command {
+                command: serde_json::to_value(command).expect("commands serialise"),
+            },
+        })
+    }
+}
