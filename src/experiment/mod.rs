@@ -19,6 +19,10 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::engine::sim::RunOutput;
+use crate::mission::limits::{
+    MAX_EXPERIMENT_RUNS, MAX_SERVICE_EXPERIMENT_RUNS, MAX_SERVICE_EXPERIMENT_STEPS,
+    MAX_SERVICE_EXPERIMENT_VARIANTS,
+};
 use crate::mission::{Mission, MissionError};
 pub use stats::Estimate;
 use stats::{bootstrap, bootstrap_mean, key, mean_interval, share_interval};
@@ -137,19 +141,64 @@ pub fn resolve(
     Ok(m)
 }
 
-/// Largest number of runs in one experiment.
-pub const MAX_RUNS: usize = 1_000;
+/// Largest number of runs per variant of one experiment (command line).
+pub const MAX_RUNS: usize = MAX_EXPERIMENT_RUNS;
 
-/// Runs every (variant, seed); `progress` is called once per finished run
-/// (from worker threads).
-pub fn run(
-    spec: &ExperimentSpec,
-    progress: &(dyn Fn() + Sync),
-) -> Result<ExperimentOutput, MissionError> {
-    if spec.runs == 0 || spec.runs > MAX_RUNS {
+/// How much one experiment may ask for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// Runs per variant.
+    pub runs: usize,
+    pub variants: usize,
+    pub pairs: usize,
+    /// Simulated steps in all (runs x variants x steps).
+    pub steps: u64,
+}
+
+impl Limits {
+    /// The command line's: the user's own machine and time.
+    pub const LOCAL: Limits = Limits {
+        runs: MAX_RUNS,
+        variants: usize::MAX,
+        pairs: usize::MAX,
+        steps: u64::MAX,
+    };
+    /// The service's: one request must not hold a worker for hours.
+    pub const SERVICE: Limits = Limits {
+        runs: MAX_SERVICE_EXPERIMENT_RUNS,
+        variants: MAX_SERVICE_EXPERIMENT_VARIANTS,
+        pairs: MAX_SERVICE_EXPERIMENT_VARIANTS,
+        steps: MAX_SERVICE_EXPERIMENT_STEPS,
+    };
+}
+
+/// An experiment checked against its limits, ready to run.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    /// Variant names (`base` for the mission itself).
+    pub names: Vec<String>,
+    /// Each variant's mission.
+    pub missions: Vec<Mission>,
+    /// `paired` as indices into `names`.
+    pub pairs: Vec<(usize, usize)>,
+    /// Simulated steps in all.
+    pub steps: u64,
+}
+
+impl Plan {
+    /// Runs in all.
+    pub fn runs_total(&self, spec: &ExperimentSpec) -> usize {
+        spec.runs * self.names.len()
+    }
+}
+
+/// Checks `spec` against `limits`: the run count, every variant's mission,
+/// the pairs (each side one of the variants), the steps in all.
+pub fn plan(spec: &ExperimentSpec, limits: &Limits) -> Result<Plan, MissionError> {
+    if !(1..=limits.runs).contains(&spec.runs) {
         return Err(MissionError::new(
             "runs",
-            format!("must lie in 1..={MAX_RUNS}"),
+            format!("must lie in 1..={}", limits.runs),
         ));
     }
     let names: Vec<String> = if spec.variants.is_empty() {
@@ -157,10 +206,18 @@ pub fn run(
     } else {
         spec.variants.clone()
     };
-    let missions = names
-        .iter()
-        .map(|n| resolve(&spec.mission, Some(n), spec.duration))
-        .collect::<Result<Vec<_>, _>>()?;
+    if names.len() > limits.variants {
+        return Err(MissionError::new(
+            "variants",
+            format!("at most {} variants", limits.variants),
+        ));
+    }
+    if spec.paired.len() > limits.pairs {
+        return Err(MissionError::new(
+            "paired",
+            format!("at most {} pairs", limits.pairs),
+        ));
+    }
     let pairs = spec
         .paired
         .iter()
@@ -177,84 +234,127 @@ pub fn run(
             Ok((find(a, "a")?, find(b, "b")?))
         })
         .collect::<Result<Vec<_>, MissionError>>()?;
+    let missions = names
+        .iter()
+        .map(|n| resolve(&spec.mission, Some(n), spec.duration))
+        .collect::<Result<Vec<_>, _>>()?;
+    let steps: u64 = missions
+        .iter()
+        .map(|m| u64::from(m.steps()) * spec.runs as u64)
+        .sum();
+    if steps > limits.steps {
+        return Err(MissionError::new(
+            "runs",
+            format!(
+                "the experiment would simulate {steps} steps (runs x variants x steps); at most {}",
+                limits.steps
+            ),
+        ));
+    }
+    Ok(Plan {
+        names,
+        missions,
+        pairs,
+        steps,
+    })
+}
+
+/// Runs every (variant, seed) of `spec` within the command line's limits;
+/// `progress` is called once per finished run (from worker threads).
+pub fn run(
+    spec: &ExperimentSpec,
+    progress: &(dyn Fn() + Sync),
+) -> Result<ExperimentOutput, MissionError> {
+    run_plan(spec, &plan(spec, &Limits::LOCAL)?, progress)
+}
+
+/// Runs a checked plan of `spec`.
+pub fn run_plan(
+    spec: &ExperimentSpec,
+    plan: &Plan,
+    progress: &(dyn Fn() + Sync),
+) -> Result<ExperimentOutput, MissionError> {
+    let (names, missions) = (&plan.names, &plan.missions);
     let jobs: Vec<(usize, u64)> = (0..missions.len())
         .flat_map(|v| (0..spec.runs as u64).map(move |k| (v, spec.seed_base + k)))
         .collect();
     let outputs: Vec<RunOutput> = jobs
         .par_iter()
         .map(|&(v, seed)| {
-            let out = missions[v].simulation(seed).expect("validated above").run();
+            let out = missions[v].simulation(seed)?.run();
             progress();
-            out
+            Ok(out)
         })
-        .collect();
-    let duration = missions[0].duration;
+        .collect::<Result<_, MissionError>>()?;
+    let runs_of = |v: usize| -> Vec<(u64, &RunOutput)> {
+        jobs.iter()
+            .zip(&outputs)
+            .filter(|((vi, _), _)| *vi == v)
+            .map(|((_, s), o)| (*s, o))
+            .collect()
+    };
     let variants = names
         .iter()
         .enumerate()
         .map(|(v, name)| {
-            let runs: Vec<(u64, &RunOutput)> = jobs
-                .iter()
-                .zip(&outputs)
-                .filter(|((vi, _), _)| *vi == v)
-                .map(|((_, s), o)| (*s, o))
-                .collect();
-            aggregate(
-                name,
-                &runs,
-                missions[v].duration,
-                key(&[spec.seed_base, v as u64]),
-            )
+            let stream = key(&[spec.seed_base, v as u64]);
+            aggregate(name, &runs_of(v), missions[v].duration, stream)
         })
         .collect();
-    let per_variant = |v: usize| -> Vec<&RunOutput> {
-        jobs.iter()
-            .zip(&outputs)
-            .filter(|((vi, _), _)| *vi == v)
-            .map(|(_, o)| o)
-            .collect()
-    };
-    let paired = pairs
+    let paired = plan
+        .pairs
         .iter()
         .enumerate()
         .map(|(k, &(a, b))| {
-            let (ra, rb) = (per_variant(a), per_variant(b));
-            let stream = |metric: u64| key(&[spec.seed_base, 1_000 + k as u64, metric]);
-            let time = |r: &RunOutput, d: f64| r.summary.time_all_found.unwrap_or(d);
-            let (da, db) = (missions[a].duration, missions[b].duration);
-            let diff = |metric: u64, f: &dyn Fn(&RunOutput, f64) -> f64| {
-                let xs: Vec<f64> = ra
-                    .iter()
-                    .zip(&rb)
-                    .map(|(x, y)| f(x, da) - f(y, db))
-                    .collect();
-                bootstrap_mean(&xs, stream(metric))
-            };
-            let ta: Vec<f64> = ra.iter().map(|r| time(r, da)).collect();
-            let tb: Vec<f64> = rb.iter().map(|r| time(r, db)).collect();
-            Paired {
-                a: names[a].clone(),
-                b: names[b].clone(),
-                time_all_found_diff: diff(0, &time),
-                time_all_found_ratio: bootstrap(ta.len(), stream(1), |idx| {
-                    let sa: f64 = idx.iter().map(|&i| ta[i]).sum();
-                    let sb: f64 = idx.iter().map(|&i| tb[i]).sum();
-                    sa / sb
-                }),
-                pos_auc_diff: diff(2, &|r, _| r.summary.pos_auc),
-                uncertainty_auc_diff: diff(3, &|r, _| r.summary.uncertainty_auc),
-                targets_found_diff: diff(4, &|r, _| r.summary.targets_found as f64),
-            }
+            let runs = |v: usize| runs_of(v).into_iter().map(|(_, o)| o).collect::<Vec<_>>();
+            let sides = [
+                (&names[a], runs(a), missions[a].duration),
+                (&names[b], runs(b), missions[b].duration),
+            ];
+            compare(&sides, |metric| {
+                key(&[spec.seed_base, 1_000 + k as u64, metric])
+            })
         })
         .collect();
     Ok(ExperimentOutput {
         mission: spec.mission.name.clone(),
         runs: spec.runs,
         seed_base: spec.seed_base,
-        duration,
+        duration: missions[0].duration,
         variants,
         paired,
     })
+}
+
+/// Variant `a` against `b` on the same seeds, each given as its name, its
+/// runs in seed order and its duration; `stream(metric)` names the
+/// bootstrap stream of each figure.
+fn compare(sides: &[(&String, Vec<&RunOutput>, f64); 2], stream: impl Fn(u64) -> u64) -> Paired {
+    let [(na, ra, da), (nb, rb, db)] = sides;
+    let time = |r: &RunOutput, d: f64| r.summary.time_all_found.unwrap_or(d);
+    let diff = |metric: u64, f: &dyn Fn(&RunOutput, f64) -> f64| {
+        let xs: Vec<f64> = ra
+            .iter()
+            .zip(rb)
+            .map(|(x, y)| f(x, *da) - f(y, *db))
+            .collect();
+        bootstrap_mean(&xs, stream(metric))
+    };
+    let ta: Vec<f64> = ra.iter().map(|r| time(r, *da)).collect();
+    let tb: Vec<f64> = rb.iter().map(|r| time(r, *db)).collect();
+    Paired {
+        a: (*na).clone(),
+        b: (*nb).clone(),
+        time_all_found_diff: diff(0, &time),
+        time_all_found_ratio: bootstrap(ta.len(), stream(1), |idx| {
+            let sa: f64 = idx.iter().map(|&i| ta[i]).sum();
+            let sb: f64 = idx.iter().map(|&i| tb[i]).sum();
+            sa / sb
+        }),
+        pos_auc_diff: diff(2, &|r, _| r.summary.pos_auc),
+        uncertainty_auc_diff: diff(3, &|r, _| r.summary.uncertainty_auc),
+        targets_found_diff: diff(4, &|r, _| r.summary.targets_found as f64),
+    }
 }
 
 fn aggregate(name: &str, runs: &[(u64, &RunOutput)], duration: f64, stream: u64) -> VariantResult {

@@ -107,3 +107,77 @@ impl Mission {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mission::scenarios::scenario;
+
+    fn refused(m: &Mission, sim: &mut Simulation, c: serde_json::Value) -> CommandError {
+        let c: Command = serde_json::from_value(c).unwrap();
+        m.apply(sim, &c).unwrap_err()
+    }
+
+    #[test]
+    fn a_command_obeys_the_documents_rules_and_names_the_field() {
+        let m = scenario("paper-homogeneous").unwrap();
+        let mut sim = m.simulation(0).unwrap();
+        let e = refused(
+            &m,
+            &mut sim,
+            serde_json::json!({"kind": "add_denied_area", "area": {"shape": {"kind": "circle", "x": 100, "y": 100, "radius": 0}}}),
+        );
+        assert_eq!(e.field, "area.shape.radius");
+        let e = refused(
+            &m,
+            &mut sim,
+            serde_json::json!({"kind": "add_prior", "prior": {"x": 5000, "y": 100, "c": 0.5, "v": 50}}),
+        );
+        assert_eq!(e.field, "prior.x");
+        let e = refused(
+            &m,
+            &mut sim,
+            serde_json::json!({"kind": "move_denied_area", "id": 0, "x": 100, "y": 100, "motion": {"speed": 200}}),
+        );
+        assert_eq!(e.field, "motion.speed");
+        let e = refused(
+            &m,
+            &mut sim,
+            serde_json::json!({"kind": "move_denied_area", "id": 0, "x": -1, "y": 100}),
+        );
+        assert_eq!(e.field, "x");
+        let e = refused(
+            &m,
+            &mut sim,
+            serde_json::json!({"kind": "move_denied_area", "id": 99, "x": 1, "y": 1}),
+        );
+        assert_eq!(e.field, "id");
+        // The document's rule for priors: a peak just outside the area, as
+        // a mission may have, is accepted from an operator too.
+        let c: Command = serde_json::from_value(serde_json::json!(
+            {"kind": "add_prior", "prior": {"x": -100, "y": 100, "c": 0.5, "v": 50}}
+        ))
+        .unwrap();
+        let event = m.apply(&mut sim, &c).unwrap();
+        assert_eq!((event.step, event.t), (1, 0.0));
+        assert_eq!(
+            event.kind,
+            EventKind::Command {
+                command: serde_json::to_value(&c).unwrap()
+            }
+        );
+    }
+
+    #[test]
+    fn the_limits_of_the_document_hold_for_commands() {
+        let m = scenario("paper-homogeneous").unwrap();
+        let mut sim = m.simulation(0).unwrap();
+        let area = serde_json::json!({"kind": "add_denied_area", "area": {"shape": {"kind": "circle", "x": 100, "y": 100, "radius": 5}}});
+        let c: Command = serde_json::from_value(area).unwrap();
+        while sim.denied_area_count() < MAX_DENIED_AREAS {
+            m.apply(&mut sim, &c).unwrap();
+        }
+        let e = m.apply(&mut sim, &c).unwrap_err();
+        assert_eq!(e.field, "area");
+    }
+}

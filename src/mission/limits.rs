@@ -40,3 +40,14 @@ pub const MAX_VEHICLE_TYPES: usize = 16;
 /// decision tree at the largest horizon the mission can ask for. At the
 /// engine's tens of nanoseconds per node this keeps any run to minutes.
 pub const MAX_SEARCH_NODES: f64 = 6e9;
+
+/// Runs per variant of one experiment on the command line.
+pub const MAX_EXPERIMENT_RUNS: usize = 1_000;
+/// Runs per variant of one experiment over the service's API.
+pub const MAX_SERVICE_EXPERIMENT_RUNS: usize = 100;
+/// Variants (and pairs) of one experiment over the service's API.
+pub const MAX_SERVICE_EXPERIMENT_VARIANTS: usize = 16;
+/// Simulated steps (runs x variants x steps) of one experiment over the
+/// service's API: about 300 paper-dynamic runs, minutes on two cores, so
+/// that one request cannot hold a worker for hours.
+pub const MAX_SERVICE_EXPERIMENT_STEPS: u64 = 270_000;

@@ -12,11 +12,14 @@
 
 mod command;
 mod compile;
+pub mod defaults;
+mod fleet;
 pub mod limits;
 pub mod scenarios;
 mod validate;
 
 pub use command::Command;
+pub use fleet::{ExpertSpec, FleetEntry, Objective, Role, VehicleType};
 
 use std::collections::BTreeMap;
 
@@ -243,118 +246,6 @@ pub struct Motion {
     pub heading: Option<f64>,
 }
 
-/// A vehicle's role decides its defaults and its objective.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Role {
-    Rotor,
-    FixedWing,
-}
-
-/// What a vehicle optimises.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Objective {
-    /// Eq. 13 over its sensor footprint (rotors).
-    Search,
-    /// Eq. 13's search terms over a wide planning footprint (spec 8).
-    Loiter,
-    /// Age-of-information relay reward (spec 8).
-    Relay,
-}
-
-/// A vehicle type.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct VehicleType {
-    pub role: Role,
-    /// Flight altitude, metres.
-    pub altitude: f64,
-    pub speed_min: f64,
-    pub speed_max: f64,
-    /// Maximum lateral acceleration `a_max` (eq. 16), m/s^2.
-    pub accel_max: f64,
-    /// Search sensor; absent for none.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sensor: Option<Footprint>,
-    pub comm_range: f64,
-    pub perception_range: f64,
-    /// Expert-system table; default by role.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub expert: Option<ExpertSpec>,
-    /// Objective; default `search` for rotors, `relay` for fixed-wings.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub objective: Option<Objective>,
-    /// Footprint the `loiter` objective scores (default 200 x 200 m).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub planning_footprint: Option<Footprint>,
-}
-
-impl VehicleType {
-    /// The objective this type optimises.
-    pub fn objective(&self) -> Objective {
-        self.objective.unwrap_or(match self.role {
-            Role::Rotor => Objective::Search,
-            Role::FixedWing => Objective::Relay,
-        })
-    }
-
-    /// The footprint the planner scores: the loiter footprint for `loiter`,
-    /// the sensor otherwise (`None` for a sensorless searcher).
-    pub fn scored_footprint(&self) -> Option<Footprint> {
-        match self.objective() {
-            Objective::Loiter => Some(self.planning_footprint.unwrap_or(Footprint {
-                width: 200.0,
-                length: 200.0,
-                forward: 0.0,
-            })),
-            Objective::Search => self.sensor,
-            Objective::Relay => None,
-        }
-    }
-
-    /// The expert-system table in force.
-    pub fn expert_spec(&self) -> ExpertSpec {
-        self.expert.clone().unwrap_or(match self.role {
-            Role::Rotor => ExpertSpec::Paper,
-            Role::FixedWing => ExpertSpec::FixedWing,
-        })
-    }
-}
-
-/// Which expert-system table a vehicle uses (paper Table 2).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum ExpertSpec {
-    /// Table 2 of the paper.
-    Paper,
-    /// The authors' published values (spec 11).
-    Published,
-    /// `j = 12` always, search terms by E2 (the fixed-wing default).
-    FixedWing,
-    /// Expert systems off: fixed `j` and `m` (the paper's timing study).
-    Fixed { j: i32, m: usize },
-    /// A table of one's own.
-    Table(crate::engine::expert::ExpertTable),
-}
-
-/// One UAV of the fleet.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct FleetEntry {
-    /// Name of a vehicle type.
-    #[serde(rename = "type")]
-    pub vehicle_type: String,
-    pub x: f64,
-    pub y: f64,
-    /// Degrees, 0 = east, counter-clockwise.
-    #[serde(default)]
-    pub heading: f64,
-    /// Scheduled loss, seconds.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub lost_at: Option<f64>,
-}
-
 /// Communication model (spec 7).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -483,87 +374,6 @@ impl Default for Safety {
             denied_margin: defaults::denied_margin(),
             near_miss: defaults::near_miss(),
         }
-    }
-}
-
-/// Default values, one function each for serde.
-pub mod defaults {
-    use super::{CommsMode, Forward};
-    pub fn dt() -> f64 {
-        1.0
-    }
-    pub fn duration() -> f64 {
-        900.0
-    }
-    pub fn cell() -> f64 {
-        4.0
-    }
-    pub fn p_floor() -> f64 {
-        0.01
-    }
-    pub fn p_d() -> f64 {
-        0.8
-    }
-    pub fn p_f() -> f64 {
-        1e-4
-    }
-    /// The published threshold (spec 11).
-    pub fn delta_p() -> f64 {
-        0.8
-    }
-    pub fn confirm_detections() -> u16 {
-        2
-    }
-    /// From experiments: with 1, S1 on paper-homogeneous left a target
-    /// detected once unconfirmed for minutes (mean time to find all 180 s
-    /// over seeds 0-9); with 10, 145 s, and S3 134 s.
-    pub fn tentative_weight() -> f64 {
-        10.0
-    }
-    pub fn comms_mode() -> CommsMode {
-        CommsMode::Range
-    }
-    pub fn history() -> usize {
-        100
-    }
-    pub fn forward() -> Forward {
-        Forward::All
-    }
-    pub fn w1() -> f64 {
-        0.8
-    }
-    pub fn w2() -> f64 {
-        0.04
-    }
-    /// The published code uses 3; with eq. 7's k = 10 that makes one
-    /// neighbour within 200 m cost more than a whole footprint of prior
-    /// probability, and UAVs that know each other's positions (ideal
-    /// communication) push each other away from the last targets: over
-    /// seeds 0-9 of paper-homogeneous S1, all five targets were found
-    /// within 300 s in 1 run of 10 at w3 = 3 and in 10 of 10 at w3 = 0.3.
-    pub fn w3() -> f64 {
-        0.3
-    }
-    pub fn k() -> f64 {
-        10.0
-    }
-    pub fn mu() -> f64 {
-        6e-3
-    }
-    pub fn d_max() -> f64 {
-        200.0
-    }
-    pub fn altitude_band() -> f64 {
-        50.0
-    }
-    pub fn border_cells() -> i32 {
-        2
-    }
-    pub fn denied_margin() -> f64 {
-        20.0
-    }
-    pub fn near_miss() -> f64 {
-        10.0
     }
 }
 

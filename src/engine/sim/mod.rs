@@ -42,6 +42,8 @@ mod fleet;
 mod flight;
 mod phases;
 mod plan;
+#[cfg(test)]
+mod tests;
 
 pub use command::{Command, CommandError};
 pub use external::{NotExternal, Observation, StepInput};

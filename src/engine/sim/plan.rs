@@ -358,8 +358,7 @@ impl Simulation {
         m: usize,
         expert: ExpertOutput,
     ) -> DecisionContext {
-        let u = &self.uavs[i];
-        let t = &self.types[u.kind];
+        let t = &self.types[self.uavs[i].kind];
         let w = self.config.weights;
         let weights = [
             w[0] * expert.kw[0],
@@ -367,10 +366,43 @@ impl Simulation {
             w[2] * expert.kw[2],
         ];
         let r = self.grid.cell;
-        let me = self.grid.centre(pose.cx, pose.cy);
         let reach = (m as f64 * pose.j as f64 * r) * std::f64::consts::SQRT_2 + r;
+        let (others, relay) = self.peers(i, pose, m, reach);
+        let current = match t.scored {
+            Some(fp) => t
+                .scored_table(pose.j, r)
+                .cells_for(&fp, r, pose.n, pose.heading)
+                .into_owned(),
+            None => Vec::new(),
+        };
+        DecisionContext {
+            goal: self.track[i].map(|(g, from, _, _)| (g, from)),
+            dt: self.config.dt,
+            terminal: true,
+            current,
+            m,
+            weights,
+            others,
+            threats: self.threats(i, pose, m, reach),
+            relay,
+            margin: self.config.safety.denied_margin,
+            border: self.config.safety.border_cells,
+            repulsion: Repulsion {
+                k: self.config.collision.k,
+                mu: self.config.collision.mu,
+                d_max: self.config.collision.d_max,
+            },
+        }
+    }
+
+    /// The denied areas UAV `i` knows of that its horizon of `m` steps from
+    /// `pose` could reach (`reach` metres), where they will be at each step.
+    fn threats(&self, i: usize, pose: Pose, m: usize, reach: f64) -> Vec<Vec<Obstacle>> {
+        let u = &self.uavs[i];
+        let t = &self.types[u.kind];
+        let r = self.grid.cell;
+        let me = self.grid.centre(pose.cx, pose.cy);
         let margin = self.config.safety.denied_margin;
-        // Known denied areas that the horizon could reach, at each step.
         let near_areas: Vec<&MovingArea> = u
             .know
             .areas
@@ -389,7 +421,7 @@ impl Simulation {
             })
             .map(|k| &k.area)
             .collect();
-        let threats = (1..=m)
+        (1..=m)
             .map(|q| {
                 let at = (self.step + q as u32) as f64 * self.config.dt;
                 near_areas
@@ -402,8 +434,23 @@ impl Simulation {
                     })
                     .collect()
             })
-            .collect();
-        // Other UAVs in the same altitude band with recent information.
+            .collect()
+    }
+
+    /// What UAV `i` predicts of its peers over `m` steps: by step, the
+    /// positions of those in its altitude band with recent information
+    /// near enough to repel, and (for a relay) every rotor's path with the
+    /// age of what it knows of it and of what it last delivered to it.
+    fn peers(
+        &self,
+        i: usize,
+        pose: Pose,
+        m: usize,
+        reach: f64,
+    ) -> (Vec<Vec<(f64, f64)>>, Vec<RelayPeer>) {
+        let u = &self.uavs[i];
+        let t = &self.types[u.kind];
+        let me = self.grid.centre(pose.cx, pose.cy);
         let band = self.config.collision.altitude_band;
         let alt = t.spec.altitude;
         let stale = (STALE_PEER_S / self.config.dt) as u32;
@@ -447,31 +494,7 @@ impl Simulation {
                 }
             }
         }
-        let current = match t.scored {
-            Some(fp) => t
-                .scored_table(pose.j, r)
-                .cells_for(&fp, r, pose.n, pose.heading)
-                .into_owned(),
-            None => Vec::new(),
-        };
-        DecisionContext {
-            goal: self.track[i].map(|(g, from, _, _)| (g, from)),
-            dt: self.config.dt,
-            terminal: true,
-            current,
-            m,
-            weights,
-            others,
-            threats,
-            relay,
-            margin,
-            border: self.config.safety.border_cells,
-            repulsion: Repulsion {
-                k: self.config.collision.k,
-                mu: self.config.collision.mu,
-                d_max: self.config.collision.d_max,
-            },
-        }
+        (others, relay)
     }
 }
 

@@ -1,0 +1,80 @@
+//! The documented defaults of the mission document's fields.
+
+use super::{CommsMode, Forward};
+
+pub fn dt() -> f64 {
+    1.0
+}
+pub fn duration() -> f64 {
+    900.0
+}
+pub fn cell() -> f64 {
+    4.0
+}
+pub fn p_floor() -> f64 {
+    0.01
+}
+pub fn p_d() -> f64 {
+    0.8
+}
+pub fn p_f() -> f64 {
+    1e-4
+}
+/// The published threshold (spec 11).
+pub fn delta_p() -> f64 {
+    0.8
+}
+pub fn confirm_detections() -> u16 {
+    2
+}
+/// From experiments: with 1, S1 on paper-homogeneous left a target
+/// detected once unconfirmed for minutes (mean time to find all 180 s
+/// over seeds 0-9); with 10, 145 s, and S3 134 s.
+pub fn tentative_weight() -> f64 {
+    10.0
+}
+pub fn comms_mode() -> CommsMode {
+    CommsMode::Range
+}
+pub fn history() -> usize {
+    100
+}
+pub fn forward() -> Forward {
+    Forward::All
+}
+pub fn w1() -> f64 {
+    0.8
+}
+pub fn w2() -> f64 {
+    0.04
+}
+/// The published code uses 3; with eq. 7's k = 10 that makes one
+/// neighbour within 200 m cost more than a whole footprint of prior
+/// probability, and UAVs that know each other's positions (ideal
+/// communication) push each other away from the last targets: over
+/// seeds 0-9 of paper-homogeneous S1, all five targets were found
+/// within 300 s in 1 run of 10 at w3 = 3 and in 10 of 10 at w3 = 0.3.
+pub fn w3() -> f64 {
+    0.3
+}
+pub fn k() -> f64 {
+    10.0
+}
+pub fn mu() -> f64 {
+    6e-3
+}
+pub fn d_max() -> f64 {
+    200.0
+}
+pub fn altitude_band() -> f64 {
+    50.0
+}
+pub fn border_cells() -> i32 {
+    2
+}
+pub fn denied_margin() -> f64 {
+    20.0
+}
+pub fn near_miss() -> f64 {
+    10.0
+}
