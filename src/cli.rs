@@ -516,12 +516,13 @@ fn report(a: ReportArgs) -> Result<(), CliError> {
         seed_base: a.seeds.seed_base,
         duration: a.seeds.duration,
     };
-    let pb = bar(crate::report::runs_total(&spec).map_err(CliError::Usage)? as u64);
+    let pb =
+        bar(crate::report::runs_total(&spec).map_err(|e| CliError::Usage(e.to_string()))? as u64);
     let started = std::time::Instant::now();
     let html = on_threads(a.seeds.threads, || {
         crate::report::build(&spec, &|| pb.inc(1))
     })?
-    .map_err(CliError::Usage)?;
+    .map_err(|e| CliError::Usage(e.to_string()))?;
     pb.finish_and_clear();
     std::fs::write(&a.out, html).map_err(|source| CliError::Io {
         path: a.out.display().to_string(),

@@ -64,8 +64,13 @@ pub struct Axes<'a> {
 
 const SIZE: (u32, u32) = (720, 400);
 
-fn err(e: impl std::fmt::Display) -> String {
-    format!("plot: {e}")
+/// A chart that could not be drawn (the backend's message).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("plot: {0}")]
+pub struct PlotError(pub String);
+
+fn err(e: impl std::fmt::Display) -> PlotError {
+    PlotError(e.to_string())
 }
 
 type Chart<'a, 'b, X, Y> = ChartContext<
@@ -80,7 +85,7 @@ fn frame<'a, 'b, X: AsRangedCoord, Y: AsRangedCoord>(
     axes: &Axes,
     x: X,
     y: Y,
-) -> Result<Chart<'a, 'b, X, Y>, String> {
+) -> Result<Chart<'a, 'b, X, Y>, PlotError> {
     root.fill(&WHITE).map_err(err)?;
     ChartBuilder::on(root)
         .caption(axes.title, ("sans-serif", 18))
@@ -111,7 +116,7 @@ fn range(values: impl Iterator<Item = f64>, zero: bool) -> (f64, f64) {
 }
 
 /// Lines (with their bands) against a linear x axis.
-pub fn lines(axes: &Axes, lines: &[Line]) -> Result<String, String> {
+pub fn lines(axes: &Axes, lines: &[Line]) -> Result<String, PlotError> {
     let xs = lines.iter().flat_map(|l| l.points.iter().map(|p| p.0));
     let (x0, x1) = range(xs, false);
     let ys = lines.iter().flat_map(|l| {
@@ -176,7 +181,7 @@ pub struct Bar {
 }
 
 /// Bars with interval whiskers.
-pub fn bars(axes: &Axes, bars: &[Bar]) -> Result<String, String> {
+pub fn bars(axes: &Axes, bars: &[Bar]) -> Result<String, PlotError> {
     let n = bars.len().max(1);
     let (_, y1) = range(bars.iter().flat_map(|b| [b.mean, b.hi]), true);
     let y0 = bars
@@ -234,7 +239,7 @@ pub fn bars(axes: &Axes, bars: &[Bar]) -> Result<String, String> {
 
 /// Lines against a linear x axis and a logarithmic y axis (positive
 /// values only; others are left out).
-pub fn log_lines(axes: &Axes, lines: &[Line]) -> Result<String, String> {
+pub fn log_lines(axes: &Axes, lines: &[Line]) -> Result<String, PlotError> {
     let xs = lines.iter().flat_map(|l| l.points.iter().map(|p| p.0));
     let (x0, x1) = range(xs, false);
     let ys: Vec<f64> = lines
