@@ -1,216 +1,41 @@
 //! The `uavsearch` command line (service spec "One binary, two commands").
 //!
 //! Each command parses its flags, calls the library and prints; errors come
-//! back as [`CliError`] with the field that is wrong.
+//! back as [`CliError`] with the field that is wrong, and say by their
+//! [`ErrorKind`] which exit status the binary ends with ([`EXIT_STATUS`]).
+//!
+//! Layout: this file runs the commands; `cli/args.rs` holds the commands
+//! and flags as clap parses them, `cli/error.rs` the errors and exit
+//! statuses.
+
+mod args;
+mod error;
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::engine::sim::{RunOutput, RunTiming};
 use crate::experiment::{self, ExperimentSpec, bench};
 use crate::mission::{Mission, MissionError, scenarios};
-
-/// What went wrong in a command.
-#[derive(Debug, thiserror::Error)]
-pub enum CliError {
-    #[error("invalid mission: {0}")]
-    Mission(#[from] MissionError),
-    #[error("{path}: {source}")]
-    Io {
-        path: String,
-        source: std::io::Error,
-    },
-    #[error("{0}")]
-    Usage(String),
-}
-
-fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> CliError + '_ {
-    move |source| CliError::Io {
-        path: path.display().to_string(),
-        source,
-    }
-}
-
-#[derive(Parser, Debug)]
-#[command(
-    name = "uavsearch",
-    version,
-    about = "Cooperative search by heterogeneous UAV fleets"
-)]
-pub struct Cli {
-    #[command(subcommand)]
-    pub command: Command,
-}
-
-#[derive(Subcommand, Debug)]
-pub enum Command {
-    /// Run one mission and print a summary.
-    Simulate(SimulateArgs),
-    /// Monte Carlo comparison of variants over seeds (paper Figs. 21-22).
-    Experiment(ExperimentArgs),
-    /// Decision time by horizon and jump value for both solvers (Fig. 23).
-    BenchDecision(BenchArgs),
-    /// A self-contained HTML report: the paper's figures, the baselines
-    /// and the solvers, each plot with a reading of what it shows.
-    Report(ReportArgs),
-    /// List the built-in scenarios, or print one as JSON.
-    Scenarios { name: Option<String> },
-    /// Start the HTTP service.
-    Serve(ServeArgs),
-    /// Fly an external-world session's vehicles in a simulated world
-    /// (software in the loop), following the service's plans.
-    Emulate(EmulateArgs),
-}
-
-#[derive(Args, Debug)]
-pub struct EmulateArgs {
-    /// The service, http://HOST:PORT.
-    #[arg(long)]
-    pub server: String,
-    /// The session (a run with "world": "external").
-    #[arg(long)]
-    pub run: i64,
-    /// Seed of the simulated world (true targets, sensing); default the
-    /// session's.
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Bearer token of the service.
-    #[arg(long)]
-    pub token: Option<String>,
-    /// Keep a vehicle quiet for steps FROM..TO: UAV:FROM:TO (repeatable).
-    #[arg(long, value_name = "UAV:FROM:TO")]
-    pub silence: Vec<crate::emulator::Silence>,
-}
-
-#[derive(Args, Debug)]
-pub struct ServeArgs {
-    /// Address to listen on.
-    #[arg(long, default_value = "127.0.0.1:8080")]
-    pub addr: String,
-    /// SQLite database file (created and migrated at start).
-    #[arg(long, default_value = "uavsearch.db")]
-    pub db: PathBuf,
-    /// Runs that simulate at once (default: the number of cores).
-    #[arg(long)]
-    pub workers: Option<usize>,
-    /// When set, every /api call needs `Authorization: Bearer TOKEN`.
-    #[arg(long)]
-    pub token: Option<String>,
-    /// Allow cross-origin requests from this origin (repeatable, e.g.
-    /// `--cors-origin https://ops.example.org`); CORS is off without it.
-    #[arg(long = "cors-origin", value_name = "ORIGIN")]
-    pub cors_origins: Vec<String>,
-}
-
-/// Which mission.
-#[derive(Args, Debug, Clone)]
-#[group(required = true, multiple = false)]
-pub struct Source {
-    /// A built-in scenario.
-    #[arg(long)]
-    pub scenario: Option<String>,
-    /// A mission document (JSON).
-    #[arg(long)]
-    pub mission: Option<PathBuf>,
-}
-
-#[derive(Args, Debug)]
-pub struct SimulateArgs {
-    #[command(flatten)]
-    pub source: Source,
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    #[arg(long)]
-    pub variant: Option<String>,
-    /// Override the mission's duration, seconds.
-    #[arg(long)]
-    pub duration: Option<f64>,
-    /// Write the summary, series and events as JSON.
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Write the per-step series as CSV.
-    #[arg(long)]
-    pub csv: Option<PathBuf>,
-}
-
-#[derive(Args, Debug)]
-pub struct ExperimentArgs {
-    #[command(flatten)]
-    pub source: Source,
-    /// Comma-separated variant names (default: every variant, or the
-    /// mission itself when it has none).
-    #[arg(long, value_delimiter = ',')]
-    pub variants: Vec<String>,
-    #[command(flatten)]
-    pub seeds: Seeds,
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Compare two variants seed by seed, `A:B` (repeatable).
-    #[arg(long, value_parser = parse_pair)]
-    pub paired: Vec<(String, String)>,
-}
-
-fn parse_pair(s: &str) -> Result<(String, String), String> {
-    match s.split_once(':') {
-        Some((a, b)) if !a.is_empty() && !b.is_empty() => Ok((a.to_string(), b.to_string())),
-        _ => Err(format!("expected A:B (two variant names), not {s:?}")),
-    }
-}
-
-/// The Monte Carlo runs of `experiment` and `report`.
-#[derive(Args, Debug)]
-pub struct Seeds {
-    /// Runs per variant.
-    #[arg(long, default_value_t = 10)]
-    pub runs: usize,
-    /// Seeds are seed_base .. seed_base + runs - 1.
-    #[arg(long, default_value_t = 0)]
-    pub seed_base: u64,
-    #[arg(long)]
-    pub duration: Option<f64>,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
-    pub threads: Option<usize>,
-}
-
-#[derive(Args, Debug)]
-pub struct ReportArgs {
-    #[command(flatten)]
-    pub source: Source,
-    #[command(flatten)]
-    pub seeds: Seeds,
-    #[arg(long, default_value = "report.html")]
-    pub out: PathBuf,
-}
-
-#[derive(Args, Debug)]
-pub struct BenchArgs {
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Solves of each state per cell.
-    #[arg(long, default_value_t = 3)]
-    pub repeats: usize,
-    /// Comma-separated horizons.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![4, 6, 8, 10, 12])]
-    pub horizons: Vec<usize>,
-    /// Comma-separated jump values.
-    #[arg(long, value_delimiter = ',', default_values_t = vec![2, 4, 8, 12])]
-    pub jumps: Vec<i32>,
-}
+pub use args::{
+    BenchArgs, Cli, Command, EmulateArgs, ExperimentArgs, ReportArgs, Seeds, ServeArgs,
+    SimulateArgs, Source,
+};
+pub use error::{CliError, EXIT_STATUS, ErrorKind};
+use error::{read_err, write_err};
 
 /// Loads the mission a command names.
 pub fn load(source: &Source) -> Result<Mission, CliError> {
     match (&source.scenario, &source.mission) {
         (Some(name), _) => Ok(scenarios::scenario(name)?),
         (None, Some(path)) => {
-            let meta = std::fs::metadata(path).map_err(io_err(path))?;
+            let meta = std::fs::metadata(path).map_err(read_err(path))?;
             if meta.len() > crate::mission::limits::MAX_DOCUMENT_BYTES as u64 {
                 return Err(MissionError::new("", "mission file is larger than 1 MiB").into());
             }
-            let text = std::fs::read_to_string(path).map_err(io_err(path))?;
+            let text = std::fs::read_to_string(path).map_err(read_err(path))?;
             Ok(Mission::from_json(&text)?)
         }
         (None, None) => Err(CliError::Usage("give --scenario or --mission".into())),
@@ -219,7 +44,7 @@ pub fn load(source: &Source) -> Result<Mission, CliError> {
 
 fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), CliError> {
     let text = serde_json::to_string(value).expect("results serialise");
-    std::fs::write(path, text).map_err(io_err(path))
+    std::fs::write(path, text).map_err(write_err(path))
 }
 
 fn bar(len: u64) -> ProgressBar {
@@ -239,29 +64,31 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Experiment(a) => experiment(a),
         Command::BenchDecision(a) => bench_decision(a),
         Command::Report(a) => report(a),
-        Command::Scenarios { name } => {
-            match name {
-                None => {
-                    for n in scenarios::NAMES {
-                        let m = scenarios::scenario(n)?;
-                        println!("{n:20} variants {:?}  {}", m.variant_names(), m.description);
-                    }
-                }
-                Some(n) => {
-                    let doc = scenarios::document(&n).ok_or_else(|| {
-                        CliError::Usage(format!(
-                            "unknown scenario {n:?}; built-in: {}",
-                            scenarios::NAMES.join(", ")
-                        ))
-                    })?;
-                    println!("{}", serde_json::to_string_pretty(&doc).expect("json"));
-                }
-            }
-            Ok(())
-        }
+        Command::Scenarios { name } => list_scenarios(name),
         Command::Serve(a) => serve(a),
         Command::Emulate(a) => emulate(a),
     }
+}
+
+fn list_scenarios(name: Option<String>) -> Result<(), CliError> {
+    match name {
+        None => {
+            for n in scenarios::NAMES {
+                let m = scenarios::scenario(n)?;
+                println!("{n:20} variants {:?}  {}", m.variant_names(), m.description);
+            }
+        }
+        Some(n) => {
+            let doc = scenarios::document(&n).ok_or_else(|| {
+                CliError::Input(format!(
+                    "unknown scenario {n:?}; built-in: {}",
+                    scenarios::NAMES.join(", ")
+                ))
+            })?;
+            println!("{}", serde_json::to_string_pretty(&doc).expect("json"));
+        }
+    }
+    Ok(())
 }
 
 fn emulate(a: EmulateArgs) -> Result<(), CliError> {
@@ -275,10 +102,8 @@ fn emulate(a: EmulateArgs) -> Result<(), CliError> {
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
-        .map_err(|e| CliError::Usage(format!("cannot start the runtime: {e}")))?;
-    let r = rt
-        .block_on(crate::emulator::run(&o))
-        .map_err(|e| CliError::Usage(e.to_string()))?;
+        .map_err(|e| CliError::Runtime(format!("cannot start the runtime: {e}")))?;
+    let r = rt.block_on(crate::emulator::run(&o))?;
     println!(
         "run {}: {} steps flown, {} reports accepted, {} refused, {} detections; session {}",
         o.run, r.steps, r.reports_accepted, r.reports_refused, r.detections, r.status
@@ -301,7 +126,7 @@ fn serve(a: ServeArgs) -> Result<(), CliError> {
             ok.then(|| axum::http::HeaderValue::from_str(o).ok())
                 .flatten()
                 .ok_or_else(|| {
-                    CliError::Usage(format!(
+                    CliError::Input(format!(
                         "--cors-origin {o:?}: give scheme://host[:port], without a path"
                     ))
                 })
@@ -310,17 +135,23 @@ fn serve(a: ServeArgs) -> Result<(), CliError> {
     let rt = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
-        .map_err(|e| CliError::Usage(format!("cannot start the runtime: {e}")))?;
+        .map_err(|e| CliError::Runtime(format!("cannot start the runtime: {e}")))?;
     rt.block_on(async move {
         let store = crate::store::Store::open(&a.db)
             .await
-            .map_err(|e| CliError::Usage(format!("{}: {e}", a.db.display())))?;
-        let listener = crate::server::bind(&a.addr)
-            .await
-            .map_err(|e| CliError::Usage(format!("--addr {}: {e}", a.addr)))?;
+            .map_err(|e| CliError::Runtime(format!("{}: {e}", a.db.display())))?;
+        let listener = crate::server::bind(&a.addr).await.map_err(|e| {
+            let message = format!("--addr {}: {e}", a.addr);
+            // Not an address at all, rather than one that cannot be bound.
+            if e.kind() == std::io::ErrorKind::InvalidInput {
+                CliError::Input(message)
+            } else {
+                CliError::Runtime(message)
+            }
+        })?;
         let local = listener
             .local_addr()
-            .map_err(|e| CliError::Usage(e.to_string()))?;
+            .map_err(|e| CliError::Runtime(e.to_string()))?;
         tracing::info!(%local, db = %a.db.display(), workers, "serving");
         eprintln!(
             "uavsearch serving on http://{local} (database {})",
@@ -329,7 +160,7 @@ fn serve(a: ServeArgs) -> Result<(), CliError> {
         let state = crate::server::AppState::new(store, workers, a.token).with_cors(cors);
         crate::server::serve(listener, state, crate::server::shutdown_signal())
             .await
-            .map_err(|e| CliError::Usage(format!("server: {e}")))
+            .map_err(|e| CliError::Runtime(format!("server: {e}")))
     })
 }
 
@@ -366,7 +197,7 @@ fn simulate(a: SimulateArgs) -> Result<(), CliError> {
     };
     print_summary(&m, a.variant.as_deref(), a.seed, &out, wall);
     if let Some(p) = &a.csv {
-        std::fs::write(p, series_csv(&out.series)).map_err(io_err(p))?;
+        std::fs::write(p, series_csv(&out.series)).map_err(write_err(p))?;
     }
     if let Some(p) = &a.out {
         write_json(p, &crate::protocol::RunDocument::from(out))?;
@@ -490,7 +321,7 @@ fn on_threads<T: Send>(
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n.max(1))
             .build()
-            .map_err(|e| CliError::Usage(format!("--threads: {e}")))?
+            .map_err(|e| CliError::Runtime(format!("--threads: {e}")))?
             .install(work),
         None => work(),
     })
@@ -504,7 +335,7 @@ fn report(a: ReportArgs) -> Result<(), CliError> {
         (None, None) => unreachable!("clap requires one source"),
     };
     if a.seeds.runs == 0 || a.seeds.runs > experiment::MAX_RUNS {
-        return Err(CliError::Usage(format!(
+        return Err(CliError::Input(format!(
             "--runs must lie in 1..={}",
             experiment::MAX_RUNS
         )));
@@ -516,18 +347,13 @@ fn report(a: ReportArgs) -> Result<(), CliError> {
         seed_base: a.seeds.seed_base,
         duration: a.seeds.duration,
     };
-    let pb =
-        bar(crate::report::runs_total(&spec).map_err(|e| CliError::Usage(e.to_string()))? as u64);
+    let pb = bar(crate::report::runs_total(&spec)? as u64);
     let started = std::time::Instant::now();
     let html = on_threads(a.seeds.threads, || {
         crate::report::build(&spec, &|| pb.inc(1))
-    })?
-    .map_err(|e| CliError::Usage(e.to_string()))?;
+    })??;
     pb.finish_and_clear();
-    std::fs::write(&a.out, html).map_err(|source| CliError::Io {
-        path: a.out.display().to_string(),
-        source,
-    })?;
+    std::fs::write(&a.out, html).map_err(write_err(&a.out))?;
     println!(
         "{}: report written in {:.1} s wall",
         a.out.display(),
@@ -620,13 +446,13 @@ fn bench_decision(a: BenchArgs) -> Result<(), CliError> {
     let mut spec = bench::BenchSpec::paper()?;
     spec.repeats = a.repeats.max(1);
     if a.horizons.iter().any(|m| !(1..=12).contains(m)) {
-        return Err(CliError::Usage("--horizons must lie in 1..=12".into()));
+        return Err(CliError::Input("--horizons must lie in 1..=12".into()));
     }
     if a.jumps
         .iter()
         .any(|j| !(1..=crate::engine::motion::MAX_JUMP).contains(j))
     {
-        return Err(CliError::Usage("--jumps must lie in 1..=32".into()));
+        return Err(CliError::Input("--jumps must lie in 1..=32".into()));
     }
     spec.horizons = a.horizons;
     spec.jumps = a.jumps;

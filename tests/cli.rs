@@ -199,14 +199,14 @@ fn a_bad_mission_file_is_refused_with_the_field() {
         .arg(&path)
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(out.status.code(), Some(3));
     let err = String::from_utf8(out.stderr).unwrap();
     assert!(err.contains("fleet[0]") && err.contains("outside"), "{err}");
     let out = bin()
         .args(["simulate", "--scenario", "nowhere"])
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(out.status.code(), Some(3));
     assert!(
         String::from_utf8(out.stderr)
             .unwrap()
@@ -285,6 +285,174 @@ fn report_is_one_self_contained_page_with_every_plot() {
         .args(["report", "--scenario", "paper-homogeneous", "--runs", "0"])
         .output()
         .unwrap();
-    assert!(!out.status.success());
+    assert_eq!(out.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--runs"));
+}
+
+/// The exit status and the stderr of a finished command.
+fn failure(out: std::process::Output) -> (Option<i32>, String) {
+    assert!(out.status.code().is_some(), "killed by a signal");
+    (out.status.code(), String::from_utf8(out.stderr).unwrap())
+}
+
+#[test]
+fn usage_errors_exit_2_and_help_lists_every_status() {
+    for args in [
+        &["simulate"][..],
+        &["simulate", "--scenario", "paper-dynamic", "--seeed", "1"],
+        &[
+            "experiment",
+            "--scenario",
+            "paper-dynamic",
+            "--paired",
+            "S1",
+        ],
+        &["emulate", "--run", "1"],
+        &["launch"],
+    ] {
+        let (code, err) = failure(bin().args(args).output().unwrap());
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert!(err.contains("--help"), "{args:?}: {err}");
+    }
+    let out = bin().arg("--help").output().unwrap();
+    assert!(out.status.success());
+    let help = String::from_utf8(out.stdout).unwrap();
+    for line in [
+        "Exit status:",
+        "  2  bad usage",
+        "  3  bad input",
+        "  4  runtime",
+    ] {
+        assert!(help.contains(line), "{line:?} missing from --help:\n{help}");
+    }
+}
+
+#[test]
+fn bad_input_exits_3() {
+    let dir = scratch("input");
+    let garbled = dir.join("garbled.json");
+    std::fs::write(&garbled, "{\"name\": ").unwrap();
+    let missing = dir.join("missing.json");
+    let cases: Vec<(Vec<std::ffi::OsString>, &str)> = vec![
+        (
+            vec!["simulate".into(), "--mission".into(), garbled.into()],
+            "invalid mission",
+        ),
+        (
+            vec![
+                "simulate".into(),
+                "--mission".into(),
+                missing.clone().into(),
+            ],
+            "missing.json",
+        ),
+        (
+            ["simulate", "--scenario", "paper-dynamic", "--variant", "S9"]
+                .map(Into::into)
+                .to_vec(),
+            "S9",
+        ),
+        (
+            [
+                "experiment",
+                "--scenario",
+                "paper-dynamic",
+                "--variants",
+                "S1,S2",
+                "--paired",
+                "S1:S3",
+                "--runs",
+                "1",
+            ]
+            .map(Into::into)
+            .to_vec(),
+            "paired[0]",
+        ),
+        (
+            ["bench-decision", "--horizons", "13"]
+                .map(Into::into)
+                .to_vec(),
+            "--horizons",
+        ),
+        (
+            ["scenarios", "nowhere"].map(Into::into).to_vec(),
+            "unknown scenario",
+        ),
+        (
+            ["emulate", "--server", "127.0.0.1:1", "--run", "1"]
+                .map(Into::into)
+                .to_vec(),
+            "bad server URL",
+        ),
+    ];
+    for (args, text) in cases {
+        let (code, err) = failure(bin().args(&args).output().unwrap());
+        assert_eq!(code, Some(3), "{args:?}: {err}");
+        assert!(err.contains(text), "{args:?}: {text:?} not in {err}");
+    }
+}
+
+#[test]
+fn runtime_failures_exit_4() {
+    let dir = scratch("runtime");
+    // An output path that cannot be written: a directory.
+    let (code, err) = failure(
+        bin()
+            .args([
+                "simulate",
+                "--scenario",
+                "paper-homogeneous",
+                "--duration",
+                "5",
+            ])
+            .arg("--out")
+            .arg(&dir)
+            .output()
+            .unwrap(),
+    );
+    assert_eq!(code, Some(4), "{err}");
+    assert!(err.contains(&dir.display().to_string()), "{err}");
+
+    // An address already in use.
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = taken.local_addr().unwrap().to_string();
+    let mut child = bin()
+        .args(["serve", "--addr", &addr])
+        .arg("--db")
+        .arg(dir.join("serve.db"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if std::time::Instant::now() > deadline {
+            child.kill().unwrap();
+            panic!("serve on an address in use did not stop");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+    assert_eq!(status.code(), Some(4), "{err}");
+    assert!(err.contains("--addr"), "{err}");
+    drop(taken);
+
+    // An emulator whose service does not answer: a port nobody listens on.
+    let closed = {
+        let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        l.local_addr().unwrap()
+    };
+    let (code, err) = failure(
+        bin()
+            .args(["emulate", "--run", "1", "--server"])
+            .arg(format!("http://{closed}"))
+            .output()
+            .unwrap(),
+    );
+    assert_eq!(code, Some(4), "{err}");
+    assert!(err.starts_with("error: "), "{err}");
 }

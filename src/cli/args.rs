@@ -1,0 +1,175 @@
+//! The commands and their flags, as clap parses them.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+use super::EXIT_STATUS;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "uavsearch",
+    version,
+    about = "Cooperative search by heterogeneous UAV fleets",
+    after_help = EXIT_STATUS
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run one mission and print a summary.
+    Simulate(SimulateArgs),
+    /// Monte Carlo comparison of variants over seeds (paper Figs. 21-22).
+    Experiment(ExperimentArgs),
+    /// Decision time by horizon and jump value for both solvers (Fig. 23).
+    BenchDecision(BenchArgs),
+    /// A self-contained HTML report: the paper's figures, the baselines
+    /// and the solvers, each plot with a reading of what it shows.
+    Report(ReportArgs),
+    /// List the built-in scenarios, or print one as JSON.
+    Scenarios { name: Option<String> },
+    /// Start the HTTP service.
+    Serve(ServeArgs),
+    /// Fly an external-world session's vehicles in a simulated world
+    /// (software in the loop), following the service's plans.
+    Emulate(EmulateArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct EmulateArgs {
+    /// The service, http://HOST:PORT.
+    #[arg(long)]
+    pub server: String,
+    /// The session (a run with "world": "external").
+    #[arg(long)]
+    pub run: i64,
+    /// Seed of the simulated world (true targets, sensing); default the
+    /// session's.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Bearer token of the service.
+    #[arg(long)]
+    pub token: Option<String>,
+    /// Keep a vehicle quiet for steps FROM..TO: UAV:FROM:TO (repeatable).
+    #[arg(long, value_name = "UAV:FROM:TO")]
+    pub silence: Vec<crate::emulator::Silence>,
+}
+
+#[derive(Args, Debug)]
+pub struct ServeArgs {
+    /// Address to listen on.
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    pub addr: String,
+    /// SQLite database file (created and migrated at start).
+    #[arg(long, default_value = "uavsearch.db")]
+    pub db: PathBuf,
+    /// Runs that simulate at once (default: the number of cores).
+    #[arg(long)]
+    pub workers: Option<usize>,
+    /// When set, every /api call needs `Authorization: Bearer TOKEN`.
+    #[arg(long)]
+    pub token: Option<String>,
+    /// Allow cross-origin requests from this origin (repeatable, e.g.
+    /// `--cors-origin https://ops.example.org`); CORS is off without it.
+    #[arg(long = "cors-origin", value_name = "ORIGIN")]
+    pub cors_origins: Vec<String>,
+}
+
+/// Which mission.
+#[derive(Args, Debug, Clone)]
+#[group(required = true, multiple = false)]
+pub struct Source {
+    /// A built-in scenario.
+    #[arg(long)]
+    pub scenario: Option<String>,
+    /// A mission document (JSON).
+    #[arg(long)]
+    pub mission: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct SimulateArgs {
+    #[command(flatten)]
+    pub source: Source,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    #[arg(long)]
+    pub variant: Option<String>,
+    /// Override the mission's duration, seconds.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Write the summary, series and events as JSON.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write the per-step series as CSV.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct ExperimentArgs {
+    #[command(flatten)]
+    pub source: Source,
+    /// Comma-separated variant names (default: every variant, or the
+    /// mission itself when it has none).
+    #[arg(long, value_delimiter = ',')]
+    pub variants: Vec<String>,
+    #[command(flatten)]
+    pub seeds: Seeds,
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Compare two variants seed by seed, `A:B` (repeatable).
+    #[arg(long, value_parser = parse_pair)]
+    pub paired: Vec<(String, String)>,
+}
+
+fn parse_pair(s: &str) -> Result<(String, String), String> {
+    match s.split_once(':') {
+        Some((a, b)) if !a.is_empty() && !b.is_empty() => Ok((a.to_string(), b.to_string())),
+        _ => Err(format!("expected A:B (two variant names), not {s:?}")),
+    }
+}
+
+/// The Monte Carlo runs of `experiment` and `report`.
+#[derive(Args, Debug)]
+pub struct Seeds {
+    /// Runs per variant.
+    #[arg(long, default_value_t = 10)]
+    pub runs: usize,
+    /// Seeds are seed_base .. seed_base + runs - 1.
+    #[arg(long, default_value_t = 0)]
+    pub seed_base: u64,
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+#[derive(Args, Debug)]
+pub struct ReportArgs {
+    #[command(flatten)]
+    pub source: Source,
+    #[command(flatten)]
+    pub seeds: Seeds,
+    #[arg(long, default_value = "report.html")]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Solves of each state per cell.
+    #[arg(long, default_value_t = 3)]
+    pub repeats: usize,
+    /// Comma-separated horizons.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![4, 6, 8, 10, 12])]
+    pub horizons: Vec<usize>,
+    /// Comma-separated jump values.
+    #[arg(long, value_delimiter = ',', default_values_t = vec![2, 4, 8, 12])]
+    pub jumps: Vec<i32>,
+}
