@@ -1,0 +1,384 @@
+//! The stepper: one [`Simulation`] is one run of a mission from a seed.
+//!
+//! A step advances time by `dt` and, in this order (model spec 1):
+//! scheduled losses; every active UAV flies the first action of its plan;
+//! violations and near misses are checked against the truth; UAVs perceive
+//! denied areas within range; every UAV with a sensor senses its footprint;
+//! message packages are exchanged and replayed; the expert systems and the
+//! solver decide every UAV's next plan; the step's record is written.
+//!
+//! The world state is plain data owned by the simulation; [`Simulation::step`]
+//! returns what happened ([`StepReport`]); [`Simulation::apply`] injects an
+//! operator's [`Command`] between steps. Nothing here does I/O, and every
+//! random draw comes from a stream named by (seed, purpose, UAV, step), so
+//! a run is a pure function of its mission, seed and commands. Decision
+//! wall times are measured and reported, and are the only values that are
+//! not.
+
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use super::baseline::{self, Planner, Point, Route};
+use super::belief::{Belief, Confirmation, Pos, Prior, SensorModel, log_odds, prior_probability};
+use super::comms::{
+    Knowledge, KnownArea, KnownTarget, Package, Plan, StateRecord, package, receive,
+};
+use super::config::{Config, ConfigError, Objective, Role, Solver};
+use super::expert::{ExpertOutput, ExpertTable};
+use super::grid::Grid;
+use super::metrics::{DecisionTimes, Event, EventKind, StepRecord, Summary, Tally, UavStep};
+use super::motion::{MAX_JUMP, Pose};
+use super::objective::{Coverage, Orbit, OrbitPath, Problem, RelayPeer, Repulsion, Reward};
+use super::rng::{Purpose, stream};
+use super::sensor::{Footprint, JumpTable, slot};
+use super::solver::{Solution, exact, ga};
+use super::threat::{MovingArea, Obstacle};
+use super::world::World;
+
+mod command;
+mod external;
+mod fleet;
+mod flight;
+mod phases;
+mod plan;
+
+pub use command::{Command, CommandError};
+pub use external::{NotExternal, Observation, StepInput};
+pub use fleet::Uav;
+use fleet::{Track, VehicleRuntime, build_routes};
+use phases::{empty_record, note_target};
+pub use plan::{DecisionContext, StudyDecision};
+
+/// Peers whose latest information is older than this do not repel, s.
+const STALE_PEER_S: f64 = 5.0;
+/// Age of information the relay objective counts at most, s.
+const RELAY_AGE_CAP_S: f64 = 120.0;
+
+const NO_FOOTPRINT: Footprint = Footprint {
+    width: 0.0,
+    length: 0.0,
+    forward: 0.0,
+};
+
+/// What one step did.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StepReport {
+    pub record: StepRecord,
+    /// Each UAV's decision wall time at this step, milliseconds, in fleet
+    /// order (a measurement, kept beside the deterministic record).
+    pub decision_ms: Vec<f64>,
+    pub events: Vec<Event>,
+    /// Directed links `(sender, receiver)` that delivered a message.
+    pub links: Vec<(u32, u32)>,
+    /// Indices of true targets found this step.
+    pub found: Vec<u32>,
+    /// Global-map cells whose values changed this step.
+    pub changed_cells: Vec<u32>,
+}
+
+/// A finished run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunOutput {
+    pub summary: Summary,
+    pub series: Vec<StepRecord>,
+    pub events: Vec<Event>,
+    /// The measurements beside them: each step's decision wall times by
+    /// UAV, and the run's mean and largest.
+    pub timing: RunTiming,
+}
+
+/// Decision wall times of a run: measurements, the only values of a run
+/// that are not a function of its mission, seed and commands.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunTiming {
+    /// By step (as `series`), by UAV in fleet order, milliseconds.
+    pub decision_ms: Vec<Vec<f64>>,
+    pub times: DecisionTimes,
+}
+
+/// One run of a mission.
+#[derive(Clone)]
+pub struct Simulation {
+    config: Config,
+    seed: u64,
+    grid: Grid,
+    model: SensorModel,
+    /// The priors in force: the mission's and the operators'.
+    priors: Vec<Prior>,
+    types: Vec<VehicleRuntime>,
+    world: World,
+    uavs: Vec<Uav>,
+    step: u32,
+    /// Baseline routes by UAV (`None`: the MPC decides).
+    routes: Vec<Option<Route>>,
+    /// The waypoint and `j` each route follower flies to this decision.
+    track: Vec<Option<Track>>,
+    observer: Observer,
+    /// Where observations come from, fixed at construction.
+    source: Source,
+    /// The solver's scratch buffers.
+    cov: Coverage,
+}
+
+/// What an observer with every message holds: the global maps, POS, and
+/// the run's totals (model spec 9).
+#[derive(Clone)]
+struct Observer {
+    global: Belief,
+    pos: Pos,
+    tally: Tally,
+    false_confirmations: u32,
+    messages: u64,
+    bytes_sent: u64,
+    /// Pairs of UAVs closer than the near-miss distance at the last check.
+    near: Vec<bool>,
+    /// Global-map cells changed since the last record (marks and list).
+    changed_mark: Vec<bool>,
+    changed: Vec<u32>,
+    last: StepRecord,
+}
+
+/// Where a run's observations come from.
+#[derive(Clone)]
+enum Source {
+    /// A simulation: sensing draws from the true targets.
+    Truth(Truth),
+    /// A session whose world is outside the engine: the vehicles report.
+    External(Box<external::External>),
+}
+
+/// The simulated truth's bookkeeping.
+#[derive(Clone)]
+struct Truth {
+    /// By cell: a true target is there.
+    target_cell: Vec<bool>,
+    /// By true target: the step some UAV confirmed its cell.
+    found: Vec<Option<u32>>,
+}
+
+fn prior_map(grid: &Grid, priors: &[Prior], floor: f64) -> Arc<Vec<f64>> {
+    let mut v = Vec::with_capacity(grid.len());
+    for cy in 0..grid.ny {
+        for cx in 0..grid.nx {
+            let (x, y) = grid.centre(cx, cy);
+            v.push(log_odds(prior_probability(priors, x, y, floor)));
+        }
+    }
+    Arc::new(v)
+}
+
+impl Simulation {
+    /// A run of `config` from `seed`, at step 0, sensing from the
+    /// simulated truth.
+    pub fn new(config: &Config, seed: u64) -> Result<Simulation, ConfigError> {
+        let grid = Grid::new(config.width, config.height, config.cell);
+        let world = World::new(config, &grid, seed);
+        let mut target_cell = vec![false; grid.len()];
+        for t in &world.targets {
+            target_cell[t.cell] = true;
+        }
+        let truth = Truth {
+            target_cell,
+            found: vec![None; world.targets.len()],
+        };
+        Simulation::with_source(config, seed, grid, world, Source::Truth(truth))
+    }
+
+    fn with_source(
+        config: &Config,
+        seed: u64,
+        grid: Grid,
+        world: World,
+        source: Source,
+    ) -> Result<Simulation, ConfigError> {
+        let s = &config.sensing;
+        let model = SensorModel::new(s.p_d, s.p_f, s.delta_p, s.confirm_detections)
+            .with_tentative_weight(s.tentative_weight);
+        let prior = prior_map(&grid, &config.priors, config.p_floor);
+        let pos = Pos::new(&prior, s.p_d);
+        let types = config
+            .vehicle_types
+            .iter()
+            .map(|t| VehicleRuntime::new(t, grid.cell, config.dt))
+            .collect::<Result<Vec<_>, _>>()?;
+        let fleet = config.fleet.len();
+        let uavs: Vec<Uav> = config
+            .fleet
+            .iter()
+            .enumerate()
+            .map(|(i, e)| {
+                Uav::new(
+                    i,
+                    e,
+                    &types[e.kind],
+                    &grid,
+                    &prior,
+                    fleet,
+                    world.areas.len(),
+                )
+            })
+            .collect();
+        let routes = build_routes(config, &types, &uavs, &grid);
+        let mut sim = Simulation {
+            config: config.clone(),
+            seed,
+            observer: Observer {
+                global: Belief::new(prior),
+                pos,
+                tally: Tally::default(),
+                false_confirmations: 0,
+                messages: 0,
+                bytes_sent: 0,
+                near: vec![false; fleet * fleet],
+                changed_mark: vec![false; grid.len()],
+                changed: Vec::new(),
+                last: empty_record(),
+            },
+            grid,
+            model,
+            priors: config.priors.clone(),
+            types,
+            world,
+            uavs,
+            step: 0,
+            cov: Coverage::default(),
+            track: vec![None; fleet],
+            routes,
+            source,
+        };
+        sim.perceive();
+        for i in 0..fleet {
+            sim.decide(i);
+        }
+        sim.observer.last = sim.record();
+        sim.observer.tally.curve(0.0, sim.observer.last.uncertainty);
+        sim.observer.tally.pos_curve(0.0, sim.observer.last.pos);
+        Ok(sim)
+    }
+
+    /// The run's seed.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// Steps taken so far.
+    pub fn step_index(&self) -> u32 {
+        self.step
+    }
+
+    /// Simulated time, seconds.
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.config.dt
+    }
+
+    /// Steps the run takes in all.
+    pub fn steps_total(&self) -> u32 {
+        self.config.steps
+    }
+
+    /// True once the mission's duration is simulated.
+    pub fn is_finished(&self) -> bool {
+        self.step >= self.config.steps
+    }
+
+    /// The UAVs.
+    pub fn uavs(&self) -> &[Uav] {
+        &self.uavs
+    }
+
+    /// The world (truth).
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// The global observer's maps.
+    pub fn global(&self) -> &Belief {
+        &self.observer.global
+    }
+
+    /// The sensor model.
+    pub fn sensor_model(&self) -> &SensorModel {
+        &self.model
+    }
+
+    /// The latest record (step 0 before any step).
+    pub fn last_record(&self) -> &StepRecord {
+        &self.observer.last
+    }
+
+    /// The summary so far.
+    pub fn summary(&self) -> Summary {
+        self.observer.tally.summary(
+            &self.observer.last,
+            self.world.targets.len() as u32,
+            self.time(),
+        )
+    }
+
+    /// Each UAV's latest decision wall time, milliseconds, in fleet order.
+    pub fn decision_ms(&self) -> Vec<f64> {
+        self.uavs.iter().map(|u| u.decision_ms).collect()
+    }
+
+    /// The decision wall times so far.
+    pub fn decision_times(&self) -> DecisionTimes {
+        self.observer.tally.decision_times()
+    }
+
+    /// Runs to the end and returns everything recorded.
+    pub fn run(mut self) -> RunOutput {
+        let mut series = vec![self.observer.last.clone()];
+        let mut decision_ms = vec![self.decision_ms()];
+        let mut events = Vec::new();
+        while !self.is_finished() {
+            let r = self.step();
+            series.push(r.record);
+            decision_ms.push(r.decision_ms);
+            events.extend(r.events);
+        }
+        RunOutput {
+            summary: self.summary(),
+            series,
+            events,
+            timing: RunTiming {
+                decision_ms,
+                times: self.decision_times(),
+            },
+        }
+    }
+
+    fn event(&mut self, events: &mut Vec<Event>, kind: EventKind) {
+        self.observer.tally.event(&kind);
+        events.push(Event {
+            step: self.step,
+            t: self.time(),
+            kind,
+        });
+    }
+
+    /// Advances one decision interval (model spec 1): scheduled losses,
+    /// flight and the constraint checks, perception, sensing, the exchange
+    /// of message packages, the targets found, the decisions, the record.
+    /// In an external-world session this is a step in which no vehicle
+    /// reported: each flies its plan and senses nothing.
+    pub fn step(&mut self) -> StepReport {
+        self.step += 1;
+        let t = self.time();
+        let mut events = Vec::new();
+        self.scheduled_losses(t, &mut events);
+        self.fly(t, &mut events);
+        self.near_misses(&mut events);
+        self.perceive();
+        self.sense_all();
+        let links = self.exchange();
+        let found = self.found_targets(t, &mut events);
+        self.decide_all(&mut events);
+        self.finish_step(t, events, links, found)
+    }
+}
