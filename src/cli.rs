@@ -366,7 +366,7 @@ fn simulate(a: SimulateArgs) -> Result<(), CliError> {
     };
     print_summary(&m, a.variant.as_deref(), a.seed, &out, wall);
     if let Some(p) = &a.csv {
-        std::fs::write(p, series_csv(&out.series)).map_err(io_err(p))?;
+        std::fs::write(p, crate::server::export::series_csv(&out.series)).map_err(io_err(p))?;
     }
     if let Some(p) = &a.out {
         write_json(p, &crate::protocol::RunDocument::from(out))?;
@@ -423,61 +423,6 @@ fn print_summary(m: &Mission, variant: Option<&str>, seed: u64, out: &RunOutput,
         "  decisions       mean {:.3} ms, max {:.3} ms",
         out.timing.times.decision_ms_mean, out.timing.times.decision_ms_max
     );
-}
-
-/// The per-step series as CSV: global columns, then per UAV.
-pub fn series_csv(series: &[crate::engine::metrics::StepRecord]) -> String {
-    let mut s = String::from(
-        "step,t,uncertainty,residual_probability,pos,targets_found,false_confirmations,coverage,repeated_looks,messages,bytes_sent",
-    );
-    if let Some(first) = series.first() {
-        for u in &first.uavs {
-            for f in [
-                "x",
-                "y",
-                "heading",
-                "j",
-                "m",
-                "active",
-                "uncertainty",
-                "residual_probability",
-            ] {
-                s.push_str(&format!(",uav{}_{f}", u.id));
-            }
-        }
-    }
-    s.push('\n');
-    for r in series {
-        s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{}",
-            r.step,
-            r.t,
-            r.uncertainty,
-            r.residual_probability,
-            r.pos,
-            r.targets_found,
-            r.false_confirmations,
-            r.coverage,
-            r.repeated_looks,
-            r.messages,
-            r.bytes_sent
-        ));
-        for u in &r.uavs {
-            s.push_str(&format!(
-                ",{},{},{},{},{},{},{},{}",
-                u.x,
-                u.y,
-                u.heading,
-                u.j,
-                u.m,
-                u.active as u8,
-                u.uncertainty,
-                u.residual_probability
-            ));
-        }
-        s.push('\n');
-    }
-    s
 }
 
 /// Runs `work` on a pool of `threads` workers (default: rayon's global

@@ -15,6 +15,10 @@ use uavsearch::engine::metrics::{EventKind, StepRecord};
 use uavsearch::engine::sim::{Observation, Simulation, StepInput};
 use uavsearch::mission::scenarios::scenario;
 use uavsearch::mission::{CommsMode, Mission};
+use uavsearch::protocol::World;
+use uavsearch::protocol::frames::Frame;
+use uavsearch::protocol::rest::StoredInput;
+use uavsearch::server::replay::{Stored, replay};
 
 fn mission(duration: f64) -> Mission {
     let mut m = scenario("paper-homogeneous").unwrap();
@@ -162,14 +166,16 @@ async fn an_emulator_driven_session_flies_and_plans_as_the_batch_simulation() {
     assert_eq!(inputs.len(), 120);
     let mut sim = resolved.external_session(3).unwrap();
     let mut compared = 0;
-    for (step, doc) in inputs {
-        let input: StepInput = serde_json::from_value(doc).unwrap();
+    for StoredInput { step, input } in inputs {
         assert_eq!(step, sim.step_index() + 1);
         sim.step_external(&input);
         if let Some(live) = plans.get(&step) {
+            let Frame::Plan(live) = serde_json::from_value(live.clone()).unwrap() else {
+                panic!("not a plan: {live}");
+            };
             assert_eq!(
-                &uavsearch::server::session::plan_frame(id, &sim),
-                live,
+                uavsearch::server::plan::plan_frame(id, &resolved, &sim),
+                *live,
                 "plan of step {step}"
             );
             compared += 1;
@@ -352,7 +358,7 @@ async fn bad_telemetry_of_every_kind_is_refused_and_counted_never_applied_twice(
     let _ = run;
     wait_run(&app, id).await;
     let inputs = app.state.store.inputs(id).await.unwrap();
-    let first: StepInput = serde_json::from_value(inputs[0].1.clone()).unwrap();
+    let first = &inputs[0].input;
     let mut uavs: Vec<u32> = first.reports.iter().map(|r: &Observation| r.uav).collect();
     uavs.sort_unstable();
     assert_eq!(uavs, vec![1, 2, 3, 4]);
@@ -462,7 +468,7 @@ async fn a_silent_vehicle_is_lost_after_the_timeout_the_others_replan_and_it_rej
         .await
         .unwrap()
         .into_iter()
-        .map(|(s, d)| (s, serde_json::from_value(d).unwrap()))
+        .map(|i| (i.step, i.input))
         .collect();
     assert!(inputs.iter().any(|(_, i)| i.lost == vec![2]));
     let (_, events) = get_json(&app, &format!("/api/runs/{id}/events")).await;
@@ -500,8 +506,8 @@ async fn a_silent_vehicle_is_lost_after_the_timeout_the_others_replan_and_it_rej
 
 /// Flies every active vehicle of session `id` by `truth` until the plan of
 /// step `until` is out or the session ends.
-async fn drive(app: &App, id: i64, truth: &Simulation, until: u32) {
-    let total = truth.mission().steps();
+async fn drive(app: &App, id: i64, m: &Mission, truth: &Simulation, until: u32) {
+    let total = m.steps();
     let mut after: Option<u32> = None;
     loop {
         let path = match after {
@@ -543,7 +549,7 @@ async fn an_interrupted_session_resumes_from_its_stored_inputs() {
     let m = mission(60.0);
     let truth = m.simulation(3).unwrap();
     let id = start(&app, &m, 3, 0.05, 60.0).await;
-    drive(&app, id, &truth, 25).await;
+    drive(&app, id, &m, &truth, 25).await;
     app.stop().await;
 
     let app = spawn_app_on(None, Some(app.db.clone())).await;
@@ -558,7 +564,7 @@ async fn an_interrupted_session_resumes_from_its_stored_inputs() {
         }
         tokio::time::sleep(Duration::from_millis(25)).await;
     }
-    drive(&app, id, &truth, u32::MAX).await;
+    drive(&app, id, &m, &truth, u32::MAX).await;
     let row = wait_run(&app, id).await;
     assert_eq!(row["status"], "done", "{row}");
     let (_, stored) = get_json(&app, &format!("/api/runs/{id}/metrics")).await;
@@ -582,8 +588,12 @@ async fn an_interrupted_session_resumes_from_its_stored_inputs() {
         })
         .collect();
     assert_eq!(inputs.len(), 60);
-    let offline = uavsearch::server::session::replay(&m, 3, &inputs, &[], u32::MAX).unwrap();
-    assert_eq!(offline.last_record(), stored.last().unwrap());
+    let stored_inputs = Stored {
+        commands: Vec::new(),
+        inputs,
+    };
+    let offline = replay(&m, 3, World::External, &stored_inputs, u32::MAX).unwrap();
+    assert_eq!(offline.sim.last_record(), stored.last().unwrap());
 }
 
 #[test]

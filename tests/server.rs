@@ -366,8 +366,11 @@ async fn every_api_route_needs_the_token() {
 /// and every documented path answers on the real server.
 /// `(path, method)` of every `/api` route, read from the router's source.
 fn api_routes() -> std::collections::BTreeSet<(String, String)> {
-    let src =
-        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/src/server/api.rs")).unwrap();
+    let src = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/src/server/routes/mod.rs"
+    ))
+    .unwrap();
     let body = src
         .split("pub fn routes()")
         .nth(1)

@@ -140,29 +140,22 @@ pub fn resolve(
 /// Largest number of runs in one experiment.
 pub const MAX_RUNS: usize = 1_000;
 
-/// Runs every (variant, seed); `progress` is called once per finished run
-/// (from worker threads).
-pub fn run(
-    spec: &ExperimentSpec,
-    progress: &(dyn Fn() + Sync),
-) -> Result<ExperimentOutput, MissionError> {
-    if spec.runs == 0 || spec.runs > MAX_RUNS {
-        return Err(MissionError::new(
-            "runs",
-            format!("must lie in 1..={MAX_RUNS}"),
-        ));
+/// `runs` must lie in `1..=max` (the command line's and the service's
+/// limits differ).
+pub fn check_runs(runs: usize, max: usize) -> Result<(), MissionError> {
+    if runs == 0 || runs > max {
+        return Err(MissionError::new("runs", format!("must lie in 1..={max}")));
     }
-    let names: Vec<String> = if spec.variants.is_empty() {
-        vec!["base".to_string()]
-    } else {
-        spec.variants.clone()
-    };
-    let missions = names
-        .iter()
-        .map(|n| resolve(&spec.mission, Some(n), spec.duration))
-        .collect::<Result<Vec<_>, _>>()?;
-    let pairs = spec
-        .paired
+    Ok(())
+}
+
+/// Where each pair's variants stand among `names`, or which side of which
+/// pair names none of them.
+pub fn pair_indices(
+    names: &[String],
+    paired: &[(String, String)],
+) -> Result<Vec<(usize, usize)>, MissionError> {
+    paired
         .iter()
         .enumerate()
         .map(|(k, (a, b))| {
@@ -176,7 +169,26 @@ pub fn run(
             };
             Ok((find(a, "a")?, find(b, "b")?))
         })
-        .collect::<Result<Vec<_>, MissionError>>()?;
+        .collect()
+}
+
+/// Runs every (variant, seed); `progress` is called once per finished run
+/// (from worker threads).
+pub fn run(
+    spec: &ExperimentSpec,
+    progress: &(dyn Fn() + Sync),
+) -> Result<ExperimentOutput, MissionError> {
+    check_runs(spec.runs, MAX_RUNS)?;
+    let names: Vec<String> = if spec.variants.is_empty() {
+        vec!["base".to_string()]
+    } else {
+        spec.variants.clone()
+    };
+    let missions = names
+        .iter()
+        .map(|n| resolve(&spec.mission, Some(n), spec.duration))
+        .collect::<Result<Vec<_>, _>>()?;
+    let pairs = pair_indices(&names, &spec.paired)?;
     let jobs: Vec<(usize, u64)> = (0..missions.len())
         .flat_map(|v| (0..spec.runs as u64).map(move |k| (v, spec.seed_base + k)))
         .collect();

@@ -8,7 +8,9 @@ use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::Serialize;
 
+use super::session::Refused;
 use crate::mission::MissionError;
+use crate::protocol::Reason;
 use crate::store::StoreError;
 
 #[derive(Debug, Serialize)]
@@ -17,7 +19,7 @@ struct ErrorBody<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     field: Option<&'a str>,
     #[serde(skip_serializing_if = "Option::is_none")]
-    reason: Option<&'a str>,
+    reason: Option<Reason>,
 }
 
 /// An error answer.
@@ -29,7 +31,7 @@ pub struct ApiError {
     /// Seconds, for 429.
     pub retry_after: Option<u32>,
     /// Machine-readable cause, where clients need one (refused telemetry).
-    pub reason: Option<&'static str>,
+    pub reason: Option<Reason>,
 }
 
 impl ApiError {
@@ -61,6 +63,31 @@ impl ApiError {
 impl From<MissionError> for ApiError {
     fn from(e: MissionError) -> Self {
         ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.message).field(e.field)
+    }
+}
+
+/// The status a refused telemetry report is answered with.
+pub fn refusal_status(reason: Reason) -> StatusCode {
+    match reason {
+        Reason::Late
+        | Reason::Ahead
+        | Reason::Duplicate
+        | Reason::OutOfOrder
+        | Reason::LostUav
+        | Reason::NotRunning => StatusCode::CONFLICT,
+        Reason::OutsideArea | Reason::UnknownUav | Reason::Invalid => {
+            StatusCode::UNPROCESSABLE_ENTITY
+        }
+        Reason::Malformed => StatusCode::BAD_REQUEST,
+    }
+}
+
+impl From<Refused> for ApiError {
+    fn from(r: Refused) -> Self {
+        let mut e = ApiError::new(refusal_status(r.reason), r.message);
+        e.field = r.field;
+        e.reason = Some(r.reason);
+        e
     }
 }
 

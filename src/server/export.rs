@@ -1,6 +1,7 @@
-//! Exports of a stored run: GeoJSON tracks (RFC 7946) and QGroundControl
-//! `.plan` files. Both place local metres (x east, y north) on the Earth
-//! from the mission's origin, or from
+//! Exports of a run: the per-step series as CSV (also what `simulate
+//! --csv` writes), GeoJSON tracks (RFC 7946) and QGroundControl `.plan`
+//! files. Tracks and plans place local metres (x east, y north) on the
+//! Earth from the mission's origin, or from
 //! [`GeoOrigin::DEFAULT`](crate::mission::GeoOrigin::DEFAULT) when it has
 //! none.
 
@@ -11,8 +12,7 @@ use serde_json::{Value, json};
 use crate::engine::metrics::StepRecord;
 use crate::engine::sensor::Footprint;
 use crate::engine::threat::Geometry;
-use crate::engine::world::geometry;
-use crate::mission::{GeoOrigin, Mission, Role};
+use crate::mission::{GeoOrigin, Mission, Role, Shape};
 
 fn origin(mission: &Mission) -> GeoOrigin {
     mission.area.origin.unwrap_or(GeoOrigin::DEFAULT)
@@ -99,6 +99,12 @@ fn lat_lon(o: &GeoOrigin, x: f64, y: f64) -> [f64; 2] {
     [lat, lon]
 }
 
+/// A denied area's shape as it stands at t = 0. The one place the server
+/// reads the engine's geometry of a mission's shape.
+fn shape_at_start(shape: &Shape) -> Geometry {
+    crate::engine::world::geometry(shape)
+}
+
 /// The `.plan` geofence: the area included, the denied areas excluded.
 fn fence(mission: &Mission) -> Value {
     let o = origin(mission);
@@ -110,7 +116,7 @@ fn fence(mission: &Mission) -> Value {
     })];
     let mut circles = Vec::new();
     for area in &mission.denied_areas {
-        match geometry(&area.shape) {
+        match shape_at_start(&area.shape) {
             Geometry::Circle { x, y, radius } => circles.push(json!({
                 "circle": {"center": lat_lon(&o, x, y), "radius": radius},
                 "inclusion": false,
@@ -180,6 +186,61 @@ pub fn plan(mission: &Mission, series: &[StepRecord], uav: u32) -> Option<Value>
         "geoFence": fence(mission),
         "rallyPoints": {"points": [], "version": 2},
     }))
+}
+
+/// The per-step series as CSV: global columns, then per UAV.
+pub fn series_csv(series: &[crate::engine::metrics::StepRecord]) -> String {
+    let mut s = String::from(
+        "step,t,uncertainty,residual_probability,pos,targets_found,false_confirmations,coverage,repeated_looks,messages,bytes_sent",
+    );
+    if let Some(first) = series.first() {
+        for u in &first.uavs {
+            for f in [
+                "x",
+                "y",
+                "heading",
+                "j",
+                "m",
+                "active",
+                "uncertainty",
+                "residual_probability",
+            ] {
+                s.push_str(&format!(",uav{}_{f}", u.id));
+            }
+        }
+    }
+    s.push('\n');
+    for r in series {
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{}",
+            r.step,
+            r.t,
+            r.uncertainty,
+            r.residual_probability,
+            r.pos,
+            r.targets_found,
+            r.false_confirmations,
+            r.coverage,
+            r.repeated_looks,
+            r.messages,
+            r.bytes_sent
+        ));
+        for u in &r.uavs {
+            s.push_str(&format!(
+                ",{},{},{},{},{},{},{},{}",
+                u.x,
+                u.y,
+                u.heading,
+                u.j,
+                u.m,
+                u.active as u8,
+                u.uncertainty,
+                u.residual_probability
+            ));
+        }
+        s.push('\n');
+    }
+    s
 }
 
 #[cfg(test)]

@@ -12,120 +12,15 @@
 //!
 //! The runner stores what a frame needs beyond the step records (links,
 //! areas, cells: table `frames`), and [`StepFrame::from_stored`] rebuilds
-//! the frame a live client saw, field for field.
-
-use serde::{Deserialize, Serialize};
+//! the frame a live client saw, field for field. The frame's wire form
+//! is [`crate::protocol::frames`]'s; this module builds it.
 
 use crate::engine::metrics::{Event, EventKind};
 use crate::engine::sim::{Simulation, StepReport};
 use crate::engine::threat::Geometry;
 use crate::protocol::TimedRecord;
+pub use crate::protocol::frames::{AreaState, Cells, StepFrame};
 use crate::store::{FrameRow, StoreError};
-
-/// A denied area where it is at a step.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct AreaState {
-    pub id: u32,
-    pub shape: Geometry,
-}
-
-/// Global-map cells, as parallel arrays.
-///
-/// On the wire (a base64 string) and in storage (a blob) they are packed
-/// as runs of consecutive indices: per run a little-endian `u32` first
-/// index and `u16` length, then that many `p` bytes, then as many `chi`
-/// bytes. A footprint's cells lie in a few row runs, so this takes about
-/// two bytes a cell.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Cells {
-    /// Row-major cell indices (`cy * nx + cx`).
-    pub index: Vec<u32>,
-    /// Existence probability, `round(p * 255)`.
-    pub p: Vec<u8>,
-    /// Uncertainty `chi`, `round(chi * 255)`.
-    pub u: Vec<u8>,
-}
-
-impl Cells {
-    /// The packed runs.
-    pub fn encode(&self) -> Vec<u8> {
-        let n = self.index.len();
-        let mut out = Vec::with_capacity(2 * n + 16);
-        let mut k = 0;
-        while k < n {
-            let start = self.index[k];
-            let mut len = 1;
-            while k + len < n
-                && len < usize::from(u16::MAX)
-                && u64::from(self.index[k + len]) == u64::from(start) + len as u64
-            {
-                len += 1;
-            }
-            out.extend_from_slice(&start.to_le_bytes());
-            out.extend_from_slice(&(len as u16).to_le_bytes());
-            out.extend_from_slice(&self.p[k..k + len]);
-            out.extend_from_slice(&self.u[k..k + len]);
-            k += len;
-        }
-        out
-    }
-
-    /// The inverse of [`Cells::encode`]; `None` for a malformed blob.
-    pub fn decode(blob: &[u8]) -> Option<Cells> {
-        let mut c = Cells::default();
-        let mut at = 0;
-        while at < blob.len() {
-            let head = blob.get(at..at + 6)?;
-            let start = u32::from_le_bytes([head[0], head[1], head[2], head[3]]);
-            let len = usize::from(u16::from_le_bytes([head[4], head[5]]));
-            at += 6;
-            let body = blob.get(at..at + 2 * len)?;
-            for i in 0..len as u32 {
-                c.index.push(start.checked_add(i)?);
-            }
-            c.p.extend_from_slice(&body[..len]);
-            c.u.extend_from_slice(&body[len..]);
-            at += 2 * len;
-        }
-        Some(c)
-    }
-}
-
-impl Serialize for Cells {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        use base64::Engine;
-        s.serialize_str(&base64::engine::general_purpose::STANDARD.encode(self.encode()))
-    }
-}
-
-impl<'de> Deserialize<'de> for Cells {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        use base64::Engine;
-        let text = String::deserialize(d)?;
-        let blob = base64::engine::general_purpose::STANDARD
-            .decode(text)
-            .map_err(serde::de::Error::custom)?;
-        Cells::decode(&blob).ok_or_else(|| serde::de::Error::custom("malformed cell runs"))
-    }
-}
-
-/// One `step` frame.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct StepFrame {
-    #[serde(flatten)]
-    pub record: TimedRecord,
-    /// Directed links `(sender, receiver)` that delivered a message.
-    pub links: Vec<(u32, u32)>,
-    /// True targets confirmed at this step.
-    pub found: Vec<u32>,
-    pub events: Vec<Event>,
-    pub areas: Vec<AreaState>,
-    pub cells: Cells,
-    /// True when `cells` holds every cell (the first frame a client gets
-    /// when it starts past step 0).
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-    pub full: bool,
-}
 
 /// One byte per value.
 pub fn quantise(v: f64) -> u8 {
@@ -310,27 +205,6 @@ impl StepFrame {
             full: false,
         })
     }
-
-    /// The frame as sent: `{"type": "step", ...}`.
-    pub fn to_json(&self) -> String {
-        #[derive(Serialize)]
-        struct Tagged<'a> {
-            r#type: &'static str,
-            #[serde(flatten)]
-            frame: &'a StepFrame,
-        }
-        serde_json::to_string(&Tagged {
-            r#type: "step",
-            frame: self,
-        })
-        .expect("frames serialise")
-    }
-}
-
-/// The `done` frame: the run's final status and summary.
-pub fn done_json(run: i64, status: &str, summary: &serde_json::Value) -> String {
-    serde_json::json!({"type": "done", "run": run, "status": status, "summary": summary})
-        .to_string()
 }
 
 #[cfg(test)]
@@ -345,31 +219,6 @@ mod tests {
         assert_eq!(quantise(0.2), 51);
         assert_eq!(quantise(-3.0), 0);
         assert_eq!(quantise(f64::NAN), 0);
-    }
-
-    #[test]
-    fn cells_pack_into_runs_of_consecutive_indices() {
-        let c = Cells {
-            index: vec![7, 8, 9, 300, u32::MAX],
-            p: vec![1, 2, 3, 128, 255],
-            u: vec![4, 5, 6, 9, 0],
-        };
-        let blob = c.encode();
-        #[rustfmt::skip]
-        assert_eq!(blob, [
-            7, 0, 0, 0, 3, 0, 1, 2, 3, 4, 5, 6,     // run at 7: three cells
-            44, 1, 0, 0, 1, 0, 128, 9,              // run at 300: one
-            255, 255, 255, 255, 1, 0, 255, 0,       // run at u32::MAX: one
-        ]);
-        assert_eq!(Cells::decode(&blob), Some(c.clone()));
-        assert_eq!(Cells::decode(&blob[..5]), None);
-        assert_eq!(Cells::decode(&blob[..11]), None);
-        // A run past u32::MAX is malformed.
-        assert_eq!(Cells::decode(&[255, 255, 255, 255, 2, 0, 0, 0, 0, 0]), None);
-        // On the wire: base64 of the runs.
-        let text = serde_json::to_string(&c).unwrap();
-        assert_eq!(text, "\"BwAAAAMAAQIDBAUGLAEAAAEAgAn/////AQD/AA==\"");
-        assert_eq!(serde_json::from_str::<Cells>(&text).unwrap(), c);
     }
 
     #[test]

@@ -5,8 +5,9 @@
 //! and a slow client costs at most [`CAPACITY`] frames of memory: when it
 //! falls further behind, the channel tells it how many frames it missed and
 //! it catches up from storage. The hub also keeps the last [`RECENT`]
-//! frames, which covers every step not yet written to storage (the runner
-//! writes at least every [`BATCH`](super::runner::BATCH) steps); a client
+//! frames, which covers every step not yet written to storage (a run
+//! hands its writer a batch at least every [`BATCH`] steps, and at most
+//! [`WRITE_QUEUE`] wait behind the one being written); a client
 //! that subscribes gets them together with its receiver, atomically, so
 //! storage, then the recent frames, then the channel give it every step
 //! once and in order.
@@ -16,12 +17,13 @@ use std::sync::{Arc, Mutex};
 
 use tokio::sync::broadcast;
 
-use super::frame::StepFrame;
+use super::limits::{BATCH, WRITE_QUEUE};
+use crate::protocol::StepFrame;
 
 /// Frames a client may fall behind before it is told it lagged.
 pub const CAPACITY: usize = 256;
 /// Frames the hub keeps for clients that subscribe.
-pub const RECENT: usize = 2 * super::runner::BATCH;
+pub const RECENT: usize = (WRITE_QUEUE + 2) * BATCH;
 
 /// A step frame with its serialised text (serialised once for every
 /// client).
@@ -135,6 +137,7 @@ impl Hub {
 mod tests {
     use super::*;
 
+    use crate::protocol::Outgoing;
     use crate::server::frame::Maps;
 
     fn frame(step: u32) -> Message {
@@ -143,7 +146,7 @@ mod tests {
         let mut f = StepFrame::initial(&sim, &Maps::zero(0));
         f.record.record.step = step;
         Message::Step(Arc::new(LiveFrame {
-            json: f.to_json(),
+            json: f.to_text(),
             frame: f,
         }))
     }

@@ -9,124 +9,52 @@
 //! WebSocket with a close frame, interrupt running runs (each writes what
 //! it has and ends `interrupted`), then checkpoint the database.
 
-pub mod api;
+mod auth;
+pub mod control;
 pub mod error;
 pub mod export;
 pub mod frame;
 pub mod hub;
+pub mod limits;
+pub mod lookup;
+pub mod plan;
+pub mod replay;
+pub mod routes;
 pub mod runner;
 pub mod session;
+pub mod simulate;
+pub mod state;
 pub mod stream;
 pub mod web;
+pub mod writer;
 
 use std::future::Future;
-use std::sync::Arc;
 use std::time::Duration;
 
-use std::collections::HashMap;
-
 use axum::Router;
-use axum::extract::{DefaultBodyLimit, Query, Request, State};
-use axum::http::{HeaderValue, Method, StatusCode, header};
-use axum::middleware::{self, Next};
-use axum::response::Response;
+use axum::extract::DefaultBodyLimit;
+use axum::http::{Method, StatusCode, header};
+use axum::middleware;
 use hyper::server::conn::http1;
 use hyper_util::rt::{TokioIo, TokioTimer};
 use hyper_util::service::TowerToHyperService;
 use tower_http::cors::{AllowOrigin, CorsLayer};
 use tower_http::timeout::TimeoutLayer;
 
-use crate::store::Store;
-use error::ApiError;
-use runner::Runner;
-
-/// Largest request body, bytes.
-pub const BODY_LIMIT: usize = 2 << 20;
-/// Runs waiting beyond the workers before `POST /api/runs` answers 429.
-pub const QUEUE: usize = 64;
-/// A client must send a request's headers within this.
-pub const HEADER_TIMEOUT: Duration = Duration::from_secs(10);
-/// A request must be answered within this (WebSocket streams excepted,
-/// once upgraded).
-pub const REQUEST_TIMEOUT: Duration = Duration::from_secs(30);
-
-/// What every handler shares.
-#[derive(Clone)]
-pub struct AppState {
-    pub store: Store,
-    pub runner: Runner,
-    /// Bearer token every `/api` route needs, when set.
-    pub token: Option<Arc<str>>,
-    /// Origins allowed by CORS (none: CORS off).
-    pub cors: Arc<[HeaderValue]>,
-    /// Becomes true when the server shuts down.
-    pub closing: Arc<tokio::sync::watch::Sender<bool>>,
-}
-
-impl AppState {
-    pub fn new(store: Store, workers: usize, token: Option<String>) -> Self {
-        AppState {
-            runner: Runner::new(store.clone(), workers, QUEUE),
-            store,
-            token: token.map(Arc::from),
-            cors: Arc::from(Vec::new()),
-            closing: Arc::new(tokio::sync::watch::channel(false).0),
-        }
-    }
-
-    /// Allows cross-origin requests from `origins` (each like
-    /// `https://ops.example.org`).
-    pub fn with_cors(mut self, origins: Vec<HeaderValue>) -> Self {
-        self.cors = Arc::from(origins);
-        self
-    }
-}
-
-/// Constant-time comparison of two byte strings.
-fn same(a: &[u8], b: &[u8]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
-}
-
-async fn authorize(
-    State(state): State<AppState>,
-    req: Request,
-    next: Next,
-) -> Result<Response, ApiError> {
-    if let Some(token) = &state.token {
-        let header = req
-            .headers()
-            .get(header::AUTHORIZATION)
-            .and_then(|v| v.to_str().ok())
-            .and_then(|v| v.strip_prefix("Bearer "))
-            .map(str::to_string);
-        // Browsers cannot set headers on a WebSocket: the stream also takes
-        // `?token=`.
-        let given = header.or_else(|| {
-            if !req.uri().path().ends_with("/stream") {
-                return None;
-            }
-            Query::<HashMap<String, String>>::try_from_uri(req.uri())
-                .ok()
-                .and_then(|Query(mut q)| q.remove("token"))
-        });
-        if !given.is_some_and(|g| same(g.as_bytes(), token.as_bytes())) {
-            return Err(ApiError::new(
-                StatusCode::UNAUTHORIZED,
-                "missing or wrong bearer token",
-            ));
-        }
-    }
-    Ok(next.run(req).await)
-}
+pub use limits::{BODY_LIMIT, HEADER_TIMEOUT, QUEUE, REQUEST_TIMEOUT};
+pub use state::AppState;
 
 /// The whole router.
 pub fn app(state: AppState) -> Router {
-    let api = api::routes().route_layer(middleware::from_fn_with_state(state.clone(), authorize));
+    let api = routes::routes().route_layer(middleware::from_fn_with_state(
+        state.clone(),
+        auth::authorize,
+    ));
     let mut router = Router::new()
         .nest("/api", api)
-        .route("/openapi.yaml", axum::routing::get(api::openapi))
+        .route("/openapi.yaml", axum::routing::get(routes::openapi))
         .merge(web::routes())
-        .fallback(api::not_found)
+        .fallback(routes::not_found)
         .layer(DefaultBodyLimit::max(BODY_LIMIT))
         .layer(TimeoutLayer::with_status_code(
             StatusCode::REQUEST_TIMEOUT,

@@ -11,22 +11,22 @@
 //! silent for longer than the heartbeat timeout) into the engine's
 //! [`StepInput`], which is stored as the run's input, so that the session
 //! replays offline to the same steps and plans. After each step the plans
-//! go out as a `plan` frame ([`plan_frame`]) and from
-//! `GET /api/runs/{id}/next` and `GET /api/runs/{id}/uavs/{uav}/next`.
+//! go out as a `plan` frame ([`plan_frame`](super::plan::plan_frame)) and
+//! from `GET /api/runs/{id}/next` and `GET /api/runs/{id}/uavs/{uav}/next`.
 //!
 //! Nothing here touches the engine's state: the run's thread owns the
 //! [`Simulation`] and tells the session what it needs ([`Session::sync`]).
+//! Nothing here speaks HTTP either: a refusal says why ([`Reason`]), and
+//! the HTTP layer chooses the status ([`super::error`]).
 
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use axum::http::StatusCode;
-use serde::{Deserialize, Serialize};
-use serde_json::{Value, json};
-
 use crate::engine::grid::Grid;
 use crate::engine::sim::{Observation, Simulation, StepInput};
 use crate::mission::{EARTH_RADIUS, GeoOrigin, Mission};
+use crate::protocol::frames::{Plan, Position, Telemetry, TelemetryAck};
+use crate::protocol::rest::{Counts, Reason, SessionStatus, UavStatus as Status, VehicleStatus};
 
 /// Shortest and longest heartbeat timeout a session may ask for, s.
 pub const MIN_HEARTBEAT: f64 = 0.05;
@@ -42,69 +42,16 @@ pub struct ExternalSpec {
     pub heartbeat_timeout: f64,
 }
 
-/// A position on the wire: local metres, or WGS84 degrees.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
-#[serde(untagged, deny_unknown_fields)]
-pub enum Position {
-    /// A grid cell, row-major (`cy * nx + cx`).
-    Cell {
-        cell: u32,
-    },
-    Local {
-        x: f64,
-        y: f64,
-    },
-    Geo {
-        lat: f64,
-        lon: f64,
-    },
-}
-
-/// One telemetry report, as a vehicle sends it.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Telemetry {
-    /// 1-based UAV id (fleet order).
-    pub uav: u32,
-    /// The step this report is for: the `step` of the next search point it
-    /// flew to.
-    pub step: u32,
-    /// The vehicle's time of the report, seconds; strictly increasing per
-    /// vehicle.
-    pub t: f64,
-    #[serde(default)]
-    pub x: Option<f64>,
-    #[serde(default)]
-    pub y: Option<f64>,
-    #[serde(default)]
-    pub lat: Option<f64>,
-    #[serde(default)]
-    pub lon: Option<f64>,
-    /// Degrees counterclockwise from east (the mission's convention).
-    pub heading: f64,
-    /// Metres; recorded, not used (the vehicle type's altitude is).
-    #[serde(default)]
-    pub altitude: Option<f64>,
-    /// Where the sensor detected something this step: cells, local
-    /// positions or lat/lon. The rest of the footprint saw nothing.
-    #[serde(default)]
-    pub detections: Vec<Position>,
-}
-
 /// Why a report was not taken.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Refused {
-    pub status: StatusCode,
-    /// Machine-readable: `late`, `ahead`, `duplicate`, `out_of_order`,
-    /// `outside_area`, `unknown_uav`, `lost_uav`, `invalid`, `not_running`.
-    pub reason: &'static str,
+    pub reason: Reason,
     pub message: String,
     pub field: Option<String>,
 }
 
-fn refused(status: StatusCode, reason: &'static str, message: String) -> Refused {
+fn refused(reason: Reason, message: String) -> Refused {
     Refused {
-        status,
         reason,
         message,
         field: None,
@@ -112,55 +59,15 @@ fn refused(status: StatusCode, reason: &'static str, message: String) -> Refused
 }
 
 impl Refused {
-    fn field(mut self, f: impl Into<String>) -> Self {
-        self.field = Some(f.into());
+    pub fn field(mut self, f: impl Into<String>) -> Self {
+        let f = f.into();
+        self.field = (!f.is_empty()).then_some(f);
         self
-    }
-
-    /// The `telemetry_error` frame of the WebSocket.
-    pub fn frame(&self) -> String {
-        json!({"type": "telemetry_error", "status": self.status.as_u16(), "reason": self.reason,
-               "error": self.message, "field": self.field})
-        .to_string()
     }
 }
 
 /// A report that was taken.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct Accepted {
-    pub uav: u32,
-    pub step: u32,
-    /// True when the vehicle was lost for silence: it rejoins at this step.
-    pub rejoins: bool,
-}
-
-/// Reports received, by what became of them.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
-pub struct Counts {
-    pub accepted: u64,
-    pub late: u64,
-    pub ahead: u64,
-    pub duplicate: u64,
-    pub out_of_order: u64,
-    pub outside_area: u64,
-    pub unknown_uav: u64,
-    pub lost_uav: u64,
-    pub invalid: u64,
-    /// Detections outside the vehicle's footprint (ignored; the report
-    /// itself is taken). Counted when the step is taken.
-    pub outside_footprint: u64,
-}
-
-/// A vehicle as the session sees it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Status {
-    Active,
-    /// Lost for silence; a report brings it back.
-    Silent,
-    /// Lost by an operator's command or the mission's schedule.
-    Lost,
-}
+pub type Accepted = TelemetryAck;
 
 #[derive(Clone, Debug)]
 struct Vehicle {
@@ -188,7 +95,7 @@ pub struct Session {
     origin: Option<GeoOrigin>,
     timeout: Duration,
     state: Mutex<State>,
-    plan: tokio::sync::watch::Sender<Option<Arc<Value>>>,
+    plan: tokio::sync::watch::Sender<Option<Arc<Plan>>>,
     /// The run ended: no plan will follow.
     ended: std::sync::atomic::AtomicBool,
 }
@@ -243,9 +150,7 @@ impl Session {
         lon: Option<f64>,
         field: &str,
     ) -> Result<(f64, f64), Refused> {
-        let invalid = |m: &str, f: String| {
-            refused(StatusCode::UNPROCESSABLE_ENTITY, "invalid", m.to_string()).field(f)
-        };
+        let invalid = |m: &str, f: String| refused(Reason::Invalid, m.to_string()).field(f);
         let prefix = |f: &str| {
             if field.is_empty() {
                 f.to_string()
@@ -279,8 +184,7 @@ impl Session {
         }
         if !self.grid.inside(p.0, p.1) {
             return Err(refused(
-                StatusCode::UNPROCESSABLE_ENTITY,
-                "outside_area",
+                Reason::OutsideArea,
                 format!(
                     "({:.1}, {:.1}) m lies outside the area (0..{} x 0..{} m)",
                     p.0, p.1, self.grid.width, self.grid.height
@@ -304,8 +208,7 @@ impl Session {
                     Ok(cell)
                 } else {
                     Err(refused(
-                        StatusCode::UNPROCESSABLE_ENTITY,
-                        "outside_area",
+                        Reason::OutsideArea,
                         format!(
                             "cell {cell} is outside the grid's {} cells",
                             self.grid.len()
@@ -334,18 +237,14 @@ impl Session {
         let mut st = self.lock();
         let outcome = checked.and_then(|obs| {
             if !st.open {
-                return Err(refused(
-                    StatusCode::CONFLICT,
-                    "not_running",
+                return Err(refused(Reason::NotRunning,
                     "the session is not stepping (queued or ended)".into(),
                 ));
             }
             let pending = st.pending;
             let v = &st.vehicles[(t.uav - 1) as usize];
             if v.status == Status::Lost {
-                return Err(refused(
-                    StatusCode::CONFLICT,
-                    "lost_uav",
+                return Err(refused(Reason::LostUav,
                     format!(
                         "UAV {} was lost by a command or the mission's schedule; its reports are not used",
                         t.uav
@@ -354,9 +253,7 @@ impl Session {
                 .field("uav"));
             }
             if t.step < pending {
-                return Err(refused(
-                    StatusCode::CONFLICT,
-                    "late",
+                return Err(refused(Reason::Late,
                     format!(
                         "the report is for step {} but the session is at step {pending}: too late to apply",
                         t.step
@@ -365,9 +262,7 @@ impl Session {
                 .field("step"));
             }
             if t.step > pending {
-                return Err(refused(
-                    StatusCode::CONFLICT,
-                    "ahead",
+                return Err(refused(Reason::Ahead,
                     format!(
                         "the report is for step {} but the session takes reports for step {pending}",
                         t.step
@@ -376,16 +271,12 @@ impl Session {
                 .field("step"));
             }
             if v.report.is_some() {
-                return Err(refused(
-                    StatusCode::CONFLICT,
-                    "duplicate",
+                return Err(refused(Reason::Duplicate,
                     format!("UAV {} already reported for step {pending}", t.uav),
                 ));
             }
             if v.last_t.is_some_and(|l| t.t <= l) {
-                return Err(refused(
-                    StatusCode::CONFLICT,
-                    "out_of_order",
+                return Err(refused(Reason::OutOfOrder,
                     format!(
                         "t = {} is not after UAV {}'s previous report (t = {})",
                         t.t,
@@ -406,19 +297,9 @@ impl Session {
                 rejoins,
             })
         });
-        let c = &mut st.counts;
         match &outcome {
-            Ok(_) => c.accepted += 1,
-            Err(r) => match r.reason {
-                "late" => c.late += 1,
-                "ahead" => c.ahead += 1,
-                "duplicate" => c.duplicate += 1,
-                "out_of_order" => c.out_of_order += 1,
-                "outside_area" => c.outside_area += 1,
-                "unknown_uav" => c.unknown_uav += 1,
-                "lost_uav" => c.lost_uav += 1,
-                _ => c.invalid += 1,
-            },
+            Ok(_) => st.counts.accepted += 1,
+            Err(r) => st.counts.refused(r.reason),
         }
         outcome
     }
@@ -428,43 +309,34 @@ impl Session {
         let fleet = self.lock().vehicles.len() as u32;
         if t.uav == 0 || t.uav > fleet {
             return Err(refused(
-                StatusCode::UNPROCESSABLE_ENTITY,
-                "unknown_uav",
+                Reason::UnknownUav,
                 format!("no UAV {} in the session's fleet of {fleet}", t.uav),
             )
             .field("uav"));
         }
         if !(t.t.is_finite() && t.t >= 0.0) {
             return Err(refused(
-                StatusCode::UNPROCESSABLE_ENTITY,
-                "invalid",
+                Reason::Invalid,
                 "t must be a finite number of seconds >= 0".into(),
             )
             .field("t"));
         }
         if !t.heading.is_finite() {
             return Err(refused(
-                StatusCode::UNPROCESSABLE_ENTITY,
-                "invalid",
+                Reason::Invalid,
                 "heading must be finite (degrees counterclockwise from east)".into(),
             )
             .field("heading"));
         }
         if t.altitude.is_some_and(|a| !a.is_finite()) {
-            return Err(refused(
-                StatusCode::UNPROCESSABLE_ENTITY,
-                "invalid",
-                "altitude must be finite".into(),
-            )
-            .field("altitude"));
+            return Err(
+                refused(Reason::Invalid, "altitude must be finite".into()).field("altitude")
+            );
         }
         if t.detections.len() > self.grid.len() {
-            return Err(refused(
-                StatusCode::UNPROCESSABLE_ENTITY,
-                "invalid",
-                "more detections than cells".into(),
-            )
-            .field("detections"));
+            return Err(
+                refused(Reason::Invalid, "more detections than cells".into()).field("detections"),
+            );
         }
         let (x, y) = self.position(t.x, t.y, t.lat, t.lon, "")?;
         let detections = t
@@ -570,40 +442,44 @@ impl Session {
     }
 
     /// What `GET /api/runs/{id}` shows of the session.
-    pub fn status(&self) -> Value {
+    pub fn status(&self) -> SessionStatus {
         let st = self.lock();
         let now = Instant::now();
-        json!({
-            "pending_step": st.pending,
-            "heartbeat_timeout": self.timeout.as_secs_f64(),
-            "telemetry": st.counts,
-            "vehicles": st.vehicles.iter().enumerate().map(|(i, v)| json!({
-                "uav": i + 1,
-                "status": v.status,
-                "silent_for": now.saturating_duration_since(v.last_heard).as_secs_f64(),
-                "reported": v.report.is_some(),
-            })).collect::<Vec<_>>(),
-        })
+        SessionStatus {
+            pending_step: st.pending,
+            heartbeat_timeout: self.timeout.as_secs_f64(),
+            telemetry: st.counts,
+            vehicles: st
+                .vehicles
+                .iter()
+                .enumerate()
+                .map(|(i, v)| VehicleStatus {
+                    uav: i + 1,
+                    status: v.status,
+                    silent_for: now.saturating_duration_since(v.last_heard).as_secs_f64(),
+                    reported: v.report.is_some(),
+                })
+                .collect(),
+        }
     }
 
     /// Publishes the latest plan frame.
-    pub fn set_plan(&self, plan: Value) {
-        self.plan.send_replace(Some(Arc::new(plan)));
+    pub fn set_plan(&self, plan: Arc<Plan>) {
+        self.plan.send_replace(Some(plan));
     }
 
     /// The latest plan frame.
-    pub fn plan(&self) -> Option<Arc<Value>> {
+    pub fn plan(&self) -> Option<Arc<Plan>> {
         self.plan.borrow().clone()
     }
 
     /// The latest plan frame once its step is past `after` (or `None`
     /// when `limit` passes first).
-    pub async fn plan_after(&self, after: u32, limit: Duration) -> Option<Arc<Value>> {
+    pub async fn plan_after(&self, after: u32, limit: Duration) -> Option<Arc<Plan>> {
         let mut rx = self.plan.subscribe();
-        let past = |p: &Option<Arc<Value>>| {
+        let past = |p: &Option<Arc<Plan>>| {
             self.ended.load(std::sync::atomic::Ordering::SeqCst)
-                || p.as_ref()
-                    .is_some_and(|p| p["step"].as_u64().is_some_and(|s| s > u64::from(after)))
+                || p.as_ref().is_some_and(|p| p.step > after)
         };
         match tokio::time::timeout(limit, rx.wait_for(past)).await {
             Ok(Ok(p)) => p.clone(),
@@ -612,113 +488,10 @@ impl Session {
     }
 }
 
-/// A point of a plan: local, WGS84, and the vehicle type's altitude.
-fn point(grid: &Grid, o: &GeoOrigin, pose: crate::engine::motion::Pose, alt: f64) -> Value {
-    let (x, y) = grid.centre(pose.cx, pose.cy);
-    let [lon, lat] = o.lon_lat(x, y);
-    json!({"x": x, "y": y, "lat": lat, "lon": lon, "alt": alt, "heading": pose.heading})
-}
-
-/// The `plan` frame after `sim`'s latest step: every vehicle's next search
-/// point (local and lat/lon, with the exact jump-grid pose), its planned
-/// sequence, and the next point as a one-item QGroundControl mission item
-/// (`MAV_CMD_NAV_WAYPOINT` = 16, frame 3: global, altitude relative to
-/// home), for bridges that forward it over MAVLink.
-pub fn plan_frame(run: i64, sim: &Simulation) -> Value {
-    let m = sim.mission();
-    let grid = sim.grid();
-    let o = m.area.origin.unwrap_or(GeoOrigin::DEFAULT);
-    let step = sim.step_index();
-    let uavs: Vec<Value> = sim
-        .uavs()
-        .iter()
-        .enumerate()
-        .map(|(i, u)| {
-            let ty = &m.fleet[i].vehicle_type;
-            let alt = m.vehicle_types[ty].altitude;
-            let status = if u.active {
-                "active"
-            } else if sim.is_silent(u.id) {
-                "silent"
-            } else {
-                "lost"
-            };
-            if !u.active {
-                return json!({"uav": u.id, "type": ty, "status": status});
-            }
-            let next = sim.next_pose(i);
-            let mut n = point(grid, &o, next, alt);
-            n["step"] = json!(step + 1);
-            n["pose"] = json!(next);
-            let sequence: Vec<Value> = sim
-                .planned_poses(i)
-                .into_iter()
-                .map(|p| point(grid, &o, p, alt))
-                .collect();
-            let item = json!({
-                "type": "SimpleItem", "command": 16, "frame": 3, "autoContinue": true,
-                "doJumpId": 1,
-                "params": [0, 0, 0, null, n["lat"], n["lon"], alt],
-            });
-            json!({"uav": u.id, "type": ty, "status": status, "next": n,
-                   "sequence": sequence, "mission_item": item})
-        })
-        .collect();
-    let confirmed: Vec<Value> = sim
-        .confirmed_cells()
-        .into_iter()
-        .map(|c| {
-            let (x, y) = grid.centre_of_index(c as usize);
-            let [lon, lat] = o.lon_lat(x, y);
-            json!({"cell": c, "x": x, "y": y, "lat": lat, "lon": lon})
-        })
-        .collect();
-    json!({
-        "type": "plan",
-        "run": run,
-        "step": step,
-        "t": sim.time(),
-        "uavs": uavs,
-        "confirmed": confirmed,
-    })
-}
-
-/// Replays an external session offline: the mission, the seed, the
-/// stored inputs by step and the engine commands by the step they precede
-/// give the same steps (and plans) as the session did.
-pub fn replay(
-    mission: &Mission,
-    seed: u64,
-    inputs: &[(u32, StepInput)],
-    commands: &[(u32, crate::mission::Command)],
-    until: u32,
-) -> Result<Simulation, crate::mission::MissionError> {
-    let mut sim = mission.external_session(seed)?;
-    let (mut k, mut c) = (0, 0);
-    loop {
-        while c < commands.len() && commands[c].0 <= sim.step_index() + 1 {
-            let _ = mission.apply(&mut sim, &commands[c].1);
-            c += 1;
-        }
-        if sim.step_index() >= until || sim.is_finished() {
-            break;
-        }
-        while k < inputs.len() && inputs[k].0 <= sim.step_index() {
-            k += 1;
-        }
-        let empty = StepInput::default();
-        let input = match inputs.get(k) {
-            Some((s, i)) if *s == sim.step_index() + 1 => i,
-            _ => &empty,
-        };
-        sim.step_external(input);
-    }
-    Ok(sim)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use serde_json::json;
 
     #[test]
     fn local_positions_invert_the_exports_lat_lon() {
@@ -746,7 +519,7 @@ mod tests {
                 heartbeat_timeout: 1.0,
             },
         );
-        let t = |v: Value| -> Telemetry { serde_json::from_value(v).unwrap() };
+        let t = |v: serde_json::Value| -> Telemetry { serde_json::from_value(v).unwrap() };
         let [lon, lat] = m.area.origin.unwrap().lon_lat(302.0, 402.0);
         let geo = s
             .check(&t(json!({"uav": 1, "step": 1, "t": 1.0, "lat": lat, "lon": lon, "heading": 0.0,
@@ -775,6 +548,6 @@ mod tests {
         }
         // Not taken before the session opens.
         let ok = t(json!({"uav": 1, "step": 1, "t": 1.0, "x": 1.0, "y": 1.0, "heading": 0.0}));
-        assert_eq!(s.submit(&ok).unwrap_err().reason, "not_running");
+        assert_eq!(s.submit(&ok).unwrap_err().reason, Reason::NotRunning);
     }
 }

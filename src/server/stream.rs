@@ -15,7 +15,9 @@
 //! An external-world session also sends a `plan` frame after each step to
 //! the clients that follow it live, and takes `telemetry` frames from its
 //! clients (answered with `telemetry_ack` or `telemetry_error`; see
-//! [`session`](super::session)).
+//! [`session`](super::session)). Every frame is a type of
+//! [`crate::protocol::frames`]; a client's frames are parsed once
+//! ([`ClientFrame::parse`]).
 
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
@@ -26,16 +28,21 @@ use axum::extract::ws::{CloseFrame, Message as Ws, WebSocket, WebSocketUpgrade};
 use axum::extract::{Path, Query, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::Response;
-use serde_json::{Value, json};
 use tokio::sync::broadcast::error::RecvError;
 
-use super::AppState;
-use super::error::ApiError;
-use super::frame::{Maps, StepFrame, done_json};
+use super::error::{ApiError, refusal_status};
+use super::frame::{Maps, StepFrame};
 use super::hub::Message;
+use super::lookup::run_and_mission;
+use super::session::Refused;
+use super::state::AppState;
 use crate::engine::grid::Grid;
-use crate::engine::world::World;
 use crate::mission::Mission;
+use crate::protocol::frames::{
+    ClientFrame, ClientFrameError, Done, ErrorFrame, GridInfo, Hello, Lagged, LatLon, TargetPoint,
+    TelemetryError,
+};
+use crate::protocol::{Outgoing, Reason, RunStatus, World};
 use crate::store::{RunRow, StoreError};
 
 /// Ping interval.
@@ -84,10 +91,11 @@ impl Feed {
                     Ok(m) => self.deliver(m),
                     Err(RecvError::Lagged(missed)) => {
                         self.live = None;
-                        self.out.push_back(
-                            json!({"type": "lagged", "missed": missed, "next_step": self.next})
-                                .to_string(),
-                        );
+                        let lagged = Lagged {
+                            missed,
+                            next_step: self.next,
+                        };
+                        self.out.push_back(lagged.to_text());
                     }
                     Err(RecvError::Closed) => self.live = None,
                 }
@@ -132,17 +140,22 @@ impl Feed {
                         .control(self.run)
                         .and_then(|c| c.session.as_ref().and_then(|x| x.plan()));
                     if let Some(p) = plan {
-                        if p["step"].as_u64() == Some(u64::from(self.next.saturating_sub(1))) {
-                            self.out.push_back(p.to_string());
+                        if p.step == self.next.saturating_sub(1) {
+                            self.out.push_back(p.to_text());
                         }
                     }
                 }
                 None => {
                     let row = self.state.store.run(self.run).await?;
                     let (status, summary) = row
-                        .map(|r| (r.status, r.summary.unwrap_or(Value::Null)))
-                        .unwrap_or_else(|| ("failed".into(), Value::Null));
-                    self.out.push_back(done_json(self.run, &status, &summary));
+                        .map(|r| (r.status, r.summary.unwrap_or_default()))
+                        .unwrap_or((RunStatus::Failed, serde_json::Value::Null));
+                    let done = Done {
+                        run: self.run,
+                        status,
+                        summary,
+                    };
+                    self.out.push_back(done.to_text());
                     self.finished = true;
                 }
             }
@@ -183,12 +196,12 @@ impl Feed {
             let mut full = frame.clone();
             full.cells = shadow.all();
             full.full = true;
-            self.out.push_back(full.to_json());
+            self.out.push_back(full.to_text());
             self.shadow = None;
             return;
         }
         self.out
-            .push_back(json.map_or_else(|| frame.to_json(), str::to_string));
+            .push_back(json.map_or_else(|| frame.to_text(), str::to_string));
     }
 }
 
@@ -225,40 +238,52 @@ async fn stored(
     Ok(out)
 }
 
+/// The simulated truth's targets of `mission` from `seed`. The one place
+/// the stream reads the engine's world.
+fn true_targets(mission: &Mission, grid: &Grid, seed: u64) -> Vec<TargetPoint> {
+    crate::engine::world::World::new(mission, grid, seed)
+        .targets
+        .iter()
+        .map(|t| TargetPoint { x: t.x, y: t.y })
+        .collect()
+}
+
 /// The `hello` frame.
 fn hello(row: &RunRow, mission: &Mission, from_step: u32) -> String {
     let grid = Grid::new(mission.area.width, mission.area.height, mission.area.cell);
     // An external session has no simulated truth: no true targets.
-    let targets: Vec<Value> = if row.world == "external" {
-        Vec::new()
-    } else {
-        World::new(mission, &grid, row.seed as u64)
-            .targets
-            .iter()
-            .map(|t| json!({"x": t.x, "y": t.y}))
-            .collect()
+    let targets = match row.world {
+        World::External => Vec::new(),
+        World::Simulated => true_targets(mission, &grid, row.seed as u64),
     };
     let origin = mission
         .area
         .origin
         .unwrap_or(crate::mission::GeoOrigin::DEFAULT);
-    json!({
-        "type": "hello",
-        "run": row.id,
-        "status": row.status,
-        "mode": row.mode,
-        "world": row.world,
-        "seed": row.seed,
-        "step": row.steps_done,
-        "steps_total": row.steps_total,
-        "from_step": from_step,
-        "grid": {"nx": grid.nx, "ny": grid.ny, "cell": grid.cell,
-                 "width": grid.width, "height": grid.height},
-        "origin": {"lat": origin.lat, "lon": origin.lon},
-        "targets": targets,
-        "mission": mission,
-    })
-    .to_string()
+    Hello {
+        run: row.id,
+        status: row.status,
+        mode: row.mode,
+        world: row.world,
+        seed: row.seed,
+        step: row.steps_done,
+        steps_total: row.steps_total,
+        from_step,
+        grid: GridInfo {
+            nx: grid.nx,
+            ny: grid.ny,
+            cell: grid.cell,
+            width: grid.width,
+            height: grid.height,
+        },
+        origin: LatLon {
+            lat: origin.lat,
+            lon: origin.lon,
+        },
+        targets,
+        mission: mission.clone(),
+    }
+    .to_text()
 }
 
 /// Serves one client until the run's `done`, the client leaves or stops
@@ -303,9 +328,8 @@ pub async fn session(
                 Some(Ok(Ws::Pong(_))) => waiting = None,
                 Some(Ok(Ws::Close(_))) | None | Some(Err(_)) => break,
                 Some(Ok(Ws::Text(text))) => {
-                    if let Some(reply) = incoming_text(&feed.state, run, &text) {
-                        feed.out.push_back(reply);
-                    }
+                    let reply = incoming_text(&feed.state, run, &text);
+                    feed.out.push_back(reply);
                 }
                 Some(Ok(_)) => {}
             },
@@ -342,32 +366,36 @@ pub async fn session(
 
 /// A client's text frame: `telemetry` frames of an external session get a
 /// `telemetry_ack` or `telemetry_error`; anything else an `error` frame.
-fn incoming_text(state: &AppState, run: i64, text: &str) -> Option<String> {
-    let doc: Value = match serde_json::from_str(text) {
-        Ok(v) => v,
-        Err(e) => {
-            return Some(
-                json!({"type": "error", "error": format!("malformed JSON: {e}")}).to_string(),
-            );
+fn incoming_text(state: &AppState, run: i64, text: &str) -> String {
+    let report = match ClientFrame::parse(text) {
+        Ok(ClientFrame::Telemetry(t)) => Ok(t),
+        Err(ClientFrameError::Malformed(error)) => {
+            return ErrorFrame { error, field: None }.to_text();
         }
+        Err(ClientFrameError::NotAllowed) => {
+            return ErrorFrame {
+                error: "clients may send only telemetry frames".into(),
+                field: Some("type".into()),
+            }
+            .to_text();
+        }
+        Err(ClientFrameError::Telemetry { message, field }) => Err(Refused {
+            reason: Reason::Invalid,
+            message,
+            field: None,
+        }
+        .field(field)),
     };
-    if doc.get("type").and_then(Value::as_str) != Some("telemetry") {
-        return Some(
-            json!({"type": "error", "error": "clients may send only telemetry frames", "field": "type"})
-                .to_string(),
-        );
-    }
-    let mut body = doc;
-    if let Some(o) = body.as_object_mut() {
-        o.remove("type");
-    }
-    Some(match super::api::telemetry(state, run, &body.to_string()) {
-        Ok(a) => {
-            json!({"type": "telemetry_ack", "uav": a.uav, "step": a.step, "rejoins": a.rejoins})
-                .to_string()
+    match state.runner.report(run, report) {
+        Ok(ack) => ack.to_text(),
+        Err(r) => TelemetryError {
+            status: refusal_status(r.reason).as_u16(),
+            reason: r.reason,
+            error: r.message,
+            field: r.field,
         }
-        Err(e) => e.frame(),
-    })
+        .to_text(),
+    }
 }
 
 /// Query of the stream route.
@@ -413,7 +441,7 @@ pub async fn upgrade(
     ws: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
 ) -> Result<Response, ApiError> {
     let Query(q) = q?;
-    let (row, mission) = super::api::run_and_mission(&s, &raw).await?;
+    let (row, mission) = run_and_mission(&s, &raw).await?;
     if i64::from(q.from_step) > row.steps_total {
         return Err(ApiError::new(
             StatusCode::UNPROCESSABLE_ENTITY,

@@ -1,0 +1,40 @@
+//! The service's stated limits and pacing constants, in one leaf module
+//! that every other server module may read (so that none imports another
+//! for a constant).
+
+use std::time::Duration;
+
+/// Largest request body, bytes.
+pub const BODY_LIMIT: usize = 2 << 20;
+/// Runs waiting beyond the workers before `POST /api/runs` answers 429.
+pub const QUEUE: usize = 64;
+/// A client must send a request's headers within this.
+pub const HEADER_TIMEOUT: Duration = Duration::from_secs(10);
+/// A request must be answered within this (WebSocket streams excepted,
+/// once upgraded).
+pub const REQUEST_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// Steps written per transaction (at most).
+pub const BATCH: usize = 50;
+/// Batches a run may hand its writer ahead of the one being written. A
+/// crash loses the batch being written, these, and the steps not yet
+/// batched; the stream's hub keeps enough recent frames to cover them all.
+pub const WRITE_QUEUE: usize = 1;
+/// A live run writes at least this often.
+pub const LIVE_FLUSH: Duration = Duration::from_secs(1);
+
+/// Slowest and fastest pacing a live run may ask for (times real time).
+pub const MIN_SPEED: f64 = 0.01;
+pub const MAX_SPEED: f64 = 1000.0;
+
+/// Most runs per variant an experiment over the API may ask for.
+pub const MAX_EXPERIMENT_RUNS: usize = 100;
+/// Most simulated steps (runs x variants x steps) of one experiment: about
+/// 300 paper-dynamic runs, minutes on two cores, so that one request cannot
+/// hold a worker for hours.
+pub const MAX_EXPERIMENT_STEPS: u64 = 270_000;
+/// Most variants, and most pairs, one experiment over the API may name.
+pub const MAX_EXPERIMENT_VARIANTS: usize = 16;
+
+/// Longest wait of `GET .../next?after=`.
+pub const NEXT_WAIT: Duration = Duration::from_secs(20);

@@ -1,0 +1,215 @@
+//! Monte Carlo experiments: create, list, show, and their plots.
+
+use axum::Json;
+use axum::extract::rejection::QueryRejection;
+use axum::extract::{Path, Query, State};
+use axum::http::{StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use serde::{Deserialize, Serialize};
+
+use super::{Page, page, present, reserved, source, unprocessable};
+use crate::experiment::{ExperimentSpec, check_runs, pair_indices, resolve};
+use crate::protocol::ExperimentStatus;
+use crate::protocol::rest::{Experiment, ExperimentQueued, ExperimentRow};
+use crate::server::error::{ApiError, Body};
+use crate::server::limits::{MAX_EXPERIMENT_RUNS, MAX_EXPERIMENT_STEPS, MAX_EXPERIMENT_VARIANTS};
+use crate::server::lookup::{ApiResult, id, off_thread, parse};
+use crate::server::state::AppState;
+
+/// `POST /api/experiments`.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentRequest {
+    #[serde(default, deserialize_with = "present")]
+    mission_id: Option<i64>,
+    #[serde(default)]
+    mission: Option<serde_json::Value>,
+    #[serde(default, deserialize_with = "present")]
+    scenario: Option<String>,
+    /// Default: every variant of the mission (or the mission itself).
+    #[serde(default)]
+    variants: Vec<String>,
+    #[serde(default = "default_runs")]
+    runs: usize,
+    #[serde(default)]
+    seed_base: u64,
+    #[serde(default, deserialize_with = "present")]
+    duration: Option<f64>,
+    /// Variant pairs to compare seed by seed.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    paired: Vec<PairRequest>,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PairRequest {
+    a: String,
+    b: String,
+}
+
+fn default_runs() -> usize {
+    10
+}
+
+/// The experiment a request asks for, within the service's limits: the
+/// experiment module's own checks (runs, pairs) with the service's
+/// numbers, and at most [`MAX_EXPERIMENT_STEPS`] simulated steps.
+async fn spec(s: &AppState, req: &ExperimentRequest) -> ApiResult<ExperimentSpec> {
+    let mission = source(s, req.mission_id, &req.mission, &req.scenario).await?;
+    check_runs(req.runs, MAX_EXPERIMENT_RUNS)
+        .map_err(|e| unprocessable(format!("{} {}", e.field, e.message), &e.field))?;
+    let variants = if req.variants.is_empty() {
+        mission.variant_names()
+    } else {
+        req.variants.clone()
+    };
+    if variants.len() > MAX_EXPERIMENT_VARIANTS {
+        return Err(unprocessable(
+            format!("at most {MAX_EXPERIMENT_VARIANTS} variants"),
+            "variants",
+        ));
+    }
+    if req.paired.len() > MAX_EXPERIMENT_VARIANTS {
+        return Err(unprocessable(
+            format!("at most {MAX_EXPERIMENT_VARIANTS} pairs"),
+            "paired",
+        ));
+    }
+    let paired: Vec<(String, String)> = req
+        .paired
+        .iter()
+        .map(|p| (p.a.clone(), p.b.clone()))
+        .collect();
+    pair_indices(&variants, &paired)?;
+    let mut steps = 0u64;
+    for v in &variants {
+        let m = resolve(&mission, Some(v), req.duration)?;
+        steps += u64::from(m.steps()) * req.runs as u64;
+    }
+    if steps > MAX_EXPERIMENT_STEPS {
+        return Err(unprocessable(
+            format!(
+                "the experiment would simulate {steps} steps (runs x variants x steps); at most {MAX_EXPERIMENT_STEPS}"
+            ),
+            "runs",
+        ));
+    }
+    Ok(ExperimentSpec {
+        mission,
+        variants,
+        runs: req.runs,
+        seed_base: req.seed_base,
+        duration: req.duration,
+        paired,
+    })
+}
+
+pub async fn create(State(s): State<AppState>, Body(body): Body) -> ApiResult<Response> {
+    let req: ExperimentRequest = parse(&body)?;
+    let spec = spec(&s, &req).await?;
+    let total = (req.runs * spec.variants.len().max(1)) as i64;
+    let request = serde_json::to_string(&req).expect("requests serialise");
+    let id = reserved(&s, async {
+        Ok(s.store.insert_experiment(&request, total).await?)
+    })
+    .await?;
+    s.runner.start_experiment(id, spec);
+    Ok((
+        StatusCode::ACCEPTED,
+        Json(ExperimentQueued {
+            id,
+            status: ExperimentStatus::Queued,
+        }),
+    )
+        .into_response())
+}
+
+pub async fn list(
+    State(s): State<AppState>,
+    q: Result<Query<Page>, QueryRejection>,
+) -> ApiResult<Json<Vec<ExperimentRow>>> {
+    let Query(p) = q?;
+    let (limit, offset) = page(p.limit, p.offset)?;
+    Ok(Json(s.store.experiments(limit, offset).await?))
+}
+
+/// The stored experiment a path names, or 404.
+async fn stored(s: &AppState, raw: &str) -> ApiResult<Experiment> {
+    let id = id(raw, "experiment")?;
+    s.store
+        .experiment(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found(format!("experiment {id}")))
+}
+
+pub async fn get_one(
+    State(s): State<AppState>,
+    Path(raw): Path<String>,
+) -> ApiResult<Json<Experiment>> {
+    let mut x = stored(&s, &raw).await?;
+    x.runs_done = match (s.runner.experiment_progress(x.row.id), x.row.status) {
+        (Some(n), _) => n as i64,
+        (None, ExperimentStatus::Done) => x.row.runs_total,
+        _ => 0,
+    };
+    Ok(Json(x))
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlotQuery {
+    #[serde(default)]
+    metric: Option<String>,
+}
+
+/// `GET /api/experiments/{id}/plot.svg?metric=...`: one of a finished
+/// experiment's plots (`report::experiment_svg`).
+pub async fn plot(
+    State(s): State<AppState>,
+    Path(raw): Path<String>,
+    q: Result<Query<PlotQuery>, QueryRejection>,
+) -> ApiResult<Response> {
+    let Query(q) = q?;
+    let metric = q.metric.unwrap_or_else(|| "uncertainty".to_string());
+    let metrics = || {
+        crate::report::CURVES
+            .iter()
+            .chain(crate::report::BARS.iter())
+    };
+    if !metrics().any(|m| *m == metric) {
+        return Err(ApiError::bad_request(format!(
+            "metric must be one of {}, not {metric:?}",
+            metrics().copied().collect::<Vec<_>>().join(", ")
+        ))
+        .field("metric"));
+    }
+    let x = stored(&s, &raw).await?;
+    let id = x.row.id;
+    if x.row.status != ExperimentStatus::Done {
+        return Err(ApiError::new(
+            StatusCode::CONFLICT,
+            format!(
+                "experiment {id} is {}: its plots exist once it is done",
+                x.row.status
+            ),
+        ));
+    }
+    let out: crate::experiment::ExperimentOutput =
+        serde_json::from_value(x.result).map_err(|_| {
+            ApiError::new(
+                StatusCode::CONFLICT,
+                format!("experiment {id} was stored by an older version without these figures"),
+            )
+        })?;
+    let svg = off_thread(move || crate::report::experiment_svg(&out, &metric))
+        .await?
+        .map_err(|e| {
+            tracing::error!(error = %e, "a plot failed");
+            ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal error")
+        })?;
+    Ok((
+        [(header::CONTENT_TYPE, "image/svg+xml; charset=utf-8")],
+        svg,
+    )
+        .into_response())
+}

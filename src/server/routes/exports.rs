@@ -1,0 +1,123 @@
+//! A stored run's exports: its metrics (JSON or CSV), events, GeoJSON
+//! tracks and QGroundControl plans.
+
+use axum::Json;
+use axum::extract::rejection::QueryRejection;
+use axum::extract::{Path, Query, State};
+use axum::http::{HeaderMap, header};
+use axum::response::{IntoResponse, Response};
+use serde::Deserialize;
+
+use crate::server::error::ApiError;
+use crate::server::export;
+use crate::server::lookup::{ApiResult, off_thread, run_and_mission, stored_run};
+use crate::server::state::AppState;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MetricsQuery {
+    #[serde(default)]
+    format: Option<String>,
+}
+
+/// `GET /api/runs/{id}/metrics`: JSON, or CSV with `?format=csv` or
+/// `Accept: text/csv`.
+pub async fn metrics(
+    State(s): State<AppState>,
+    Path(raw): Path<String>,
+    headers: HeaderMap,
+    q: Result<Query<MetricsQuery>, QueryRejection>,
+) -> ApiResult<Response> {
+    let Query(q) = q?;
+    let id = stored_run(&s, &raw).await?.id;
+    let csv = match q.format.as_deref() {
+        Some("csv") => true,
+        Some("json") => false,
+        Some(other) => {
+            return Err(ApiError::bad_request(format!(
+                "format must be json or csv, not {other:?}"
+            ))
+            .field("format"));
+        }
+        None => headers
+            .get(header::ACCEPT)
+            .and_then(|v| v.to_str().ok())
+            .is_some_and(|a| a.contains("text/csv")),
+    };
+    let series = s.store.metrics(id).await?;
+    if csv {
+        let body = off_thread(move || {
+            let records: Vec<_> = series.into_iter().map(|t| t.record).collect();
+            export::series_csv(&records)
+        })
+        .await?;
+        return Ok(([(header::CONTENT_TYPE, "text/csv; charset=utf-8")], body).into_response());
+    }
+    #[derive(serde::Serialize)]
+    struct Metrics<'a> {
+        run: i64,
+        series: &'a [crate::protocol::TimedRecord],
+    }
+    // Straight to text: a 900-step run is megabytes, and a `Value` tree
+    // of it would cost more than the query.
+    Ok(Json(Metrics {
+        run: id,
+        series: &series,
+    })
+    .into_response())
+}
+
+/// `GET /api/runs/{id}/events`: as stored.
+pub async fn events(
+    State(s): State<AppState>,
+    Path(raw): Path<String>,
+) -> ApiResult<Json<Vec<serde_json::Value>>> {
+    let id = stored_run(&s, &raw).await?.id;
+    Ok(Json(s.store.events(id).await?))
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TracksQuery {
+    #[serde(default)]
+    footprints: bool,
+}
+
+/// `GET /api/runs/{id}/tracks[?footprints=true]`: GeoJSON (RFC 7946).
+pub async fn tracks(
+    State(s): State<AppState>,
+    Path(raw): Path<String>,
+    q: Result<Query<TracksQuery>, QueryRejection>,
+) -> ApiResult<Response> {
+    let Query(q) = q?;
+    let (row, mission) = run_and_mission(&s, &raw).await?;
+    let series = s.store.series(row.id).await?;
+    let body =
+        off_thread(move || export::tracks(&mission, &series, q.footprints).to_string()).await?;
+    Ok(([(header::CONTENT_TYPE, "application/geo+json")], body).into_response())
+}
+
+/// `GET /api/runs/{id}/uavs/{uav}/plan`: a QGroundControl plan.
+pub async fn uav_plan(
+    State(s): State<AppState>,
+    Path((raw, uav)): Path<(String, String)>,
+) -> ApiResult<Response> {
+    let (row, mission) = run_and_mission(&s, &raw).await?;
+    let uav_id = uav
+        .parse::<u32>()
+        .map_err(|_| ApiError::not_found(format!("UAV {uav:?} of run {}", row.id)))?;
+    let series = s.store.series(row.id).await?;
+    let plan = export::plan(&mission, &series, uav_id)
+        .ok_or_else(|| ApiError::not_found(format!("UAV {uav_id} in run {}", row.id)))?;
+    Ok((
+        [
+            (header::CONTENT_TYPE, "application/json".to_string()),
+            (
+                header::CONTENT_DISPOSITION,
+                format!("attachment; filename=\"run-{}-uav-{uav_id}.plan\"", row.id),
+            ),
+        ],
+        plan.to_string(),
+    )
+        .into_response())
+}

@@ -1,0 +1,81 @@
+//! Health, the built-in scenarios and stored missions.
+
+use axum::Json;
+use axum::extract::rejection::QueryRejection;
+use axum::extract::{Path, Query, State};
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+
+use super::{Page, page};
+use crate::mission::{Mission, scenarios};
+use crate::protocol::rest::{Health, MissionBrief, MissionCreated, MissionRow, ScenarioEntry};
+use crate::server::error::{ApiError, Body};
+use crate::server::lookup::{ApiResult, id, well_formed};
+use crate::server::state::AppState;
+
+pub async fn health() -> Json<Health> {
+    Json(Health {
+        status: "ok".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+    })
+}
+
+pub async fn list_scenarios() -> ApiResult<Json<Vec<ScenarioEntry>>> {
+    let list = scenarios::NAMES
+        .iter()
+        .map(|n| {
+            let m = scenarios::scenario(n)?;
+            Ok(ScenarioEntry {
+                name: n.to_string(),
+                variants: m.variant_names(),
+                description: m.description,
+            })
+        })
+        .collect::<Result<Vec<_>, crate::mission::MissionError>>()?;
+    Ok(Json(list))
+}
+
+pub async fn get_scenario(Path(name): Path<String>) -> ApiResult<Json<serde_json::Value>> {
+    scenarios::document(&name)
+        .map(Json)
+        .ok_or_else(|| ApiError::not_found(format!("scenario {name:?}")))
+}
+
+/// `POST /api/missions`: malformed JSON is a 400; a well-formed document
+/// that is not a valid mission is a 422 naming the field.
+pub async fn create(State(s): State<AppState>, Body(body): Body) -> ApiResult<Response> {
+    well_formed(&body)?;
+    let mission = Mission::from_json(&body)?;
+    let doc = serde_json::to_string(&mission).expect("missions serialise");
+    let id = s.store.insert_mission(&mission.name, &doc).await?;
+    Ok((
+        StatusCode::CREATED,
+        Json(MissionCreated {
+            id,
+            name: mission.name,
+        }),
+    )
+        .into_response())
+}
+
+pub async fn list(
+    State(s): State<AppState>,
+    q: Result<Query<Page>, QueryRejection>,
+) -> ApiResult<Json<Vec<MissionBrief>>> {
+    let Query(p) = q?;
+    let (limit, offset) = page(p.limit, p.offset)?;
+    Ok(Json(s.store.missions(limit, offset).await?))
+}
+
+pub async fn get_one(
+    State(s): State<AppState>,
+    Path(raw): Path<String>,
+) -> ApiResult<Json<MissionRow>> {
+    let id = id(&raw, "mission")?;
+    let m = s
+        .store
+        .mission(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found(format!("mission {id}")))?;
+    Ok(Json(m))
+}

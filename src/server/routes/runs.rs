@@ -1,0 +1,300 @@
+//! Runs: create, list, show, cancel, resume, and the mission a run runs.
+
+use axum::Json;
+use axum::extract::rejection::QueryRejection;
+use axum::extract::{Path, Query, State};
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+use serde::Deserialize;
+
+use super::{default_limit, page, present, reserved, source, unprocessable};
+use crate::mission::Mission;
+use crate::protocol::rest::{RunQueued, RunView};
+use crate::protocol::{Mode, RunStatus, World};
+use crate::server::error::{ApiError, Body};
+use crate::server::limits::{MAX_SPEED, MIN_SPEED};
+use crate::server::lookup::{ApiResult, parse, run_and_mission, stored_run};
+use crate::server::runner::Job;
+use crate::server::session::{
+    DEFAULT_HEARTBEAT_INTERVALS, ExternalSpec, MAX_HEARTBEAT, MIN_HEARTBEAT,
+};
+use crate::server::state::AppState;
+use crate::store::{NewRun, RunFilter, RunRow};
+
+/// `POST /api/runs`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunRequest {
+    #[serde(default, deserialize_with = "present")]
+    mission_id: Option<i64>,
+    #[serde(default)]
+    mission: Option<serde_json::Value>,
+    #[serde(default, deserialize_with = "present")]
+    scenario: Option<String>,
+    #[serde(default, deserialize_with = "present")]
+    variant: Option<String>,
+    #[serde(default)]
+    seed: u64,
+    /// `batch` (default) or `live` (read as a word, so that a wrong one is
+    /// refused in the service's own words).
+    #[serde(default = "default_mode")]
+    mode: String,
+    #[serde(default = "default_speed")]
+    speed: f64,
+    #[serde(default, deserialize_with = "present")]
+    duration: Option<f64>,
+    /// `simulated` (default) or `external`: a live planning session for
+    /// vehicles that report telemetry.
+    #[serde(default = "default_world")]
+    world: String,
+    /// External sessions: seconds of silence before a vehicle is lost.
+    #[serde(default, deserialize_with = "present")]
+    heartbeat_timeout: Option<f64>,
+}
+
+fn default_mode() -> String {
+    Mode::default().to_string()
+}
+
+fn default_world() -> String {
+    World::default().to_string()
+}
+
+fn default_speed() -> f64 {
+    1.0
+}
+
+/// A live run's pacing must lie within the service's limits.
+pub(super) fn check_speed(speed: f64) -> ApiResult<()> {
+    if (MIN_SPEED..=MAX_SPEED).contains(&speed) {
+        Ok(())
+    } else {
+        Err(unprocessable(
+            format!("speed must lie in [{MIN_SPEED}, {MAX_SPEED}]"),
+            "speed",
+        ))
+    }
+}
+
+/// The run's world; an external one must be live, a simulated one has no
+/// heartbeat.
+fn world(req: &RunRequest, mode: Mode) -> ApiResult<World> {
+    let world: World = req
+        .world
+        .parse()
+        .map_err(|()| unprocessable("world must be simulated or external", "world"))?;
+    match (world, mode) {
+        (World::Simulated, _) if req.heartbeat_timeout.is_some() => Err(unprocessable(
+            "heartbeat_timeout is for external-world sessions",
+            "heartbeat_timeout",
+        )),
+        (World::External, Mode::Batch) => {
+            Err(unprocessable("an external world needs mode live", "world"))
+        }
+        _ => Ok(world),
+    }
+}
+
+/// The heartbeat timeout of an external session (`None` for a simulated
+/// run): the request's, within the limits, or three decision intervals.
+fn heartbeat(req: &RunRequest, world: World, dt: f64) -> ApiResult<Option<f64>> {
+    match req.heartbeat_timeout {
+        Some(h) if (MIN_HEARTBEAT..=MAX_HEARTBEAT).contains(&h) => Ok(Some(h)),
+        Some(_) => Err(unprocessable(
+            format!("heartbeat_timeout must lie in [{MIN_HEARTBEAT}, {MAX_HEARTBEAT}] s"),
+            "heartbeat_timeout",
+        )),
+        None => Ok((world == World::External)
+            .then(|| (dt * DEFAULT_HEARTBEAT_INTERVALS).min(MAX_HEARTBEAT))),
+    }
+}
+
+pub async fn create(State(s): State<AppState>, Body(body): Body) -> ApiResult<Response> {
+    let req: RunRequest = parse(&body)?;
+    let mode: Mode = req
+        .mode
+        .parse()
+        .map_err(|()| unprocessable("mode must be batch or live", "mode"))?;
+    check_speed(req.speed)?;
+    let world = world(&req, mode)?;
+    let base = source(&s, req.mission_id, &req.mission, &req.scenario).await?;
+    let resolved = crate::experiment::resolve(&base, req.variant.as_deref(), req.duration)
+        .map_err(ApiError::from)?;
+    let heartbeat = heartbeat(&req, world, resolved.dt)?;
+    let new = NewRun {
+        mission_id: req.mission_id,
+        scenario: req.scenario.clone(),
+        variant: req.variant.clone(),
+        seed: req.seed,
+        mode,
+        speed: req.speed,
+        steps_total: resolved.steps(),
+        mission: serde_json::to_string(&resolved).expect("missions serialise"),
+        world,
+        heartbeat_timeout: heartbeat,
+    };
+    let id = reserved(&s, async { Ok(s.store.insert_run(&new).await?) }).await?;
+    s.runner.start(Job {
+        id,
+        mission: resolved,
+        seed: req.seed,
+        live: mode == Mode::Live,
+        speed: req.speed,
+        resume: false,
+        external: heartbeat.map(|h| ExternalSpec {
+            heartbeat_timeout: h,
+        }),
+    });
+    Ok((
+        StatusCode::ACCEPTED,
+        Json(RunQueued {
+            id,
+            status: RunStatus::Queued,
+            from_step: None,
+        }),
+    )
+        .into_response())
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunQuery {
+    #[serde(default)]
+    mission_id: Option<i64>,
+    #[serde(default)]
+    status: Option<String>,
+    #[serde(default = "default_limit")]
+    limit: i64,
+    #[serde(default)]
+    offset: i64,
+}
+
+pub async fn list(
+    State(s): State<AppState>,
+    q: Result<Query<RunQuery>, QueryRejection>,
+) -> ApiResult<Json<Vec<RunRow>>> {
+    let Query(q) = q?;
+    let (limit, offset) = page(q.limit, q.offset)?;
+    if q.mission_id.is_some_and(|m| m < 1) {
+        return Err(ApiError::bad_request("mission_id must be >= 1").field("mission_id"));
+    }
+    let status = match q.status.as_deref() {
+        None => None,
+        Some(st) => Some(st.parse::<RunStatus>().map_err(|()| {
+            let words = RunStatus::ALL.map(RunStatus::as_str);
+            ApiError::bad_request(format!("status must be one of {words:?}")).field("status")
+        })?),
+    };
+    let rows = s
+        .store
+        .runs(&RunFilter {
+            mission_id: q.mission_id,
+            status,
+            limit,
+            offset,
+        })
+        .await?;
+    Ok(Json(rows))
+}
+
+pub async fn get_one(
+    State(s): State<AppState>,
+    Path(raw): Path<String>,
+) -> ApiResult<Json<RunView>> {
+    let mut row = stored_run(&s, &raw).await?;
+    let progress = row.progress();
+    let mut view = RunView {
+        watchers: None,
+        paused: None,
+        session: None,
+        progress,
+        row: row.clone(),
+    };
+    if let Some(c) = s.runner.control(row.id) {
+        let (paused, speed) = c.pacing();
+        view.watchers = Some(c.hub.clients());
+        if c.live {
+            view.paused = Some(paused);
+            row.speed = speed;
+            view.row = row;
+        }
+        view.session = c.session.as_ref().map(|x| x.status());
+    }
+    Ok(Json(view))
+}
+
+pub async fn cancel(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<Response> {
+    let row = stored_run(&s, &raw).await?;
+    let id = row.id;
+    if !row.status.is_active() || !s.runner.cancel(id) {
+        return Err(ApiError::new(
+            StatusCode::CONFLICT,
+            format!(
+                "run {id} is {}; only queued and running runs can be cancelled",
+                row.status
+            ),
+        ));
+    }
+    Ok((
+        StatusCode::ACCEPTED,
+        Json(crate::protocol::rest::Cancelling::new(id)),
+    )
+        .into_response())
+}
+
+/// `POST /api/runs/{id}/resume`: an interrupted run re-simulates to its
+/// last stored step and carries on.
+pub async fn resume(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<Response> {
+    let (row, mission) = run_and_mission(&s, &raw).await?;
+    if row.status != RunStatus::Interrupted {
+        return Err(ApiError::new(
+            StatusCode::CONFLICT,
+            format!(
+                "run {} is {}; only interrupted runs can be resumed",
+                row.id, row.status
+            ),
+        ));
+    }
+    reserved(&s, async {
+        match s.store.requeue(row.id).await? {
+            true => Ok(()),
+            false => Err(ApiError::new(
+                StatusCode::CONFLICT,
+                format!("run {} is no longer interrupted", row.id),
+            )),
+        }
+    })
+    .await?;
+    let dt = mission.dt;
+    s.runner.start(Job {
+        id: row.id,
+        mission,
+        seed: row.seed as u64,
+        live: row.mode == Mode::Live,
+        speed: row.speed,
+        resume: true,
+        external: (row.world == World::External).then(|| ExternalSpec {
+            heartbeat_timeout: row
+                .heartbeat_timeout
+                .unwrap_or(dt * DEFAULT_HEARTBEAT_INTERVALS),
+        }),
+    });
+    Ok((
+        StatusCode::ACCEPTED,
+        Json(RunQueued {
+            id: row.id,
+            status: RunStatus::Queued,
+            from_step: Some(row.steps_done),
+        }),
+    )
+        .into_response())
+}
+
+/// `GET /api/runs/{id}/mission`: the resolved mission the run runs.
+pub async fn mission(
+    State(s): State<AppState>,
+    Path(raw): Path<String>,
+) -> ApiResult<Json<Mission>> {
+    let (_, mission) = run_and_mission(&s, &raw).await?;
+    Ok(Json(mission))
+}

@@ -1,0 +1,41 @@
+//! What every handler and stream session shares.
+
+use std::sync::Arc;
+
+use axum::http::HeaderValue;
+
+use super::limits::QUEUE;
+use super::runner::Runner;
+use crate::store::Store;
+
+/// What every handler shares.
+#[derive(Clone)]
+pub struct AppState {
+    pub store: Store,
+    pub runner: Runner,
+    /// Bearer token every `/api` route needs, when set.
+    pub token: Option<Arc<str>>,
+    /// Origins allowed by CORS (none: CORS off).
+    pub cors: Arc<[HeaderValue]>,
+    /// Becomes true when the server shuts down.
+    pub closing: Arc<tokio::sync::watch::Sender<bool>>,
+}
+
+impl AppState {
+    pub fn new(store: Store, workers: usize, token: Option<String>) -> Self {
+        AppState {
+            runner: Runner::new(store.clone(), workers, QUEUE),
+            store,
+            token: token.map(Arc::from),
+            cors: Arc::from(Vec::new()),
+            closing: Arc::new(tokio::sync::watch::channel(false).0),
+        }
+    }
+
+    /// Allows cross-origin requests from `origins` (each like
+    /// `https://ops.example.org`).
+    pub fn with_cors(mut self, origins: Vec<HeaderValue>) -> Self {
+        self.cors = Arc::from(origins);
+        self
+    }
+}

@@ -1,0 +1,119 @@
+//! Monte Carlo experiments run by the service (table `experiments`).
+
+use super::{NOW, Result, Store};
+use crate::protocol::ExperimentStatus;
+use crate::protocol::rest::{Experiment, ExperimentRow};
+
+/// A row of `experiments` as SQLite holds it (documents are JSON text).
+#[derive(sqlx::FromRow)]
+struct ExperimentRecord {
+    id: i64,
+    status: ExperimentStatus,
+    request: String,
+    runs_total: i64,
+    #[sqlx(default)]
+    result: Option<String>,
+    error: Option<String>,
+    created_at: String,
+    finished_at: Option<String>,
+}
+
+impl ExperimentRecord {
+    fn row(self) -> Result<(ExperimentRow, Option<String>)> {
+        Ok((
+            ExperimentRow {
+                id: self.id,
+                status: self.status,
+                request: serde_json::from_str(&self.request)?,
+                runs_total: self.runs_total,
+                error: self.error,
+                created_at: self.created_at,
+                finished_at: self.finished_at,
+            },
+            self.result,
+        ))
+    }
+}
+
+impl Store {
+    /// Stores an accepted experiment request.
+    pub async fn insert_experiment(&self, request: &str, runs_total: i64) -> Result<i64> {
+        let q = format!(
+            "INSERT INTO experiments (status, request, runs_total, created_at) VALUES (?, ?, ?, {NOW}) RETURNING id"
+        );
+        Ok(sqlx::query_scalar(&q)
+            .bind(ExperimentStatus::Queued)
+            .bind(request)
+            .bind(runs_total)
+            .fetch_one(&self.writer)
+            .await?)
+    }
+
+    pub async fn set_experiment_status(&self, id: i64, status: ExperimentStatus) -> Result<()> {
+        sqlx::query("UPDATE experiments SET status = ? WHERE id = ?")
+            .bind(status)
+            .bind(id)
+            .execute(&self.writer)
+            .await?;
+        Ok(())
+    }
+
+    /// Ends an experiment with its result or error.
+    pub async fn finish_experiment(
+        &self,
+        id: i64,
+        status: ExperimentStatus,
+        result: Option<&str>,
+        error: Option<&str>,
+    ) -> Result<()> {
+        sqlx::query(&format!(
+            "UPDATE experiments SET status = ?, result = ?, error = ?, finished_at = {NOW} WHERE id = ?"
+        ))
+        .bind(status)
+        .bind(result)
+        .bind(error)
+        .bind(id)
+        .execute(&self.writer)
+        .await?;
+        Ok(())
+    }
+
+    /// Experiments without their results, newest first.
+    pub async fn experiments(&self, limit: i64, offset: i64) -> Result<Vec<ExperimentRow>> {
+        sqlx::query_as::<_, ExperimentRecord>(
+            "SELECT id, status, request, runs_total, error, created_at, finished_at FROM experiments \
+             ORDER BY id DESC LIMIT ? OFFSET ?",
+        )
+        .bind(limit)
+        .bind(offset)
+        .fetch_all(&self.pool)
+        .await?
+        .into_iter()
+        .map(|r| Ok(r.row()?.0))
+        .collect()
+    }
+
+    /// An experiment with its result (`runs_done` is the caller's to
+    /// fill: 0 here).
+    pub async fn experiment(&self, id: i64) -> Result<Option<Experiment>> {
+        let Some(r) = sqlx::query_as::<_, ExperimentRecord>(
+            "SELECT id, status, request, runs_total, result, error, created_at, finished_at FROM experiments WHERE id = ?",
+        )
+        .bind(id)
+        .fetch_optional(&self.pool)
+        .await?
+        else {
+            return Ok(None);
+        };
+        let (row, result) = r.row()?;
+        let result = match result {
+            Some(s) => serde_json::from_str(&s)?,
+            None => serde_json::Value::Null,
+        };
+        Ok(Some(Experiment {
+            row,
+            result,
+            runs_done: 0,
+        }))
+    }
+}

@@ -1,0 +1,353 @@
+//! The per-step tables of a run: `steps`, `uav_steps`, `frames`, `events`
+//! and `session_inputs`, written a batch per transaction and read back in
+//! step order.
+
+use sqlx::sqlite::SqliteRow;
+use sqlx::{QueryBuilder, Row, Sqlite};
+
+use super::{Result, Store};
+use crate::engine::metrics::{Event, StepRecord, UavStep};
+use crate::protocol::TimedRecord;
+use crate::protocol::rest::StoredInput;
+
+/// The stream's part of a step (table `frames`).
+#[derive(Clone, Debug, PartialEq, sqlx::FromRow)]
+pub struct FrameRow {
+    #[sqlx(try_from = "i64")]
+    pub step: u32,
+    /// JSON text.
+    pub links: String,
+    /// JSON text.
+    pub areas: String,
+    pub cells: Vec<u8>,
+}
+
+/// What one transaction of a running run writes.
+#[derive(Clone, Debug, Default)]
+pub struct Batch {
+    pub steps: Vec<TimedRecord>,
+    pub events: Vec<Event>,
+    pub frames: Vec<FrameRow>,
+    /// External sessions: each step's input, JSON text.
+    pub inputs: Vec<(u32, String)>,
+}
+
+impl Batch {
+    pub fn is_empty(&self) -> bool {
+        self.steps.is_empty()
+            && self.events.is_empty()
+            && self.frames.is_empty()
+            && self.inputs.is_empty()
+    }
+
+    pub fn clear(&mut self) {
+        self.steps.clear();
+        self.events.clear();
+        self.frames.clear();
+        self.inputs.clear();
+    }
+}
+
+/// Each row's first column, JSON text, parsed.
+fn parse_data<T: serde::de::DeserializeOwned>(rows: Vec<SqliteRow>) -> Result<Vec<T>> {
+    rows.into_iter()
+        .map(|r| Ok(serde_json::from_str(r.try_get::<&str, _>(0)?)?))
+        .collect()
+}
+
+/// Column `i` of `r` as an unsigned count stored as INTEGER.
+fn count<T: TryFrom<i64>>(r: &SqliteRow, i: usize) -> Result<T> {
+    let v: i64 = r.try_get(i)?;
+    T::try_from(v).map_err(|_| {
+        sqlx::Error::ColumnDecode {
+            index: i.to_string(),
+            source: format!("{v} is out of range").into(),
+        }
+        .into()
+    })
+}
+
+/// A row of `steps`, columns by position (in the order selected): name
+/// lookups cost more than the decoding for thousands of rows.
+fn step_of(r: &SqliteRow) -> Result<TimedRecord> {
+    Ok(TimedRecord::new(
+        StepRecord {
+            step: count(r, 0)?,
+            t: r.try_get(1)?,
+            uncertainty: r.try_get(2)?,
+            residual_probability: r.try_get(3)?,
+            targets_found: count(r, 4)?,
+            false_confirmations: count(r, 5)?,
+            coverage: r.try_get(6)?,
+            repeated_looks: count(r, 7)?,
+            messages: count(r, 8)?,
+            bytes_sent: count(r, 9)?,
+            pos: r.try_get(10)?,
+            uavs: Vec::new(),
+        },
+        Vec::new(),
+    ))
+}
+
+/// A row of `uav_steps` (after its step, column 0), by position.
+fn uav_of(r: &SqliteRow) -> Result<UavStep> {
+    Ok(UavStep {
+        id: count(r, 1)?,
+        vehicle_type: r.try_get(2)?,
+        x: r.try_get(3)?,
+        y: r.try_get(4)?,
+        heading: r.try_get(5)?,
+        j: count(r, 6)?,
+        m: count(r, 7)?,
+        kw: [r.try_get(8)?, r.try_get(9)?, r.try_get(10)?],
+        active: r.try_get(11)?,
+        uncertainty: r.try_get(12)?,
+        residual_probability: r.try_get(13)?,
+        messages_sent: count(r, 14)?,
+        messages_received: count(r, 15)?,
+        bytes_sent: count(r, 16)?,
+        bytes_received: count(r, 17)?,
+        plan_value: r.try_get(19)?,
+    })
+}
+
+impl Store {
+    /// Writes a batch of steps, their UAV rows, stream frames and events,
+    /// and the run's progress, in one `BEGIN IMMEDIATE` transaction.
+    pub async fn append(&self, run_id: i64, batch: &Batch) -> Result<()> {
+        if batch.is_empty() {
+            return Ok(());
+        }
+        let mut tx = self.writer.begin_with("BEGIN IMMEDIATE").await?;
+        for chunk in batch.steps.chunks(64) {
+            let mut q: QueryBuilder<Sqlite> = QueryBuilder::new(
+                "INSERT INTO steps (run_id, step, t, uncertainty, residual_probability, targets_found, \
+                 false_confirmations, coverage, repeated_looks, messages, bytes_sent, pos) ",
+            );
+            q.push_values(chunk, |mut b, s| {
+                let s = &s.record;
+                b.push_bind(run_id)
+                    .push_bind(s.step as i64)
+                    .push_bind(s.t)
+                    .push_bind(s.uncertainty)
+                    .push_bind(s.residual_probability)
+                    .push_bind(s.targets_found as i64)
+                    .push_bind(s.false_confirmations as i64)
+                    .push_bind(s.coverage)
+                    .push_bind(s.repeated_looks as i64)
+                    .push_bind(s.messages as i64)
+                    .push_bind(s.bytes_sent as i64)
+                    .push_bind(s.pos);
+            });
+            q.build().execute(&mut *tx).await?;
+        }
+        let rows: Vec<(u32, &UavStep, f64)> = batch
+            .steps
+            .iter()
+            .flat_map(|s| {
+                s.record
+                    .uavs
+                    .iter()
+                    .zip(s.decision_ms.iter().chain(std::iter::repeat(&0.0)))
+                    .map(move |(u, ms)| (s.record.step, u, *ms))
+            })
+            .collect();
+        for chunk in rows.chunks(40) {
+            let mut q: QueryBuilder<Sqlite> = QueryBuilder::new(
+                "INSERT INTO uav_steps (run_id, step, uav, type, x, y, heading, j, m, kw1, kw2, kw3, active, \
+                 uncertainty, residual_probability, messages_sent, messages_received, bytes_sent, bytes_received, \
+                 decision_ms, plan_value) ",
+            );
+            q.push_values(chunk, |mut b, (step, u, ms)| {
+                b.push_bind(run_id)
+                    .push_bind(*step as i64)
+                    .push_bind(u.id as i64)
+                    .push_bind(u.vehicle_type.clone())
+                    .push_bind(u.x)
+                    .push_bind(u.y)
+                    .push_bind(u.heading)
+                    .push_bind(u.j as i64)
+                    .push_bind(u.m as i64)
+                    .push_bind(u.kw[0])
+                    .push_bind(u.kw[1])
+                    .push_bind(u.kw[2])
+                    .push_bind(u.active)
+                    .push_bind(u.uncertainty)
+                    .push_bind(u.residual_probability)
+                    .push_bind(u.messages_sent as i64)
+                    .push_bind(u.messages_received as i64)
+                    .push_bind(u.bytes_sent as i64)
+                    .push_bind(u.bytes_received as i64)
+                    .push_bind(*ms)
+                    .push_bind(u.plan_value);
+            });
+            q.build().execute(&mut *tx).await?;
+        }
+        for f in &batch.frames {
+            sqlx::query(
+                "INSERT INTO frames (run_id, step, links, areas, cells) VALUES (?, ?, ?, ?, ?)",
+            )
+            .bind(run_id)
+            .bind(f.step as i64)
+            .bind(&f.links)
+            .bind(&f.areas)
+            .bind(&f.cells)
+            .execute(&mut *tx)
+            .await?;
+        }
+        for (step, input) in &batch.inputs {
+            sqlx::query("INSERT INTO session_inputs (run_id, step, input) VALUES (?, ?, ?)")
+                .bind(run_id)
+                .bind(*step as i64)
+                .bind(input)
+                .execute(&mut *tx)
+                .await?;
+        }
+        for e in &batch.events {
+            let data = serde_json::to_string(e)?;
+            let kind = serde_json::to_value(&e.kind)?["kind"]
+                .as_str()
+                .unwrap_or("")
+                .to_string();
+            sqlx::query("INSERT INTO events (run_id, step, t, kind, data) VALUES (?, ?, ?, ?, ?)")
+                .bind(run_id)
+                .bind(e.step as i64)
+                .bind(e.t)
+                .bind(kind)
+                .bind(data)
+                .execute(&mut *tx)
+                .await?;
+        }
+        if let Some(last) = batch.steps.last() {
+            sqlx::query("UPDATE runs SET steps_done = ? WHERE id = ?")
+                .bind(last.record.step as i64)
+                .bind(run_id)
+                .execute(&mut *tx)
+                .await?;
+        }
+        tx.commit().await?;
+        Ok(())
+    }
+
+    /// The stored series of a run without its decision times.
+    pub async fn series(&self, run_id: i64) -> Result<Vec<StepRecord>> {
+        let timed = self.metrics(run_id).await?;
+        Ok(timed.into_iter().map(|t| t.record).collect())
+    }
+
+    /// The stored series of a run, with every UAV's rows, in step order.
+    pub async fn metrics(&self, run_id: i64) -> Result<Vec<TimedRecord>> {
+        self.records(run_id, 0, u32::MAX).await
+    }
+
+    /// Stored steps `from..to` of a run, with every UAV's rows.
+    pub async fn records(&self, run_id: i64, from: u32, to: u32) -> Result<Vec<TimedRecord>> {
+        let (from, to) = (from as i64, to as i64);
+        let steps = sqlx::query(
+            "SELECT step, t, uncertainty, residual_probability, targets_found, false_confirmations, coverage, \
+             repeated_looks, messages, bytes_sent, pos FROM steps WHERE run_id = ? AND step >= ? AND step < ? ORDER BY step",
+        )
+        .bind(run_id)
+        .bind(from)
+        .bind(to)
+        .fetch_all(&self.pool)
+        .await?;
+        let uavs = sqlx::query(
+            "SELECT step, uav, type, x, y, heading, j, m, kw1, kw2, kw3, active, uncertainty, residual_probability, \
+             messages_sent, messages_received, bytes_sent, bytes_received, decision_ms, plan_value \
+             FROM uav_steps WHERE run_id = ? AND step >= ? AND step < ? ORDER BY step, uav",
+        )
+        .bind(run_id)
+        .bind(from)
+        .bind(to)
+        .fetch_all(&self.pool)
+        .await?;
+        let mut out = steps.iter().map(step_of).collect::<Result<Vec<_>>>()?;
+        let mut k = 0;
+        for r in &uavs {
+            let step: u32 = count(r, 0)?;
+            while k < out.len() && out[k].record.step < step {
+                k += 1;
+            }
+            let Some(rec) = out.get_mut(k).filter(|s| s.record.step == step) else {
+                continue;
+            };
+            rec.decision_ms.push(r.try_get(18)?);
+            rec.record.uavs.push(uav_of(r)?);
+        }
+        Ok(out)
+    }
+
+    /// The last stored step of a run, if any.
+    pub async fn last_step(&self, run_id: i64) -> Result<Option<u32>> {
+        let v: Option<i64> = sqlx::query_scalar("SELECT MAX(step) FROM steps WHERE run_id = ?")
+            .bind(run_id)
+            .fetch_one(&self.pool)
+            .await?;
+        Ok(v.map(|v| v as u32))
+    }
+
+    /// Stored stream frames `from..to` of a run, in step order.
+    pub async fn frames(&self, run_id: i64, from: u32, to: u32) -> Result<Vec<FrameRow>> {
+        Ok(sqlx::query_as(
+            "SELECT step, links, areas, cells FROM frames WHERE run_id = ? AND step >= ? AND step < ? ORDER BY step",
+        )
+        .bind(run_id)
+        .bind(from as i64)
+        .bind(to as i64)
+        .fetch_all(&self.pool)
+        .await?)
+    }
+
+    /// Events of steps `from..to` of a run, in order.
+    pub async fn events_between(&self, run_id: i64, from: u32, to: u32) -> Result<Vec<Event>> {
+        let rows = sqlx::query(
+            "SELECT data FROM events WHERE run_id = ? AND step >= ? AND step < ? ORDER BY id",
+        )
+        .bind(run_id)
+        .bind(from as i64)
+        .bind(to as i64)
+        .fetch_all(&self.pool)
+        .await?;
+        parse_data(rows)
+    }
+
+    /// The operators' commands of a run, in the order they were applied.
+    pub async fn commands(&self, run_id: i64) -> Result<Vec<Event>> {
+        let rows = sqlx::query(
+            "SELECT data FROM events WHERE run_id = ? AND kind = 'command' ORDER BY id",
+        )
+        .bind(run_id)
+        .fetch_all(&self.pool)
+        .await?;
+        parse_data(rows)
+    }
+
+    /// The stored inputs of an external session, in step order.
+    pub async fn inputs(&self, run_id: i64) -> Result<Vec<StoredInput>> {
+        sqlx::query_as::<_, (i64, String)>(
+            "SELECT step, input FROM session_inputs WHERE run_id = ? ORDER BY step",
+        )
+        .bind(run_id)
+        .fetch_all(&self.pool)
+        .await?
+        .into_iter()
+        .map(|(step, input)| {
+            Ok(StoredInput {
+                step: step as u32,
+                input: serde_json::from_str(&input)?,
+            })
+        })
+        .collect()
+    }
+
+    /// Events of a run, in order, as stored (the documents are served as
+    /// they were written, whatever version wrote them).
+    pub async fn events(&self, run_id: i64) -> Result<Vec<serde_json::Value>> {
+        let rows = sqlx::query("SELECT data FROM events WHERE run_id = ? ORDER BY id")
+            .bind(run_id)
+            .fetch_all(&self.pool)
+            .await?;
+        parse_data(rows)
+    }
+}
