@@ -15,16 +15,19 @@
 //! hovers where it was, and reports from there again at `TO`), to watch
 //! the heartbeat timeout, the loss and the rejoin.
 //!
-//! The HTTP client is a minimal HTTP/1.1 one over plain TCP (`http://`
-//! only), a connection per request.
+//! It talks to the service through [`crate::protocol::client`] (plain
+//! `http://`, a connection per request) and reads and writes the
+//! protocol's types: the run's row, its mission, [`Plan`] frames, and
+//! [`Telemetry`] reports.
 
 use std::time::Duration;
 
-use serde_json::{Value, json};
-use tokio::io::{AsyncReadExt, AsyncWriteExt};
-
 use crate::engine::motion::Pose;
+use crate::engine::sim::Simulation;
 use crate::mission::Mission;
+use crate::protocol::client::{Client, ClientError};
+use crate::protocol::frames::{Plan, PlanUav, Position, Telemetry};
+use crate::protocol::{RunRow, RunStatus, UavStatus, World};
 
 /// What can go wrong.
 #[derive(Debug, thiserror::Error)]
@@ -95,225 +98,195 @@ pub struct Report {
     pub status: String,
 }
 
-struct Client {
-    host: String,
-    token: Option<String>,
-}
-
-impl Client {
-    fn new(url: &str, token: Option<String>) -> Result<Client, EmulatorError> {
-        let rest = url
-            .strip_prefix("http://")
-            .ok_or_else(|| EmulatorError::Url(url.into()))?;
-        let host = rest.trim_end_matches('/');
-        if host.is_empty() || host.contains('/') {
-            return Err(EmulatorError::Url(url.into()));
+impl From<ClientError> for EmulatorError {
+    fn from(e: ClientError) -> Self {
+        match e {
+            ClientError::Url(u) => EmulatorError::Url(u),
+            ClientError::Io(e) => EmulatorError::Io(e),
+            ClientError::Http(e) => EmulatorError::Answer(e),
         }
-        Ok(Client {
-            host: host.to_string(),
-            token,
-        })
-    }
-
-    /// One request; `(status, JSON body)` (`Null` when it does not parse).
-    async fn call(
-        &self,
-        method: &'static str,
-        path: &str,
-        body: Option<&Value>,
-    ) -> Result<(u16, Value), EmulatorError> {
-        let mut s = tokio::net::TcpStream::connect(&self.host).await?;
-        s.set_nodelay(true)?;
-        let body = body.map(Value::to_string).unwrap_or_default();
-        let mut head = format!(
-            "{method} {path} HTTP/1.1\r\nHost: {}\r\nConnection: close\r\nContent-Length: {}\r\n",
-            self.host,
-            body.len()
-        );
-        if !body.is_empty() {
-            head.push_str("Content-Type: application/json\r\n");
-        }
-        if let Some(t) = &self.token {
-            head.push_str(&format!("Authorization: Bearer {t}\r\n"));
-        }
-        head.push_str("\r\n");
-        head.push_str(&body);
-        s.write_all(head.as_bytes()).await?;
-        let mut raw = Vec::new();
-        s.read_to_end(&mut raw).await?;
-        let split = raw
-            .windows(4)
-            .position(|w| w == b"\r\n\r\n")
-            .ok_or_else(|| EmulatorError::Answer("no response head".into()))?;
-        let head = String::from_utf8_lossy(&raw[..split]).to_string();
-        let status = head
-            .split(' ')
-            .nth(1)
-            .and_then(|s| s.parse::<u16>().ok())
-            .ok_or_else(|| EmulatorError::Answer(format!("status line {head:?}")))?;
-        let mut body = raw[split + 4..].to_vec();
-        if head
-            .to_ascii_lowercase()
-            .contains("transfer-encoding: chunked")
-        {
-            body = dechunk(&body).ok_or_else(|| EmulatorError::Answer("bad chunks".into()))?;
-        }
-        Ok((status, serde_json::from_slice(&body).unwrap_or(Value::Null)))
-    }
-
-    async fn ok(&self, path: &str) -> Result<Value, EmulatorError> {
-        let (status, v) = self.call("GET", path, None).await?;
-        if status != 200 {
-            return Err(EmulatorError::Http {
-                method: "GET",
-                path: path.into(),
-                status,
-                body: v.to_string(),
-            });
-        }
-        Ok(v)
     }
 }
 
-fn dechunk(mut b: &[u8]) -> Option<Vec<u8>> {
-    let mut out = Vec::new();
-    loop {
-        let end = b.windows(2).position(|w| w == b"\r\n")?;
-        let size = usize::from_str_radix(std::str::from_utf8(&b[..end]).ok()?.trim(), 16).ok()?;
-        if size == 0 {
-            return Some(out);
-        }
-        out.extend_from_slice(b.get(end + 2..end + 2 + size)?);
-        b = b.get(end + 2 + size + 2..)?;
+/// `GET path`, which must answer 200 with a `T`.
+async fn get_ok<T: serde::de::DeserializeOwned>(
+    client: &Client,
+    path: &str,
+) -> Result<T, EmulatorError> {
+    let r = client.get(path).await?;
+    if r.status != 200 {
+        return Err(EmulatorError::Http {
+            method: "GET",
+            path: path.into(),
+            status: r.status,
+            body: r.json().to_string(),
+        });
     }
+    r.parse().map_err(|e| EmulatorError::Answer(e.to_string()))
 }
 
-fn pose_of(v: &Value) -> Option<Pose> {
-    Some(Pose {
-        cx: v["cx"].as_i64()? as i32,
-        cy: v["cy"].as_i64()? as i32,
-        heading: v["heading"].as_f64()?,
-        j: v["j"].as_i64()? as i32,
-        n: v["n"].as_i64()? as i32,
-    })
-}
-
-/// Flies the session's vehicles until the session ends.
-pub async fn run(o: &Options) -> Result<Report, EmulatorError> {
-    let client = Client::new(&o.server, o.token.clone())?;
-    let row = client.ok(&format!("/api/runs/{}", o.run)).await?;
-    if row["world"] != "external" {
+/// The session's mission and the world's seed (the session's unless
+/// `--seed` says otherwise).
+async fn session_of(client: &Client, o: &Options) -> Result<(Mission, u64), EmulatorError> {
+    let row: RunRow = get_ok(client, &format!("/api/runs/{}", o.run)).await?;
+    if row.world != World::External {
         return Err(EmulatorError::Answer(format!(
             "run {} is not an external-world session",
             o.run
         )));
     }
-    let mission: Mission =
-        serde_json::from_value(client.ok(&format!("/api/runs/{}/mission", o.run)).await?)
-            .map_err(|e| EmulatorError::Answer(e.to_string()))?;
-    let seed = o
-        .seed
-        .or_else(|| row["seed"].as_u64())
-        .ok_or_else(|| EmulatorError::Answer("the run has no seed".into()))?;
-    // The truth: targets and sensing draws as a batch run from the seed.
+    let mission: Mission = get_ok(client, &format!("/api/runs/{}/mission", o.run)).await?;
+    let seed = match o.seed {
+        Some(s) => s,
+        None => u64::try_from(row.seed)
+            .map_err(|_| EmulatorError::Answer("the run has no seed".into()))?,
+    };
+    Ok((mission, seed))
+}
+
+/// What `GET .../next` gave.
+enum Next {
+    Plan(Box<Plan>),
+    /// No plan yet: the session is queued or starting.
+    Wait,
+    /// The session ended with this status.
+    Ended(String),
+}
+
+/// The latest plan after step `after` (a long poll), or why there is
+/// none.
+async fn next_plan(client: &Client, run: i64, after: Option<u32>) -> Result<Next, EmulatorError> {
+    let path = match after {
+        Some(k) => format!("/api/runs/{run}/next?after={k}"),
+        None => format!("/api/runs/{run}/next"),
+    };
+    let r = client.get(&path).await?;
+    if r.status == 200 {
+        return r
+            .parse()
+            .map(|p| Next::Plan(Box::new(p)))
+            .map_err(|e| EmulatorError::Answer(format!("plan: {e}: {}", r.json())));
+    }
+    let row: RunRow = get_ok(client, &format!("/api/runs/{run}")).await?;
+    Ok(match row.status {
+        // Queued, or between the run's start and its first plan.
+        RunStatus::Queued | RunStatus::Running => Next::Wait,
+        other => Next::Ended(other.to_string()),
+    })
+}
+
+/// The vehicles as the emulator flies them.
+struct Fleet<'a> {
+    client: &'a Client,
+    o: &'a Options,
+    mission: &'a Mission,
+    /// The truth: targets and sensing draws as a batch run from the seed.
+    truth: Simulation,
+    /// Where each vehicle last was.
+    at: Vec<Option<Pose>>,
+}
+
+impl Fleet<'_> {
+    /// Where vehicle `u` flies for `step`, if it reports: its next point,
+    /// or where it hovered while silent.
+    fn pose(&self, u: &PlanUav, step: u32) -> Option<(usize, Pose)> {
+        let i = (u.uav as usize)
+            .checked_sub(1)
+            .filter(|i| *i < self.at.len())?;
+        let quiet = self
+            .o
+            .silence
+            .iter()
+            .any(|s| s.uav == u.uav && (s.from..s.to).contains(&step));
+        if quiet {
+            return None;
+        }
+        match (u.status, &u.route) {
+            (UavStatus::Active, Some(r)) => Some((i, r.next.pose.into())),
+            // Silent: it hovered where it last was, and reports again.
+            (UavStatus::Silent, _) => self.at[i].map(|p| (i, p)),
+            _ => None,
+        }
+    }
+
+    /// Every reporting vehicle flies to its point of `plan`, senses there
+    /// and reports.
+    async fn fly(&mut self, plan: &Plan, report: &mut Report) -> Result<(), EmulatorError> {
+        let step = plan.step + 1;
+        let mut uavs: Vec<&PlanUav> = plan.uavs.iter().collect();
+        // Vehicles that rejoin report first: once every active vehicle
+        // has reported, the service takes the step.
+        uavs.sort_by_key(|u| u.status != UavStatus::Silent);
+        for u in uavs {
+            let Some((i, pose)) = self.pose(u, step) else {
+                continue;
+            };
+            self.at[i] = Some(pose);
+            let detections = self.truth.true_detections(i, pose, step);
+            report.detections += detections.len() as u64;
+            let (x, y) = self.truth.grid().centre(pose.cx, pose.cy);
+            let m = self.mission;
+            let body = Telemetry {
+                uav: u.uav,
+                step,
+                t: f64::from(step) * m.dt,
+                x: Some(x),
+                y: Some(y),
+                lat: None,
+                lon: None,
+                heading: pose.heading,
+                altitude: Some(m.vehicle_types[&m.fleet[i].vehicle_type].altitude),
+                detections: detections
+                    .into_iter()
+                    .map(|cell| Position::Cell { cell })
+                    .collect(),
+            };
+            let path = format!("/api/runs/{}/telemetry", self.o.run);
+            match self.client.post_json(&path, &body).await?.status {
+                202 => report.reports_accepted += 1,
+                _ => report.reports_refused += 1,
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Flies the session's vehicles until the session ends.
+pub async fn run(o: &Options) -> Result<Report, EmulatorError> {
+    let client = Client::new(&o.server)?.with_token(o.token.clone());
+    let (mission, seed) = session_of(&client, o).await?;
     let truth = mission
         .simulation(seed)
         .map_err(|e| EmulatorError::Mission(e.to_string()))?;
-    let grid = truth.grid().clone();
-    let mut at: Vec<Option<Pose>> = vec![None; mission.fleet.len()];
+    let mut fleet = Fleet {
+        client: &client,
+        o,
+        mission: &mission,
+        truth,
+        at: vec![None; mission.fleet.len()],
+    };
     let mut report = Report::default();
     let mut after: Option<u32> = None;
     loop {
-        let path = match after {
-            Some(k) => format!("/api/runs/{}/next?after={k}", o.run),
-            None => format!("/api/runs/{}/next", o.run),
-        };
-        let (status, plan) = client.call("GET", &path, None).await?;
-        if status != 200 {
-            let row = client.ok(&format!("/api/runs/{}", o.run)).await?;
-            match row["status"].as_str() {
-                Some("queued") => {
-                    tokio::time::sleep(Duration::from_millis(20)).await;
-                    continue;
-                }
-                Some("running") => {
-                    // Between the run's start and its first plan.
-                    tokio::time::sleep(Duration::from_millis(20)).await;
-                    continue;
-                }
-                other => {
-                    report.status = other.unwrap_or("unknown").to_string();
-                    return Ok(report);
-                }
+        let plan = match next_plan(&client, o.run, after).await? {
+            Next::Plan(p) => p,
+            Next::Wait => {
+                tokio::time::sleep(Duration::from_millis(20)).await;
+                continue;
             }
-        }
-        let Some(step) = plan["step"].as_u64().map(|s| s as u32) else {
-            return Err(EmulatorError::Answer(format!(
-                "plan without a step: {plan}"
-            )));
+            Next::Ended(status) => {
+                report.status = status;
+                return Ok(report);
+            }
         };
-        if after.is_some_and(|k| step <= k) {
+        if after.is_some_and(|k| plan.step <= k) {
             continue; // the long poll ended without a new plan
         }
-        after = Some(step);
-        let next_step = step + 1;
-        if next_step > mission.steps() {
+        after = Some(plan.step);
+        if plan.step + 1 > mission.steps() {
             continue; // the session ends with this plan
         }
-        let mut uavs = plan["uavs"].as_array().cloned().unwrap_or_default();
-        // Vehicles that rejoin report first: once every active vehicle
-        // has reported, the service takes the step.
-        uavs.sort_by_key(|u| u["status"] != "silent");
-        for u in uavs {
-            let Some(id) = u["uav"].as_u64().map(|v| v as u32) else {
-                continue;
-            };
-            let i = (id - 1) as usize;
-            if i >= at.len() {
-                continue;
-            }
-            if o.silence
-                .iter()
-                .any(|s| s.uav == id && (s.from..s.to).contains(&next_step))
-            {
-                continue;
-            }
-            let pose = match (u["status"].as_str(), pose_of(&u["next"]["pose"])) {
-                (Some("active"), Some(p)) => p,
-                // Silent: it hovered where it last was, and reports again.
-                (Some("silent"), _) => match at[i] {
-                    Some(p) => p,
-                    None => continue,
-                },
-                _ => continue,
-            };
-            at[i] = Some(pose);
-            let detections = truth.true_detections(i, pose, next_step);
-            report.detections += detections.len() as u64;
-            let (x, y) = grid.centre(pose.cx, pose.cy);
-            let body = json!({
-                "uav": id,
-                "step": next_step,
-                "t": f64::from(next_step) * mission.dt,
-                "x": x,
-                "y": y,
-                "heading": pose.heading,
-                "altitude": mission.vehicle_types[&mission.fleet[i].vehicle_type].altitude,
-                "detections": detections.iter().map(|c| json!({"cell": c})).collect::<Vec<_>>(),
-            });
-            let (status, _) = client
-                .call(
-                    "POST",
-                    &format!("/api/runs/{}/telemetry", o.run),
-                    Some(&body),
-                )
-                .await?;
-            if status == 202 {
-                report.reports_accepted += 1;
-            } else {
-                report.reports_refused += 1;
-            }
-        }
-        report.steps = next_step;
+        fleet.fly(&plan, &mut report).await?;
+        report.steps = plan.step + 1;
     }
 }

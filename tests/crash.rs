@@ -54,12 +54,7 @@ async fn integrity(db: &Path) -> String {
 }
 
 fn expected(seed: u64, duration: f64) -> Value {
-    let m = uavsearch::experiment::resolve(
-        &uavsearch::mission::scenarios::scenario("paper-homogeneous").unwrap(),
-        None,
-        Some(duration),
-    )
-    .unwrap();
+    let m = resolved("paper-homogeneous", None, duration);
     without_timing(serde_json::to_value(m.simulation(seed).unwrap().run().series).unwrap())
 }
 

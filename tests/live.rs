@@ -13,7 +13,6 @@ use tokio_tungstenite::tungstenite::Message;
 use common::*;
 use uavsearch::engine::metrics::{EventKind, StepRecord};
 use uavsearch::engine::sim::{Observation, Simulation, StepInput};
-use uavsearch::mission::scenarios::scenario;
 use uavsearch::mission::{CommsMode, Mission};
 use uavsearch::protocol::World;
 use uavsearch::protocol::frames::Frame;
@@ -21,9 +20,7 @@ use uavsearch::protocol::rest::StoredInput;
 use uavsearch::server::replay::{Stored, replay};
 
 fn mission(duration: f64) -> Mission {
-    let mut m = scenario("paper-homogeneous").unwrap();
-    m.duration = duration;
-    m
+    scenario_mission("paper-homogeneous", duration)
 }
 
 /// Starts an external session of `m`; returns its id once it takes

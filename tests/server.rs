@@ -59,12 +59,7 @@ async fn a_run_stores_the_same_series_as_the_engine() {
     assert_eq!(run["progress"], 1.0);
     let (s, m) = get_json(&app, &format!("/api/runs/{id}/metrics")).await;
     assert_eq!(s, 200);
-    let mission = uavsearch::experiment::resolve(
-        &uavsearch::mission::scenarios::scenario("paper-homogeneous").unwrap(),
-        Some("S3"),
-        Some(120.0),
-    )
-    .unwrap();
+    let mission = resolved("paper-homogeneous", Some("S3"), 120.0);
     let expected = mission.simulation(3).unwrap().run();
     assert_eq!(m["series"].as_array().unwrap().len(), 121);
     let (got, want) = (

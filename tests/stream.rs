@@ -43,15 +43,6 @@ async fn start(app: &App, body: Value) -> i64 {
     v["id"].as_i64().unwrap()
 }
 
-fn resolved(scenario: &str, duration: f64) -> uavsearch::mission::Mission {
-    uavsearch::experiment::resolve(
-        &uavsearch::mission::scenarios::scenario(scenario).unwrap(),
-        None,
-        Some(duration),
-    )
-    .unwrap()
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn every_streamed_frame_matches_the_engine_and_storage() {
     let app = spawn_app(None).await;
@@ -76,7 +67,7 @@ async fn every_streamed_frame_matches_the_engine_and_storage() {
 
     // Frame by frame against the engine: records, links, found targets
     // and the quantised maps a client folds from the cells.
-    let mission = resolved("paper-dynamic", 120.0);
+    let mission = resolved("paper-dynamic", None, 120.0);
     let mut sim = mission.simulation(4).unwrap();
     let mut client = Maps::zero(sim.grid().len());
     let record = |v: &Value| {
@@ -255,7 +246,7 @@ async fn live_commands_are_recorded_and_replay_to_the_same_series() {
             "move_denied_area"
         ]
     );
-    let mission = resolved("paper-homogeneous", 300.0);
+    let mission = resolved("paper-homogeneous", None, 300.0);
     let mut sim = mission.simulation(1).unwrap();
     let mut series = vec![sim.last_record().clone()];
     let mut k = 0;
@@ -407,7 +398,7 @@ async fn shutdown_closes_streams_interrupts_runs_and_resume_carries_on() {
     let row = wait_run(&app, id).await;
     assert_eq!(row["status"], "done", "{row}");
     let (_, m) = get_json(&app, &format!("/api/runs/{id}/metrics")).await;
-    let expected = (resolved("paper-homogeneous", 400.0))
+    let expected = (resolved("paper-homogeneous", None, 400.0))
         .simulation(2)
         .unwrap()
         .run();
@@ -430,7 +421,7 @@ async fn shutdown_closes_streams_interrupts_runs_and_resume_carries_on() {
     for f in steps(&frames) {
         maps.apply(&cells(f));
     }
-    let mut sim = (resolved("paper-homogeneous", 400.0))
+    let mut sim = (resolved("paper-homogeneous", None, 400.0))
         .simulation(2)
         .unwrap();
     while !sim.is_finished() {

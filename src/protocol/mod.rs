@@ -17,6 +17,7 @@
 //! Apart from [`client`], this module is plain data and serde; it never
 //! does I/O.
 
+pub mod client;
 pub mod frames;
 pub mod record;
 pub mod rest;

@@ -1,5 +1,7 @@
 //! Helpers of the service tests: a server on a real port with a real
-//! SQLite file, and a minimal HTTP/1.1 client over a real socket.
+//! SQLite file, requests through the crate's own HTTP client
+//! (`uavsearch::protocol::client`, what `uavsearch emulate` uses), a
+//! WebSocket client, and the mission fixtures the test files share.
 #![allow(dead_code)]
 
 use std::net::SocketAddr;
@@ -8,12 +10,13 @@ use std::time::Duration;
 
 use futures_util::StreamExt;
 use serde_json::Value;
-use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::{TcpSocket, TcpStream};
 use tokio_tungstenite::WebSocketStream;
 use tokio_tungstenite::tungstenite::Message;
 
 use uavsearch::engine::metrics::StepRecord;
+use uavsearch::mission::Mission;
+use uavsearch::protocol::client::Client;
 
 use uavsearch::server::{AppState, bind, serve};
 use uavsearch::store::Store;
@@ -73,7 +76,6 @@ pub fn rand_suffix() -> u64 {
     N.fetch_add(1, Ordering::SeqCst)
 }
 
-/// A minimal HTTP/1.1 client over a real socket: (status, headers, body).
 /// Anything with an address to send requests to.
 pub trait Target {
     fn addr(&self) -> SocketAddr;
@@ -91,6 +93,7 @@ impl Target for SocketAddr {
     }
 }
 
+/// One request: (status, the status line and headers as text, body).
 pub async fn request(
     app: &impl Target,
     method: &str,
@@ -98,48 +101,11 @@ pub async fn request(
     headers: &[(&str, &str)],
     body: &[u8],
 ) -> (u16, String, Vec<u8>) {
-    let mut s = tokio::net::TcpStream::connect(app.addr()).await.unwrap();
-    let mut head = format!(
-        "{method} {path} HTTP/1.1\r\nHost: {}\r\nConnection: close\r\nContent-Length: {}\r\n",
-        app.addr(),
-        body.len()
-    );
-    for (k, v) in headers {
-        head.push_str(&format!("{k}: {v}\r\n"));
-    }
-    head.push_str("\r\n");
-    s.write_all(head.as_bytes()).await.unwrap();
-    let _ = s.write_all(body).await;
-    let mut raw = Vec::new();
-    let _ = s.read_to_end(&mut raw).await;
-    let split = raw
-        .windows(4)
-        .position(|w| w == b"\r\n\r\n")
-        .expect("a response head");
-    let head = String::from_utf8_lossy(&raw[..split]).to_string();
-    let status: u16 = head.split(' ').nth(1).unwrap().parse().unwrap();
-    let mut body = raw[split + 4..].to_vec();
-    if head
-        .to_ascii_lowercase()
-        .contains("transfer-encoding: chunked")
-    {
-        body = dechunk(&body);
-    }
-    (status, head, body)
-}
-
-pub fn dechunk(mut b: &[u8]) -> Vec<u8> {
-    let mut out = Vec::new();
-    loop {
-        let line_end = b.windows(2).position(|w| w == b"\r\n").unwrap();
-        let size =
-            usize::from_str_radix(std::str::from_utf8(&b[..line_end]).unwrap().trim(), 16).unwrap();
-        if size == 0 {
-            return out;
-        }
-        out.extend_from_slice(&b[line_end + 2..line_end + 2 + size]);
-        b = &b[line_end + 2 + size + 2..];
-    }
+    let r = Client::at(app.addr())
+        .request(method, path, headers, body.to_vec())
+        .await
+        .unwrap_or_else(|e| panic!("{method} {path}: {e}"));
+    (r.status, r.head(), r.body.to_vec())
 }
 
 pub async fn get_json(app: &impl Target, path: &str) -> (u16, Value) {
@@ -247,4 +213,23 @@ pub fn comparable(r: &StepRecord) -> StepRecord {
     r.targets_found = 0;
     r.false_confirmations = 0;
     r
+}
+
+/// Built-in scenario `name` with its duration set to `duration` seconds
+/// (variants kept).
+pub fn scenario_mission(name: &str, duration: f64) -> Mission {
+    let mut m = uavsearch::mission::scenarios::scenario(name).unwrap();
+    m.duration = duration;
+    m
+}
+
+/// The mission a run of scenario `name` (variant `variant`, `duration`
+/// seconds) runs: resolved as `POST /api/runs` resolves it.
+pub fn resolved(name: &str, variant: Option<&str>, duration: f64) -> Mission {
+    uavsearch::experiment::resolve(
+        &uavsearch::mission::scenarios::scenario(name).unwrap(),
+        variant,
+        Some(duration),
+    )
+    .unwrap()
 }
