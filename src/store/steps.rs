@@ -111,6 +111,87 @@ fn uav_of(r: &SqliteRow) -> Result<UavStep> {
     })
 }
 
+/// The global rows of `steps` (64 to a statement).
+async fn insert_steps(
+    tx: &mut sqlx::SqliteConnection,
+    run_id: i64,
+    steps: &[TimedRecord],
+) -> Result<()> {
+    for chunk in steps.chunks(64) {
+        let mut q: QueryBuilder<Sqlite> = QueryBuilder::new(
+            "INSERT INTO steps (run_id, step, t, uncertainty, residual_probability, targets_found, \
+             false_confirmations, coverage, repeated_looks, messages, bytes_sent, pos) ",
+        );
+        q.push_values(chunk, |mut b, s| {
+            let s = &s.record;
+            b.push_bind(run_id)
+                .push_bind(s.step as i64)
+                .push_bind(s.t)
+                .push_bind(s.uncertainty)
+                .push_bind(s.residual_probability)
+                .push_bind(s.targets_found as i64)
+                .push_bind(s.false_confirmations as i64)
+                .push_bind(s.coverage)
+                .push_bind(s.repeated_looks as i64)
+                .push_bind(s.messages as i64)
+                .push_bind(s.bytes_sent as i64)
+                .push_bind(s.pos);
+        });
+        q.build().execute(&mut *tx).await?;
+    }
+    Ok(())
+}
+
+/// Every UAV's row of `steps`, with its decision time (40 to a statement).
+async fn insert_uav_steps(
+    tx: &mut sqlx::SqliteConnection,
+    run_id: i64,
+    steps: &[TimedRecord],
+) -> Result<()> {
+    let rows: Vec<(u32, &UavStep, f64)> = steps
+        .iter()
+        .flat_map(|s| {
+            s.record
+                .uavs
+                .iter()
+                .zip(s.decision_ms.iter().chain(std::iter::repeat(&0.0)))
+                .map(move |(u, ms)| (s.record.step, u, *ms))
+        })
+        .collect();
+    for chunk in rows.chunks(40) {
+        let mut q: QueryBuilder<Sqlite> = QueryBuilder::new(
+            "INSERT INTO uav_steps (run_id, step, uav, type, x, y, heading, j, m, kw1, kw2, kw3, active, \
+             uncertainty, residual_probability, messages_sent, messages_received, bytes_sent, bytes_received, \
+             decision_ms, plan_value) ",
+        );
+        q.push_values(chunk, |mut b, (step, u, ms)| {
+            b.push_bind(run_id)
+                .push_bind(*step as i64)
+                .push_bind(u.id as i64)
+                .push_bind(u.vehicle_type.clone())
+                .push_bind(u.x)
+                .push_bind(u.y)
+                .push_bind(u.heading)
+                .push_bind(u.j as i64)
+                .push_bind(u.m as i64)
+                .push_bind(u.kw[0])
+                .push_bind(u.kw[1])
+                .push_bind(u.kw[2])
+                .push_bind(u.active)
+                .push_bind(u.uncertainty)
+                .push_bind(u.residual_probability)
+                .push_bind(u.messages_sent as i64)
+                .push_bind(u.messages_received as i64)
+                .push_bind(u.bytes_sent as i64)
+                .push_bind(u.bytes_received as i64)
+                .push_bind(*ms)
+                .push_bind(u.plan_value);
+        });
+        q.build().execute(&mut *tx).await?;
+    }
+    Ok(())
+}
+
 impl Store {
     /// Writes a batch of steps, their UAV rows, stream frames and events,
     /// and the run's progress, in one `BEGIN IMMEDIATE` transaction.
@@ -119,70 +200,8 @@ impl Store {
             return Ok(());
         }
         let mut tx = self.writer.begin_with("BEGIN IMMEDIATE").await?;
-        for chunk in batch.steps.chunks(64) {
-            let mut q: QueryBuilder<Sqlite> = QueryBuilder::new(
-                "INSERT INTO steps (run_id, step, t, uncertainty, residual_probability, targets_found, \
-                 false_confirmations, coverage, repeated_looks, messages, bytes_sent, pos) ",
-            );
-            q.push_values(chunk, |mut b, s| {
-                let s = &s.record;
-                b.push_bind(run_id)
-                    .push_bind(s.step as i64)
-                    .push_bind(s.t)
-                    .push_bind(s.uncertainty)
-                    .push_bind(s.residual_probability)
-                    .push_bind(s.targets_found as i64)
-                    .push_bind(s.false_confirmations as i64)
-                    .push_bind(s.coverage)
-                    .push_bind(s.repeated_looks as i64)
-                    .push_bind(s.messages as i64)
-                    .push_bind(s.bytes_sent as i64)
-                    .push_bind(s.pos);
-            });
-            q.build().execute(&mut *tx).await?;
-        }
-        let rows: Vec<(u32, &UavStep, f64)> = batch
-            .steps
-            .iter()
-            .flat_map(|s| {
-                s.record
-                    .uavs
-                    .iter()
-                    .zip(s.decision_ms.iter().chain(std::iter::repeat(&0.0)))
-                    .map(move |(u, ms)| (s.record.step, u, *ms))
-            })
-            .collect();
-        for chunk in rows.chunks(40) {
-            let mut q: QueryBuilder<Sqlite> = QueryBuilder::new(
-                "INSERT INTO uav_steps (run_id, step, uav, type, x, y, heading, j, m, kw1, kw2, kw3, active, \
-                 uncertainty, residual_probability, messages_sent, messages_received, bytes_sent, bytes_received, \
-                 decision_ms, plan_value) ",
-            );
-            q.push_values(chunk, |mut b, (step, u, ms)| {
-                b.push_bind(run_id)
-                    .push_bind(*step as i64)
-                    .push_bind(u.id as i64)
-                    .push_bind(u.vehicle_type.clone())
-                    .push_bind(u.x)
-                    .push_bind(u.y)
-                    .push_bind(u.heading)
-                    .push_bind(u.j as i64)
-                    .push_bind(u.m as i64)
-                    .push_bind(u.kw[0])
-                    .push_bind(u.kw[1])
-                    .push_bind(u.kw[2])
-                    .push_bind(u.active)
-                    .push_bind(u.uncertainty)
-                    .push_bind(u.residual_probability)
-                    .push_bind(u.messages_sent as i64)
-                    .push_bind(u.messages_received as i64)
-                    .push_bind(u.bytes_sent as i64)
-                    .push_bind(u.bytes_received as i64)
-                    .push_bind(*ms)
-                    .push_bind(u.plan_value);
-            });
-            q.build().execute(&mut *tx).await?;
-        }
+        insert_steps(&mut tx, run_id, &batch.steps).await?;
+        insert_uav_steps(&mut tx, run_id, &batch.steps).await?;
         for f in &batch.frames {
             sqlx::query(
                 "INSERT INTO frames (run_id, step, links, areas, cells) VALUES (?, ?, ?, ?, ?)",
