@@ -165,7 +165,7 @@ async fn an_emulator_driven_session_flies_and_plans_as_the_batch_simulation() {
     let mut compared = 0;
     for StoredInput { step, input } in inputs {
         assert_eq!(step, sim.step_index() + 1);
-        sim.step_external(&input);
+        sim.step_external(&input).unwrap();
         if let Some(live) = plans.get(&step) {
             let Frame::Plan(live) = serde_json::from_value(live.clone()).unwrap() else {
                 panic!("not a plan: {live}");
@@ -487,7 +487,7 @@ async fn a_silent_vehicle_is_lost_after_the_timeout_the_others_replan_and_it_rej
     let mut batch = m.simulation(1).unwrap();
     let mut differed = false;
     for (step, input) in &inputs {
-        session.step_external(input);
+        session.step_external(input).unwrap();
         batch.step();
         let same = session.uavs()[0].plan == batch.uavs()[0].plan;
         if *step < 3 {
@@ -503,8 +503,8 @@ async fn a_silent_vehicle_is_lost_after_the_timeout_the_others_replan_and_it_rej
 
 /// Flies every active vehicle of session `id` by `truth` until the plan of
 /// step `until` is out or the session ends.
-async fn drive(app: &App, id: i64, m: &Mission, truth: &Simulation, until: u32) {
-    let total = m.steps();
+async fn drive(app: &App, id: i64, truth: &Simulation, until: u32) {
+    let total = truth.steps_total();
     let mut after: Option<u32> = None;
     loop {
         let path = match after {
@@ -546,7 +546,7 @@ async fn an_interrupted_session_resumes_from_its_stored_inputs() {
     let m = mission(60.0);
     let truth = m.simulation(3).unwrap();
     let id = start(&app, &m, 3, 0.05, 60.0).await;
-    drive(&app, id, &m, &truth, 25).await;
+    drive(&app, id, &truth, 25).await;
     app.stop().await;
 
     let app = spawn_app_on(None, Some(app.db.clone())).await;
@@ -561,7 +561,7 @@ async fn an_interrupted_session_resumes_from_its_stored_inputs() {
         }
         tokio::time::sleep(Duration::from_millis(25)).await;
     }
-    drive(&app, id, &m, &truth, u32::MAX).await;
+    drive(&app, id, &truth, u32::MAX).await;
     let row = wait_run(&app, id).await;
     assert_eq!(row["status"], "done", "{row}");
     let (_, stored) = get_json(&app, &format!("/api/runs/{id}/metrics")).await;

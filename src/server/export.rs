@@ -12,7 +12,7 @@ use serde_json::{Value, json};
 use crate::engine::metrics::StepRecord;
 use crate::engine::sensor::Footprint;
 use crate::engine::threat::Geometry;
-use crate::mission::{GeoOrigin, Mission, Role, Shape};
+use crate::mission::{GeoOrigin, Mission, Role};
 
 fn origin(mission: &Mission) -> GeoOrigin {
     mission.area.origin.unwrap_or(GeoOrigin::DEFAULT)
@@ -99,12 +99,6 @@ fn lat_lon(o: &GeoOrigin, x: f64, y: f64) -> [f64; 2] {
     [lat, lon]
 }
 
-/// A denied area's shape as it stands at t = 0. The one place the server
-/// reads the engine's geometry of a mission's shape.
-fn shape_at_start(shape: &Shape) -> Geometry {
-    crate::engine::world::geometry(shape)
-}
-
 /// The `.plan` geofence: the area included, the denied areas excluded.
 fn fence(mission: &Mission) -> Value {
     let o = origin(mission);
@@ -116,7 +110,7 @@ fn fence(mission: &Mission) -> Value {
     })];
     let mut circles = Vec::new();
     for area in &mission.denied_areas {
-        match shape_at_start(&area.shape) {
+        match area.shape.geometry() {
             Geometry::Circle { x, y, radius } => circles.push(json!({
                 "circle": {"center": lat_lon(&o, x, y), "radius": radius},
                 "inclusion": false,

@@ -27,14 +27,8 @@ pub const LIVE_FLUSH: Duration = Duration::from_secs(1);
 pub const MIN_SPEED: f64 = 0.01;
 pub const MAX_SPEED: f64 = 1000.0;
 
-/// Most runs per variant an experiment over the API may ask for.
-pub const MAX_EXPERIMENT_RUNS: usize = 100;
-/// Most simulated steps (runs x variants x steps) of one experiment: about
-/// 300 paper-dynamic runs, minutes on two cores, so that one request cannot
-/// hold a worker for hours.
-pub const MAX_EXPERIMENT_STEPS: u64 = 270_000;
-/// Most variants, and most pairs, one experiment over the API may name.
-pub const MAX_EXPERIMENT_VARIANTS: usize = 16;
+// The limits of an experiment over the API are the experiment module's
+// (`experiment::Limits::SERVICE`, numbers in `mission::limits`).
 
 /// Longest wait of `GET .../next?after=`.
 pub const NEXT_WAIT: Duration = Duration::from_secs(20);

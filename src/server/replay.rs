@@ -64,7 +64,8 @@ pub fn replay(
                     Some((s, i)) if *s == sim.step_index() + 1 => i,
                     _ => &empty,
                 };
-                sim.step_external(input);
+                sim.step_external(input)
+                    .map_err(|e| MissionError::new("world", e.to_string()))?;
             }
         }
     }

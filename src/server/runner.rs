@@ -27,7 +27,7 @@ use super::session::{Refused, Session};
 use super::simulate::{End, Resume, RunError, simulate};
 use super::writer;
 use crate::engine::metrics::{Event, EventKind};
-use crate::experiment::ExperimentSpec;
+use crate::experiment::{ExperimentSpec, Plan};
 use crate::mission::Command;
 use crate::protocol::frames::{Done, Telemetry, TelemetryAck};
 use crate::protocol::{ExperimentStatus, Outgoing, Reason, RunStatus};
@@ -289,7 +289,7 @@ impl Runner {
 
     /// Starts experiment `id` (a reservation must be held). It takes one
     /// worker place and runs its simulations on the rayon pool.
-    pub fn start_experiment(&self, id: i64, spec: ExperimentSpec) {
+    pub fn start_experiment(&self, id: i64, spec: ExperimentSpec, plan: Plan) {
         let this = self.clone();
         let done = Arc::new(AtomicUsize::new(0));
         self.experiments
@@ -304,7 +304,7 @@ impl Runner {
                     .set_experiment_status(id, ExperimentStatus::Running)
                     .await?;
                 let result = tokio::task::spawn_blocking(move || {
-                    crate::experiment::run(&spec, &|| {
+                    crate::experiment::run_plan(&spec, &plan, &|| {
                         done.fetch_add(1, Ordering::Relaxed);
                     })
                 })

@@ -270,7 +270,9 @@ impl<'a> Stepper<'a> {
                 ));
                 // The interval counts from this step, early or not.
                 self.due = Instant::now() + self.interval(self.control.pacing().1);
-                self.sim.step_external(&input)
+                self.sim
+                    .step_external(&input)
+                    .map_err(|e| RunError::Mission(e.to_string()))?
             }
             None => self.sim.step(),
         };

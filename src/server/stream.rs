@@ -238,11 +238,11 @@ async fn stored(
     Ok(out)
 }
 
-/// The simulated truth's targets of `mission` from `seed`. The one place
-/// the stream reads the engine's world.
-fn true_targets(mission: &Mission, grid: &Grid, seed: u64) -> Vec<TargetPoint> {
-    crate::engine::world::World::new(mission, grid, seed)
-        .targets
+/// The simulated truth's targets of `mission` from `seed`.
+fn true_targets(mission: &Mission, seed: u64) -> Vec<TargetPoint> {
+    mission
+        .true_targets(seed)
+        .unwrap_or_default()
         .iter()
         .map(|t| TargetPoint { x: t.x, y: t.y })
         .collect()
@@ -254,7 +254,7 @@ fn hello(row: &RunRow, mission: &Mission, from_step: u32) -> String {
     // An external session has no simulated truth: no true targets.
     let targets = match row.world {
         World::External => Vec::new(),
-        World::Simulated => true_targets(mission, &grid, row.seed as u64),
+        World::Simulated => true_targets(mission, row.seed as u64),
     };
     let origin = mission
         .area

@@ -8,11 +8,10 @@ use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 
 use super::{Page, page, present, reserved, source, unprocessable};
-use crate::experiment::{ExperimentSpec, check_runs, pair_indices, resolve};
+use crate::experiment::{ExperimentSpec, Limits, Plan, plan};
 use crate::protocol::ExperimentStatus;
 use crate::protocol::rest::{Experiment, ExperimentQueued, ExperimentRow};
 use crate::server::error::{ApiError, Body};
-use crate::server::limits::{MAX_EXPERIMENT_RUNS, MAX_EXPERIMENT_STEPS, MAX_EXPERIMENT_VARIANTS};
 use crate::server::lookup::{ApiResult, id, off_thread, parse};
 use crate::server::state::AppState;
 
@@ -51,69 +50,48 @@ fn default_runs() -> usize {
     10
 }
 
-/// The experiment a request asks for, within the service's limits: the
-/// experiment module's own checks (runs, pairs) with the service's
-/// numbers, and at most [`MAX_EXPERIMENT_STEPS`] simulated steps.
-async fn spec(s: &AppState, req: &ExperimentRequest) -> ApiResult<ExperimentSpec> {
+/// The experiment a request asks for, checked by the experiment module
+/// against the service's limits ([`Limits::SERVICE`]).
+async fn spec(s: &AppState, req: &ExperimentRequest) -> ApiResult<(ExperimentSpec, Plan)> {
     let mission = source(s, req.mission_id, &req.mission, &req.scenario).await?;
-    check_runs(req.runs, MAX_EXPERIMENT_RUNS)
-        .map_err(|e| unprocessable(format!("{} {}", e.field, e.message), &e.field))?;
     let variants = if req.variants.is_empty() {
         mission.variant_names()
     } else {
         req.variants.clone()
     };
-    if variants.len() > MAX_EXPERIMENT_VARIANTS {
-        return Err(unprocessable(
-            format!("at most {MAX_EXPERIMENT_VARIANTS} variants"),
-            "variants",
-        ));
-    }
-    if req.paired.len() > MAX_EXPERIMENT_VARIANTS {
-        return Err(unprocessable(
-            format!("at most {MAX_EXPERIMENT_VARIANTS} pairs"),
-            "paired",
-        ));
-    }
-    let paired: Vec<(String, String)> = req
-        .paired
-        .iter()
-        .map(|p| (p.a.clone(), p.b.clone()))
-        .collect();
-    pair_indices(&variants, &paired)?;
-    let mut steps = 0u64;
-    for v in &variants {
-        let m = resolve(&mission, Some(v), req.duration)?;
-        steps += u64::from(m.steps()) * req.runs as u64;
-    }
-    if steps > MAX_EXPERIMENT_STEPS {
-        return Err(unprocessable(
-            format!(
-                "the experiment would simulate {steps} steps (runs x variants x steps); at most {MAX_EXPERIMENT_STEPS}"
-            ),
-            "runs",
-        ));
-    }
-    Ok(ExperimentSpec {
+    let spec = ExperimentSpec {
         mission,
         variants,
         runs: req.runs,
         seed_base: req.seed_base,
         duration: req.duration,
-        paired,
-    })
+        paired: req
+            .paired
+            .iter()
+            .map(|p| (p.a.clone(), p.b.clone()))
+            .collect(),
+    };
+    let plan = plan(&spec, &Limits::SERVICE).map_err(|e| {
+        // The service has always said which number is out of range.
+        if e.field == "runs" && e.message.starts_with("must lie") {
+            unprocessable(format!("runs {}", e.message), "runs")
+        } else {
+            ApiError::from(e)
+        }
+    })?;
+    Ok((spec, plan))
 }
 
 pub async fn create(State(s): State<AppState>, Body(body): Body) -> ApiResult<Response> {
     let req: ExperimentRequest = parse(&body)?;
-    let spec = spec(&s, &req).await?;
-    let total = (req.runs * spec.variants.len().max(1)) as i64;
+    let (spec, plan) = spec(&s, &req).await?;
+    let total = plan.runs_total(&spec) as i64;
     let request = serde_json::to_string(&req).expect("requests serialise");
     let id = reserved(&s, async {
         Ok(s.store.insert_experiment(&request, total).await?)
     })
     .await?;
-    s.runner.start_experiment(id, spec);
+    s.runner.start_experiment(id, spec, plan);
     Ok((
         StatusCode::ACCEPTED,
         Json(ExperimentQueued {
