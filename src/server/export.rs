@@ -1,6 +1,7 @@
-//! Exports of a stored run: GeoJSON tracks (RFC 7946) and QGroundControl
-//! `.plan` files. Both place local metres (x east, y north) on the Earth
-//! from the mission's origin, or from
+//! Exports of a run: the per-step series as CSV (also what `simulate
+//! --csv` writes), GeoJSON tracks (RFC 7946) and QGroundControl `.plan`
+//! files. Tracks and plans place local metres (x east, y north) on the
+//! Earth from the mission's origin, or from
 //! [`GeoOrigin::DEFAULT`](crate::mission::GeoOrigin::DEFAULT) when it has
 //! none.
 
@@ -179,6 +180,61 @@ pub fn plan(mission: &Mission, series: &[StepRecord], uav: u32) -> Option<Value>
         "geoFence": fence(mission),
         "rallyPoints": {"points": [], "version": 2},
     }))
+}
+
+/// The per-step series as CSV: global columns, then per UAV.
+pub fn series_csv(series: &[crate::engine::metrics::StepRecord]) -> String {
+    let mut s = String::from(
+        "step,t,uncertainty,residual_probability,pos,targets_found,false_confirmations,coverage,repeated_looks,messages,bytes_sent",
+    );
+    if let Some(first) = series.first() {
+        for u in &first.uavs {
+            for f in [
+                "x",
+                "y",
+                "heading",
+                "j",
+                "m",
+                "active",
+                "uncertainty",
+                "residual_probability",
+            ] {
+                s.push_str(&format!(",uav{}_{f}", u.id));
+            }
+        }
+    }
+    s.push('\n');
+    for r in series {
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{}",
+            r.step,
+            r.t,
+            r.uncertainty,
+            r.residual_probability,
+            r.pos,
+            r.targets_found,
+            r.false_confirmations,
+            r.coverage,
+            r.repeated_looks,
+            r.messages,
+            r.bytes_sent
+        ));
+        for u in &r.uavs {
+            s.push_str(&format!(
+                ",{},{},{},{},{},{},{},{}",
+                u.x,
+                u.y,
+                u.heading,
+                u.j,
+                u.m,
+                u.active as u8,
+                u.uncertainty,
+                u.residual_probability
+            ));
+        }
+        s.push('\n');
+    }
+    s
 }
 
 #[cfg(test)]
