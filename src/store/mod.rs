@@ -11,8 +11,15 @@
 //! - this file: opening, missions and runs;
 //! - [`steps`]: the per-step tables (steps, UAV steps, frames, events,
 //!   session inputs);
-//! - [`experiments`]: Monte Carlo experiments.
+//! - [`experiments`]: Monte Carlo experiments;
+//! - [`delete`]: deleting runs, experiments and missions, the retention
+//!   sweep's finished batch runs, and giving the freed pages back.
+//!
+//! The file is in incremental auto-vacuum mode: a deletion frees pages,
+//! and [`Store::reclaim`] hands them back to the file system. A file made
+//! before that mode existed is converted once at open (a full `VACUUM`).
 
+mod delete;
 mod experiments;
 mod steps;
 
@@ -21,13 +28,15 @@ use std::str::FromStr;
 use std::time::Duration;
 
 use sqlx::sqlite::{
-    SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteSynchronous,
+    SqliteAutoVacuum, SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions,
+    SqliteSynchronous,
 };
 use sqlx::{QueryBuilder, Row, Sqlite};
 
 use crate::protocol::rest::MissionBrief;
 pub use crate::protocol::rest::{MissionRow, RunRow};
 use crate::protocol::{ExperimentStatus, Mode, RunStatus, World};
+pub use delete::{Deletion, RUN_TABLES};
 pub use steps::{Batch, FrameRow};
 
 /// What can go wrong in storage.
@@ -127,6 +136,27 @@ impl RunRecord {
 const RUN_COLUMNS: &str = "id, mission_id, scenario, variant, seed, mode, speed, status, steps_total, \
     steps_done, summary, error, created_at, started_at, finished_at, world, heartbeat_timeout";
 
+/// Puts a file made without incremental auto-vacuum into that mode. On a
+/// file that holds tables the setting takes effect only through a full
+/// `VACUUM`, which rewrites the file (a one-time cost: time in proportion
+/// to its size, and as much free disk again while it runs); a file that
+/// is already in the mode, such as every file made by this version, is
+/// left alone.
+async fn make_incremental(writer: &SqlitePool) -> Result<()> {
+    const INCREMENTAL: i64 = 2;
+    let mode: i64 = sqlx::query_scalar("PRAGMA auto_vacuum")
+        .fetch_one(writer)
+        .await?;
+    if mode != INCREMENTAL {
+        tracing::info!("converting the database to incremental auto-vacuum (VACUUM, once)");
+        sqlx::query("PRAGMA auto_vacuum = INCREMENTAL")
+            .execute(writer)
+            .await?;
+        sqlx::query("VACUUM").execute(writer).await?;
+    }
+    Ok(())
+}
+
 /// The database: one writer connection (so writers never contend, and
 /// every transaction starts `BEGIN IMMEDIATE`) and a pool of readers,
 /// which WAL lets read while it writes.
@@ -150,10 +180,13 @@ impl Store {
             // little waste (takes effect when the file is created).
             .page_size(16384)
             .busy_timeout(Duration::from_secs(10));
+        // Incremental auto-vacuum, so that deletions can give pages back
+        // (takes effect when the file is created; older files: below).
         let writer = SqlitePoolOptions::new()
             .max_connections(1)
-            .connect_with(options.clone())
+            .connect_with(options.clone().auto_vacuum(SqliteAutoVacuum::Incremental))
             .await?;
+        make_incremental(&writer).await?;
         sqlx::migrate!("./migrations").run(&writer).await?;
         // Queued runs were only in this process's memory: they are
         // interrupted too, and can be resumed.
