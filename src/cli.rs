@@ -158,6 +158,11 @@ fn serve(a: ServeArgs) -> Result<(), CliError> {
             a.db.display()
         );
         let state = crate::server::AppState::new(store, workers, a.token).with_cors(cors);
+        if let Some(days) = a.retain_days {
+            use crate::server::retention;
+            let closing = state.closing.subscribe();
+            retention::spawn(state.store.clone(), days, retention::INTERVAL, closing);
+        }
         crate::server::serve(listener, state, crate::server::shutdown_signal())
             .await
             .map_err(|e| CliError::Runtime(format!("server: {e}")))

@@ -76,6 +76,19 @@ pub struct ServeArgs {
     /// `--cors-origin https://ops.example.org`); CORS is off without it.
     #[arg(long = "cors-origin", value_name = "ORIGIN")]
     pub cors_origins: Vec<String>,
+    /// Delete finished batch runs (done, failed, cancelled) that finished
+    /// more than DAYS days ago: at start, then hourly. Off unless given.
+    #[arg(long, value_name = "DAYS", value_parser = parse_retain_days)]
+    pub retain_days: Option<u32>,
+}
+
+/// `--retain-days`: a whole number of days, at least 1.
+fn parse_retain_days(s: &str) -> Result<u32, String> {
+    let max = crate::server::retention::MAX_DAYS;
+    match s.trim().parse::<u32>() {
+        Ok(d) if (1..=max).contains(&d) => Ok(d),
+        _ => Err(format!("give a whole number of days from 1 to {max}")),
+    }
 }
 
 /// Which mission.

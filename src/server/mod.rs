@@ -19,6 +19,7 @@ pub mod limits;
 pub mod lookup;
 pub mod plan;
 pub mod replay;
+pub mod retention;
 pub mod routes;
 pub mod runner;
 pub mod session;
@@ -64,7 +65,7 @@ pub fn app(state: AppState) -> Router {
         router = router.layer(
             CorsLayer::new()
                 .allow_origin(AllowOrigin::list(state.cors.iter().cloned()))
-                .allow_methods([Method::GET, Method::POST])
+                .allow_methods([Method::GET, Method::POST, Method::DELETE])
                 .allow_headers([header::AUTHORIZATION, header::CONTENT_TYPE, header::ACCEPT])
                 .max_age(Duration::from_secs(600)),
         );

@@ -8,6 +8,10 @@
 //! (how many it missed, and the step it continues from) and catches up from
 //! storage, so it still receives every step once and in order.
 //!
+//! A run deleted while a client streams it (only an ended run can be)
+//! ends the stream with a close frame of code [`DELETED`] once the frames
+//! already read are sent, without `done`.
+//!
 //! Frames carry the quantised map cells that changed since the previous
 //! step; a client starting past step 0 gets the whole map in its first
 //! frame (`"full": true`), folded from the stored frames before it.
@@ -42,7 +46,7 @@ use crate::protocol::frames::{
     ClientFrame, ClientFrameError, Done, ErrorFrame, GridInfo, Hello, Lagged, LatLon, TargetPoint,
     TelemetryError,
 };
-use crate::protocol::{Outgoing, Reason, RunStatus, World};
+use crate::protocol::{Outgoing, Reason, World};
 use crate::store::{RunRow, StoreError};
 
 /// Ping interval.
@@ -55,6 +59,9 @@ pub const SEND_DEADLINE: Duration = Duration::from_secs(60);
 pub const MAX_INCOMING: usize = 64 << 10;
 /// Read buffer of a stream connection, bytes.
 const READ_BUFFER: usize = 4 << 10;
+/// Close code of a stream whose run was deleted (private-use range,
+/// after HTTP's 404): the client should not reconnect.
+pub const DELETED: u16 = 4404;
 /// Steps read from storage at a time.
 const CHUNK: u32 = 100;
 
@@ -71,6 +78,8 @@ struct Feed {
     live: Option<tokio::sync::broadcast::Receiver<Message>>,
     out: VecDeque<String>,
     finished: bool,
+    /// The run was deleted: the stream ends without `done`.
+    deleted: bool,
 }
 
 impl Feed {
@@ -146,10 +155,14 @@ impl Feed {
                     }
                 }
                 None => {
-                    let row = self.state.store.run(self.run).await?;
-                    let (status, summary) = row
-                        .map(|r| (r.status, r.summary.unwrap_or_default()))
-                        .unwrap_or((RunStatus::Failed, serde_json::Value::Null));
+                    let Some(row) = self.state.store.run(self.run).await? else {
+                        // Deleted while the client streamed it: no `done`,
+                        // a close frame saying so.
+                        self.deleted = true;
+                        self.finished = true;
+                        continue;
+                    };
+                    let (status, summary) = (row.status, row.summary.unwrap_or_default());
                     let done = Done {
                         run: self.run,
                         status,
@@ -307,6 +320,7 @@ pub async fn session(
         live: None,
         out: VecDeque::from([hello(&row, &mission, from_step)]),
         finished: false,
+        deleted: false,
     };
     let mut ping = tokio::time::interval(PING);
     ping.tick().await;
@@ -349,6 +363,10 @@ pub async fn session(
                         Ok(Ok(())) => {}
                         _ => break,
                     }
+                }
+                Ok(None) if feed.deleted => {
+                    let _ = socket.send(close(DELETED, "run deleted")).await;
+                    break;
                 }
                 Ok(None) => {
                     let _ = socket.send(close(1000, "run ended")).await;

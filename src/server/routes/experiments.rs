@@ -7,7 +7,7 @@ use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 
-use super::{Page, page, present, reserved, source, unprocessable};
+use super::{Page, deleted, page, present, reserved, source, unprocessable};
 use crate::experiment::{ExperimentSpec, Limits, Plan, plan};
 use crate::protocol::ExperimentStatus;
 use crate::protocol::rest::{Experiment, ExperimentQueued, ExperimentRow};
@@ -190,4 +190,13 @@ pub async fn plot(
         svg,
     )
         .into_response())
+}
+
+/// `DELETE /api/experiments/{id}`: 409 while it is queued or running.
+pub async fn delete(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<StatusCode> {
+    let id = id(&raw, "experiment")?;
+    deleted(
+        s.store.delete_experiment(id).await?,
+        &format!("experiment {id}"),
+    )
 }

@@ -6,7 +6,7 @@ use axum::extract::{Path, Query, State};
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 
-use super::{Page, page};
+use super::{Page, deleted, page};
 use crate::mission::{Mission, scenarios};
 use crate::protocol::rest::{Health, MissionBrief, MissionCreated, MissionRow, ScenarioEntry};
 use crate::server::error::{ApiError, Body};
@@ -78,4 +78,32 @@ pub async fn get_one(
         .await?
         .ok_or_else(|| ApiError::not_found(format!("mission {id}")))?;
     Ok(Json(m))
+}
+
+/// `?cascade=` of `DELETE /api/missions/{id}`.
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DeleteQuery {
+    #[serde(default)]
+    cascade: bool,
+}
+
+/// `DELETE /api/missions/{id}[?cascade=true]`: 409 while stored runs use
+/// the mission, unless `cascade`, which deletes them (with all their rows)
+/// in the same transaction; queued or running runs refuse it either way
+/// (409 naming them: cancel them first).
+pub async fn delete(
+    State(s): State<AppState>,
+    Path(raw): Path<String>,
+    q: Result<Query<DeleteQuery>, QueryRejection>,
+) -> ApiResult<StatusCode> {
+    let Query(q) = q.map_err(|e| {
+        let cascade = e.body_text().contains("cascade");
+        ApiError::from(e).field(if cascade { "cascade" } else { "" })
+    })?;
+    let id = id(&raw, "mission")?;
+    deleted(
+        s.store.delete_mission(id, q.cascade).await?,
+        &format!("mission {id}"),
+    )
 }

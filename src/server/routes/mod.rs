@@ -20,6 +20,7 @@ use serde::Deserialize;
 use super::error::ApiError;
 use super::lookup::ApiResult;
 use super::state::AppState;
+use crate::store::Deletion;
 
 pub fn routes() -> Router<AppState> {
     Router::new()
@@ -27,9 +28,12 @@ pub fn routes() -> Router<AppState> {
         .route("/scenarios", get(missions::list_scenarios))
         .route("/scenarios/{name}", get(missions::get_scenario))
         .route("/missions", get(missions::list).post(missions::create))
-        .route("/missions/{id}", get(missions::get_one))
+        .route(
+            "/missions/{id}",
+            get(missions::get_one).delete(missions::delete),
+        )
         .route("/runs", get(runs::list).post(runs::create))
-        .route("/runs/{id}", get(runs::get_one))
+        .route("/runs/{id}", get(runs::get_one).delete(runs::delete))
         .route("/runs/{id}/cancel", post(runs::cancel))
         .route("/runs/{id}/resume", post(runs::resume))
         .route("/runs/{id}/commands", post(commands::run_command))
@@ -47,7 +51,10 @@ pub fn routes() -> Router<AppState> {
             "/experiments",
             get(experiments::list).post(experiments::create),
         )
-        .route("/experiments/{id}", get(experiments::get_one))
+        .route(
+            "/experiments/{id}",
+            get(experiments::get_one).delete(experiments::delete),
+        )
         .route("/experiments/{id}/plot.svg", get(experiments::plot))
 }
 
@@ -100,6 +107,34 @@ where
 /// A 422 naming `field`.
 fn unprocessable(message: impl Into<String>, field: &str) -> ApiError {
     ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, message).field(field)
+}
+
+/// The answer to a deletion of `what` (`"run 3"`): 204 when it is done,
+/// 404 when there was nothing, 409 saying what holds it otherwise.
+fn deleted(d: Deletion, what: &str) -> ApiResult<StatusCode> {
+    let conflict = |m: String| Err(ApiError::new(StatusCode::CONFLICT, m));
+    match d {
+        Deletion::Deleted { runs } => {
+            tracing::info!(runs, "{what} deleted");
+            Ok(StatusCode::NO_CONTENT)
+        }
+        Deletion::NotFound => Err(ApiError::not_found(what)),
+        Deletion::Active(status) => conflict(format!(
+            "{what} is {status}: only what has ended can be deleted"
+        )),
+        Deletion::ActiveRuns(ids) => {
+            let ids: Vec<String> = ids.iter().map(|i| format!("run {i}")).collect();
+            conflict(format!(
+                "{what} has runs still queued or running ({}); cancel them or let them end \
+                 first: a cascade never deletes those",
+                ids.join(", ")
+            ))
+        }
+        Deletion::InUse(n) => conflict(format!(
+            "{what} is used by {n} stored run(s); delete them first, or add ?cascade=true to \
+             delete them with it"
+        )),
+    }
 }
 
 /// Takes a worker place (or answers 429 with `Retry-After`) and does

@@ -7,13 +7,13 @@ use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use serde::Deserialize;
 
-use super::{default_limit, page, present, reserved, source, unprocessable};
+use super::{default_limit, deleted, page, present, reserved, source, unprocessable};
 use crate::mission::Mission;
 use crate::protocol::rest::{RunQueued, RunView};
 use crate::protocol::{Mode, RunStatus, World};
 use crate::server::error::{ApiError, Body};
 use crate::server::limits::{MAX_SPEED, MIN_SPEED};
-use crate::server::lookup::{ApiResult, parse, run_and_mission, stored_run};
+use crate::server::lookup::{ApiResult, id, parse, run_and_mission, stored_run};
 use crate::server::runner::Job;
 use crate::server::session::{
     DEFAULT_HEARTBEAT_INTERVALS, ExternalSpec, MAX_HEARTBEAT, MIN_HEARTBEAT,
@@ -297,4 +297,12 @@ pub async fn mission(
 ) -> ApiResult<Json<Mission>> {
     let (_, mission) = run_and_mission(&s, &raw).await?;
     Ok(Json(mission))
+}
+
+/// `DELETE /api/runs/{id}`: the run and every row that belongs to it, in
+/// one transaction; 409 while it is queued or running. A client streaming
+/// it gets a close frame (4404) once the frames it already has are sent.
+pub async fn delete(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<StatusCode> {
+    let id = id(&raw, "run")?;
+    deleted(s.store.delete_run(id).await?, &format!("run {id}"))
 }
