@@ -185,6 +185,8 @@ components:
       content:
         application/json:
           schema: {$ref: '#/components/schemas/Error'}
+    Deleted:
+      description: Deleted, with every row that belonged to it.
     Busy:
       description: The queue is full; retry after the `Retry-After` seconds.
       headers:
@@ -311,6 +313,10 @@ paths:
               operationId: getMission
               parameters:
                 id: '$response.body#/id'
+            DeleteMission:
+              operationId: deleteMission
+              parameters:
+                id: '$response.body#/id'
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '413': {$ref: '#/components/responses/TooLarge'}
@@ -335,6 +341,25 @@ paths:
                   mission: {$ref: '#/components/schemas/Mission'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
+    delete:
+      operationId: deleteMission
+      summary: Delete a stored mission. Refused (409) while stored runs use it, unless `cascade=true`, which deletes those runs too (each with all its steps, frames, events and inputs) in the same transaction. A cascade never deletes a queued or running run; it answers 409 naming them (cancel them first).
+      parameters:
+        - $ref: '#/components/parameters/Id'
+        - name: cascade
+          in: query
+          description: Delete the mission's runs with it.
+          schema: {type: boolean, default: false}
+      responses:
+        '204': {$ref: '#/components/responses/Deleted'}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409':
+          description: Runs use the mission (without `cascade`), or some of them are queued or running.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Error'}
   /api/runs:
     get:
       summary: Runs, filtered and paged.
@@ -430,6 +455,10 @@ paths:
               operationId: getRunInputs
               parameters:
                 id: '$response.body#/id'
+            DeleteRun:
+              operationId: deleteRun
+              parameters:
+                id: '$response.body#/id'
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404':
@@ -454,6 +483,20 @@ paths:
               schema: {$ref: '#/components/schemas/Run'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
+    delete:
+      operationId: deleteRun
+      summary: Delete an ended run with every row that belongs to it (steps, UAV steps, stream frames, events, session inputs), in one transaction. Its reads, exports and stream then answer 404; a client streaming it gets a close frame with code 4404.
+      parameters:
+        - $ref: '#/components/parameters/Id'
+      responses:
+        '204': {$ref: '#/components/responses/Deleted'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409':
+          description: The run is queued or running (cancel it first).
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Error'}
   /api/runs/{id}/cancel:
     post:
       operationId: cancelRun
@@ -582,7 +625,10 @@ paths:
         `field`). A client that falls over 256 frames
         behind gets `lagged` (`missed`, `next_step`) and continues from
         storage. The server pings every 15 s and drops a client that has
-        not answered for 45 s; client frames are limited to 64 KiB. With a
+        not answered for 45 s; client frames are limited to 64 KiB. A
+        run deleted while a client streams it (only an ended run can be)
+        ends the stream with a close frame of code 4404 (`run deleted`),
+        without `done`: do not reconnect. With a
         token set, browsers may connect only from this server's origin or
         an allowed CORS origin.
       parameters:
@@ -864,6 +910,10 @@ paths:
               operationId: getExperiment
               parameters:
                 id: '$response.body#/id'
+            DeleteExperiment:
+              operationId: deleteExperiment
+              parameters:
+                id: '$response.body#/id'
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404':
@@ -899,6 +949,20 @@ paths:
                   finished_at: {type: [string, 'null']}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
+    delete:
+      operationId: deleteExperiment
+      summary: Delete an experiment that has ended, with its result.
+      parameters:
+        - $ref: '#/components/parameters/Id'
+      responses:
+        '204': {$ref: '#/components/responses/Deleted'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '409':
+          description: The experiment is queued or running.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Error'}
   /api/experiments/{id}/plot.svg:
     get:
       summary: One of a finished experiment's plots as SVG (mean curves with 95% bands, or per-variant means with bootstrap intervals).
