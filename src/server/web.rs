@@ -27,6 +27,10 @@ pub const MODULES: &[(&str, &str)] = &[
     ("/js/map.js", include_str!("../../web/js/map.js")),
     ("/js/stream.js", include_str!("../../web/js/stream.js")),
     (
+        "/js/views/delete.js",
+        include_str!("../../web/js/views/delete.js"),
+    ),
+    (
         "/js/views/experiment.js",
         include_str!("../../web/js/views/experiment.js"),
     ),

@@ -7,7 +7,8 @@
 //
 // Modules: api.js (REST client, token), dom.js (element builder,
 // navigation), stream.js (WebSocket client), cells.js (the frames' cell
-// codec), colors.js, charts.js, map.js, and a module per view in views/.
+// codec), colors.js, charts.js, map.js, and a module per view in views/
+// (with views/delete.js, the delete buttons the views share).
 import { initToken } from './api.js';
 import { conn, main, navigate, setRouter } from './dom.js';
 import { ExperimentView } from './views/experiment.js';

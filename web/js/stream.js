@@ -3,10 +3,14 @@
 // connection reconnects with back-off from the step the view needs next.
 import { token } from './api.js';
 
+// The close code of a stream whose run was deleted.
+const DELETED = 4404;
+
 export class RunStream {
   // `on`: hello(frame, from), step(frame), done(frame), plan(frame),
   // lagged(frame); lost() when the connection drops before the run's
-  // `done` frame; resumeFrom() the step to reconnect from.
+  // `done` frame; resumeFrom() the step to reconnect from; gone() when the
+  // run was deleted (close code 4404: no reconnection).
   constructor(id, on) {
     this.id = id;
     this.on = on;
@@ -27,8 +31,13 @@ export class RunStream {
     this.ws = ws;
     this.sawDone = false;
     ws.onmessage = (m) => this.dispatch(JSON.parse(m.data), from);
-    ws.onclose = () => {
+    ws.onclose = (ev) => {
       if (this.ws !== ws || this.closed || this.sawDone) return;
+      if (ev.code === DELETED) {
+        this.closed = true;
+        if (this.on.gone) this.on.gone();
+        return;
+      }
       this.on.lost();
       const wait = Math.min(5000, 500 * 2 ** this.retries++);
       this.retryTimer = setTimeout(() => this.connect(this.on.resumeFrom()), wait);

@@ -43,7 +43,7 @@ const browser = await chromium.launch({
 const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
 page.setDefaultTimeout(60_000);
 const errors = [];
-page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+page.on('console', (m) => { if (m.type() === 'error') errors.push(`${m.text()} (${m.location().url})`); });
 page.on('pageerror', (e) => errors.push(String(e)));
 
 let failed = 0;
@@ -309,10 +309,45 @@ await check('an external-world session shows like a live run: map, curves, plans
   }
 });
 
+let deletedRun = null;
+await check('a run is deleted from its page after a confirmation; a running one is refused with the API\'s error', async () => {
+  const dialogs = [];
+  const accept = (d) => { dialogs.push(d.message()); d.accept(); };
+  page.on('dialog', accept);
+  try {
+    const running = await api('POST', '/api/runs', { scenario: 'paper-homogeneous', mode: 'live', speed: 1, seed: 8 });
+    await page.goto(`${base}/runs/${running.id}`);
+    await page.click('#delete-run');
+    await page.waitForSelector('#delete-msg.error');
+    const refusal = await page.textContent('#delete-msg');
+    assert.ok(new RegExp(`^Not deleted: run ${running.id} is (queued|running)`).test(refusal), refusal);
+    await api('POST', `/api/runs/${running.id}/cancel`);
+
+    const done = await api('POST', '/api/runs', { scenario: 'paper-dynamic', duration: 30, seed: 8 });
+    await waitRun(done.id);
+    await page.goto(`${base}/runs/${done.id}`);
+    await page.waitForFunction(() => window.uavsearch.view.hello !== null);
+    deletedRun = done.id;
+    await page.click('#delete-run');
+    await page.waitForURL(`${base}/`);
+    assert.equal((await fetch(`${base}/api/runs/${done.id}`)).status, 404);
+    assert.deepEqual(dialogs, [`Delete run #${running.id}? This cannot be undone.`, `Delete run #${done.id}? This cannot be undone.`]);
+    // Gone from the home page's list too.
+    await page.waitForSelector(`#runs-msg`, { state: 'attached' });
+    await page.waitForFunction((p) => document.querySelector(`button[data-delete="${p}"]`) === null
+      && document.querySelector('button[data-delete^="/api/runs/"]') !== null, `/api/runs/${done.id}`);
+  } finally {
+    page.off('dialog', accept);
+  }
+});
+
 await check('no console errors', async () => {
   // Chromium logs every 4xx answer as a console error; the editor's 422
   // above is the answer under test, not a fault.
-  const faults = errors.filter((e) => !e.includes('status of 422'));
+  // So is the deletion's 409 refusal, and a 404 of the deleted run from a
+  // request its page had in flight.
+  const faults = errors.filter((e) => !e.includes('status of 422') && !e.includes('status of 409')
+    && !(e.includes('status of 404') && e.includes(`/api/runs/${deletedRun}`)));
   assert.deepEqual(faults, []);
   assert.deepEqual(await view(() => window.uavsearch.errors), []);
 });

@@ -4,7 +4,8 @@
 import { api, errorText, token } from '../api.js';
 import { drawChart } from '../charts.js';
 import { OKABE_ITO } from '../colors.js';
-import { h, main } from '../dom.js';
+import { h, main, navigate } from '../dom.js';
+import { deleteButton } from './delete.js';
 
 export class ExperimentView {
   constructor(id) {
@@ -14,7 +15,12 @@ export class ExperimentView {
     this.charts = h('div', { class: 'charts grid2' });
     this.table = h('div', {});
     this.plots = h('div', {});
-    main.append(this.title, this.status, this.charts, this.table, this.plots);
+    this.deleteMsg = h('div', { class: 'msg', role: 'status', id: 'delete-msg' });
+    const remove = deleteButton({
+      what: `experiment #${id}`, path: `/api/experiments/${id}`, msg: this.deleteMsg, id: 'delete-experiment',
+      onDeleted: () => navigate('/'),
+    });
+    main.append(this.title, h('div', { class: 'row' }, remove, this.deleteMsg), this.status, this.charts, this.table, this.plots);
     this.load();
   }
 

@@ -2,6 +2,7 @@
 // stored missions and the mission editor.
 import { api, errorText } from '../api.js';
 import { h, main, navigate } from '../dom.js';
+import { deleteButton } from './delete.js';
 
 export class Home {
   constructor() {
@@ -33,6 +34,8 @@ export class Home {
     this.statusFilter = h('select', { id: 'runs-status', 'aria-label': 'Filter runs by status', onchange: () => this.loadRuns() },
       ...['', 'queued', 'running', 'done', 'failed', 'cancelled', 'interrupted'].map((s) => h('option', { value: s }, s || 'all')));
     this.runsBody = h('tbody');
+    this.runsMsg = h('div', { class: 'msg', role: 'status', id: 'runs-msg' });
+    this.missionsMsg = h('div', { class: 'msg', role: 'status', id: 'missions-msg' });
     this.missionsBody = h('tbody');
     this.experimentsBody = h('tbody');
 
@@ -52,7 +55,8 @@ export class Home {
       h('div', { class: 'grid2' },
         h('section', { class: 'card' },
           h('div', { class: 'row' }, h('h2', { style: 'flex:1' }, 'Runs'), this.statusFilter),
-          h('table', {}, h('thead', {}, h('tr', {}, ...['Run', 'Source', 'Variant', 'Seed', 'Mode', 'Status', 'Progress'].map((t) => h('th', {}, t)))), this.runsBody)),
+          h('table', {}, h('thead', {}, h('tr', {}, ...['Run', 'Source', 'Variant', 'Seed', 'Mode', 'Status', 'Progress', ''].map((t) => h('th', {}, t)))), this.runsBody),
+          this.runsMsg),
         h('div', {},
           h('section', { class: 'card' }, h('h2', {}, 'Experiments'),
             h('form', { class: 'row', onsubmit: (e) => { e.preventDefault(); this.startExperiment(); } },
@@ -62,9 +66,10 @@ export class Home {
               h('label', {}, 'Duration (s)', this.expDuration),
               h('button', { type: 'submit' }, 'Start experiment')),
             this.expMsg,
-            h('table', {}, h('thead', {}, h('tr', {}, ...['Experiment', 'Request', 'Status'].map((t) => h('th', {}, t)))), this.experimentsBody)),
+            h('table', {}, h('thead', {}, h('tr', {}, ...['Experiment', 'Request', 'Status', ''].map((t) => h('th', {}, t)))), this.experimentsBody)),
           h('section', { class: 'card' }, h('h2', {}, 'Stored missions'),
-            h('table', {}, h('thead', {}, h('tr', {}, ...['Mission', 'Name', 'Created'].map((t) => h('th', {}, t)))), this.missionsBody)))),
+            h('table', {}, h('thead', {}, h('tr', {}, ...['Mission', 'Name', 'Created', ''].map((t) => h('th', {}, t)))), this.missionsBody),
+            this.missionsMsg))),
       h('section', { class: 'card' }, h('h2', {}, 'New mission'),
         h('div', { class: 'row' },
           h('label', {}, 'From scenario', this.editorScenario),
@@ -148,13 +153,21 @@ export class Home {
       h('td', {}, r.mode),
       h('td', { class: `status-${r.status}` }, r.status),
       h('td', {}, h('div', { class: 'bar', role: 'progressbar', 'aria-valuemin': 0, 'aria-valuemax': 100, 'aria-valuenow': Math.round(100 * r.steps_done / Math.max(1, r.steps_total)) },
-        h('span', { style: `width:${(100 * r.steps_done / Math.max(1, r.steps_total)).toFixed(1)}%` }))))));
+        h('span', { style: `width:${(100 * r.steps_done / Math.max(1, r.steps_total)).toFixed(1)}%` }))),
+      h('td', {}, deleteButton({
+        what: `run #${r.id}`, path: `/api/runs/${r.id}`, msg: this.runsMsg, small: true,
+        onDeleted: () => this.loadRuns(),
+      })))));
   }
 
   async loadMissions() {
     try { this.missions = await api('GET', '/api/missions?limit=1000'); } catch (_) { this.missions = []; }
     this.missionsBody.replaceChildren(...this.missions.slice().reverse().slice(0, 15).map((m) =>
-      h('tr', {}, h('td', {}, `#${m.id}`), h('td', {}, m.name), h('td', {}, m.created_at.replace('T', ' ').slice(0, 19)))));
+      h('tr', {}, h('td', {}, `#${m.id}`), h('td', {}, m.name), h('td', {}, m.created_at.replace('T', ' ').slice(0, 19)),
+        h('td', {}, deleteButton({
+          what: `mission #${m.id}`, path: `/api/missions/${m.id}`, msg: this.missionsMsg, small: true, cascade: true,
+          onDeleted: async () => { await this.loadMissions(); this.fillSources(); this.loadRuns(); },
+        })))));
   }
 
   async loadExperiments() {
@@ -163,7 +176,11 @@ export class Home {
     this.experimentsBody.replaceChildren(...rows.map((x) => h('tr', {},
       h('td', {}, h('a', { href: `/experiments/${x.id}`, 'data-link': true }, `#${x.id}`)),
       h('td', {}, `${x.request.scenario || 'mission'} ${(x.request.variants || []).join(', ')} x ${x.request.runs}`),
-      h('td', { class: `status-${x.status}` }, x.status))));
+      h('td', { class: `status-${x.status}` }, x.status),
+      h('td', {}, deleteButton({
+        what: `experiment #${x.id}`, path: `/api/experiments/${x.id}`, msg: this.expMsg, small: true,
+        onDeleted: () => this.loadExperiments(),
+      })))));
   }
 
   async startExperiment() {

@@ -5,9 +5,10 @@
 import { api } from '../api.js';
 import { applyCells, decodeCells } from '../cells.js';
 import { LUT_P, LUT_U } from '../colors.js';
-import { conn, h, main } from '../dom.js';
+import { conn, h, main, navigate } from '../dom.js';
 import { MapView, ramp } from '../map.js';
 import { RunStream } from '../stream.js';
+import { deleteButton } from './delete.js';
 import { RunControls } from './run-controls.js';
 import { RunPanels } from './run-panels.js';
 
@@ -53,6 +54,11 @@ export class RunView {
   build() {
     this.title = h('h1', {}, `Run #${this.id}`);
     this.banner = h('div', { class: 'banner', role: 'status', 'aria-live': 'polite' });
+    this.deleteMsg = h('div', { class: 'msg', role: 'status', id: 'delete-msg' });
+    const remove = deleteButton({
+      what: `run #${this.id}`, path: `/api/runs/${this.id}`, msg: this.deleteMsg, id: 'delete-run',
+      onDeleted: () => navigate('/'),
+    });
     this.canvas = h('canvas', { id: 'map', tabindex: 0, 'aria-label': 'Map: probability heat map, denied areas, targets and UAVs. Drag to pan, wheel to zoom.' });
     this.panels = new RunPanels();
     this.controls = new RunControls(this.id, this.canvas, () => this.refreshRow());
@@ -60,7 +66,7 @@ export class RunView {
     this.sliderLabel = h('span', { id: 'step-label' }, 'step 0');
     this.playBtn = h('button', { type: 'button', id: 'play', onclick: () => this.togglePlay() }, 'Play');
     const p = this.panels;
-    main.append(this.title, this.banner,
+    main.append(this.title, h('div', { class: 'row' }, remove, this.deleteMsg), this.banner,
       h('div', { class: 'run' },
         h('div', {},
           h('div', { class: 'mapwrap' }, this.canvas, this.buildLegend()),
@@ -126,6 +132,10 @@ export class RunView {
         this.banner.textContent = `Connection lost at step ${this.step}; reconnecting…`;
       },
       resumeFrom: () => this.lastNeeded(),
+      gone: () => {
+        conn.textContent = '';
+        this.banner.textContent = `Run #${this.id} was deleted.`;
+      },
     };
   }
 
