@@ -156,6 +156,14 @@ components:
         finished_at: {type: [string, 'null']}
         world: {type: string, enum: [simulated, external]}
         heartbeat_timeout: {type: number}
+        pacing:
+          type: object
+          description: 'Live runs whose steps were timed: of the stored steps (`steps`), those published more than `tolerance_ms` after they were due (`late_steps`), and the latest lateness (`late_ms_max`, ms). Each live step''s record carries its own `late_ms`.'
+          properties:
+            tolerance_ms: {type: number}
+            steps: {type: integer}
+            late_steps: {type: integer}
+            late_ms_max: {type: number}
         session:
           type: object
           description: 'An external session in progress: `pending_step`, `heartbeat_timeout`, `telemetry` (reports by outcome: accepted, late, ahead, duplicate, out_of_order, outside_area, unknown_uav, lost_uav, invalid, outside_footprint) and `vehicles` (`uav`, `status`, `silent_for` s, `reported`).'
@@ -186,7 +194,7 @@ components:
         application/json:
           schema: {$ref: '#/components/schemas/Error'}
     Busy:
-      description: The queue is full; retry after the `Retry-After` seconds.
+      description: The queue is full (batch runs and experiments), or as many live sessions run as `serve --live-sessions` admits (live runs); retry after the `Retry-After` seconds.
       headers:
         Retry-After:
           schema: {type: integer}

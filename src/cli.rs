@@ -152,12 +152,14 @@ fn serve(a: ServeArgs) -> Result<(), CliError> {
         let local = listener
             .local_addr()
             .map_err(|e| CliError::Runtime(e.to_string()))?;
-        tracing::info!(%local, db = %a.db.display(), workers, "serving");
+        tracing::info!(%local, db = %a.db.display(), workers, live_sessions = a.live_sessions, "serving");
         eprintln!(
             "uavsearch serving on http://{local} (database {})",
             a.db.display()
         );
-        let state = crate::server::AppState::new(store, workers, a.token).with_cors(cors);
+        let state = crate::server::AppState::new(store, workers, a.token)
+            .with_cors(cors)
+            .with_live_sessions(a.live_sessions as usize);
         crate::server::serve(listener, state, crate::server::shutdown_signal())
             .await
             .map_err(|e| CliError::Runtime(format!("server: {e}")))

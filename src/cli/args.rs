@@ -69,6 +69,11 @@ pub struct ServeArgs {
     /// Runs that simulate at once (default: the number of cores).
     #[arg(long)]
     pub workers: Option<usize>,
+    /// Live runs (simulated or external) admitted at once, besides the
+    /// workers' batch work; beyond it POST /api/runs answers 429.
+    #[arg(long, default_value_t = crate::server::limits::LIVE_SESSIONS as u32,
+          value_parser = clap::value_parser!(u32).range(1..=4096))]
+    pub live_sessions: u32,
     /// When set, every /api call needs `Authorization: Bearer TOKEN`.
     #[arg(long)]
     pub token: Option<String>,

@@ -10,11 +10,15 @@ use crate::engine::metrics::{DecisionTimes, Event, StepRecord, Summary, UavStep}
 use crate::engine::sim::RunOutput;
 
 /// A step's record with each UAV's decision wall time (milliseconds, in
-/// the order of `record.uavs`).
+/// the order of `record.uavs`) and, for a live run, how late the step was
+/// published after it was due.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TimedRecord {
     pub record: StepRecord,
     pub decision_ms: Vec<f64>,
+    /// Live runs: milliseconds from when the step was due to when its
+    /// frame went out (0 when on time or early).
+    pub late_ms: Option<f64>,
 }
 
 impl TimedRecord {
@@ -23,6 +27,7 @@ impl TimedRecord {
         TimedRecord {
             record,
             decision_ms,
+            late_ms: None,
         }
     }
 }
@@ -42,6 +47,8 @@ struct Wire<U> {
     messages: u64,
     bytes_sent: u64,
     uavs: Vec<U>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    late_ms: Option<f64>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -73,6 +80,7 @@ impl Serialize for TimedRecord {
                 .zip(times)
                 .map(|(uav, &decision_ms)| TimedUav { uav, decision_ms })
                 .collect(),
+            late_ms: self.late_ms,
         }
         .serialize(s)
     }
@@ -98,6 +106,7 @@ impl<'de> Deserialize<'de> for TimedRecord {
                 uavs,
             },
             decision_ms,
+            late_ms: w.late_ms,
         })
     }
 }

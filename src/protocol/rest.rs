@@ -75,6 +75,19 @@ pub struct RunView {
     pub paused: Option<bool>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub session: Option<SessionStatus>,
+    /// Live runs with timed steps: how late their steps were published.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pacing: Option<PacingStatus>,
+}
+
+/// How a live run keeps its pace: of its stored steps, those published
+/// more than `tolerance_ms` after they were due, and the latest.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PacingStatus {
+    pub tolerance_ms: f64,
+    pub steps: u64,
+    pub late_steps: u64,
+    pub late_ms_max: f64,
 }
 
 /// A vehicle of an external session as the session sees it (and as a

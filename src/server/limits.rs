@@ -8,6 +8,12 @@ use std::time::Duration;
 pub const BODY_LIMIT: usize = 2 << 20;
 /// Runs waiting beyond the workers before `POST /api/runs` answers 429.
 pub const QUEUE: usize = 64;
+/// Live runs (simulated or external) admitted at once by default
+/// (`serve --live-sessions`); beyond it `POST /api/runs` answers 429.
+pub const LIVE_SESSIONS: usize = 64;
+/// A live step published later than this after it was due counts as late
+/// (`pacing.late_steps` of `GET /api/runs/{id}`).
+pub const LATE_TOLERANCE: Duration = Duration::from_millis(100);
 /// A client must send a request's headers within this.
 pub const HEADER_TIMEOUT: Duration = Duration::from_secs(10);
 /// A request must be answered within this (WebSocket streams excepted,

@@ -15,6 +15,7 @@ pub mod error;
 pub mod export;
 pub mod frame;
 pub mod hub;
+pub mod lanes;
 pub mod limits;
 pub mod lookup;
 pub mod plan;

@@ -1,5 +1,10 @@
-//! Runs missions off the async threads: a bounded number at once
-//! (`--workers`), the rest waiting in a bounded queue. Each run steps a
+//! Runs missions off the async threads, admitted by kind. Batch runs and
+//! experiments share the CPU workers: a bounded number at once
+//! (`--workers`), the rest waiting in a bounded queue. Live runs
+//! (simulated or external) are admitted at once up to their own limit
+//! (`--live-sessions`), never wait behind batch work, and take CPU only
+//! while they compute a step: each run has a thread of its own in the
+//! scheduling lane of its kind ([`lanes`](super::lanes)). Each run steps a
 //! [`Simulation`](crate::engine::sim::Simulation) on a blocking thread
 //! ([`simulate`](super::simulate)), publishes every step's frame to its
 //! [`Hub`](super::hub::Hub), and hands its records to its
@@ -22,6 +27,7 @@ use tokio::sync::Semaphore;
 
 use super::control::{Order, Refusal, RunControl, Stop};
 use super::hub::Message;
+use super::lanes::{self, Lane};
 use super::replay::Stored;
 use super::session::{Refused, Session};
 use super::simulate::{End, Resume, RunError, simulate};
@@ -40,8 +46,14 @@ pub use super::simulate::Job;
 pub struct Runner {
     store: Store,
     permits: Arc<Semaphore>,
+    /// Batch runs and experiments admitted (running or queued).
     pending: Arc<AtomicUsize>,
     capacity: usize,
+    /// Live runs admitted.
+    live: Arc<AtomicUsize>,
+    live_capacity: usize,
+    /// The experiments' simulations: `workers` threads in the batch lane.
+    pool: Arc<rayon::ThreadPool>,
     /// The runs this process is running or queueing.
     active: Arc<Mutex<HashMap<i64, Arc<RunControl>>>>,
     /// Runs finished so far by each experiment this process is running.
@@ -53,17 +65,33 @@ pub struct Runner {
 pub struct Busy;
 
 impl Runner {
-    /// `workers` runs at once, and up to `queue` more waiting.
-    pub fn new(store: Store, workers: usize, queue: usize) -> Self {
+    /// `workers` batch runs at once and up to `queue` more waiting; up to
+    /// `live` live runs at once.
+    pub fn new(store: Store, workers: usize, queue: usize, live: usize) -> Self {
         let workers = workers.max(1);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(workers)
+            .thread_name(|i| format!("experiment-{i}"))
+            .start_handler(|_| lanes::enter(Lane::Batch))
+            .build()
+            .expect("a thread pool of a few threads can be built");
         Runner {
             store,
             permits: Arc::new(Semaphore::new(workers)),
             pending: Arc::new(AtomicUsize::new(0)),
             capacity: workers + queue,
+            live: Arc::new(AtomicUsize::new(0)),
+            live_capacity: live,
+            pool: Arc::new(pool),
             active: Arc::default(),
             experiments: Arc::default(),
         }
+    }
+
+    /// The same runner admitting up to `n` live runs at once.
+    pub fn with_live_sessions(mut self, n: usize) -> Self {
+        self.live_capacity = n;
+        self
     }
 
     fn active(&self) -> std::sync::MutexGuard<'_, HashMap<i64, Arc<RunControl>>> {
@@ -163,21 +191,33 @@ impl Runner {
         Ok(accepted)
     }
 
-    /// Reserves a place for a run, or says the queue is full.
-    pub fn reserve(&self) -> Result<(), Busy> {
-        let mut now = self.pending.load(Ordering::SeqCst);
+    /// Reserves a place for a run of kind `live` (a live run, or a batch
+    /// run or experiment), or says that kind is full.
+    pub fn reserve(&self, live: bool) -> Result<(), Busy> {
+        let (count, capacity) = self.places(live);
+        let mut now = count.load(Ordering::SeqCst);
         loop {
-            if now >= self.capacity {
+            if now >= capacity {
                 return Err(Busy);
             }
-            match self
-                .pending
-                .compare_exchange(now, now + 1, Ordering::SeqCst, Ordering::SeqCst)
-            {
+            match count.compare_exchange(now, now + 1, Ordering::SeqCst, Ordering::SeqCst) {
                 Ok(_) => return Ok(()),
                 Err(v) => now = v,
             }
         }
+    }
+
+    fn places(&self, live: bool) -> (&AtomicUsize, usize) {
+        if live {
+            (&self.live, self.live_capacity)
+        } else {
+            (&self.pending, self.capacity)
+        }
+    }
+
+    /// Live runs admitted now.
+    pub fn live_sessions(&self) -> usize {
+        self.live.load(Ordering::SeqCst)
     }
 
     async fn permit(&self) -> tokio::sync::OwnedSemaphorePermit {
@@ -188,9 +228,9 @@ impl Runner {
             .expect("the semaphore is never closed")
     }
 
-    /// Releases a reservation that was not used.
-    pub fn release(&self) {
-        self.pending.fetch_sub(1, Ordering::SeqCst);
+    /// Releases a reservation of kind `live`.
+    pub fn release(&self, live: bool) {
+        self.places(live).0.fetch_sub(1, Ordering::SeqCst);
     }
 
     /// Starts `job` (a reservation must be held).
@@ -202,7 +242,14 @@ impl Runner {
         let control = Arc::new(RunControl::new(job.live, job.speed, session));
         self.active().insert(job.id, control.clone());
         tokio::spawn(async move {
-            let permit = this.permit().await;
+            // Live runs never wait for a worker: they take CPU only while
+            // they compute a step.
+            let live = job.live;
+            let permit = if live {
+                None
+            } else {
+                Some(this.permit().await)
+            };
             let id = job.id;
             let (status, summary) = match this.execute(job, &control).await {
                 Ok(end) => end,
@@ -231,7 +278,7 @@ impl Runner {
             control.hub.publish(Message::Done(done.to_text().into()));
             this.active().remove(&id);
             drop(permit);
-            this.release();
+            this.release(live);
         });
     }
 
@@ -278,9 +325,17 @@ impl Runner {
         self.store.mark_running(job.id).await?;
         let (sender, written) = writer::start(self.store.clone(), job.id);
         let control = control.clone();
-        let end = tokio::task::spawn_blocking(move || simulate(&job, resume, &control, &sender))
-            .await
-            .map_err(|e| RunError::Panic(e.to_string()));
+        let lane = match (job.live, job.external.is_some()) {
+            (true, true) => Lane::External,
+            (true, false) => Lane::Live,
+            (false, _) => Lane::Batch,
+        };
+        let name = format!("run-{}", job.id);
+        let end = lanes::run_on(lane, name, move || {
+            simulate(&job, resume, &control, &sender)
+        })
+        .await
+        .map_err(RunError::Panic);
         // The thread's sender is gone with it: every batch is handed over.
         // A failed write is the run's error, whatever the thread said.
         written.finish().await?;
@@ -303,13 +358,16 @@ impl Runner {
                 store
                     .set_experiment_status(id, ExperimentStatus::Running)
                     .await?;
-                let result = tokio::task::spawn_blocking(move || {
-                    crate::experiment::run_plan(&spec, &plan, &|| {
-                        done.fetch_add(1, Ordering::Relaxed);
+                let pool = this.pool.clone();
+                let result = lanes::run_on(Lane::Batch, format!("experiment-{id}"), move || {
+                    pool.install(|| {
+                        crate::experiment::run_plan(&spec, &plan, &|| {
+                            done.fetch_add(1, Ordering::Relaxed);
+                        })
                     })
                 })
                 .await
-                .expect("experiments do not panic");
+                .unwrap_or_else(|p| Err(crate::mission::MissionError::new("", p)));
                 match result {
                     Ok(out) => {
                         let text = serde_json::to_string(&out).expect("results serialise");
@@ -342,7 +400,7 @@ impl Runner {
                 .expect("no thread panics holding the lock")
                 .remove(&id);
             drop(permit);
-            this.release();
+            this.release(false);
         });
     }
 }

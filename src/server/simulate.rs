@@ -121,6 +121,8 @@ struct Stepper<'a> {
     batch: Batch,
     /// When a live run takes its next step.
     due: Instant,
+    /// When the step being taken was due (live runs).
+    scheduled: Option<Instant>,
     flushed: Instant,
     /// Orders applied since the last step (its frame leads with them).
     applied: Vec<Event>,
@@ -171,6 +173,7 @@ impl<'a> Stepper<'a> {
             maps,
             batch,
             due: Instant::now(),
+            scheduled: None,
             flushed: Instant::now(),
             applied: Vec::new(),
         };
@@ -246,6 +249,9 @@ impl<'a> Stepper<'a> {
             drop(self.control.wait(inbox, self.due - now));
             return None;
         }
+        // An external session that every vehicle has reported for steps
+        // early: on time.
+        self.scheduled = Some(self.due.min(now));
         // Late by more than a second (a slow machine): do not race to
         // catch up.
         let step = self.interval(inbox.speed);
@@ -277,7 +283,12 @@ impl<'a> Stepper<'a> {
             None => self.sim.step(),
         };
         let applied = std::mem::take(&mut self.applied);
-        let frame = StepFrame::live(&self.sim, report, applied, &mut self.maps);
+        let mut frame = StepFrame::live(&self.sim, report, applied, &mut self.maps);
+        // A live step's lateness: from when it was due to its frame.
+        frame.record.late_ms = self
+            .scheduled
+            .take()
+            .map(|due| Instant::now().saturating_duration_since(due).as_secs_f64() * 1e3);
         publish(self.control, &mut self.batch, frame);
         self.sync_session();
         let full = self.batch.steps.len() >= BATCH;

@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use axum::http::HeaderValue;
 
-use super::limits::QUEUE;
+use super::limits::{LIVE_SESSIONS, QUEUE};
 use super::runner::Runner;
 use crate::store::Store;
 
@@ -24,12 +24,18 @@ pub struct AppState {
 impl AppState {
     pub fn new(store: Store, workers: usize, token: Option<String>) -> Self {
         AppState {
-            runner: Runner::new(store.clone(), workers, QUEUE),
+            runner: Runner::new(store.clone(), workers, QUEUE, LIVE_SESSIONS),
             store,
             token: token.map(Arc::from),
             cors: Arc::from(Vec::new()),
             closing: Arc::new(tokio::sync::watch::channel(false).0),
         }
+    }
+
+    /// Admits up to `n` live runs at once (default [`LIVE_SESSIONS`]).
+    pub fn with_live_sessions(mut self, n: usize) -> Self {
+        self.runner = self.runner.with_live_sessions(n);
+        self
     }
 
     /// Allows cross-origin requests from `origins` (each like

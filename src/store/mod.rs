@@ -28,7 +28,7 @@ use sqlx::{QueryBuilder, Row, Sqlite};
 use crate::protocol::rest::MissionBrief;
 pub use crate::protocol::rest::{MissionRow, RunRow};
 use crate::protocol::{ExperimentStatus, Mode, RunStatus, World};
-pub use steps::{Batch, FrameRow};
+pub use steps::{Batch, FrameRow, Lateness};
 
 /// What can go wrong in storage.
 #[derive(Debug, thiserror::Error)]

@@ -22,6 +22,16 @@ pub struct FrameRow {
     pub cells: Vec<u8>,
 }
 
+/// How late a live run's steps were (`Store::lateness`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Lateness {
+    /// Steps with a recorded lateness (live runs' steps).
+    pub steps: u64,
+    /// Of those, steps later than the tolerance asked for.
+    pub late: u64,
+    pub max_ms: Option<f64>,
+}
+
 /// What one transaction of a running run writes.
 #[derive(Clone, Debug, Default)]
 pub struct Batch {
@@ -70,7 +80,7 @@ fn count<T: TryFrom<i64>>(r: &SqliteRow, i: usize) -> Result<T> {
 /// A row of `steps`, columns by position (in the order selected): name
 /// lookups cost more than the decoding for thousands of rows.
 fn step_of(r: &SqliteRow) -> Result<TimedRecord> {
-    Ok(TimedRecord::new(
+    let mut timed = TimedRecord::new(
         StepRecord {
             step: count(r, 0)?,
             t: r.try_get(1)?,
@@ -86,7 +96,9 @@ fn step_of(r: &SqliteRow) -> Result<TimedRecord> {
             uavs: Vec::new(),
         },
         Vec::new(),
-    ))
+    );
+    timed.late_ms = r.try_get(11)?;
+    Ok(timed)
 }
 
 /// A row of `uav_steps` (after its step, column 0), by position.
@@ -120,10 +132,10 @@ async fn insert_steps(
     for chunk in steps.chunks(64) {
         let mut q: QueryBuilder<Sqlite> = QueryBuilder::new(
             "INSERT INTO steps (run_id, step, t, uncertainty, residual_probability, targets_found, \
-             false_confirmations, coverage, repeated_looks, messages, bytes_sent, pos) ",
+             false_confirmations, coverage, repeated_looks, messages, bytes_sent, pos, late_ms) ",
         );
-        q.push_values(chunk, |mut b, s| {
-            let s = &s.record;
+        q.push_values(chunk, |mut b, timed| {
+            let s = &timed.record;
             b.push_bind(run_id)
                 .push_bind(s.step as i64)
                 .push_bind(s.t)
@@ -135,7 +147,8 @@ async fn insert_steps(
                 .push_bind(s.repeated_looks as i64)
                 .push_bind(s.messages as i64)
                 .push_bind(s.bytes_sent as i64)
-                .push_bind(s.pos);
+                .push_bind(s.pos)
+                .push_bind(timed.late_ms);
         });
         q.build().execute(&mut *tx).await?;
     }
@@ -264,7 +277,7 @@ impl Store {
         let (from, to) = (from as i64, to as i64);
         let steps = sqlx::query(
             "SELECT step, t, uncertainty, residual_probability, targets_found, false_confirmations, coverage, \
-             repeated_looks, messages, bytes_sent, pos FROM steps WHERE run_id = ? AND step >= ? AND step < ? ORDER BY step",
+             repeated_looks, messages, bytes_sent, pos, late_ms FROM steps WHERE run_id = ? AND step >= ? AND step < ? ORDER BY step",
         )
         .bind(run_id)
         .bind(from)
@@ -295,6 +308,23 @@ impl Store {
             rec.record.uavs.push(uav_of(r)?);
         }
         Ok(out)
+    }
+
+    /// How late a live run's stored steps were published: steps timed,
+    /// steps later than `tolerance_ms`, the largest lateness (ms).
+    pub async fn lateness(&self, run_id: i64, tolerance_ms: f64) -> Result<Lateness> {
+        let r = sqlx::query(
+            "SELECT COUNT(late_ms), COALESCE(SUM(late_ms > ?), 0), MAX(late_ms) FROM steps WHERE run_id = ?",
+        )
+        .bind(tolerance_ms)
+        .bind(run_id)
+        .fetch_one(&self.pool)
+        .await?;
+        Ok(Lateness {
+            steps: count(&r, 0)?,
+            late: count(&r, 1)?,
+            max_ms: r.try_get(2)?,
+        })
     }
 
     /// The last stored step of a run, if any.

@@ -87,7 +87,7 @@ pub async fn create(State(s): State<AppState>, Body(body): Body) -> ApiResult<Re
     let (spec, plan) = spec(&s, &req).await?;
     let total = plan.runs_total(&spec) as i64;
     let request = serde_json::to_string(&req).expect("requests serialise");
-    let id = reserved(&s, async {
+    let id = reserved(&s, false, async {
         Ok(s.store.insert_experiment(&request, total).await?)
     })
     .await?;

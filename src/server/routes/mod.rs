@@ -102,21 +102,28 @@ fn unprocessable(message: impl Into<String>, field: &str) -> ApiError {
     ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, message).field(field)
 }
 
-/// Takes a worker place (or answers 429 with `Retry-After`) and does
+/// Takes a place of its kind for a run (a live session, or a worker
+/// place for batch work; or answers 429 with `Retry-After`) and does
 /// `work`, which records what will use it; gives the place back when
 /// `work` fails.
-async fn reserved<T>(s: &AppState, work: impl Future<Output = ApiResult<T>>) -> ApiResult<T> {
-    s.runner.reserve().map_err(|_| {
-        let mut e = ApiError::new(
-            StatusCode::TOO_MANY_REQUESTS,
-            "too much work queued; retry later",
-        );
+async fn reserved<T>(
+    s: &AppState,
+    live: bool,
+    work: impl Future<Output = ApiResult<T>>,
+) -> ApiResult<T> {
+    s.runner.reserve(live).map_err(|_| {
+        let message = if live {
+            "too many live sessions; retry later"
+        } else {
+            "too much work queued; retry later"
+        };
+        let mut e = ApiError::new(StatusCode::TOO_MANY_REQUESTS, message);
         e.retry_after = Some(5);
         e
     })?;
     let done = work.await;
     if done.is_err() {
-        s.runner.release();
+        s.runner.release(live);
     }
     done
 }

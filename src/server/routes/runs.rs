@@ -9,9 +9,10 @@ use serde::Deserialize;
 
 use super::{default_limit, page, present, reserved, source, unprocessable};
 use crate::mission::Mission;
-use crate::protocol::rest::{RunQueued, RunView};
+use crate::protocol::rest::{PacingStatus, RunQueued, RunView};
 use crate::protocol::{Mode, RunStatus, World};
 use crate::server::error::{ApiError, Body};
+use crate::server::limits::LATE_TOLERANCE;
 use crate::server::limits::{MAX_SPEED, MIN_SPEED};
 use crate::server::lookup::{ApiResult, parse, run_and_mission, stored_run};
 use crate::server::runner::Job;
@@ -133,7 +134,8 @@ pub async fn create(State(s): State<AppState>, Body(body): Body) -> ApiResult<Re
         world,
         heartbeat_timeout: heartbeat,
     };
-    let id = reserved(&s, async { Ok(s.store.insert_run(&new).await?) }).await?;
+    let live = mode == Mode::Live;
+    let id = reserved(&s, live, async { Ok(s.store.insert_run(&new).await?) }).await?;
     s.runner.start(Job {
         id,
         mission: resolved,
@@ -203,10 +205,23 @@ pub async fn get_one(
 ) -> ApiResult<Json<RunView>> {
     let mut row = stored_run(&s, &raw).await?;
     let progress = row.progress();
+    let tolerance = LATE_TOLERANCE.as_secs_f64() * 1e3;
+    let late = if row.mode == Mode::Live {
+        s.store.lateness(row.id, tolerance).await?
+    } else {
+        Default::default()
+    };
     let mut view = RunView {
         watchers: None,
         paused: None,
         session: None,
+        // Runs stored before steps were timed have none: nothing to say.
+        pacing: (late.steps > 0).then(|| PacingStatus {
+            tolerance_ms: tolerance,
+            steps: late.steps,
+            late_steps: late.late,
+            late_ms_max: late.max_ms.unwrap_or(0.0),
+        }),
         progress,
         row: row.clone(),
     };
@@ -255,7 +270,7 @@ pub async fn resume(State(s): State<AppState>, Path(raw): Path<String>) -> ApiRe
             ),
         ));
     }
-    reserved(&s, async {
+    reserved(&s, row.mode == Mode::Live, async {
         match s.store.requeue(row.id).await? {
             true => Ok(()),
             false => Err(ApiError::new(
