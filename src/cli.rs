@@ -98,6 +98,7 @@ fn emulate(a: EmulateArgs) -> Result<(), CliError> {
         seed: a.seed,
         token: a.token,
         silence: a.silence,
+        reconnect: std::time::Duration::from_secs(u64::from(a.reconnect)),
     };
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
@@ -160,6 +161,12 @@ fn serve(a: ServeArgs) -> Result<(), CliError> {
         let state = crate::server::AppState::new(store, workers, a.token)
             .with_cors(cors)
             .with_live_sessions(a.live_sessions as usize);
+        if !a.no_auto_resume {
+            let resumed = crate::server::routes::resume_interrupted(&state).await;
+            if !resumed.is_empty() {
+                eprintln!("resumed interrupted live sessions {resumed:?}");
+            }
+        }
         crate::server::serve(listener, state, crate::server::shutdown_signal())
             .await
             .map_err(|e| CliError::Runtime(format!("server: {e}")))

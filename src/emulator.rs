@@ -86,6 +86,10 @@ pub struct Options {
     /// Bearer token, when the server needs one.
     pub token: Option<String>,
     pub silence: Vec<Silence>,
+    /// How long to keep trying when the service goes away mid-session (a
+    /// restart): the vehicles then follow the plan the resumed session
+    /// publishes.
+    pub reconnect: Duration,
 }
 
 /// What the emulator did.
@@ -267,8 +271,24 @@ pub async fn run(o: &Options) -> Result<Report, EmulatorError> {
     };
     let mut report = Report::default();
     let mut after: Option<u32> = None;
+    let mut gone: Option<std::time::Instant> = None;
     loop {
-        let plan = match next_plan(&client, o.run, after).await? {
+        let next = match next_plan(&client, o.run, after).await {
+            // The service went away (a restart): keep trying, then follow
+            // whatever plan the resumed session publishes.
+            Err(EmulatorError::Io(e)) => {
+                let since = *gone.get_or_insert_with(std::time::Instant::now);
+                if since.elapsed() > o.reconnect {
+                    return Err(EmulatorError::Io(e));
+                }
+                tokio::time::sleep(Duration::from_millis(200)).await;
+                after = None;
+                continue;
+            }
+            other => other?,
+        };
+        gone = None;
+        let plan = match next {
             Next::Plan(p) => p,
             Next::Wait => {
                 tokio::time::sleep(Duration::from_millis(20)).await;
@@ -286,7 +306,11 @@ pub async fn run(o: &Options) -> Result<Report, EmulatorError> {
         if plan.step + 1 > mission.steps() {
             continue; // the session ends with this plan
         }
-        fleet.fly(&plan, &mut report).await?;
+        match fleet.fly(&plan, &mut report).await {
+            // Gone while reporting: the next poll finds out for how long.
+            Err(EmulatorError::Io(_)) => continue,
+            other => other?,
+        }
         report.steps = plan.step + 1;
     }
 }

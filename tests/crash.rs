@@ -18,8 +18,15 @@ use common::*;
 
 /// Starts `uavsearch serve` on a free port; returns it and its address.
 fn serve(db: &Path) -> (Child, SocketAddr) {
+    serve_on(db, "127.0.0.1:0", &[])
+}
+
+/// Starts `uavsearch serve` on `addr` with `extra` flags.
+fn serve_on(db: &Path, addr: &str, extra: &[&str]) -> (Child, SocketAddr) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_uavsearch"))
-        .args(["serve", "--addr", "127.0.0.1:0", "--workers", "4", "--db"])
+        .args(["serve", "--addr", addr, "--workers", "4"])
+        .args(extra)
+        .arg("--db")
         .arg(db)
         .stderr(Stdio::piped())
         .stdout(Stdio::null())
@@ -99,7 +106,8 @@ async fn a_killed_server_loses_nothing_finished_and_resumes_deterministically() 
     child.wait().unwrap();
 
     assert_eq!(integrity(&db).await, "ok");
-    let (mut child, addr) = serve(&db);
+    // Interrupted runs stay interrupted until resumed by hand.
+    let (mut child, addr) = serve_on(&db, "127.0.0.1:0", &["--no-auto-resume"]);
     let (_, after) = get_json(&addr, &format!("/api/runs/{finished}/metrics")).await;
     assert_eq!(after, before, "a finished run changed");
     let (_, row) = get_json(&addr, &format!("/api/runs/{finished}")).await;
@@ -131,5 +139,117 @@ async fn a_killed_server_loses_nothing_finished_and_resumes_deterministically() 
     let exit = child.wait().unwrap();
     assert!(exit.success(), "{exit:?}");
     assert_eq!(integrity(&db).await, "ok");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A port nobody listens on now.
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_killed_server_resumes_an_external_session_by_itself() {
+    let dir = std::env::temp_dir().join(format!("uavsearch-restart-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let db = dir.join("restart.db");
+    let _ = std::fs::remove_file(&db);
+    let at = format!("127.0.0.1:{}", free_port());
+    let (mut child, addr) = serve_on(&db, &at, &[]);
+    let body = json!({"scenario": "paper-homogeneous", "seed": 3, "duration": 60, "mode": "live",
+                      "world": "external", "speed": 5, "heartbeat_timeout": 3});
+    let (s, v) = post_json(&addr, "/api/runs", &body.to_string()).await;
+    assert_eq!(s, 202, "{v}");
+    let id = v["id"].as_i64().unwrap();
+    let emulator = Command::new(env!("CARGO_BIN_EXE_uavsearch"))
+        .args([
+            "emulate",
+            "--server",
+            &format!("http://{at}"),
+            "--run",
+            &id.to_string(),
+        ])
+        .args(["--reconnect", "60"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Until a few batches are written.
+    let written = loop {
+        let (_, r) = get_json(&addr, &format!("/api/runs/{id}")).await;
+        let done = r["steps_done"].as_i64().unwrap();
+        if done >= 15 {
+            break done as usize;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    child.kill().unwrap(); // SIGKILL, vehicles in the air
+    child.wait().unwrap();
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    // Back on the same address: the session resumes by itself and the
+    // emulator's vehicles follow its plans again.
+    let (mut child, addr) = serve_on(&db, &at, &[]);
+    let r = wait_run(&addr, id).await;
+    assert_eq!(r["status"], "done", "{r}");
+    assert_eq!(r["steps_done"], 60);
+    let out = emulator.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    // Up to the crash the session is the batch simulation of its seed
+    // (but for what only the truth knows); after it, the same but for the
+    // steps the outage made silent, and its stored inputs re-plan it
+    // offline to the same last step.
+    let (_, m) = get_json(&addr, &format!("/api/runs/{id}/metrics")).await;
+    let series: Vec<uavsearch::engine::metrics::StepRecord> =
+        serde_json::from_value(m["series"].clone()).unwrap();
+    assert_eq!(series.len(), 61);
+    let mission = resolved("paper-homogeneous", None, 60.0);
+    let batch = mission.simulation(3).unwrap().run();
+    for (a, b) in series.iter().zip(&batch.series).take(written + 1) {
+        assert_eq!(comparable(a), comparable(b), "step {}", a.step);
+    }
+    let (_, inputs) = get_json(&addr, &format!("/api/runs/{id}/inputs")).await;
+    let inputs: Vec<(u32, uavsearch::engine::sim::StepInput)> = inputs
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| {
+            let step = e["step"].as_u64().unwrap() as u32;
+            (step, serde_json::from_value(e["input"].clone()).unwrap())
+        })
+        .collect();
+    assert_eq!(inputs.len(), 60, "every step's input is stored once");
+    let (_, events) = get_json(&addr, &format!("/api/runs/{id}/events")).await;
+    let commands: Vec<(u32, uavsearch::mission::Command)> = events
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| e["kind"] == "command")
+        .map(|e| {
+            let step = e["step"].as_u64().unwrap() as u32;
+            (step, serde_json::from_value(e["command"].clone()).unwrap())
+        })
+        .collect();
+    let stored = uavsearch::server::replay::Stored { commands, inputs };
+    let offline = uavsearch::server::replay::replay(
+        &mission,
+        3,
+        uavsearch::protocol::World::External,
+        &stored,
+        u32::MAX,
+    )
+    .unwrap();
+    assert_eq!(offline.sim.last_record(), series.last().unwrap());
+
+    child.kill().unwrap();
+    child.wait().unwrap();
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -56,6 +56,10 @@ pub struct EmulateArgs {
     /// Keep a vehicle quiet for steps FROM..TO: UAV:FROM:TO (repeatable).
     #[arg(long, value_name = "UAV:FROM:TO")]
     pub silence: Vec<crate::emulator::Silence>,
+    /// Seconds to keep trying when the service goes away mid-session (a
+    /// restart); the vehicles then follow the resumed session's plans.
+    #[arg(long, default_value_t = 30, value_name = "SECONDS")]
+    pub reconnect: u32,
 }
 
 #[derive(Args, Debug)]
@@ -81,6 +85,10 @@ pub struct ServeArgs {
     /// `--cors-origin https://ops.example.org`); CORS is off without it.
     #[arg(long = "cors-origin", value_name = "ORIGIN")]
     pub cors_origins: Vec<String>,
+    /// Do not resume interrupted live sessions at start (by default they
+    /// carry on by themselves, external-world sessions first).
+    #[arg(long)]
+    pub no_auto_resume: bool,
 }
 
 /// Which mission.

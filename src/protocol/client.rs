@@ -129,15 +129,13 @@ impl Client {
             req = req.header(*k, HeaderValue::from_str(v).map_err(|e| http(&e))?);
         }
         let req = req.body(Full::new(body)).map_err(|e| http(&e))?;
-        let res = sender.send_request(req).await.map_err(|e| http(&e))?;
+        // The connection failing mid-request (the server went away) is a
+        // transport error, as a refused connection is.
+        let gone = |e: hyper::Error| ClientError::Io(std::io::Error::other(e));
+        let res = sender.send_request(req).await.map_err(gone)?;
         let status = res.status().as_u16();
         let headers = res.headers().clone();
-        let body = res
-            .into_body()
-            .collect()
-            .await
-            .map_err(|e| http(&e))?
-            .to_bytes();
+        let body = res.into_body().collect().await.map_err(gone)?.to_bytes();
         Ok(Response {
             status,
             headers,

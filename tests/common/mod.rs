@@ -129,7 +129,7 @@ pub fn without_timing(mut v: Value) -> Value {
     fn strip(v: &mut Value) {
         match v {
             Value::Object(o) => {
-                o.retain(|k, _| !k.starts_with("decision_ms"));
+                o.retain(|k, _| !k.starts_with("decision_ms") && k != "late_ms");
                 o.values_mut().for_each(strip);
             }
             Value::Array(a) => a.iter_mut().for_each(strip),

@@ -21,6 +21,8 @@ use super::error::ApiError;
 use super::lookup::ApiResult;
 use super::state::AppState;
 
+pub use runs::resume_interrupted;
+
 pub fn routes() -> Router<AppState> {
     Router::new()
         .route("/health", get(missions::health))

@@ -261,6 +261,14 @@ pub async fn cancel(State(s): State<AppState>, Path(raw): Path<String>) -> ApiRe
 /// last stored step and carries on.
 pub async fn resume(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<Response> {
     let (row, mission) = run_and_mission(&s, &raw).await?;
+    let queued = resume_row(&s, row, mission).await?;
+    Ok((StatusCode::ACCEPTED, Json(queued)).into_response())
+}
+
+/// Puts interrupted run `row` back in the queue of its kind and starts it
+/// resuming (what `POST .../resume` and the automatic resume at start
+/// share).
+pub async fn resume_row(s: &AppState, row: RunRow, mission: Mission) -> ApiResult<RunQueued> {
     if row.status != RunStatus::Interrupted {
         return Err(ApiError::new(
             StatusCode::CONFLICT,
@@ -270,7 +278,7 @@ pub async fn resume(State(s): State<AppState>, Path(raw): Path<String>) -> ApiRe
             ),
         ));
     }
-    reserved(&s, row.mode == Mode::Live, async {
+    reserved(s, row.mode == Mode::Live, async {
         match s.store.requeue(row.id).await? {
             true => Ok(()),
             false => Err(ApiError::new(
@@ -294,15 +302,11 @@ pub async fn resume(State(s): State<AppState>, Path(raw): Path<String>) -> ApiRe
                 .unwrap_or(dt * DEFAULT_HEARTBEAT_INTERVALS),
         }),
     });
-    Ok((
-        StatusCode::ACCEPTED,
-        Json(RunQueued {
-            id: row.id,
-            status: RunStatus::Queued,
-            from_step: Some(row.steps_done),
-        }),
-    )
-        .into_response())
+    Ok(RunQueued {
+        id: row.id,
+        status: RunStatus::Queued,
+        from_step: Some(row.steps_done),
+    })
 }
 
 /// `GET /api/runs/{id}/mission`: the resolved mission the run runs.
@@ -312,4 +316,53 @@ pub async fn mission(
 ) -> ApiResult<Json<Mission>> {
     let (_, mission) = run_and_mission(&s, &raw).await?;
     Ok(Json(mission))
+}
+
+/// At start: every interrupted live session carries on by itself,
+/// external-world sessions first (vehicles in the air wait for plans),
+/// then simulated live runs, each in id order. Returns the runs resumed;
+/// a run that cannot resume (its place taken, its mission no longer
+/// valid) stays interrupted and is logged.
+pub async fn resume_interrupted(s: &AppState) -> Vec<i64> {
+    let mut rows = Vec::new();
+    let mut offset = 0;
+    loop {
+        let filter = RunFilter {
+            mission_id: None,
+            status: Some(RunStatus::Interrupted),
+            limit: 500,
+            offset,
+        };
+        let page = match s.store.runs(&filter).await {
+            Ok(p) => p,
+            Err(e) => {
+                tracing::error!(error = %e, "could not list interrupted runs");
+                break;
+            }
+        };
+        let n = page.len() as i64;
+        rows.extend(page.into_iter().filter(|r| r.mode == Mode::Live));
+        if n < 500 {
+            break;
+        }
+        offset += n;
+    }
+    rows.sort_by_key(|r| (r.world != World::External, r.id));
+    let mut resumed = Vec::new();
+    for row in rows {
+        let id = row.id;
+        let outcome = async {
+            let (row, mission) = run_and_mission(s, &id.to_string()).await?;
+            resume_row(s, row, mission).await
+        }
+        .await;
+        match outcome {
+            Ok(_) => {
+                tracing::info!(run = id, "resumed an interrupted live session");
+                resumed.push(id);
+            }
+            Err(e) => tracing::warn!(run = id, error = %e.message, "could not resume"),
+        }
+    }
+    resumed
 }
