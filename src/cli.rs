@@ -98,6 +98,7 @@ fn emulate(a: EmulateArgs) -> Result<(), CliError> {
         seed: a.seed,
         token: a.token,
         silence: a.silence,
+        reconnect: std::time::Duration::from_secs(u64::from(a.reconnect)),
     };
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
@@ -152,12 +153,20 @@ fn serve(a: ServeArgs) -> Result<(), CliError> {
         let local = listener
             .local_addr()
             .map_err(|e| CliError::Runtime(e.to_string()))?;
-        tracing::info!(%local, db = %a.db.display(), workers, "serving");
+        tracing::info!(%local, db = %a.db.display(), workers, live_sessions = a.live_sessions, "serving");
         eprintln!(
             "uavsearch serving on http://{local} (database {})",
             a.db.display()
         );
-        let state = crate::server::AppState::new(store, workers, a.token).with_cors(cors);
+        let state = crate::server::AppState::new(store, workers, a.token)
+            .with_cors(cors)
+            .with_live_sessions(a.live_sessions as usize);
+        if !a.no_auto_resume {
+            let resumed = crate::server::routes::resume_interrupted(&state).await;
+            if !resumed.is_empty() {
+                eprintln!("resumed interrupted live sessions {resumed:?}");
+            }
+        }
         if let Some(days) = a.retain_days {
             use crate::server::retention;
             let closing = state.closing.subscribe();

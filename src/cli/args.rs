@@ -56,6 +56,10 @@ pub struct EmulateArgs {
     /// Keep a vehicle quiet for steps FROM..TO: UAV:FROM:TO (repeatable).
     #[arg(long, value_name = "UAV:FROM:TO")]
     pub silence: Vec<crate::emulator::Silence>,
+    /// Seconds to keep trying when the service goes away mid-session (a
+    /// restart); the vehicles then follow the resumed session's plans.
+    #[arg(long, default_value_t = 30, value_name = "SECONDS")]
+    pub reconnect: u32,
 }
 
 #[derive(Args, Debug)]
@@ -69,6 +73,11 @@ pub struct ServeArgs {
     /// Runs that simulate at once (default: the number of cores).
     #[arg(long)]
     pub workers: Option<usize>,
+    /// Live runs (simulated or external) admitted at once, besides the
+    /// workers' batch work; beyond it POST /api/runs answers 429.
+    #[arg(long, default_value_t = crate::server::limits::LIVE_SESSIONS as u32,
+          value_parser = clap::value_parser!(u32).range(1..=4096))]
+    pub live_sessions: u32,
     /// When set, every /api call needs `Authorization: Bearer TOKEN`.
     #[arg(long)]
     pub token: Option<String>,
@@ -76,6 +85,10 @@ pub struct ServeArgs {
     /// `--cors-origin https://ops.example.org`); CORS is off without it.
     #[arg(long = "cors-origin", value_name = "ORIGIN")]
     pub cors_origins: Vec<String>,
+    /// Do not resume interrupted live sessions at start (by default they
+    /// carry on by themselves, external-world sessions first).
+    #[arg(long)]
+    pub no_auto_resume: bool,
     /// Delete finished batch runs (done, failed, cancelled) that finished
     /// more than DAYS days ago: at start, then hourly. Off unless given.
     #[arg(long, value_name = "DAYS", value_parser = parse_retain_days)]

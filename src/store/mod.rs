@@ -37,7 +37,7 @@ use crate::protocol::rest::MissionBrief;
 pub use crate::protocol::rest::{MissionRow, RunRow};
 use crate::protocol::{ExperimentStatus, Mode, RunStatus, World};
 pub use delete::{Deletion, RUN_TABLES};
-pub use steps::{Batch, FrameRow};
+pub use steps::{Batch, FrameRow, Lateness};
 
 /// What can go wrong in storage.
 #[derive(Debug, thiserror::Error)]

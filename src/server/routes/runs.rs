@@ -9,9 +9,10 @@ use serde::Deserialize;
 
 use super::{default_limit, deleted, page, present, reserved, source, unprocessable};
 use crate::mission::Mission;
-use crate::protocol::rest::{RunQueued, RunView};
+use crate::protocol::rest::{PacingStatus, RunQueued, RunView};
 use crate::protocol::{Mode, RunStatus, World};
 use crate::server::error::{ApiError, Body};
+use crate::server::limits::LATE_TOLERANCE;
 use crate::server::limits::{MAX_SPEED, MIN_SPEED};
 use crate::server::lookup::{ApiResult, id, parse, run_and_mission, stored_run};
 use crate::server::runner::Job;
@@ -133,7 +134,8 @@ pub async fn create(State(s): State<AppState>, Body(body): Body) -> ApiResult<Re
         world,
         heartbeat_timeout: heartbeat,
     };
-    let id = reserved(&s, async { Ok(s.store.insert_run(&new).await?) }).await?;
+    let live = mode == Mode::Live;
+    let id = reserved(&s, live, async { Ok(s.store.insert_run(&new).await?) }).await?;
     s.runner.start(Job {
         id,
         mission: resolved,
@@ -203,10 +205,23 @@ pub async fn get_one(
 ) -> ApiResult<Json<RunView>> {
     let mut row = stored_run(&s, &raw).await?;
     let progress = row.progress();
+    let tolerance = LATE_TOLERANCE.as_secs_f64() * 1e3;
+    let late = if row.mode == Mode::Live {
+        s.store.lateness(row.id, tolerance).await?
+    } else {
+        Default::default()
+    };
     let mut view = RunView {
         watchers: None,
         paused: None,
         session: None,
+        // Runs stored before steps were timed have none: nothing to say.
+        pacing: (late.steps > 0).then(|| PacingStatus {
+            tolerance_ms: tolerance,
+            steps: late.steps,
+            late_steps: late.late,
+            late_ms_max: late.max_ms.unwrap_or(0.0),
+        }),
         progress,
         row: row.clone(),
     };
@@ -246,6 +261,14 @@ pub async fn cancel(State(s): State<AppState>, Path(raw): Path<String>) -> ApiRe
 /// last stored step and carries on.
 pub async fn resume(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<Response> {
     let (row, mission) = run_and_mission(&s, &raw).await?;
+    let queued = resume_row(&s, row, mission).await?;
+    Ok((StatusCode::ACCEPTED, Json(queued)).into_response())
+}
+
+/// Puts interrupted run `row` back in the queue of its kind and starts it
+/// resuming (what `POST .../resume` and the automatic resume at start
+/// share).
+pub async fn resume_row(s: &AppState, row: RunRow, mission: Mission) -> ApiResult<RunQueued> {
     if row.status != RunStatus::Interrupted {
         return Err(ApiError::new(
             StatusCode::CONFLICT,
@@ -255,7 +278,7 @@ pub async fn resume(State(s): State<AppState>, Path(raw): Path<String>) -> ApiRe
             ),
         ));
     }
-    reserved(&s, async {
+    reserved(s, row.mode == Mode::Live, async {
         match s.store.requeue(row.id).await? {
             true => Ok(()),
             false => Err(ApiError::new(
@@ -279,15 +302,11 @@ pub async fn resume(State(s): State<AppState>, Path(raw): Path<String>) -> ApiRe
                 .unwrap_or(dt * DEFAULT_HEARTBEAT_INTERVALS),
         }),
     });
-    Ok((
-        StatusCode::ACCEPTED,
-        Json(RunQueued {
-            id: row.id,
-            status: RunStatus::Queued,
-            from_step: Some(row.steps_done),
-        }),
-    )
-        .into_response())
+    Ok(RunQueued {
+        id: row.id,
+        status: RunStatus::Queued,
+        from_step: Some(row.steps_done),
+    })
 }
 
 /// `GET /api/runs/{id}/mission`: the resolved mission the run runs.
@@ -305,4 +324,53 @@ pub async fn mission(
 pub async fn delete(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<StatusCode> {
     let id = id(&raw, "run")?;
     deleted(s.store.delete_run(id).await?, &format!("run {id}"))
+}
+
+/// At start: every interrupted live session carries on by itself,
+/// external-world sessions first (vehicles in the air wait for plans),
+/// then simulated live runs, each in id order. Returns the runs resumed;
+/// a run that cannot resume (its place taken, its mission no longer
+/// valid) stays interrupted and is logged.
+pub async fn resume_interrupted(s: &AppState) -> Vec<i64> {
+    let mut rows = Vec::new();
+    let mut offset = 0;
+    loop {
+        let filter = RunFilter {
+            mission_id: None,
+            status: Some(RunStatus::Interrupted),
+            limit: 500,
+            offset,
+        };
+        let page = match s.store.runs(&filter).await {
+            Ok(p) => p,
+            Err(e) => {
+                tracing::error!(error = %e, "could not list interrupted runs");
+                break;
+            }
+        };
+        let n = page.len() as i64;
+        rows.extend(page.into_iter().filter(|r| r.mode == Mode::Live));
+        if n < 500 {
+            break;
+        }
+        offset += n;
+    }
+    rows.sort_by_key(|r| (r.world != World::External, r.id));
+    let mut resumed = Vec::new();
+    for row in rows {
+        let id = row.id;
+        let outcome = async {
+            let (row, mission) = run_and_mission(s, &id.to_string()).await?;
+            resume_row(s, row, mission).await
+        }
+        .await;
+        match outcome {
+            Ok(_) => {
+                tracing::info!(run = id, "resumed an interrupted live session");
+                resumed.push(id);
+            }
+            Err(e) => tracing::warn!(run = id, error = %e.message, "could not resume"),
+        }
+    }
+    resumed
 }
