@@ -4,10 +4,9 @@
 
 mod common;
 
-use common::comparable;
+use common::{comparable, scenario_mission};
 use uavsearch::engine::metrics::{EventKind, StepRecord};
 use uavsearch::engine::sim::{Observation, Simulation, StepInput};
-use uavsearch::mission::scenarios::scenario;
 use uavsearch::mission::{CommsMode, Mission};
 
 /// Every active vehicle's report of the step after `session`'s: it flew
@@ -36,12 +35,6 @@ fn reports(session: &Simulation, truth: &Simulation) -> StepInput {
         lost: Vec::new(),
         reports,
     }
-}
-
-fn mission(name: &str, duration: f64) -> Mission {
-    let mut m = scenario(name).unwrap();
-    m.duration = duration;
-    m
 }
 
 fn closed_loop(m: &Mission, seed: u64) -> (Vec<StepRecord>, Vec<EventKind>) {
@@ -89,12 +82,12 @@ fn assert_same_as_batch(m: &Mission, seed: u64) {
 #[test]
 fn an_emulated_session_flies_and_senses_exactly_as_the_batch_simulation() {
     // Four rotors, one lost by the mission's schedule at 100 s.
-    assert_same_as_batch(&mission("paper-homogeneous", 140.0), 3);
+    assert_same_as_batch(&scenario_mission("paper-homogeneous", 140.0), 3);
 }
 
 #[test]
 fn an_emulated_session_with_moving_denied_areas_matches_the_batch_simulation() {
-    assert_same_as_batch(&mission("paper-dynamic", 160.0), 5);
+    assert_same_as_batch(&scenario_mission("paper-dynamic", 160.0), 5);
 }
 
 #[test]
@@ -102,7 +95,7 @@ fn a_silent_vehicle_is_lost_senses_nothing_and_rejoins_where_it_reports() {
     // Every package reaches every vehicle: UAV 2's looks shape the others'
     // maps until it goes silent.
     // UAV 2 starts next to UAV 1.
-    let mut m = mission("paper-homogeneous", 120.0);
+    let mut m = scenario_mission("paper-homogeneous", 120.0);
     m.comms.mode = CommsMode::Ideal;
     m.fleet[1].y = 140.0;
     let truth = m.simulation(1).unwrap();
@@ -159,7 +152,7 @@ fn a_silent_vehicle_is_lost_senses_nothing_and_rejoins_where_it_reports() {
 
 #[test]
 fn detections_outside_the_footprint_are_ignored_and_counted() {
-    let m = mission("paper-homogeneous", 20.0);
+    let m = scenario_mission("paper-homogeneous", 20.0);
     let truth = m.simulation(2).unwrap();
     let mut a = m.external_session(2).unwrap();
     let mut b = m.external_session(2).unwrap();

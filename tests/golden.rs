@@ -11,6 +11,8 @@
 //! writes floats as their shortest round-trip form, so the text, and the
 //! hash, are the same on every machine.
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -88,8 +90,7 @@ fn scenario_runs() -> Vec<(String, String)> {
 
 /// paper-dynamic steered by every engine command at fixed steps.
 fn commanded_run() -> String {
-    let mut m = scenario("paper-dynamic").expect("valid");
-    m.duration = 300.0;
+    let m = common::scenario_mission("paper-dynamic", 300.0);
     let mut sim = m.simulation(SEED).expect("valid");
     let commands: Vec<(u32, Value)> = vec![
         (20, json!({"kind": "lose_uav", "uav": 2})),
@@ -134,8 +135,7 @@ fn commanded_run() -> String {
 /// one cell off its plan every fifth step, and detections drawn by the
 /// truth of another seed; UAV 3 is silent from step 30 to 60.
 fn external_session() -> String {
-    let mut m = scenario("paper-homogeneous").expect("valid");
-    m.duration = 200.0;
+    let m = common::scenario_mission("paper-homogeneous", 200.0);
     let truth = m.simulation(SEED + 1).expect("valid");
     let mut session = m.external_session(SEED).expect("valid");
     let mut series = vec![serde_json::to_value(session.last_record()).expect("serialises")];

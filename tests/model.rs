@@ -1,5 +1,7 @@
 //! The properties of section 10 of the model spec, on the real engine.
 
+mod common;
+
 use std::collections::HashSet;
 use std::sync::Arc;
 
@@ -316,8 +318,7 @@ fn under_range_comms_maps_differ_and_then_merge_by_replay() {
 
 #[test]
 fn the_same_mission_and_seed_give_the_same_run_bit_for_bit() {
-    let mut m = scenario("paper-dynamic").unwrap();
-    m.duration = 120.0;
+    let m = common::scenario_mission("paper-dynamic", 120.0);
     // Records, events and summaries compare with `==`: the decision wall
     // times are kept beside them (`timing`).
     let run = |seed| {
@@ -331,8 +332,7 @@ fn the_same_mission_and_seed_give_the_same_run_bit_for_bit() {
 
 #[test]
 fn experiments_give_the_same_numbers_on_one_and_two_threads() {
-    let mut mission = scenario("paper-homogeneous").unwrap();
-    mission.duration = 60.0;
+    let mission = common::scenario_mission("paper-homogeneous", 60.0);
     let spec = uavsearch::experiment::ExperimentSpec {
         mission,
         variants: vec!["S1".into(), "S3".into()],
@@ -426,8 +426,7 @@ fn a_violation_is_an_event() {
 
 #[test]
 fn scheduled_loss_stops_a_uav() {
-    let mut m = scenario("paper-homogeneous").unwrap();
-    m.duration = 110.0;
+    let m = common::scenario_mission("paper-homogeneous", 110.0);
     let out = m.simulation(0).unwrap().run();
     let at = |t: usize| &out.series[t].uavs[3];
     assert!(at(99).active && !at(100).active);

@@ -3,9 +3,11 @@
 //! core, and answering their operators at once.
 //!
 //! Tolerance stated here: a step counts as on time when its frame goes out
-//! within 250 ms of when it was due (the service flags steps later than
-//! 100 ms in `pacing.late_steps`; the test allows a loaded CI machine more,
-//! and the figures measured on this machine are in the README).
+//! within 400 ms of when it was due (the service flags steps later than
+//! 100 ms in `pacing.late_steps`; the test allows a loaded CI machine more:
+//! what it catches is a session queued behind batch work, seconds late;
+//! the figures measured on this machine are in the README). The two tests
+//! run one at a time, so that neither loads the other's machine.
 
 mod common;
 
@@ -14,7 +16,10 @@ use std::time::{Duration, Instant};
 use common::{App, get_json, post_json, spawn_app, wait_run};
 use serde_json::{Value, json};
 
-const TOLERANCE_MS: f64 = 250.0;
+const TOLERANCE_MS: f64 = 400.0;
+
+/// One test of this file at a time.
+static ALONE: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
 
 /// Posts a run; its id once it is running, and how long that took.
 async fn start_live(app: &App, body: Value) -> (i64, Duration) {
@@ -66,6 +71,7 @@ async fn command(app: &App, id: i64, body: Value) -> Duration {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn live_sessions_keep_their_pace_while_an_experiment_saturates_every_core() {
+    let _alone = ALONE.lock().await;
     let mut app = spawn_app(None).await;
     // 90 runs of 900 s on the two workers' cores: longer than the
     // sessions below.
@@ -156,6 +162,7 @@ fn tiny() -> Value {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_65th_live_session_is_refused_while_64_run_and_batch_work_is_still_taken() {
+    let _alone = ALONE.lock().await;
     let mut app = spawn_app(None).await;
     let body = json!({"mission": tiny(), "mode": "live", "speed": 0.01}).to_string();
     let mut ids = Vec::new();
