@@ -216,16 +216,7 @@ async fn a_killed_server_resumes_an_external_session_by_itself() {
     for (a, b) in series.iter().zip(&batch.series).take(written + 1) {
         assert_eq!(comparable(a), comparable(b), "step {}", a.step);
     }
-    let (_, inputs) = get_json(&addr, &format!("/api/runs/{id}/inputs")).await;
-    let inputs: Vec<(u32, uavsearch::engine::sim::StepInput)> = inputs
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|e| {
-            let step = e["step"].as_u64().unwrap() as u32;
-            (step, serde_json::from_value(e["input"].clone()).unwrap())
-        })
-        .collect();
+    let inputs = stored_inputs(&addr, id).await;
     assert_eq!(inputs.len(), 60, "every step's input is stored once");
     let (_, events) = get_json(&addr, &format!("/api/runs/{id}/events")).await;
     let commands: Vec<(u32, uavsearch::mission::Command)> = events

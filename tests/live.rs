@@ -573,17 +573,7 @@ async fn an_interrupted_session_resumes_from_its_stored_inputs() {
     }
     // Re-planned offline from the stored inputs (as the API serves them):
     // the same last step.
-    let (s, served) = get_json(&app, &format!("/api/runs/{id}/inputs")).await;
-    assert_eq!(s, 200);
-    let inputs: Vec<(u32, StepInput)> = served
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|e| {
-            let step = e["step"].as_u64().unwrap() as u32;
-            (step, serde_json::from_value(e["input"].clone()).unwrap())
-        })
-        .collect();
+    let inputs = common::stored_inputs(&app, id).await;
     assert_eq!(inputs.len(), 60);
     let stored_inputs = Stored {
         commands: Vec::new(),

@@ -233,3 +233,22 @@ pub fn resolved(name: &str, variant: Option<&str>, duration: f64) -> Mission {
     )
     .unwrap()
 }
+
+/// An external session's stored inputs as `GET /api/runs/{id}/inputs`
+/// serves them, by step.
+pub async fn stored_inputs(
+    app: &impl Target,
+    id: i64,
+) -> Vec<(u32, uavsearch::engine::sim::StepInput)> {
+    let (s, served) = get_json(app, &format!("/api/runs/{id}/inputs")).await;
+    assert_eq!(s, 200, "{served}");
+    served
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| {
+            let step = e["step"].as_u64().unwrap() as u32;
+            (step, serde_json::from_value(e["input"].clone()).unwrap())
+        })
+        .collect()
+}
