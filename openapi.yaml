@@ -546,7 +546,10 @@ paths:
                 type: object
                 properties:
                   run: {type: integer}
-                  series: {type: array, items: {type: object}}
+                  series:
+                    type: array
+                    description: 'One record a step (time, global metrics, every UAV with its `decision_ms`); a live run''s steps also carry `late_ms`, how long after it was due the step went out.'
+                    items: {type: object}
             text/csv: {}
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}

@@ -16,7 +16,7 @@ use std::path::Path;
 
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::engine::sim::{RunOutput, RunTiming};
+use crate::engine::sim::RunOutput;
 use crate::experiment::{self, ExperimentSpec, bench};
 use crate::mission::{Mission, MissionError, scenarios};
 pub use args::{
@@ -182,33 +182,14 @@ fn simulate(a: SimulateArgs) -> Result<(), CliError> {
     let mission = load(&a.source)?;
     let m = experiment::resolve(&mission, a.variant.as_deref(), a.duration)?;
     let started = std::time::Instant::now();
-    let sim = m.simulation(a.seed)?;
-    let steps = m.steps();
-    let pb = bar(steps as u64);
-    let mut sim = sim;
-    let mut series = vec![sim.last_record().clone()];
-    let mut decision_ms = vec![sim.decision_ms()];
-    let mut events = Vec::new();
-    while !sim.is_finished() {
-        let r = sim.step();
-        series.push(r.record);
-        decision_ms.push(r.decision_ms);
-        events.extend(r.events);
+    let pb = bar(m.steps() as u64);
+    let out = m.simulation(a.seed)?.run_observed(|sim| {
         if sim.step_index() % 50 == 0 {
             pb.set_position(sim.step_index() as u64);
         }
-    }
+    });
     pb.finish_and_clear();
     let wall = started.elapsed().as_secs_f64();
-    let out = RunOutput {
-        summary: sim.summary(),
-        series,
-        events,
-        timing: RunTiming {
-            decision_ms,
-            times: sim.decision_times(),
-        },
-    };
     print_summary(&m, a.variant.as_deref(), a.seed, &out, wall);
     if let Some(p) = &a.csv {
         std::fs::write(p, crate::server::export::series_csv(&out.series)).map_err(write_err(p))?;
@@ -293,10 +274,10 @@ fn report(a: ReportArgs) -> Result<(), CliError> {
         (None, Some(p)) => format!("--mission {}", p.display()),
         (None, None) => unreachable!("clap requires one source"),
     };
-    if a.seeds.runs == 0 || a.seeds.runs > experiment::MAX_RUNS {
+    let max_runs = experiment::Limits::LOCAL.runs;
+    if a.seeds.runs == 0 || a.seeds.runs > max_runs {
         return Err(CliError::Input(format!(
-            "--runs must lie in 1..={}",
-            experiment::MAX_RUNS
+            "--runs must lie in 1..={max_runs}"
         )));
     }
     let spec = crate::report::ReportSpec {

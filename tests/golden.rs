@@ -1,7 +1,7 @@
 //! Golden runs: a fixed-seed run of every built-in scenario and variant,
 //! one run steered by every engine command, and one external-world
-//! session fed with noisy reports, each hashed (series, events, summary;
-//! decision wall times left out, they are measurements). The hashes are
+//! session fed with noisy reports, each hashed (series, events, summary:
+//! the engine's records, which hold no wall-clock measurement). The hashes are
 //! committed in `tests/golden.txt`: a change of behaviour anywhere in the
 //! engine changes one of them, and updating the file is then a visible,
 //! deliberate act (`UAVSEARCH_BLESS=1 cargo test --test golden` writes
@@ -32,24 +32,10 @@ fn fnv1a(bytes: &[u8]) -> u64 {
     h
 }
 
-/// The run without its wall-clock measurements.
-fn comparable(mut v: Value) -> Value {
-    fn strip(v: &mut Value) {
-        match v {
-            Value::Object(o) => {
-                o.retain(|k, _| !k.starts_with("decision_ms"));
-                o.values_mut().for_each(strip);
-            }
-            Value::Array(a) => a.iter_mut().for_each(strip),
-            _ => {}
-        }
-    }
-    strip(&mut v);
-    v
-}
-
+/// The hash of a run's records, events and summary: the engine keeps
+/// decision wall times beside them, so nothing hashed is a measurement.
 fn hash(v: Value) -> String {
-    let text = serde_json::to_string(&comparable(v)).expect("JSON values serialise");
+    let text = serde_json::to_string(&v).expect("JSON values serialise");
     format!("{:016x}", fnv1a(text.as_bytes()))
 }
 

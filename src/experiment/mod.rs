@@ -141,9 +141,6 @@ pub fn resolve(
     Ok(m)
 }
 
-/// Largest number of runs per variant of one experiment (command line).
-pub const MAX_RUNS: usize = MAX_EXPERIMENT_RUNS;
-
 /// How much one experiment may ask for.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Limits {
@@ -158,7 +155,7 @@ pub struct Limits {
 impl Limits {
     /// The command line's: the user's own machine and time.
     pub const LOCAL: Limits = Limits {
-        runs: MAX_RUNS,
+        runs: MAX_EXPERIMENT_RUNS,
         variants: usize::MAX,
         pairs: usize::MAX,
         steps: u64::MAX,

@@ -334,7 +334,13 @@ impl Simulation {
     }
 
     /// Runs to the end and returns everything recorded.
-    pub fn run(mut self) -> RunOutput {
+    pub fn run(self) -> RunOutput {
+        self.run_observed(|_| {})
+    }
+
+    /// [`Simulation::run`], calling `each` after every step (a progress
+    /// bar's hook).
+    pub fn run_observed(mut self, mut each: impl FnMut(&Simulation)) -> RunOutput {
         let mut series = vec![self.observer.last.clone()];
         let mut decision_ms = vec![self.decision_ms()];
         let mut events = Vec::new();
@@ -343,6 +349,7 @@ impl Simulation {
             series.push(r.record);
             decision_ms.push(r.decision_ms);
             events.extend(r.events);
+            each(&self);
         }
         RunOutput {
             summary: self.summary(),
