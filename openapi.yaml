@@ -50,7 +50,7 @@ components:
         mission_id: {type: integer, minimum: 1}
         mission: {$ref: '#/components/schemas/Mission'}
         scenario: {type: string, enum: [paper-homogeneous, paper-dynamic]}
-        variant: {type: string, description: 'A variant of the mission (for the scenarios: S1, S2, S3, S1-offset, S2-offset, S3-offset, and the baselines lawnmower and expanding-square).'}
+        variant: {type: string, description: 'A variant of the mission (for the scenarios: S1, S2, S3, S1-offset, S2-offset, S3-offset, the baselines lawnmower and expanding-square, and the planners hedac and guided).'}
         seed: {type: integer, minimum: 0}
         mode: {type: string, enum: [batch, live]}
         speed: {type: number, minimum: 0.01, maximum: 1000, default: 1}

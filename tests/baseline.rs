@@ -3,6 +3,8 @@
 
 use serde_json::{Value, json};
 
+mod common;
+
 use uavsearch::engine::belief::{Pos, log_odds, prior_probability};
 use uavsearch::engine::metrics::EventKind;
 use uavsearch::engine::sim::Simulation;
@@ -76,28 +78,8 @@ fn each_lawnmower_rotor_sweeps_its_own_strip() {
 fn route_followers_keep_the_vehicle_limits() {
     for planner in ["lawnmower", "expanding_square"] {
         let out = mission(small(planner, 300.0)).simulation(3).unwrap().run();
-        for w in out.series.windows(2) {
-            for (a, b) in w[0].uavs.iter().zip(&w[1].uavs) {
-                // j rises by at most one per step; it may drop at once.
-                assert!(b.j <= a.j + 1, "{planner}: j {} -> {}", a.j, b.j);
-                // A record's j is the one its plan flies next: the move is
-                // to the ring at Chebyshev distance j (eq. 24).
-                let (dx, dy) = (((b.x - a.x) / 4.0).round(), ((b.y - a.y) / 4.0).round());
-                assert_eq!(
-                    dx.abs().max(dy.abs()),
-                    a.j as f64,
-                    "{planner} at t = {}",
-                    w[1].t
-                );
-                // One ring step: at most 45/j degrees, plus the rounding of
-                // the heading onto the ring of a new j (eq. 21).
-                let turn = (b.heading - a.heading + 540.0) % 360.0 - 180.0;
-                let limit = 67.5 / a.j as f64 + 1e-6;
-                assert!(turn.abs() <= limit, "{planner}: turned {turn} at j {}", a.j);
-                // Rotors' speed limit: j <= 8 at 35 m/s on 4 m cells.
-                assert!(b.j <= 8);
-            }
-        }
+        // Rotors' speed limit: j <= 8 at 35 m/s on 4 m cells.
+        common::assert_legal_moves(&out.series, 4.0, 8, planner);
         assert_eq!(out.summary.constraint_violations, 0, "{planner}");
     }
 }
@@ -213,6 +195,8 @@ fn scenario_baselines_are_s1_with_another_planner() {
         for (v, planner) in [
             ("lawnmower", "lawnmower"),
             ("expanding-square", "expanding_square"),
+            ("guided", "guided_mpc"),
+            ("hedac", "hedac"),
         ] {
             let b = m.with_variant(v).unwrap();
             let mut as_s1 = serde_json::to_value(&b).unwrap();

@@ -115,6 +115,7 @@ impl Case {
             margin: 2.0,
             border: 2,
             orbit: None,
+            guide: None,
         }
     }
 
@@ -527,6 +528,7 @@ fn eq13_and_eq26_by_hand() {
         margin: 0.0,
         border: 0,
         orbit: None,
+        guide: None,
     };
     let mut cov = Coverage::default();
     let sol = exact::solve(&p, &mut cov, &[]).unwrap();

@@ -67,11 +67,28 @@ pub enum Planner {
     Lawnmower,
     /// A square spiral from the highest prior peak.
     ExpandingSquare,
+    /// Heat-equation-driven area coverage: up the gradient of a screened
+    /// Poisson potential of the map's unexplained mass
+    /// (`engine::potential`).
+    Hedac,
+    /// The paper's MPC with a long-range term: where a sequence ends is
+    /// worth the potential of the map's search value there.
+    GuidedMpc,
 }
 
 impl Planner {
     pub fn is_mpc(&self) -> bool {
         *self == Planner::Mpc
+    }
+
+    /// True for the survey patterns, which fly routes of waypoints.
+    pub fn is_survey(&self) -> bool {
+        matches!(self, Planner::Lawnmower | Planner::ExpandingSquare)
+    }
+
+    /// True for the planners that read a potential (`engine::potential`).
+    pub fn uses_potential(&self) -> bool {
+        matches!(self, Planner::Hedac | Planner::GuidedMpc)
     }
 }
 

@@ -11,6 +11,7 @@
 use super::baseline::Planner;
 use super::belief::Prior;
 use super::expert::ExpertTable;
+use super::potential::PotentialParams;
 use super::sensor::Footprint;
 use super::solver::ga::GaParams;
 use super::threat::Geometry;
@@ -43,8 +44,21 @@ pub struct Config {
     pub planner: Planner,
     /// `w1, w2, w3` (eq. 13).
     pub weights: [f64; 3],
+    /// The potentials of `hedac` and `guided_mpc`.
+    pub guidance: Guidance,
     pub collision: Collision,
     pub safety: Safety,
+}
+
+/// The long-range potentials (`engine::potential`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Guidance {
+    /// HEDAC's potential of the undetected probability.
+    pub hedac: PotentialParams,
+    /// The guided MPC's potential of eq. 13's search value.
+    pub guided: PotentialParams,
+    /// Steps of search a guided sequence's last state stands for.
+    pub weight: f64,
 }
 
 /// Detection model and confirmation (eqs. 3, 5).

@@ -9,6 +9,7 @@
 //! | [`sensor`] | sec. III | footprints and the planner's span tables |
 //! | [`motion`] | eqs. 15-24 | the jump grid and usable `j` |
 //! | [`objective`] | eqs. 2, 6, 7, 11-13 | what a sequence is worth |
+//! | [`potential`] | — | the screened Poisson potential of HEDAC and the guided MPC |
 //! | [`solver`] | sec. V.B | exact search and the genetic algorithm |
 //! | [`expert`] | Table 2, eqs. 26-29 | online `j`, `m`, `kw` |
 //! | [`threat`] | sec. V.B | denied-area geometry and motion |
@@ -28,6 +29,7 @@ pub mod grid;
 pub mod metrics;
 pub mod motion;
 pub mod objective;
+pub mod potential;
 pub mod rng;
 pub mod sensor;
 pub mod sim;

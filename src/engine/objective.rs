@@ -28,6 +28,7 @@
 
 use super::grid::Grid;
 use super::motion::Pose;
+use super::potential::Field;
 use super::sensor::{JumpTable, Span, slot};
 use super::threat::Obstacle;
 
@@ -83,8 +84,19 @@ pub enum Reward<'a> {
         goal: (f64, f64),
         from: Option<(f64, f64)>,
     },
+    /// HEDAC (`engine::potential`): a state earns `scale` times the
+    /// potential at its cell.
+    Potential { field: &'a Field, scale: f64 },
     /// Nothing to gain (a searcher without a footprint).
     Nothing,
+}
+
+/// The guided MPC's long-range term: a sequence's last state earns
+/// `weight` times the potential at its cell.
+#[derive(Clone, Copy)]
+pub struct Guide<'a> {
+    pub field: &'a Field,
+    pub weight: f64,
 }
 
 /// A rotor as the relay objective sees it.
@@ -132,6 +144,8 @@ pub struct Problem<'a> {
     pub border: i32,
     /// The terminal constraint's circles; `None` leaves it out.
     pub orbit: Option<Orbit<'a>>,
+    /// The long-range term of the guided MPC; `None` is the paper's MPC.
+    pub guide: Option<Guide<'a>>,
 }
 
 /// Full circles at the vehicle's smallest `j`, for the terminal constraint.
@@ -401,13 +415,24 @@ impl<'a> Problem<'a> {
             // The other rewards do not read coverage.
             _ => return self.advance_uncovered(q, from, to),
         }
-        Some(
-            gain + if c != 0.0 {
-                c * self.repulsion_at(q, to)
-            } else {
-                0.0
-            },
-        )
+        if c != 0.0 {
+            gain += c * self.repulsion_at(q, to);
+        }
+        Some(self.guided(q, to, gain))
+    }
+
+    /// A step's `gain` with the guided term: the potential at the last
+    /// state, weighted. Before the last step and without a guide, `gain`
+    /// itself (nothing added, so the paper's MPC stays bit for bit).
+    #[inline]
+    fn guided(&self, q: usize, to: Node, gain: f64) -> f64 {
+        match &self.guide {
+            Some(g) if q == self.m => {
+                let (x, y) = self.grid.centre(to.cx, to.cy);
+                gain + g.weight * g.field.at(x, y)
+            }
+            _ => gain,
+        }
     }
 
     fn repulsion_at(&self, q: usize, to: Node) -> f64 {
@@ -442,6 +467,10 @@ impl<'a> Problem<'a> {
                 };
                 gain += a * r.staleness * reach;
             }
+        }
+        if let Reward::Potential { field, scale } = &self.reward {
+            let (x, y) = self.grid.centre(to.cx, to.cy);
+            gain += a * scale * field.at(x, y);
         }
         Some(
             gain + if c != 0.0 {
@@ -490,7 +519,7 @@ impl<'a> Problem<'a> {
         if c != 0.0 {
             gain += c * self.repulsion_at(q, to);
         }
-        Some(gain)
+        Some(self.guided(q, to, gain))
     }
 
     /// Undoes a successful [`Problem::advance`] with the same arguments.

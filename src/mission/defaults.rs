@@ -78,3 +78,33 @@ pub fn denied_margin() -> f64 {
 pub fn near_miss() -> f64 {
     10.0
 }
+/// HEDAC's length scale of 75 m (with `beta = 1`), the scale of the
+/// issue's reference implementation and of a footprint's few widths.
+pub fn hedac_alpha() -> f64 {
+    75.0 * 75.0
+}
+pub fn potential_beta() -> f64 {
+    1.0
+}
+/// Four 4 m cells a block: the potential varies over tens of metres.
+pub fn potential_cell() -> f64 {
+    16.0
+}
+pub fn potential_every() -> f64 {
+    5.0
+}
+/// The guided term looks further than HEDAC: 150 m, about the MPC's
+/// horizon again beyond it. Tuned with the weight on seeds 500-509 of
+/// `paper-homogeneous` `S1-offset` (lengths 150 and 300 m, weights 0.5 to
+/// 4; half a step and 150 m found all five targets soonest), never on
+/// the report's seeds.
+pub fn guided_alpha() -> f64 {
+    150.0 * 150.0
+}
+/// Blocks of 32 m: a fifth of the guided length scale.
+pub fn guided_cell() -> f64 {
+    32.0
+}
+pub fn guided_weight() -> f64 {
+    0.5
+}

@@ -13,6 +13,9 @@ pub const MAX_MAP_CELLS: usize = 8_000_000;
 pub const MAX_FLEET: usize = 32;
 /// Prediction horizon `m`.
 pub const MAX_HORIZON: usize = 12;
+/// Blocks a side of a potential's grid (`engine::potential`: the dense
+/// transforms cost `nx ny (nx + ny)`).
+pub const MAX_POTENTIAL_BLOCKS: usize = 256;
 /// Simulated duration, seconds.
 pub const MAX_DURATION: f64 = 7_200.0;
 /// Decision steps (`duration / dt`).

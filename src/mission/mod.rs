@@ -95,6 +95,12 @@ pub struct Mission {
     pub planner: Planner,
     #[serde(default)]
     pub weights: Weights,
+    /// The potential `planner: "hedac"` climbs (`engine::potential`).
+    #[serde(default, skip_serializing_if = "Hedac::is_default")]
+    pub hedac: Hedac,
+    /// The long-range term of `planner: "guided_mpc"`.
+    #[serde(default, skip_serializing_if = "Guided::is_default")]
+    pub guided: Guided,
     #[serde(default)]
     pub collision: Collision,
     #[serde(default)]
@@ -323,6 +329,79 @@ impl Default for Weights {
             w2: defaults::w2(),
             w3: defaults::w3(),
         }
+    }
+}
+
+/// HEDAC's potential (`engine::potential`): `alpha laplacian(u) - beta u
+/// = -s` with `s` the map's undetected probability, solved on blocks of
+/// `cell` metres and re-solved every `every` seconds by each vehicle on
+/// its own map.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Hedac {
+    /// m^2; with `beta = 1` the length scale is `sqrt(alpha)`.
+    #[serde(default = "defaults::hedac_alpha")]
+    pub alpha: f64,
+    #[serde(default = "defaults::potential_beta")]
+    pub beta: f64,
+    #[serde(default = "defaults::potential_cell")]
+    pub cell: f64,
+    #[serde(default = "defaults::potential_every")]
+    pub every: f64,
+}
+
+impl Default for Hedac {
+    fn default() -> Self {
+        Hedac {
+            alpha: defaults::hedac_alpha(),
+            beta: defaults::potential_beta(),
+            cell: defaults::potential_cell(),
+            every: defaults::potential_every(),
+        }
+    }
+}
+
+impl Hedac {
+    pub fn is_default(&self) -> bool {
+        *self == Hedac::default()
+    }
+}
+
+/// The guided MPC's long-range term: a sequence's last state earns
+/// `weight` steps of search at the potential of the map's search value
+/// (eq. 13's `w1 (1 - zeta) p + w2 chi` per cell), solved like HEDAC's.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Guided {
+    #[serde(default = "defaults::guided_alpha")]
+    pub alpha: f64,
+    #[serde(default = "defaults::potential_beta")]
+    pub beta: f64,
+    #[serde(default = "defaults::guided_cell")]
+    pub cell: f64,
+    #[serde(default = "defaults::potential_every")]
+    pub every: f64,
+    /// Steps of search the last state's potential stands for; 0 gives the
+    /// paper's MPC exactly.
+    #[serde(default = "defaults::guided_weight")]
+    pub weight: f64,
+}
+
+impl Default for Guided {
+    fn default() -> Self {
+        Guided {
+            alpha: defaults::guided_alpha(),
+            beta: defaults::potential_beta(),
+            cell: defaults::guided_cell(),
+            every: defaults::potential_every(),
+            weight: defaults::guided_weight(),
+        }
+    }
+}
+
+impl Guided {
+    pub fn is_default(&self) -> bool {
+        *self == Guided::default()
     }
 }
 

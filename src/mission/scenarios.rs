@@ -9,8 +9,10 @@
 //!   the priors, so the priors are off the truth), and `S1-offset`,
 //!   `S3-offset` likewise.
 //!
-//! Both also have the variants `lawnmower` and `expanding-square`: `S1`
-//! with a baseline planner (`engine::baseline`) instead of the MPC.
+//! Both also have the variants `lawnmower`, `expanding-square`, `hedac`
+//! and `guided`: `S1` with a baseline planner (`engine::baseline`), HEDAC
+//! or the guided MPC instead of the paper's MPC. Any variant takes another
+//! planner by a patch (`{"planner": "hedac"}` over `S1-offset`, say).
 //!
 //! In both, denied areas are obstacles up to 100 m: the rotors at 40 m
 //! avoid them; the fixed-wing at 200 m flies over them and avoids only the
@@ -53,12 +55,14 @@ fn uav(kind: &str, x: f64, y: f64, heading: f64, lost_at: Option<f64>) -> Value 
     v
 }
 
-/// Adds the baseline variants `lawnmower` and `expanding-square`: `S1`
-/// with another planner.
+/// Adds the planner variants `lawnmower`, `expanding-square`, `guided`
+/// and `hedac`: `S1` with another planner.
 fn with_baselines(mut variants: Value) -> Value {
     for (name, planner) in [
         ("lawnmower", "lawnmower"),
         ("expanding-square", "expanding_square"),
+        ("guided", "guided_mpc"),
+        ("hedac", "hedac"),
     ] {
         let mut v = variants["S1"].clone();
         v["planner"] = json!(planner);

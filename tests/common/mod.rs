@@ -252,3 +252,48 @@ pub async fn stored_inputs(
         })
         .collect()
 }
+
+/// Every step of every UAV of a run is a legal jump-grid move: `j` rises
+/// by at most one per step and stays `<= j_max`, and the move (on cells
+/// of `cell` metres) is to the ring at Chebyshev distance `j`, to ring
+/// cell `n + u` with `u` in {-1, 0, 1} and `n` the previous heading's
+/// number on that ring (eqs. 21, 22, 24): the ring cell in that direction
+/// when the last move was on the same ring, else the heading rounded onto
+/// it. One step turns by one ring cell at most.
+#[allow(dead_code)]
+pub fn assert_legal_moves(series: &[StepRecord], cell: f64, j_max: i32, label: &str) {
+    use uavsearch::engine::motion::{ring_from_heading, ring_offset, wrap_ring};
+    for w in series.windows(2) {
+        for (a, b) in w[0].uavs.iter().zip(&w[1].uavs) {
+            if !b.active {
+                continue;
+            }
+            let at = format!("{label}: UAV {} at t = {}", b.id, w[1].t);
+            assert!(b.j <= a.j + 1, "{at}: j {} -> {}", a.j, b.j);
+            assert!(b.j <= j_max, "{at}: j {}", b.j);
+            let (dx, dy) = (
+                ((b.x - a.x) / cell).round() as i32,
+                ((b.y - a.y) / cell).round() as i32,
+            );
+            let j = a.j;
+            let along = ((-4 * j + 1)..=(4 * j)).find(|&n| {
+                let (ox, oy) = ring_offset(j, n);
+                let h = (oy as f64).atan2(ox as f64).to_degrees();
+                ((h - a.heading + 540.0) % 360.0 - 180.0).abs() < 1e-9
+            });
+            let legal = [along, Some(ring_from_heading(j, a.heading))]
+                .into_iter()
+                .flatten()
+                .any(|n| {
+                    [-1, 0, 1]
+                        .iter()
+                        .any(|u| ring_offset(j, wrap_ring(j, n + u)) == (dx, dy))
+                });
+            assert!(
+                legal,
+                "{at}: moved ({dx}, {dy}) at j {} from heading {}",
+                a.j, a.heading
+            );
+        }
+    }
+}

@@ -96,6 +96,8 @@ impl Simulation {
                     }
                 }
                 self.observer.pos.reset(&map, self.observer.global.looks());
+                // The potentials are of the old maps: solved again at once.
+                self.fields.iter_mut().for_each(|f| *f = None);
                 for (idx, c) in self.observer.global.set_prior(&self.model, map) {
                     self.note_global(idx, c);
                 }

@@ -169,7 +169,10 @@ pub(super) fn build_routes(
     grid: &Grid,
 ) -> Vec<Option<Route>> {
     let mut routes = vec![None; uavs.len()];
-    if config.planner == Planner::Mpc {
+    // HEDAC's searchers fly no pattern, but look again at tentative
+    // detections first as the surveys do: an empty route holds the
+    // contacts.
+    if !config.planner.is_survey() && config.planner != Planner::Hedac {
         return routes;
     }
     let searchers: Vec<usize> = (0..uavs.len())
@@ -218,7 +221,8 @@ pub(super) fn build_routes(
             Planner::ExpandingSquare => {
                 baseline::expanding_square(w, h, centre, n, rank, spacing, inset)
             }
-            Planner::Mpc => unreachable!("returned above"),
+            Planner::Hedac => Vec::new(),
+            Planner::Mpc | Planner::GuidedMpc => unreachable!("returned above"),
         };
         routes[i] = Some(Route::new(rank, own));
     }

@@ -29,7 +29,8 @@ use super::expert::{ExpertOutput, ExpertTable};
 use super::grid::Grid;
 use super::metrics::{DecisionTimes, Event, EventKind, StepRecord, Summary, Tally, UavStep};
 use super::motion::{MAX_JUMP, Pose};
-use super::objective::{Coverage, Orbit, OrbitPath, Problem, RelayPeer, Repulsion, Reward};
+use super::objective::{Coverage, Guide, Orbit, OrbitPath, Problem, RelayPeer, Repulsion, Reward};
+use super::potential::{Field, Potential};
 use super::rng::{Purpose, stream};
 use super::sensor::{Footprint, JumpTable, slot};
 use super::solver::{Solution, exact, ga};
@@ -54,6 +55,10 @@ pub use plan::{DecisionContext, StudyDecision};
 
 /// Peers whose latest information is older than this do not repel, s.
 const STALE_PEER_S: f64 = 5.0;
+/// HEDAC's horizon: the steps over which the best feasible sequence by
+/// the potential at its states stands for the gradient's direction under
+/// the turn limits.
+const HEDAC_HORIZON: usize = 4;
 /// Age of information the relay objective counts at most, s.
 const RELAY_AGE_CAP_S: f64 = 120.0;
 
@@ -121,6 +126,10 @@ pub struct Simulation {
     source: Source,
     /// The solver's scratch buffers.
     cov: Coverage,
+    /// The potential's solver, for the planners that read one.
+    potential: Option<Potential>,
+    /// Each searcher's latest potential and the step it was solved at.
+    fields: Vec<Option<(u32, Arc<Field>)>>,
 }
 
 /// What an observer with every message holds: the global maps, POS, and
@@ -222,7 +231,15 @@ impl Simulation {
             })
             .collect();
         let routes = build_routes(config, &types, &uavs, &grid);
+        let g = &config.guidance;
+        let potential = match config.planner {
+            Planner::Hedac => Some(Potential::new(&grid, g.hedac)),
+            Planner::GuidedMpc if g.weight > 0.0 => Some(Potential::new(&grid, g.guided)),
+            _ => None,
+        };
         let mut sim = Simulation {
+            potential,
+            fields: vec![None; fleet],
             config: config.clone(),
             seed,
             observer: Observer {

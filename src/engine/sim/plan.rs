@@ -24,6 +24,7 @@ impl Simulation {
     pub(super) fn decide(&mut self, i: usize) -> bool {
         let started = Instant::now();
         self.track[i] = self.route_goal(i);
+        self.refresh_field(i);
         let mut cov = std::mem::take(&mut self.cov);
         let d = self.plan_for(i, &mut cov);
         self.cov = cov;
@@ -47,6 +48,70 @@ impl Simulation {
         }));
         u.plan = d.actions;
         d.infeasible
+    }
+
+    /// True when UAV `i` reads a potential: a searcher under `hedac` or
+    /// `guided_mpc` (the relay and the loiterer keep their objectives).
+    fn reads_potential(&self, i: usize) -> bool {
+        let t = &self.types[self.uavs[i].kind];
+        self.potential.is_some() && t.objective == Objective::Search && t.scored.is_some()
+    }
+
+    /// Solves UAV `i`'s potential again from its own map when it is
+    /// `every` seconds old (or has none): HEDAC's of the undetected
+    /// probability `(1 - zeta) p`, the guided MPC's of eq. 13's search
+    /// value per cell `w1 (1 - zeta) p + w2 chi`.
+    fn refresh_field(&mut self, i: usize) {
+        if !self.reads_potential(i) {
+            return;
+        }
+        let p = self.potential.as_ref().expect("reads_potential");
+        let every = ((p.params.every / self.config.dt).round() as u32).max(1);
+        if let Some((at, _)) = &self.fields[i] {
+            if self.step >= *at && self.step - at < every {
+                return;
+            }
+        }
+        let [w1, w2, _] = self.config.weights;
+        let w = if self.config.planner == Planner::Hedac {
+            [1.0, 0.0]
+        } else {
+            [w1, w2]
+        };
+        let source = p.coarsen(self.uavs[i].belief.revenue(), w);
+        self.fields[i] = Some((self.step, Arc::new(p.solve(&source))));
+    }
+
+    /// HEDAC's speed and horizon: the surveys' speed rule
+    /// ([`baseline::cruise_jump`]) towards the potential's gradient, the
+    /// largest `j` whose steps keep the footprint contiguous while the
+    /// gradient lies ahead, slowing to line up with it, and to a turn
+    /// within one track spacing when it is more than 30 degrees off; the
+    /// horizon [`HEDAC_HORIZON`].
+    fn hedac_output(&self, i: usize) -> ExpertOutput {
+        let u = &self.uavs[i];
+        let t = &self.types[u.kind];
+        let sensor = t.sensor.unwrap_or(NO_FOOTPRINT);
+        let r = self.grid.cell;
+        let (lo, hi) = t.jumps;
+        let cruise = ((sensor.length / r).floor() as i32).clamp(lo, hi);
+        let turn =
+            baseline::turning_jump(lo, hi, r, baseline::track_spacing(sensor.width, r)).min(cruise);
+        let (x, y) = self.grid.centre(u.pose.cx, u.pose.cy);
+        let off = self.fields[i].as_ref().map_or(0.0, |(_, f)| {
+            let (gx, gy) = f.gradient(x, y);
+            if gx == 0.0 && gy == 0.0 {
+                0.0
+            } else {
+                let bearing = gy.atan2(gx).to_degrees();
+                crate::engine::motion::normalize_heading(bearing - u.pose.heading)
+            }
+        });
+        ExpertOutput {
+            j: baseline::cruise_jump(f64::INFINITY, off, r, turn, cruise, false),
+            m: HEDAC_HORIZON,
+            kw: [1.0; 3],
+        }
     }
 
     /// Gives the unflown waypoints of lost rotors to their neighbours.
@@ -211,6 +276,9 @@ impl Simulation {
         let t = &self.types[u.kind];
         let expert = match self.track[i] {
             Some((_, _, j, m)) => ExpertOutput { j, m, kw: [1.0; 3] },
+            None if self.config.planner == Planner::Hedac && self.reads_potential(i) => {
+                self.hedac_output(i)
+            }
             None => self.expert_output(i),
         };
         let (lo, hi) = t.jumps;
@@ -375,7 +443,31 @@ impl Simulation {
                 .into_owned(),
             None => Vec::new(),
         };
+        let field = if self.reads_potential(i) {
+            self.fields[i].as_ref().map(|(_, f)| f.clone())
+        } else {
+            None
+        };
+        // What a straight step adds to the footprint, in cells: the
+        // potential (a mean per cell) times it stands for a step's search.
+        let step_cells = || {
+            t.scored_table(pose.j, r).added[slot(pose.j, pose.n)][1]
+                .iter()
+                .map(|s| s.len as f64)
+                .sum::<f64>()
+        };
+        let long_range = field.map(|field| match self.config.planner {
+            Planner::Hedac => LongRange::Hedac {
+                field,
+                scale: step_cells(),
+            },
+            _ => LongRange::Guide {
+                field,
+                weight: self.config.guidance.weight * step_cells(),
+            },
+        });
         DecisionContext {
+            long_range,
             goal: self.track[i].map(|(g, from, _, _)| (g, from)),
             dt: self.config.dt,
             terminal: true,
@@ -526,8 +618,17 @@ pub(super) struct Decision {
     pub(super) gap: Option<f64>,
 }
 
+/// The potential a decision reads (`engine::potential`).
+pub(super) enum LongRange {
+    /// HEDAC: every predicted state earns `scale` times the potential.
+    Hedac { field: Arc<Field>, scale: f64 },
+    /// Guided MPC: the last state earns `weight` times it.
+    Guide { field: Arc<Field>, weight: f64 },
+}
+
 /// The parts of a decision problem that come from the UAV's knowledge.
 pub struct DecisionContext {
+    pub(super) long_range: Option<LongRange>,
     /// A baseline route's waypoint and leg start: the reward is closeness
     /// to them.
     pub(super) goal: Option<(Point, Option<Point>)>,
@@ -555,8 +656,16 @@ impl DecisionContext {
         pose: Pose,
         u: &'a Uav,
     ) -> Problem<'a> {
+        let hedac = match &self.long_range {
+            Some(LongRange::Hedac { field, scale }) => Some((&**field, *scale)),
+            _ => None,
+        };
         let reward = match (self.goal, t.objective, t.scored) {
             (Some((goal, from)), _, _) => Reward::Track { goal, from },
+            (None, _, _) if hedac.is_some() => {
+                let (field, scale) = hedac.expect("matched");
+                Reward::Potential { field, scale }
+            }
             (None, Objective::Relay, _) => Reward::Relay {
                 rotors: &self.relay,
             },
@@ -580,6 +689,13 @@ impl DecisionContext {
             threats: &self.threats,
             margin: self.margin,
             border: self.border,
+            guide: match &self.long_range {
+                Some(LongRange::Guide { field, weight }) => Some(Guide {
+                    field,
+                    weight: *weight,
+                }),
+                _ => None,
+            },
             orbit: self.terminal.then(|| {
                 let jo = t.orbit_jump(pose.j);
                 Orbit {

@@ -3,8 +3,9 @@
 
 use super::*;
 use crate::engine::config::{
-    Collision, Comms, Expert, FleetEntry, Safety, Sensing, Targets, VehicleType,
+    Collision, Comms, Expert, FleetEntry, Guidance, Safety, Sensing, Targets, VehicleType,
 };
+use crate::engine::potential::PotentialParams;
 
 /// A 200 x 120 m area of 4 m cells, one rotor at (20, 60) heading east
 /// with a 40 x 40 m footprint, one target at (60, 60), ideal links.
@@ -69,6 +70,21 @@ fn config() -> Config {
         solver: Solver::Exact,
         planner: Planner::Mpc,
         weights: [1.0, 1.0, 1.0],
+        guidance: Guidance {
+            hedac: PotentialParams {
+                alpha: 5625.0,
+                beta: 1.0,
+                cell: 16.0,
+                every: 5.0,
+            },
+            guided: PotentialParams {
+                alpha: 90_000.0,
+                beta: 1.0,
+                cell: 16.0,
+                every: 5.0,
+            },
+            weight: 8.0,
+        },
         collision: Collision {
             k: 1.0,
             mu: 1.0,

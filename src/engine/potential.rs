@@ -1,0 +1,403 @@
+//! The long-range potential: the screened Poisson (Helmholtz) equation of
+//! HEDAC (heat-equation-driven area coverage; Ivić, Crnković and Mezić
+//! 2017), solved on a coarse grid over the area.
+//!
+//! `alpha * laplacian(u) - beta * u = -s` with zero flux across the area's
+//! edges. The source `s` is a map's per-cell value (what it has not yet
+//! explained); the solution is `s` smoothed by a kernel of length
+//! `sqrt(alpha / beta)` and total weight `1 / beta`, so with `beta = 1`
+//! the potential reads as a local weighted mean of the source in the
+//! source's own units. Following its gradient leads a vehicle towards the
+//! nearest large unexplained mass, however far: the gradient never
+//! vanishes where any source is left.
+//!
+//! **Discretisation.** The fine grid's cells are averaged into square
+//! blocks of `factor` cells a side (the last row and column of blocks may
+//! be partial: their mean is over the cells they hold). On the block grid
+//! the five-point Laplacian with mirrored (zero-flux) edges is diagonalised
+//! by the orthonormal cosine transform DCT-II along each axis: mode
+//! `(kx, ky)` has eigenvalue `-(lambda_x(kx) + lambda_y(ky))` with
+//! `lambda(k) = (4 / h^2) sin^2(pi k / 2N)`. The solve transforms the
+//! source, divides each mode by `beta + alpha (lambda_x + lambda_y)` and
+//! transforms back: exact for the discrete equation, no iteration, no
+//! warm start needed. The transforms are dense products with precomputed
+//! cosine tables, `O(nx ny (nx + ny))`: on the paper's areas at 16 m
+//! blocks (100 x 50) about 1.5 million multiply-adds, a millisecond.
+//!
+//! **Reading it.** [`Field::at`] interpolates bilinearly between block
+//! centres (clamped at the edges), so the potential is continuous across
+//! the fine cells a plan visits.
+
+use std::f64::consts::PI;
+
+use super::grid::Grid;
+
+/// Parameters of one potential.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PotentialParams {
+    /// Diffusion `alpha`, m^2.
+    pub alpha: f64,
+    /// Screening `beta`, dimensionless.
+    pub beta: f64,
+    /// Side of a block of the potential's grid, metres (rounded to a
+    /// whole number of cells, at least one).
+    pub cell: f64,
+    /// Seconds between re-solves of one vehicle's potential.
+    pub every: f64,
+}
+
+impl PotentialParams {
+    /// The length scale `sqrt(alpha / beta)`, metres.
+    pub fn length(&self) -> f64 {
+        (self.alpha / self.beta).sqrt()
+    }
+}
+
+/// A solver for one grid: the cosine tables and the modes' divisors.
+#[derive(Clone, Debug)]
+pub struct Potential {
+    /// Fine cells per block side.
+    factor: usize,
+    fine_nx: usize,
+    fine_ny: usize,
+    nx: usize,
+    ny: usize,
+    /// Block side, metres.
+    h: f64,
+    /// Orthonormal DCT-II matrices, row `k`, column `i`.
+    cos_x: Vec<f64>,
+    cos_y: Vec<f64>,
+    /// `1 / (beta + alpha (lambda_x + lambda_y))` by mode, row-major.
+    inverse: Vec<f64>,
+    pub params: PotentialParams,
+}
+
+/// A solved potential, per block, row-major.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Field {
+    nx: usize,
+    ny: usize,
+    h: f64,
+    values: Vec<f64>,
+    /// Largest value (0 for an empty source).
+    pub max: f64,
+}
+
+/// The orthonormal DCT-II matrix of size `n`: `C[k][i] = s_k cos(pi k (i +
+/// 1/2) / n)`, `s_0 = sqrt(1/n)`, else `sqrt(2/n)`. Its transpose is its
+/// inverse.
+fn dct_matrix(n: usize) -> Vec<f64> {
+    let mut c = vec![0.0; n * n];
+    for k in 0..n {
+        let s = if k == 0 {
+            (1.0 / n as f64).sqrt()
+        } else {
+            (2.0 / n as f64).sqrt()
+        };
+        for i in 0..n {
+            c[k * n + i] = s * (PI * k as f64 * (i as f64 + 0.5) / n as f64).cos();
+        }
+    }
+    c
+}
+
+/// Eigenvalue of minus the 1-D Laplacian with mirrored edges, mode `k` of
+/// `n`, spacing `h`.
+fn lambda(k: usize, n: usize, h: f64) -> f64 {
+    let s = (PI * k as f64 / (2.0 * n as f64)).sin();
+    4.0 * s * s / (h * h)
+}
+
+impl Potential {
+    pub fn new(grid: &Grid, params: PotentialParams) -> Potential {
+        let factor = ((params.cell / grid.cell).round() as usize).max(1);
+        let (fine_nx, fine_ny) = (grid.nx as usize, grid.ny as usize);
+        let nx = fine_nx.div_ceil(factor);
+        let ny = fine_ny.div_ceil(factor);
+        let h = factor as f64 * grid.cell;
+        let lx: Vec<f64> = (0..nx).map(|k| lambda(k, nx, h)).collect();
+        let ly: Vec<f64> = (0..ny).map(|k| lambda(k, ny, h)).collect();
+        let mut inverse = Vec::with_capacity(nx * ny);
+        for &y in &ly {
+            for &x in &lx {
+                inverse.push(1.0 / (params.beta + params.alpha * (x + y)));
+            }
+        }
+        Potential {
+            factor,
+            fine_nx,
+            fine_ny,
+            nx,
+            ny,
+            h,
+            cos_x: dct_matrix(nx),
+            cos_y: dct_matrix(ny),
+            inverse,
+            params,
+        }
+    }
+
+    /// The block grid's size `(nx, ny)` and block side in metres.
+    pub fn shape(&self) -> (usize, usize, f64) {
+        (self.nx, self.ny, self.h)
+    }
+
+    /// Block means of `w[0] v[0] + w[1] v[1]` over a map's per-cell pairs
+    /// (the objective's `[(1 - zeta) p, chi]`, row-major).
+    pub fn coarsen(&self, cells: &[[f64; 2]], w: [f64; 2]) -> Vec<f64> {
+        assert_eq!(
+            cells.len(),
+            self.fine_nx * self.fine_ny,
+            "one pair per cell"
+        );
+        let f = self.factor;
+        let mut sum = vec![0.0; self.nx * self.ny];
+        for (cy, row) in cells.chunks_exact(self.fine_nx).enumerate() {
+            let out = &mut sum[(cy / f) * self.nx..(cy / f + 1) * self.nx];
+            for (o, block) in out.iter_mut().zip(row.chunks(f)) {
+                *o += block.iter().map(|c| w[0] * c[0] + w[1] * c[1]).sum::<f64>();
+            }
+        }
+        // Cells per block: full blocks f^2, the last column and row less.
+        let width = |b: usize, n: usize| (n - b * f).min(f) as f64;
+        for by in 0..self.ny {
+            let h = width(by, self.fine_ny);
+            for bx in 0..self.nx {
+                sum[by * self.nx + bx] /= h * width(bx, self.fine_nx);
+            }
+        }
+        sum
+    }
+
+    /// Solves for a source given per block (row-major, `nx * ny`).
+    pub fn solve(&self, source: &[f64]) -> Field {
+        assert_eq!(source.len(), self.nx * self.ny, "source per block");
+        // Forward: S_hat = C_y S C_x^T, then divide, then back:
+        // U = C_y^T U_hat C_x.
+        let mut modes = self.rows(source, &self.cos_x, false);
+        modes = self.columns(&modes, &self.cos_y, false);
+        for (m, inv) in modes.iter_mut().zip(&self.inverse) {
+            *m *= inv;
+        }
+        let back = self.columns(&modes, &self.cos_y, true);
+        let values = self.rows(&back, &self.cos_x, true);
+        let max = values.iter().copied().fold(0.0, f64::max);
+        Field {
+            nx: self.nx,
+            ny: self.ny,
+            h: self.h,
+            values,
+            max,
+        }
+    }
+
+    /// Transforms every row: `out[y][k] = sum_i C[k][i] a[y][i]` (or with
+    /// the transpose, `sum_k C[k][i] a[y][k]`, for the inverse).
+    fn rows(&self, a: &[f64], c: &[f64], inverse: bool) -> Vec<f64> {
+        let n = self.nx;
+        let mut out = vec![0.0; a.len()];
+        for (row, dst) in a.chunks_exact(n).zip(out.chunks_exact_mut(n)) {
+            if inverse {
+                for (k, &v) in row.iter().enumerate() {
+                    let ck = &c[k * n..(k + 1) * n];
+                    for (d, &w) in dst.iter_mut().zip(ck) {
+                        *d += w * v;
+                    }
+                }
+            } else {
+                for (k, d) in dst.iter_mut().enumerate() {
+                    let ck = &c[k * n..(k + 1) * n];
+                    *d = ck.iter().zip(row).map(|(w, v)| w * v).sum();
+                }
+            }
+        }
+        out
+    }
+
+    /// Transforms every column likewise, with the `ny`-point matrix.
+    fn columns(&self, a: &[f64], c: &[f64], inverse: bool) -> Vec<f64> {
+        let (nx, ny) = (self.nx, self.ny);
+        let mut out = vec![0.0; a.len()];
+        for k in 0..ny {
+            for i in 0..ny {
+                let w = c[k * ny + i];
+                // Forward: out[k] += C[k][i] a[i]; inverse: out[i] += C[k][i] a[k].
+                let (from, to) = if inverse { (k, i) } else { (i, k) };
+                let src = &a[from * nx..(from + 1) * nx];
+                let dst = &mut out[to * nx..(to + 1) * nx];
+                for (d, &s) in dst.iter_mut().zip(src) {
+                    *d += w * s;
+                }
+            }
+        }
+        out
+    }
+}
+
+impl Field {
+    /// The potential at a point, metres: bilinear between block centres.
+    pub fn at(&self, x: f64, y: f64) -> f64 {
+        let fx = (x / self.h - 0.5).clamp(0.0, (self.nx - 1) as f64);
+        let fy = (y / self.h - 0.5).clamp(0.0, (self.ny - 1) as f64);
+        let (x0, y0) = (fx.floor() as usize, fy.floor() as usize);
+        let (x1, y1) = ((x0 + 1).min(self.nx - 1), (y0 + 1).min(self.ny - 1));
+        let (tx, ty) = (fx - x0 as f64, fy - y0 as f64);
+        let v = |x: usize, y: usize| self.values[y * self.nx + x];
+        let bottom = v(x0, y0) * (1.0 - tx) + v(x1, y0) * tx;
+        let top = v(x0, y1) * (1.0 - tx) + v(x1, y1) * tx;
+        bottom * (1.0 - ty) + top * ty
+    }
+
+    /// The gradient at a point by central differences of [`Field::at`]
+    /// over one block, per metre.
+    pub fn gradient(&self, x: f64, y: f64) -> (f64, f64) {
+        let d = self.h / 2.0;
+        (
+            (self.at(x + d, y) - self.at(x - d, y)) / (2.0 * d),
+            (self.at(x, y + d) - self.at(x, y - d)) / (2.0 * d),
+        )
+    }
+
+    /// The value of block `(bx, by)`.
+    pub fn block(&self, bx: usize, by: usize) -> f64 {
+        self.values[by * self.nx + bx]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params(alpha: f64, beta: f64, cell: f64) -> PotentialParams {
+        PotentialParams {
+            alpha,
+            beta,
+            cell,
+            every: 1.0,
+        }
+    }
+
+    /// The discrete operator `beta u - alpha laplacian(u)` with mirrored
+    /// edges, applied directly.
+    fn apply(u: &[f64], nx: usize, ny: usize, h: f64, alpha: f64, beta: f64) -> Vec<f64> {
+        let at = |x: isize, y: isize| {
+            let x = x.clamp(0, nx as isize - 1) as usize;
+            let y = y.clamp(0, ny as isize - 1) as usize;
+            u[y * nx + x]
+        };
+        let mut out = vec![0.0; nx * ny];
+        for y in 0..ny as isize {
+            for x in 0..nx as isize {
+                let c = at(x, y);
+                let lap =
+                    (at(x - 1, y) + at(x + 1, y) + at(x, y - 1) + at(x, y + 1) - 4.0 * c) / (h * h);
+                out[y as usize * nx + x as usize] = beta * c - alpha * lap;
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_cosine_tables_are_orthonormal() {
+        let n = 7;
+        let c = dct_matrix(n);
+        for a in 0..n {
+            for b in 0..n {
+                let dot: f64 = (0..n).map(|i| c[a * n + i] * c[b * n + i]).sum();
+                let want = if a == b { 1.0 } else { 0.0 };
+                assert!((dot - want).abs() < 1e-12, "{a} {b} {dot}");
+            }
+        }
+    }
+
+    #[test]
+    fn solves_the_discrete_equation_exactly() {
+        // A 12 x 5 block grid of 10 m blocks with an irregular source: the
+        // solution put back into the operator gives the source.
+        let grid = Grid::new(120.0, 50.0, 10.0);
+        let p = Potential::new(&grid, params(900.0, 0.5, 10.0));
+        let source: Vec<f64> = (0..60).map(|i| ((i * 37) % 11) as f64 / 7.0).collect();
+        let f = p.solve(&source);
+        let back = apply(&f.values, 12, 5, 10.0, 900.0, 0.5);
+        for (a, b) in back.iter().zip(&source) {
+            assert!((a - b).abs() < 1e-9, "{a} {b}");
+        }
+    }
+
+    #[test]
+    fn a_cosine_source_gives_the_analytic_solution() {
+        // s(x) = cos(pi x / W) on [0, W] with zero flux: the continuous
+        // solution is s / (beta + alpha (pi / W)^2); the discrete one
+        // divides by beta + alpha (4 / h^2) sin^2(pi h / 2W), within
+        // (pi h / W)^2 / 12 of it relatively.
+        let (w, h) = (2000.0, 10.0);
+        let grid = Grid::new(w, 40.0, h);
+        let (alpha, beta) = (5625.0, 1.0);
+        let p = Potential::new(&grid, params(alpha, beta, h));
+        let (nx, ny, _) = p.shape();
+        let source: Vec<f64> = (0..nx * ny)
+            .map(|i| (PI * ((i % nx) as f64 + 0.5) * h / w).cos())
+            .collect();
+        let f = p.solve(&source);
+        let continuous = 1.0 / (beta + alpha * (PI / w).powi(2));
+        let discrete = 1.0 / (beta + alpha * 4.0 / (h * h) * (PI * h / (2.0 * w)).sin().powi(2));
+        for (i, s) in source.iter().enumerate() {
+            let u = f.values[i];
+            assert!((u - s * discrete).abs() < 1e-12, "{u}");
+            assert!((u - s * continuous).abs() <= s.abs() * continuous * 1e-4);
+        }
+        // By hand: 1 / (1 + 5625 pi^2 / 4e6) = 1 / 1.013879 = 0.9863109.
+        assert!((continuous - 0.986_310_9).abs() < 1e-7);
+    }
+
+    #[test]
+    fn a_uniform_source_gives_source_over_beta() {
+        let grid = Grid::new(160.0, 80.0, 4.0);
+        let p = Potential::new(&grid, params(5625.0, 2.0, 16.0));
+        let (nx, ny, h) = p.shape();
+        assert_eq!((nx, ny, h), (10, 5, 16.0));
+        let f = p.solve(&vec![0.3; nx * ny]);
+        assert!((f.at(37.0, 41.0) - 0.15).abs() < 1e-12);
+        assert!((f.max - 0.15).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_gradient_points_at_the_mass() {
+        // One block of mass at (300, 100) on a 400 x 200 area: from
+        // anywhere, the gradient points at it.
+        let grid = Grid::new(400.0, 200.0, 4.0);
+        let p = Potential::new(&grid, params(75.0 * 75.0, 1.0, 16.0));
+        let blob = grid.cell_of(300.0, 100.0);
+        let cells: Vec<[f64; 2]> = (0..grid.len() as i32)
+            .map(|i| {
+                let (cx, cy) = (i % grid.nx, i / grid.nx);
+                let near = (cx - blob.0).abs() <= 2 && (cy - blob.1).abs() <= 2;
+                [near as u8 as f64, 0.0]
+            })
+            .collect();
+        let source = p.coarsen(&cells, [1.0, 0.0]);
+        let f = p.solve(&source);
+        for (x, y) in [(50.0, 50.0), (200.0, 150.0), (380.0, 20.0), (250.0, 100.0)] {
+            let (gx, gy) = f.gradient(x, y);
+            let (dx, dy) = (300.0 - x, 100.0 - y);
+            let cos = (gx * dx + gy * dy) / (gx.hypot(gy) * dx.hypot(dy));
+            assert!(cos > 0.95, "at ({x}, {y}): cos {cos}");
+        }
+        // It decays away from the mass.
+        assert!(f.at(300.0, 100.0) > f.at(200.0, 100.0));
+        assert!(f.at(200.0, 100.0) > f.at(100.0, 100.0));
+        assert!(f.at(100.0, 100.0) > 0.0);
+    }
+
+    #[test]
+    fn partial_blocks_average_what_they_hold() {
+        // 10 x 3 fine cells in blocks of 4: block columns of 4, 4 and 2.
+        let grid = Grid::new(40.0, 12.0, 4.0);
+        let p = Potential::new(&grid, params(1.0, 1.0, 16.0));
+        assert_eq!(p.shape(), (3, 1, 16.0));
+        let cells: Vec<[f64; 2]> = (0..30).map(|i| [(i % 10) as f64, 1.0]).collect();
+        assert_eq!(p.coarsen(&cells, [1.0, 0.0]), vec![1.5, 5.5, 8.5]);
+        // Weighted pairs: 2 v0 + 3 v1.
+        assert_eq!(p.coarsen(&cells, [2.0, 3.0]), vec![6.0, 14.0, 20.0]);
+    }
+}

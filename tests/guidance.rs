@@ -1,0 +1,132 @@
+//! The planners that read a long-range potential (`engine::potential`):
+//! HEDAC and the guided MPC, on the real engine.
+
+use serde_json::{Value, json};
+
+use uavsearch::mission::{Mission, from_value, merge_patch, scenarios::scenario};
+
+mod common;
+
+/// `paper-homogeneous`'s `S1-offset` (or another variant) with a patch.
+fn patched(variant: &str, patch: Value, duration: f64) -> Mission {
+    let m = scenario("paper-homogeneous").unwrap();
+    let mut v = serde_json::to_value(m.with_variant(variant).unwrap()).unwrap();
+    merge_patch(&mut v, &patch);
+    v["duration"] = json!(duration);
+    let m = from_value(v).expect("a mission");
+    m.validate().expect("valid");
+    m
+}
+
+#[test]
+fn the_guided_term_at_zero_weight_is_the_papers_mpc() {
+    let mpc = patched("S2-offset", json!({}), 200.0);
+    let zero = patched(
+        "S2-offset",
+        json!({"planner": "guided_mpc", "guided": {"weight": 0.0}}),
+        200.0,
+    );
+    let guided = patched("S2-offset", json!({"planner": "guided_mpc"}), 200.0);
+    let (a, b, c) = (
+        mpc.simulation(4).unwrap().run(),
+        zero.simulation(4).unwrap().run(),
+        guided.simulation(4).unwrap().run(),
+    );
+    assert_eq!(a.series, b.series);
+    assert_eq!(a.summary, b.summary);
+    // The term does change the plans.
+    assert_ne!(a.series, c.series);
+}
+
+#[test]
+fn every_planner_keeps_the_vehicle_limits_and_the_constraints() {
+    let m = scenario("paper-dynamic").unwrap();
+    for variant in ["S1", "guided", "hedac"] {
+        for seed in [3, 15] {
+            let mut v = serde_json::to_value(m.with_variant(variant).unwrap()).unwrap();
+            v["duration"] = json!(300);
+            let out = from_value(v).unwrap().simulation(seed).unwrap().run();
+            let label = format!("{variant} seed {seed}");
+            common::assert_legal_moves(&out.series, 4.0, 8, &label);
+            assert_eq!(out.summary.constraint_violations, 0, "{label}");
+        }
+    }
+}
+
+#[test]
+fn hedac_flies_to_the_mass_it_has_not_seen() {
+    // One rotor at the west edge of an empty 700 x 400 m area, heading
+    // north, one prior blob 400 m east: beyond HEDAC's horizon (4 steps,
+    // 128 m) and five length scales away, the potential still slopes
+    // towards it; the rotor turns (slowly: more than 30 degrees off the
+    // gradient it flies the surveys' turning j) and gets there, then stays
+    // on the blob while its mass lasts.
+    let doc = json!({
+        "name": "one blob",
+        "area": {"width": 700, "height": 400, "cell": 4},
+        "duration": 40,
+        "planner": "hedac",
+        "priors": [{"x": 460, "y": 200, "c": 0.5, "v": 40}],
+        "p_floor": 0.001,
+        "targets": {"kind": "explicit", "positions": []},
+        "vehicle_types": {"rotor": {
+            "role": "rotor", "altitude": 40, "speed_min": 0, "speed_max": 35, "accel_max": 10,
+            "sensor": {"width": 40, "length": 40, "forward": 0},
+            "comm_range": 500, "perception_range": 300
+        }},
+        "fleet": [{"type": "rotor", "x": 60, "y": 200, "heading": 90}],
+        "comms": {"mode": "ideal"}
+    });
+    let m = from_value(doc).unwrap();
+    m.validate().unwrap();
+    let out = m.simulation(0).unwrap().run();
+    let dist = |k: usize| {
+        let u = &out.series[k].uavs[0];
+        (u.x - 460.0).hypot(u.y - 200.0)
+    };
+    // 400 m at up to 32 m/s after the turn: there within 20 s.
+    let arrived = (0..out.series.len()).find(|&k| dist(k) < 40.0);
+    assert!(arrived.is_some_and(|k| k <= 20), "arrived at {arrived:?}");
+    // Closing in all the way: never farther than 10 s before.
+    for k in 10..=arrived.unwrap() {
+        assert!(
+            dist(k) < dist(k - 10),
+            "t = {k}: {} -> {}",
+            dist(k - 10),
+            dist(k)
+        );
+    }
+    // Then it searches the blob: every position after is within 100 m.
+    for k in arrived.unwrap()..out.series.len() {
+        assert!(dist(k) < 100.0, "t = {k}: {} m away", dist(k));
+    }
+}
+
+#[test]
+fn potential_parameters_are_validated() {
+    for (patch, field) in [
+        (json!({"hedac": {"alpha": -1.0}}), "hedac.alpha"),
+        (json!({"hedac": {"cell": 1.0}}), "hedac.cell"),
+        (json!({"guided": {"weight": -0.5}}), "guided.weight"),
+        (json!({"guided": {"every": 0.0}}), "guided.every"),
+        // 1600 m in 4 m blocks: 400 a side, beyond the dense transform's
+        // limit.
+        (json!({"guided": {"cell": 4.0}}), "guided.cell"),
+    ] {
+        let m = scenario("paper-homogeneous").unwrap();
+        let mut v = serde_json::to_value(m.with_variant("S1").unwrap()).unwrap();
+        merge_patch(&mut v, &patch);
+        let e = from_value(v).unwrap().validate().expect_err("refused");
+        assert_eq!(e.field, field, "{patch}");
+    }
+}
+
+#[test]
+fn documents_without_the_new_fields_read_and_write_as_before() {
+    // The potentials' blocks are left out when at their defaults, so the
+    // paper scenarios (and every stored document) serialise unchanged.
+    let m = scenario("paper-homogeneous").unwrap();
+    let v = serde_json::to_value(&m).unwrap();
+    assert!(v.get("hedac").is_none() && v.get("guided").is_none());
+    assert!(v.get("planner").is_none());
+}
