@@ -252,21 +252,24 @@ fn report_is_one_self_contained_page_with_every_plot() {
         );
     }
     // Every plot: three single runs (S1, S2, S3), two strategy curves,
-    // decision time, two baseline plots, two GA plots; each with a reading.
-    assert_eq!(page.matches("<svg").count(), 10);
+    // decision time, two baseline plots, two GA plots, and the planners:
+    // time, POS AUC and POS curves on the published and the offset priors
+    // and one track plot per planner (5); each section with a reading.
+    assert_eq!(page.matches("<svg").count(), 10 + 3 * 2 + 5);
     for id in [
         "individual",
         "strategies",
         "decision-time",
         "baselines",
         "ga",
+        "planners",
     ] {
         assert!(
             page.contains(&format!("<section id=\"{id}\">")),
             "{id} missing"
         );
     }
-    assert_eq!(page.matches("class=\"reading\"").count(), 5);
+    assert_eq!(page.matches("class=\"reading\"").count(), 6);
     for figure in [
         "Figs. 14, 18, 20",
         "Figs. 21-22",
@@ -275,6 +278,11 @@ fn report_is_one_self_contained_page_with_every_plot() {
         "expanding-square",
         "probability of success",
         "gap",
+        "S1-offset priors",
+        "hedac: where each UAV flew",
+        "guided_mpc: where each UAV flew",
+        "time ratio to mpc",
+        "mpc to hedac",
     ] {
         assert!(page.contains(figure), "{figure} missing");
     }

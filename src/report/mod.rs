@@ -13,7 +13,12 @@
 //! - the MPC against the lawnmower and the expanding square: time to find
 //!   every target and POS over time;
 //! - the GA against the exact solver: optimality gap and the effect on the
-//!   search.
+//!   search;
+//! - the planners: the paper's MPC, the guided MPC, HEDAC and the two
+//!   survey patterns, on the published priors and (where the mission has
+//!   `S1-offset`) on the offset ones: time to find every target and POS
+//!   AUC with paired ratios against the MPC and HEDAC, POS curves, and
+//!   where each planner flew.
 
 //!
 //! Layout: this file holds the entry points ([`build`], [`experiment_svg`])
@@ -195,7 +200,17 @@ fn with_report_variants(m: &Mission) -> Result<(Mission, Vec<String>, String), M
     };
     add("lawnmower", "planner", json!("lawnmower"));
     add("expanding-square", "planner", json!("expanding_square"));
+    add("guided", "planner", json!("guided_mpc"));
+    add("hedac", "planner", json!("hedac"));
     add("ga", "solver", json!({"kind": "ga", "measure_gap": true}));
+    // The planners on the offset priors: `S1-offset` with each.
+    if let Some(offset) = m.variants.get(OFFSET).cloned() {
+        for (name, planner) in PLANNERS.iter().skip(1) {
+            let mut p = offset.clone();
+            p["planner"] = json!(planner);
+            m.variants.entry(format!("{OFFSET}/{name}")).or_insert(p);
+        }
+    }
     // The strategies: the mission's own S-variants, else the reference.
     let strategies: Vec<String> = ["S1", "S2", "S3"]
         .iter()
@@ -210,17 +225,60 @@ fn with_report_variants(m: &Mission) -> Result<(Mission, Vec<String>, String), M
     Ok((m, strategies, refname))
 }
 
+/// The offset variant the planners are compared on too.
+const OFFSET: &str = "S1-offset";
+
+/// The planners section's variants (name as the reference's, or as
+/// `S1-offset/NAME`) and planners, the reference (the paper's MPC) first.
+const PLANNERS: [(&str, &str); 5] = [
+    ("mpc", "mpc"),
+    ("guided", "guided_mpc"),
+    ("hedac", "hedac"),
+    ("lawnmower", "lawnmower"),
+    ("expanding-square", "expanding_square"),
+];
+
+/// The planners section's variants for one set of priors: `base` (the
+/// reference or `S1-offset`) for the MPC, then the others.
+fn planner_variants(base: &str, refname: &str) -> Vec<String> {
+    PLANNERS
+        .iter()
+        .map(|(name, _)| match (*name, base == refname) {
+            ("mpc", _) => base.to_string(),
+            (n, true) => n.to_string(),
+            (n, false) => format!("{base}/{n}"),
+        })
+        .collect()
+}
+
 /// The report's experiment: the mission with its added variants, the
 /// variants to run, the strategies and the reference.
 fn plan(spec: &ReportSpec) -> Result<(Mission, Vec<String>, Vec<String>, String), ReportError> {
     let (mission, strategies, refname) = with_report_variants(&spec.mission)?;
     let mut variants = strategies.clone();
-    for v in [refname.as_str(), "lawnmower", "expanding-square", "ga"] {
-        if !variants.iter().any(|x| x == v) {
-            variants.push(v.to_string());
+    let mut wanted: Vec<String> = [refname.as_str(), "lawnmower", "expanding-square", "ga"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    for base in planner_bases(&mission, &refname) {
+        wanted.extend(planner_variants(&base, &refname));
+    }
+    for v in wanted {
+        if !variants.contains(&v) {
+            variants.push(v);
         }
     }
     Ok((mission, variants, strategies, refname))
+}
+
+/// The priors the planners are compared on: the reference's, and the
+/// offset ones when the mission has them.
+fn planner_bases(m: &Mission, refname: &str) -> Vec<String> {
+    let mut bases = vec![refname.to_string()];
+    if m.variants.contains_key(OFFSET) && refname != OFFSET {
+        bases.push(OFFSET.to_string());
+    }
+    bases
 }
 
 /// How many runs [`build`] simulates in its experiment (its progress
@@ -232,11 +290,24 @@ pub fn runs_total(spec: &ReportSpec) -> Result<usize, ReportError> {
 /// Builds the report; `progress` is called once per finished run.
 pub fn build(spec: &ReportSpec, progress: &(dyn Fn() + Sync)) -> Result<String, ReportError> {
     let (mission, variants, strategies, refname) = plan(spec)?;
-    let pairs = vec![
+    let mut pairs = vec![
         (refname.clone(), "lawnmower".to_string()),
         (refname.clone(), "expanding-square".to_string()),
         ("ga".to_string(), refname.clone()),
     ];
+    let bases = planner_bases(&mission, &refname);
+    for base in &bases {
+        let v = planner_variants(base, &refname);
+        // Every planner against the MPC and against HEDAC.
+        for (k, other) in v.iter().enumerate().skip(1) {
+            pairs.push((other.clone(), v[0].clone()));
+            if k != 2 {
+                pairs.push((other.clone(), v[2].clone()));
+            }
+        }
+        pairs.push((v[0].clone(), v[2].clone()));
+    }
+    pairs.dedup();
     let exp = experiment::run(
         &ExperimentSpec {
             mission: mission.clone(),
@@ -261,6 +332,7 @@ pub fn build(spec: &ReportSpec, progress: &(dyn Fn() + Sync)) -> Result<String, 
         sections::decision_time(&study)?,
         sections::baselines(&study)?,
         sections::ga(&study)?,
+        sections::planners(&study, &bases)?,
     ];
     Ok(page::page(spec, &study.exp, &sections))
 }

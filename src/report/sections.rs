@@ -7,7 +7,7 @@ use rayon::prelude::*;
 
 use super::page::{Section, e0, e2};
 use super::plot::{self, Axes, Bar, Line, colour};
-use super::{ReportError, ReportSpec, experiment_svg};
+use super::{PLANNERS, ReportError, ReportSpec, experiment_svg, planner_variants};
 use crate::engine::sim::RunOutput;
 use crate::experiment::{
     self, Estimate, ExperimentOutput, Paired, VariantResult, bench, bench::BenchOutput,
@@ -422,4 +422,108 @@ fn ga_verdict(pg: &Paired) -> String {
             worse.join(" and ")
         )
     }
+}
+
+/// The planners: the paper's MPC, the guided MPC, HEDAC and the survey
+/// patterns on each set of priors in `bases`, with where each flew.
+pub(super) fn planners(s: &Study, bases: &[String]) -> Result<Section, ReportError> {
+    let (spec, refname) = (s.spec, s.refname.as_str());
+    let mut figures = Vec::new();
+    let mut readings = Vec::new();
+    for base in bases {
+        let v = planner_variants(base, refname);
+        let out = s.only(&v);
+        figures.push((
+            experiment_svg(&out, "time_all_found")?,
+            format!("{base} priors: mean time to find every target by planner over {} seeds (censored at {} s).", spec.runs, s.exp.duration),
+        ));
+        figures.push((
+            experiment_svg(&out, "pos_auc")?,
+            format!("{base} priors: mean area under the POS curve by planner."),
+        ));
+        figures.push((
+            experiment_svg(&out, "pos")?,
+            format!("{base} priors: mean probability of success over time, 95% bands."),
+        ));
+        let row = |k: usize| {
+            let name = PLANNERS[k].1;
+            let r = s.variant(&v[k]).summary.clone();
+            let mut t = format!(
+                "{name}: all found {} s, POS AUC {} s",
+                e0(&r.time_all_found_mean),
+                e0(&r.pos_auc_mean)
+            );
+            if k != 0 {
+                let p = s.pair(&v[k], &v[0]);
+                t += &format!(", time ratio to mpc {}", e2(&p.time_all_found_ratio));
+            }
+            if k != 2 {
+                let p = s.pair(&v[k], &v[2]);
+                t += &format!(", {name} to hedac {}", e2(&p.time_all_found_ratio));
+            }
+            t
+        };
+        let rows: Vec<String> = (0..v.len()).map(row).collect();
+        readings.push(format!("On the {base} priors: {}.", rows.join("; ")));
+    }
+    // Where each planner flew: one run of the reference's priors.
+    let v = planner_variants(refname, refname);
+    let tracks: Vec<(String, RunOutput)> = v
+        .par_iter()
+        .map(|name| {
+            let m = experiment::resolve(&s.mission, Some(name), spec.duration)?;
+            Ok((name.clone(), m.simulation(spec.seed_base)?.run()))
+        })
+        .collect::<Result<_, MissionError>>()?;
+    for ((name, out), (_, planner)) in tracks.iter().zip(PLANNERS) {
+        figures.push(track_figure(name, planner, out, spec.seed_base)?);
+    }
+    Ok(Section {
+        id: "planners",
+        title: "The planners: the paper's MPC, the guided MPC, HEDAC and the survey patterns"
+            .into(),
+        figures,
+        reading: format!(
+            "Paired on the same seeds (ratios of mean times, a run that does not find everything counting as the whole duration): {} \
+             HEDAC climbs a smoothed map of the probability not yet explained; the guided MPC is the paper's MPC with the value of a smoothed map of its search terms where each sequence ends; \
+             the survey patterns ignore the priors. The track plots show the difference: the MPC and HEDAC stay where the prior's mass is, the patterns sweep.",
+            readings.join(" ")
+        ),
+    })
+}
+
+/// One run's tracks: every UAV's path over the area.
+fn track_figure(
+    variant: &str,
+    planner: &str,
+    out: &RunOutput,
+    seed: u64,
+) -> Result<(String, String), ReportError> {
+    let n = out.series[0].uavs.len();
+    let lines: Vec<Line> = (0..n)
+        .map(|u| {
+            Line::new(
+                format!("UAV {}", u + 1),
+                colour(u),
+                out.series
+                    .iter()
+                    .filter(|r| r.uavs[u].active)
+                    .map(|r| (r.uavs[u].x, r.uavs[u].y))
+                    .collect(),
+            )
+            .with_width(1)
+        })
+        .collect();
+    let title = format!("{planner}: where each UAV flew ({variant}, seed {seed})");
+    Ok((
+        plot::lines(
+            &Axes {
+                title: &title,
+                x: "x (m)",
+                y: "y (m)",
+            },
+            &lines,
+        )?,
+        format!("{planner}, seed {seed}: the tracks of one run, x east and y north in metres."),
+    ))
 }
