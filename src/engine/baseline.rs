@@ -85,11 +85,6 @@ impl Planner {
     pub fn is_survey(&self) -> bool {
         matches!(self, Planner::Lawnmower | Planner::ExpandingSquare)
     }
-
-    /// True for the planners that read a potential (`engine::potential`).
-    pub fn uses_potential(&self) -> bool {
-        matches!(self, Planner::Hedac | Planner::GuidedMpc)
-    }
 }
 
 /// A point in the local frame, metres.

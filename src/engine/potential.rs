@@ -46,13 +46,6 @@ pub struct PotentialParams {
     pub every: f64,
 }
 
-impl PotentialParams {
-    /// The length scale `sqrt(alpha / beta)`, metres.
-    pub fn length(&self) -> f64 {
-        (self.alpha / self.beta).sqrt()
-    }
-}
-
 /// A solver for one grid: the cosine tables and the modes' divisors.
 #[derive(Clone, Debug)]
 pub struct Potential {
@@ -256,11 +249,6 @@ impl Field {
             (self.at(x + d, y) - self.at(x - d, y)) / (2.0 * d),
             (self.at(x, y + d) - self.at(x, y - d)) / (2.0 * d),
         )
-    }
-
-    /// The value of block `(bx, by)`.
-    pub fn block(&self, bx: usize, by: usize) -> f64 {
-        self.values[by * self.nx + bx]
     }
 }
 

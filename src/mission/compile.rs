@@ -9,7 +9,6 @@ use super::{
 };
 use crate::engine::config;
 use crate::engine::expert::ExpertTable;
-use crate::engine::potential::PotentialParams;
 use crate::engine::threat::Geometry;
 
 impl Mission {
@@ -75,18 +74,8 @@ impl Mission {
             planner: self.planner,
             weights: [self.weights.w1, self.weights.w2, self.weights.w3],
             guidance: config::Guidance {
-                hedac: PotentialParams {
-                    alpha: self.hedac.alpha,
-                    beta: self.hedac.beta,
-                    cell: self.hedac.cell,
-                    every: self.hedac.every,
-                },
-                guided: PotentialParams {
-                    alpha: self.guided.alpha,
-                    beta: self.guided.beta,
-                    cell: self.guided.cell,
-                    every: self.guided.every,
-                },
+                hedac: self.hedac.params(),
+                guided: self.guided.params(),
                 weight: self.guided.weight,
             },
             collision: config::Collision {

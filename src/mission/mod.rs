@@ -31,6 +31,7 @@ use crate::engine::world::{TrueTarget, World};
 
 pub use crate::engine::baseline::Planner;
 pub use crate::engine::belief::Prior;
+use crate::engine::potential::PotentialParams;
 pub use crate::engine::sensor::Footprint;
 /// Why an operator's command was refused.
 pub use crate::engine::sim::CommandError;
@@ -365,6 +366,16 @@ impl Hedac {
     pub fn is_default(&self) -> bool {
         *self == Hedac::default()
     }
+
+    /// The engine's parameters.
+    pub fn params(&self) -> PotentialParams {
+        PotentialParams {
+            alpha: self.alpha,
+            beta: self.beta,
+            cell: self.cell,
+            every: self.every,
+        }
+    }
 }
 
 /// The guided MPC's long-range term: a sequence's last state earns
@@ -402,6 +413,16 @@ impl Default for Guided {
 impl Guided {
     pub fn is_default(&self) -> bool {
         *self == Guided::default()
+    }
+
+    /// The engine's parameters of the potential (the weight aside).
+    pub fn params(&self) -> PotentialParams {
+        PotentialParams {
+            alpha: self.alpha,
+            beta: self.beta,
+            cell: self.cell,
+            every: self.every,
+        }
     }
 }
 

@@ -369,11 +369,12 @@ impl Mission {
 
     /// A potential's parameters, and its block grid small enough for the
     /// dense cosine transforms (`engine::potential`).
-    fn check_potential(&self, name: &str, alpha: f64, beta: f64, cell: f64, every: f64) -> Check {
-        within(&format!("{name}.alpha"), alpha, 1e-3, 1e10)?;
-        within(&format!("{name}.beta"), beta, 1e-6, 1e6)?;
-        within(&format!("{name}.cell"), cell, self.area.cell, 1e4)?;
-        within(&format!("{name}.every"), every, self.dt, MAX_DURATION)?;
+    fn check_potential(&self, name: &str, p: PotentialParams) -> Check {
+        within(&format!("{name}.alpha"), p.alpha, 1e-3, 1e10)?;
+        within(&format!("{name}.beta"), p.beta, 1e-6, 1e6)?;
+        within(&format!("{name}.cell"), p.cell, self.area.cell, 1e4)?;
+        within(&format!("{name}.every"), p.every, self.dt, MAX_DURATION)?;
+        let cell = p.cell;
         let blocks =
             |len: f64| (len / self.area.cell).ceil() / (cell / self.area.cell).round().max(1.0);
         let (bx, by) = (
@@ -404,11 +405,9 @@ impl Mission {
         within("weights.w1", w.w1, 0.0, 1e6)?;
         within("weights.w2", w.w2, 0.0, 1e6)?;
         within("weights.w3", w.w3, 0.0, 1e6)?;
-        let h = &self.hedac;
-        self.check_potential("hedac", h.alpha, h.beta, h.cell, h.every)?;
-        let g = &self.guided;
-        self.check_potential("guided", g.alpha, g.beta, g.cell, g.every)?;
-        within("guided.weight", g.weight, 0.0, 1e3)?;
+        self.check_potential("hedac", self.hedac.params())?;
+        self.check_potential("guided", self.guided.params())?;
+        within("guided.weight", self.guided.weight, 0.0, 1e3)?;
         let k = &self.collision;
         within("collision.k", k.k, 0.0, 1e6)?;
         within("collision.mu", k.mu, 0.0, 10.0)?;

@@ -238,6 +238,9 @@ const PLANNERS: [(&str, &str); 5] = [
     ("expanding-square", "expanding_square"),
 ];
 
+/// HEDAC's place in [`PLANNERS`]: the second reference of the section.
+const HEDAC: usize = 2;
+
 /// The planners section's variants for one set of priors: `base` (the
 /// reference or `S1-offset`) for the MPC, then the others.
 fn planner_variants(base: &str, refname: &str) -> Vec<String> {
@@ -301,13 +304,12 @@ pub fn build(spec: &ReportSpec, progress: &(dyn Fn() + Sync)) -> Result<String, 
         // Every planner against the MPC and against HEDAC.
         for (k, other) in v.iter().enumerate().skip(1) {
             pairs.push((other.clone(), v[0].clone()));
-            if k != 2 {
-                pairs.push((other.clone(), v[2].clone()));
+            if k != HEDAC {
+                pairs.push((other.clone(), v[HEDAC].clone()));
             }
         }
-        pairs.push((v[0].clone(), v[2].clone()));
+        pairs.push((v[0].clone(), v[HEDAC].clone()));
     }
-    pairs.dedup();
     let exp = experiment::run(
         &ExperimentSpec {
             mission: mission.clone(),

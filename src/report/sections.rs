@@ -7,7 +7,7 @@ use rayon::prelude::*;
 
 use super::page::{Section, e0, e2};
 use super::plot::{self, Axes, Bar, Line, colour};
-use super::{PLANNERS, ReportError, ReportSpec, experiment_svg, planner_variants};
+use super::{HEDAC, PLANNERS, ReportError, ReportSpec, experiment_svg, planner_variants};
 use crate::engine::sim::RunOutput;
 use crate::experiment::{
     self, Estimate, ExperimentOutput, Paired, VariantResult, bench, bench::BenchOutput,
@@ -56,18 +56,23 @@ impl Study<'_> {
     }
 }
 
-/// Figs. 14, 18, 20: one run per strategy, every UAV's own map against
-/// the global one.
-pub(super) fn individual(s: &Study) -> Result<Section, ReportError> {
+/// One run of each variant at the report's first seed, in parallel.
+fn single_runs(s: &Study, variants: &[String]) -> Result<Vec<(String, RunOutput)>, ReportError> {
     let spec = s.spec;
-    let singles: Vec<(String, RunOutput)> = s
-        .strategies
+    Ok(variants
         .par_iter()
         .map(|v| {
             let m = experiment::resolve(&s.mission, Some(v), spec.duration)?;
             Ok((v.clone(), m.simulation(spec.seed_base)?.run()))
         })
-        .collect::<Result<_, MissionError>>()?;
+        .collect::<Result<_, MissionError>>()?)
+}
+
+/// Figs. 14, 18, 20: one run per strategy, every UAV's own map against
+/// the global one.
+pub(super) fn individual(s: &Study) -> Result<Section, ReportError> {
+    let spec = s.spec;
+    let singles = single_runs(s, &s.strategies)?;
     let mut figures = Vec::new();
     let mut spreads = Vec::new();
     for (v, out) in &singles {
@@ -457,8 +462,8 @@ pub(super) fn planners(s: &Study, bases: &[String]) -> Result<Section, ReportErr
                 let p = s.pair(&v[k], &v[0]);
                 t += &format!(", time ratio to mpc {}", e2(&p.time_all_found_ratio));
             }
-            if k != 2 {
-                let p = s.pair(&v[k], &v[2]);
+            if k != HEDAC {
+                let p = s.pair(&v[k], &v[HEDAC]);
                 t += &format!(", {name} to hedac {}", e2(&p.time_all_found_ratio));
             }
             t
@@ -468,13 +473,7 @@ pub(super) fn planners(s: &Study, bases: &[String]) -> Result<Section, ReportErr
     }
     // Where each planner flew: one run of the reference's priors.
     let v = planner_variants(refname, refname);
-    let tracks: Vec<(String, RunOutput)> = v
-        .par_iter()
-        .map(|name| {
-            let m = experiment::resolve(&s.mission, Some(name), spec.duration)?;
-            Ok((name.clone(), m.simulation(spec.seed_base)?.run()))
-        })
-        .collect::<Result<_, MissionError>>()?;
+    let tracks = single_runs(s, &v)?;
     for ((name, out), (_, planner)) in tracks.iter().zip(PLANNERS) {
         figures.push(track_figure(name, planner, out, spec.seed_base)?);
     }

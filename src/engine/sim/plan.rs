@@ -443,11 +443,8 @@ impl Simulation {
                 .into_owned(),
             None => Vec::new(),
         };
-        let field = if self.reads_potential(i) {
-            self.fields[i].as_ref().map(|(_, f)| f.clone())
-        } else {
-            None
-        };
+        // Only the searchers that read a potential have one.
+        let field = self.fields[i].as_ref().map(|(_, f)| f.clone());
         // What a straight step adds to the footprint, in cells: the
         // potential (a mean per cell) times it stands for a step's search.
         let step_cells = || {
@@ -660,21 +657,18 @@ impl DecisionContext {
             Some(LongRange::Hedac { field, scale }) => Some((&**field, *scale)),
             _ => None,
         };
-        let reward = match (self.goal, t.objective, t.scored) {
-            (Some((goal, from)), _, _) => Reward::Track { goal, from },
-            (None, _, _) if hedac.is_some() => {
-                let (field, scale) = hedac.expect("matched");
-                Reward::Potential { field, scale }
-            }
-            (None, Objective::Relay, _) => Reward::Relay {
+        let reward = match (self.goal, hedac, t.objective, t.scored) {
+            (Some((goal, from)), _, _, _) => Reward::Track { goal, from },
+            (None, Some((field, scale)), _, _) => Reward::Potential { field, scale },
+            (None, None, Objective::Relay, _) => Reward::Relay {
                 rotors: &self.relay,
             },
-            (None, _, Some(_)) => Reward::Search {
+            (None, None, _, Some(_)) => Reward::Search {
                 revenue: u.belief.revenue(),
                 table: t.scored_table(pose.j, grid.cell),
                 current: &self.current,
             },
-            (None, _, None) => Reward::Nothing,
+            (None, None, _, None) => Reward::Nothing,
         };
         Problem {
             grid,
