@@ -53,6 +53,29 @@ fn every_planner_keeps_the_vehicle_limits_and_the_constraints() {
     }
 }
 
+/// HEDAC on `paper-dynamic` seeds 3 and 510 drives a rotor to the area's
+/// edge where a moving denied area corners it (at 628 s and 528 s): no
+/// sequence is feasible there. When the fallback tried only steady turns,
+/// the safest of them flew it out of the area (7 steps on seed 510; a
+/// shorter horizon planned for revenue left it for 2 on seed 3); a rotor now
+/// searches every sequence for the safest, a turn and then straight on,
+/// and stays in. Every step is still a legal move.
+#[test]
+fn a_cornered_rotor_finds_the_safest_way_out_and_stays_in_the_area() {
+    let m = scenario("paper-dynamic").unwrap();
+    for seed in [3, 510] {
+        let out = m
+            .with_variant("hedac")
+            .unwrap()
+            .simulation(seed)
+            .unwrap()
+            .run();
+        let label = format!("hedac seed {seed}");
+        common::assert_legal_moves(&out.series, 4.0, 8, &label);
+        assert_eq!(out.summary.constraint_violations, 0, "{label}");
+    }
+}
+
 #[test]
 fn hedac_flies_to_the_mass_it_has_not_seen() {
     // One rotor at the west edge of an empty 700 x 400 m area, heading

@@ -71,8 +71,8 @@ pub enum Planner {
     /// Poisson potential of the map's unexplained mass
     /// (`engine::potential`).
     Hedac,
-    /// The paper's MPC with a long-range term: where a sequence ends is
-    /// worth the potential of the map's search value there.
+    /// The paper's MPC with a long-range term: every predicted state is
+    /// also worth the potential of the map's undetected probability there.
     GuidedMpc,
 }
 

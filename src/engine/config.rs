@@ -55,9 +55,9 @@ pub struct Config {
 pub struct Guidance {
     /// HEDAC's potential of the undetected probability.
     pub hedac: PotentialParams,
-    /// The guided MPC's potential of eq. 13's search value.
+    /// The guided MPC's potential of the undetected probability.
     pub guided: PotentialParams,
-    /// Steps of search a guided sequence's last state stands for.
+    /// Steps of search each predicted state's potential stands for.
     pub weight: f64,
 }
 

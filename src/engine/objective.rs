@@ -91,8 +91,8 @@ pub enum Reward<'a> {
     Nothing,
 }
 
-/// The guided MPC's long-range term: a sequence's last state earns
-/// `weight` times the potential at its cell.
+/// The guided MPC's long-range term: every predicted state earns
+/// `weight` times the potential at its cell, on top of eq. 13.
 #[derive(Clone, Copy)]
 pub struct Guide<'a> {
     pub field: &'a Field,
@@ -418,16 +418,16 @@ impl<'a> Problem<'a> {
         if c != 0.0 {
             gain += c * self.repulsion_at(q, to);
         }
-        Some(self.guided(q, to, gain))
+        Some(self.guided(to, gain))
     }
 
-    /// A step's `gain` with the guided term: the potential at the last
-    /// state, weighted. Before the last step and without a guide, `gain`
-    /// itself (nothing added, so the paper's MPC stays bit for bit).
+    /// A step's `gain` with the guided term: the potential at the
+    /// predicted state, weighted. Without a guide, `gain` itself (nothing
+    /// added, so the paper's MPC stays bit for bit).
     #[inline]
-    fn guided(&self, q: usize, to: Node, gain: f64) -> f64 {
+    fn guided(&self, to: Node, gain: f64) -> f64 {
         match &self.guide {
-            Some(g) if q == self.m => {
+            Some(g) => {
                 let (x, y) = self.grid.centre(to.cx, to.cy);
                 gain + g.weight * g.field.at(x, y)
             }
@@ -519,7 +519,7 @@ impl<'a> Problem<'a> {
         if c != 0.0 {
             gain += c * self.repulsion_at(q, to);
         }
-        Some(self.guided(q, to, gain))
+        Some(self.guided(to, gain))
     }
 
     /// Undoes a successful [`Problem::advance`] with the same arguments.

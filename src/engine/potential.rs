@@ -135,9 +135,10 @@ impl Potential {
         (self.nx, self.ny, self.h)
     }
 
-    /// Block means of `w[0] v[0] + w[1] v[1]` over a map's per-cell pairs
-    /// (the objective's `[(1 - zeta) p, chi]`, row-major).
-    pub fn coarsen(&self, cells: &[[f64; 2]], w: [f64; 2]) -> Vec<f64> {
+    /// Block means of the first of a map's per-cell pairs (of the
+    /// objective's `[(1 - zeta) p, chi]`, row-major: the undetected
+    /// probability).
+    pub fn coarsen(&self, cells: &[[f64; 2]]) -> Vec<f64> {
         assert_eq!(
             cells.len(),
             self.fine_nx * self.fine_ny,
@@ -148,7 +149,7 @@ impl Potential {
         for (cy, row) in cells.chunks_exact(self.fine_nx).enumerate() {
             let out = &mut sum[(cy / f) * self.nx..(cy / f + 1) * self.nx];
             for (o, block) in out.iter_mut().zip(row.chunks(f)) {
-                *o += block.iter().map(|c| w[0] * c[0] + w[1] * c[1]).sum::<f64>();
+                *o += block.iter().map(|c| c[0]).sum::<f64>();
             }
         }
         // Cells per block: full blocks f^2, the last column and row less.
@@ -363,7 +364,7 @@ mod tests {
                 [near as u8 as f64, 0.0]
             })
             .collect();
-        let source = p.coarsen(&cells, [1.0, 0.0]);
+        let source = p.coarsen(&cells);
         let f = p.solve(&source);
         for (x, y) in [(50.0, 50.0), (200.0, 150.0), (380.0, 20.0), (250.0, 100.0)] {
             let (gx, gy) = f.gradient(x, y);
@@ -384,8 +385,6 @@ mod tests {
         let p = Potential::new(&grid, params(1.0, 1.0, 16.0));
         assert_eq!(p.shape(), (3, 1, 16.0));
         let cells: Vec<[f64; 2]> = (0..30).map(|i| [(i % 10) as f64, 1.0]).collect();
-        assert_eq!(p.coarsen(&cells, [1.0, 0.0]), vec![1.5, 5.5, 8.5]);
-        // Weighted pairs: 2 v0 + 3 v1.
-        assert_eq!(p.coarsen(&cells, [2.0, 3.0]), vec![6.0, 14.0, 20.0]);
+        assert_eq!(p.coarsen(&cells), vec![1.5, 5.5, 8.5]);
     }
 }

@@ -94,10 +94,10 @@ pub fn potential_every() -> f64 {
     5.0
 }
 /// The guided term looks further than HEDAC: 150 m, about the MPC's
-/// horizon again beyond it. Tuned with the weight on seeds 500-509 of
-/// `paper-homogeneous` `S1-offset` (lengths 150 and 300 m, weights 0.5 to
-/// 4; half a step and 150 m found all five targets soonest), never on
-/// the report's seeds.
+/// horizon again beyond it. Tuned with the weight on seeds 500-519 of
+/// `paper-homogeneous` `S1-offset` and `S2-offset` and `paper-dynamic`
+/// `S1` (75 and 150 m; weights 0.5, 1, 2 and 8), never on the report's
+/// seeds.
 pub fn guided_alpha() -> f64 {
     150.0 * 150.0
 }
@@ -105,6 +105,9 @@ pub fn guided_alpha() -> f64 {
 pub fn guided_cell() -> f64 {
     32.0
 }
+/// Two steps of search at the potential per predicted state: within
+/// noise of 0.5 and 1 on time to find all, and the highest POS AUC on
+/// `S1-offset` and `paper-dynamic` of the weights tried.
 pub fn guided_weight() -> f64 {
-    0.5
+    2.0
 }

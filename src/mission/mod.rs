@@ -378,9 +378,9 @@ impl Hedac {
     }
 }
 
-/// The guided MPC's long-range term: a sequence's last state earns
-/// `weight` steps of search at the potential of the map's search value
-/// (eq. 13's `w1 (1 - zeta) p + w2 chi` per cell), solved like HEDAC's.
+/// The guided MPC's long-range term: every predicted state earns, on top
+/// of eq. 13, `weight` steps of search at the potential of the map's
+/// undetected probability (HEDAC's, with its own length scale).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Guided {
@@ -392,8 +392,8 @@ pub struct Guided {
     pub cell: f64,
     #[serde(default = "defaults::potential_every")]
     pub every: f64,
-    /// Steps of search the last state's potential stands for; 0 gives the
-    /// paper's MPC exactly.
+    /// Steps of search each predicted state's potential stands for; 0
+    /// gives the paper's MPC exactly.
     #[serde(default = "defaults::guided_weight")]
     pub weight: f64,
 }

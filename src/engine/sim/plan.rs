@@ -3,6 +3,7 @@
 //! areas it has perceived), or a baseline route's next waypoint. Everything
 //! here reads the state; [`Simulation::decide`] alone writes the decision.
 
+use crate::engine::objective::Node;
 use std::time::Instant;
 
 use super::*;
@@ -58,9 +59,8 @@ impl Simulation {
     }
 
     /// Solves UAV `i`'s potential again from its own map when it is
-    /// `every` seconds old (or has none): HEDAC's of the undetected
-    /// probability `(1 - zeta) p`, the guided MPC's of eq. 13's search
-    /// value per cell `w1 (1 - zeta) p + w2 chi`.
+    /// `every` seconds old (or has none), of the undetected probability
+    /// `(1 - zeta) p` (HEDAC's and the guided MPC's alike).
     fn refresh_field(&mut self, i: usize) {
         if !self.reads_potential(i) {
             return;
@@ -72,13 +72,7 @@ impl Simulation {
                 return;
             }
         }
-        let [w1, w2, _] = self.config.weights;
-        let w = if self.config.planner == Planner::Hedac {
-            [1.0, 0.0]
-        } else {
-            [w1, w2]
-        };
-        let source = p.coarsen(self.uavs[i].belief.revenue(), w);
+        let source = p.coarsen(self.uavs[i].belief.revenue());
         self.fields[i] = Some((self.step, Arc::new(p.solve(&source))));
     }
 
@@ -316,31 +310,28 @@ impl Simulation {
                 }
             }
         }
-        // Nothing feasible at any j: of the steady turns and straight
-        // flight at every j it may use now, the one whose smallest
-        // clearance over the horizon is largest (a moving denied area can
-        // only be outrun, not waited out).
-        let mut best: Option<(f64, Pose, i8)> = None;
+        // Nothing feasible at any j: of the sequences at every j it may use
+        // now, the one whose smallest clearance (from the denied areas and
+        // the area's edge) over the horizon is largest (a moving denied
+        // area can only be outrun, not waited out). A rotor searches every
+        // sequence, since the way out of a corner is a turn and then
+        // straight on; a fixed-wing, as in the paper, its steady turns and
+        // straight flight.
+        let every = t.spec.speed_min == 0.0;
+        let mut best: Option<(f64, Pose, Vec<i8>)> = None;
         for j in lo..=(u.pose.j + 1).clamp(lo, hi) {
             let pose = u.pose.at_jump(j);
             let ctx = self.context(i, pose, m, expert);
             let problem = ctx.problem(t, &self.grid, pose, u);
-            for a in [0i8, -1, 1] {
-                let (mut node, mut worst) = (problem.root(), f64::INFINITY);
-                for q in 1..=m {
-                    let next = problem.child(node, a);
-                    worst = worst.min(problem.clearance(q, node, next));
-                    node = next;
-                }
-                if best.is_none_or(|b| worst > b.0) {
-                    best = Some((worst, pose, a));
-                }
+            let floor = best.as_ref().map_or(f64::NEG_INFINITY, |b| b.0);
+            if let Some((worst, actions)) = safest(&problem, m, every, floor) {
+                best = Some((worst, pose, actions));
             }
         }
-        let (_, pose, a) = best.expect("the j range is never empty");
+        let (_, pose, actions) = best.expect("the j range is never empty");
         Decision {
             pose,
-            actions: vec![a; m],
+            actions,
             value: f64::NEG_INFINITY,
             expert: ExpertOutput {
                 j: pose.j,
@@ -589,6 +580,61 @@ impl Simulation {
 
 /// Incumbents for the exact search: the previous plan shifted by a step,
 /// and straight flight.
+/// The action sequence of length `m` whose smallest clearance over the
+/// horizon is largest, if it beats `floor`: every sequence by branch and
+/// bound (a branch is cut as soon as its clearance so far cannot beat the
+/// best), or with `every` false only the steady ones (one action held).
+fn safest(problem: &Problem, m: usize, every: bool, floor: f64) -> Option<(f64, Vec<i8>)> {
+    fn go(
+        p: &Problem,
+        m: usize,
+        q: usize,
+        node: Node,
+        worst: f64,
+        acts: &mut Vec<i8>,
+        best: &mut (f64, Option<Vec<i8>>),
+    ) {
+        if q > m {
+            *best = (worst, Some(acts.clone()));
+            return;
+        }
+        for a in [0i8, -1, 1] {
+            let next = p.child(node, a);
+            let w = worst.min(p.clearance(q, node, next));
+            if w > best.0 {
+                acts.push(a);
+                go(p, m, q + 1, next, w, acts, best);
+                acts.pop();
+            }
+        }
+    }
+    let mut best = (floor, None);
+    if every {
+        go(
+            problem,
+            m,
+            1,
+            problem.root(),
+            f64::INFINITY,
+            &mut Vec::with_capacity(m),
+            &mut best,
+        );
+    } else {
+        for a in [0i8, -1, 1] {
+            let (mut node, mut worst) = (problem.root(), f64::INFINITY);
+            for q in 1..=m {
+                let next = problem.child(node, a);
+                worst = worst.min(problem.clearance(q, node, next));
+                node = next;
+            }
+            if worst > best.0 {
+                best = (worst, Some(vec![a; m]));
+            }
+        }
+    }
+    best.1.map(|a| (best.0, a))
+}
+
 pub(super) fn warm_starts(plan: &[i8], m: usize) -> Vec<Vec<i8>> {
     let mut shifted: Vec<i8> = plan.iter().skip(1).copied().take(m).collect();
     shifted.resize(m, 0);
@@ -619,7 +665,8 @@ pub(super) struct Decision {
 pub(super) enum LongRange {
     /// HEDAC: every predicted state earns `scale` times the potential.
     Hedac { field: Arc<Field>, scale: f64 },
-    /// Guided MPC: the last state earns `weight` times it.
+    /// Guided MPC: every predicted state earns `weight` times it on top
+    /// of eq. 13.
     Guide { field: Arc<Field>, weight: f64 },
 }
 
