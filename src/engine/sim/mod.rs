@@ -29,7 +29,9 @@ use super::expert::{ExpertOutput, ExpertTable};
 use super::grid::Grid;
 use super::metrics::{DecisionTimes, Event, EventKind, StepRecord, Summary, Tally, UavStep};
 use super::motion::{MAX_JUMP, Pose};
-use super::objective::{Coverage, Guide, Orbit, OrbitPath, Problem, RelayPeer, Repulsion, Reward};
+use super::objective::{
+    Coverage, Guide, Node, Orbit, OrbitPath, Problem, RelayPeer, Repulsion, Reward,
+};
 use super::potential::{Field, Potential};
 use super::rng::{Purpose, stream};
 use super::sensor::{Footprint, JumpTable, slot};

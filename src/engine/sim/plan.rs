@@ -3,7 +3,6 @@
 //! areas it has perceived), or a baseline route's next waypoint. Everything
 //! here reads the state; [`Simulation::decide`] alone writes the decision.
 
-use crate::engine::objective::Node;
 use std::time::Instant;
 
 use super::*;
@@ -578,8 +577,6 @@ impl Simulation {
     }
 }
 
-/// Incumbents for the exact search: the previous plan shifted by a step,
-/// and straight flight.
 /// The action sequence of length `m` whose smallest clearance over the
 /// horizon is largest, if it beats `floor`: every sequence by branch and
 /// bound (a branch is cut as soon as its clearance so far cannot beat the
@@ -635,6 +632,8 @@ fn safest(problem: &Problem, m: usize, every: bool, floor: f64) -> Option<(f64, 
     best.1.map(|a| (best.0, a))
 }
 
+/// Incumbents for the exact search: the previous plan shifted by a step,
+/// and straight flight.
 pub(super) fn warm_starts(plan: &[i8], m: usize) -> Vec<Vec<i8>> {
     let mut shifted: Vec<i8> = plan.iter().skip(1).copied().take(m).collect();
     shifted.resize(m, 0);
