@@ -285,17 +285,19 @@ async fn live_commands_are_recorded_and_replay_to_the_same_series() {
     assert_eq!(s, 409, "{e}");
     assert_eq!(wait_run(&app, batch).await["status"], "done");
 
-    // A live run still queued (both workers busy) answers at once.
+    // Live runs never wait for a worker, and take orders from the moment
+    // they are started: a pause posted at once is applied, never refused
+    // as queued, however many live runs are on.
     let slow = json!({"scenario": "paper-homogeneous", "mode": "live", "speed": 0.01});
-    let busy = [
-        start(&app, slow.clone()).await,
-        start(&app, slow.clone()).await,
-    ];
-    let queued = start(&app, slow).await;
-    let (s, e) = command(&app, queued, json!({"kind": "pause"})).await;
-    assert_eq!(s, 409, "{e}");
-    assert!(e["error"].as_str().unwrap().contains("is queued"), "{e}");
-    for id in busy.into_iter().chain([queued]) {
+    let mut live = Vec::new();
+    for _ in 0..3 {
+        let id = start(&app, slow.clone()).await;
+        let (s, e) = command(&app, id, json!({"kind": "pause"})).await;
+        assert_eq!(s, 200, "{e}");
+        assert_eq!(e["command"]["kind"], "pause", "{e}");
+        live.push(id);
+    }
+    for id in live {
         let (s, _) = post_json(&app, &format!("/api/runs/{id}/cancel"), "").await;
         assert_eq!(s, 202);
         assert_eq!(wait_run(&app, id).await["status"], "cancelled");

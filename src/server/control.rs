@@ -84,7 +84,7 @@ pub struct Inbox {
     pub orders: VecDeque<(Order, Reply)>,
     pub paused: bool,
     pub speed: f64,
-    /// The simulation is stepping: orders will be taken.
+    /// The run has started (it reads `running`): orders will be taken.
     pub open: bool,
 }
 
@@ -114,6 +114,14 @@ impl RunControl {
             wake: Condvar::new(),
             hub: Hub::default(),
         }
+    }
+
+    /// Refuses further orders and drops those not taken (their senders
+    /// hear that the run ended).
+    pub fn close_inbox(&self) {
+        let mut inbox = self.inbox();
+        inbox.open = false;
+        inbox.orders.clear();
     }
 
     pub fn inbox(&self) -> MutexGuard<'_, Inbox> {

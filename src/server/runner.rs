@@ -322,20 +322,26 @@ impl Runner {
         } else {
             None
         };
-        self.store.mark_running(job.id).await?;
+        // Orders are taken from the moment the run reads `running`; the
+        // thread applies those that came before its first step.
+        control.inbox().open = true;
+        if let Err(e) = self.store.mark_running(job.id).await {
+            control.close_inbox();
+            return Err(e.into());
+        }
         let (sender, written) = writer::start(self.store.clone(), job.id);
-        let control = control.clone();
+        let thread = control.clone();
         let lane = match (job.live, job.external.is_some()) {
             (true, true) => Lane::External,
             (true, false) => Lane::Live,
             (false, _) => Lane::Batch,
         };
         let name = format!("run-{}", job.id);
-        let end = lanes::run_on(lane, name, move || {
-            simulate(&job, resume, &control, &sender)
-        })
-        .await
-        .map_err(RunError::Panic);
+        let end = lanes::run_on(lane, name, move || simulate(&job, resume, &thread, &sender))
+            .await
+            .map_err(RunError::Panic);
+        // A run that failed to build, or panicked, takes no more orders.
+        control.close_inbox();
         // The thread's sender is gone with it: every batch is handed over.
         // A failed write is the run's error, whatever the thread said.
         written.finish().await?;

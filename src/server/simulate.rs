@@ -85,7 +85,6 @@ pub fn simulate(
     writer: &Sender,
 ) -> Result<End, RunError> {
     let mut run = Stepper::build(job, resume, control, writer)?;
-    control.inbox().open = true;
     if run.session.is_some() {
         // The vehicles have a whole interval to report the first step.
         run.due += run.interval(control.pacing().1);
@@ -306,11 +305,7 @@ impl<'a> Stepper<'a> {
         }
         // Orders taken after the last step are kept for a resume; later
         // ones are refused.
-        {
-            let mut inbox = self.control.inbox();
-            inbox.open = false;
-            inbox.orders.clear();
-        }
+        self.control.close_inbox();
         self.batch.events.append(&mut self.applied);
         self.writer.send_blocking(&mut self.batch)?;
         let stop = self.control.stopping();
