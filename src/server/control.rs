@@ -84,7 +84,8 @@ pub struct Inbox {
     pub orders: VecDeque<(Order, Reply)>,
     pub paused: bool,
     pub speed: f64,
-    /// The run has started (it reads `running`): orders will be taken.
+    /// Orders will be taken: a live run's from its creation (they wait for
+    /// its first step), until it ends.
     pub open: bool,
 }
 
@@ -109,7 +110,9 @@ impl RunControl {
                 orders: VecDeque::new(),
                 paused: false,
                 speed,
-                open: false,
+                // A live run takes orders from its creation: those that come
+                // while it is still queued wait for its first step.
+                open: live,
             }),
             wake: Condvar::new(),
             hub: Hub::default(),

@@ -315,16 +315,17 @@ impl Runner {
     async fn execute(&self, job: Job, control: &Arc<RunControl>) -> Result<End, RunError> {
         match control.stopping() {
             Stop::Go => {}
-            stop => return Ok((stop.status(), None)),
+            stop => {
+                control.close_inbox();
+                return Ok((stop.status(), None));
+            }
         }
         let resume = if job.resume {
             self.stored(job.id).await?
         } else {
             None
         };
-        // Orders are taken from the moment the run reads `running`; the
-        // thread applies those that came before its first step.
-        control.inbox().open = true;
+        // The thread applies the orders that came before its first step.
         if let Err(e) = self.store.mark_running(job.id).await {
             control.close_inbox();
             return Err(e.into());
