@@ -49,7 +49,7 @@ components:
       properties:
         mission_id: {type: integer, minimum: 1}
         mission: {$ref: '#/components/schemas/Mission'}
-        scenario: {type: string, enum: [paper-homogeneous, paper-dynamic]}
+        scenario: {type: string, enum: [paper-homogeneous, paper-dynamic, sea-drift]}
         variant: {type: string, description: 'A variant of the mission (for the scenarios: S1, S2, S3, S1-offset, S2-offset, S3-offset, the baselines lawnmower and expanding-square, and the planners hedac and guided).'}
         seed: {type: integer, minimum: 0}
         mode: {type: string, enum: [batch, live]}
@@ -890,7 +890,7 @@ paths:
               properties:
                 mission_id: {type: integer, minimum: 1}
                 mission: {$ref: '#/components/schemas/Mission'}
-                scenario: {type: string, enum: [paper-homogeneous, paper-dynamic]}
+                scenario: {type: string, enum: [paper-homogeneous, paper-dynamic, sea-drift]}
                 variants: {type: array, items: {type: string}, maxItems: 16}
                 runs: {type: integer, minimum: 1, maximum: 100, default: 10, description: 'Runs per variant; runs x variants x steps may not exceed 270,000 (422).'}
                 seed_base: {type: integer, minimum: 0}

@@ -25,10 +25,27 @@
 //!
 //! Also kept incrementally, so that metrics never rescan a map: the sums of
 //! `(1 - zeta) p` and `chi`, and how many cells were ever observed.
+//!
+//! **Drift** (`engine::drift`). A map that predicts a drift is no longer a
+//! function of its counts: [`Belief::predict`] carries `p` and `chi` with
+//! the water. It then keeps, per cell, `p` and `chi` at the last
+//! prediction and the counts then; between predictions a cell is that `p`
+//! updated by the looks since (eq. 5 in odds form, `odds * ((1 - P_D) /
+//! (1 - P_F))^misses * (P_D / P_F)^hits`) and that `chi` halved by them.
+//! Looks within one step still commute exactly (they are counts), so two
+//! maps that saw the same looks at the same steps are bit-identical; a look
+//! replayed at a later step than it was made is not the same map (the
+//! simulation carries it forward, `sim::phases`). A cell's detections stay
+//! with the cell (they are not carried); a drifting target's looks fall in
+//! neighbouring cells, so a predicting map confirms a cell whose carried
+//! `p` is at `delta_P` on `confirm_detections` detections in the cell and
+//! its eight neighbours.
 
 use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
+
+use super::drift::Transport;
 
 /// One Gaussian blob of prior knowledge (eq. 4).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -113,6 +130,23 @@ impl SensorModel {
         1.0 / (1.0 + (-l).exp())
     }
 
+    /// `p` after `looks` looks of which `hits` detected, from `p0` (eq. 5
+    /// in odds form: no logarithm, one power per outcome).
+    pub fn updated(&self, p0: f64, looks: u32, hits: u32) -> f64 {
+        if hits > 0 && self.p_f == 0.0 {
+            return if p0 > 0.0 { 1.0 } else { 0.0 };
+        }
+        let power = |r: f64, k: u32| r.powi(k.min(i32::MAX as u32) as i32);
+        let odds = p0 / (1.0 - p0)
+            * power((1.0 - self.p_d) / (1.0 - self.p_f), looks - hits)
+            * power(self.p_d / self.p_f, hits);
+        if odds.is_infinite() {
+            1.0
+        } else {
+            odds / (1.0 + odds)
+        }
+    }
+
     /// Eq. 3 with the detection-count rule (module docs).
     pub fn confirmed(&self, p: f64, hits: u32) -> bool {
         p >= self.delta_p && hits >= self.confirm_detections as u32
@@ -143,12 +177,20 @@ pub enum Confirmation {
 /// the prior map (eq. 4 with its floor) and `looks` the fleet's looks at
 /// each cell. Kept incrementally: a look at a cell looked at `k` times
 /// before adds `p0 P_D (1 - P_D)^k`.
+///
+/// **Moving targets** ([`Pos::moving`]). The target's undetected mass `q`
+/// (from `p0`) moves by the true drift between steps; a look at a cell
+/// adds `P_D q(c)` to the detected mass and leaves `(1 - P_D) q(c)` there.
+/// `POS = detected / sum p0`. Without drift it is the formula above (the
+/// engine keeps that form for drift-free runs: same values, same bits).
 #[derive(Clone, Debug)]
 pub struct Pos {
     prior: Vec<f64>,
     total: f64,
     detected: f64,
     p_d: f64,
+    /// The undetected mass by cell when targets move.
+    moving: Option<Vec<f64>>,
 }
 
 impl Pos {
@@ -163,18 +205,49 @@ impl Pos {
             prior,
             detected: 0.0,
             p_d,
+            moving: None,
+        }
+    }
+
+    /// From a prior map `p0` whose mass moves ([`Pos::drift`]).
+    pub fn moving(p0: Vec<f64>, p_d: f64) -> Pos {
+        Pos {
+            total: p0.iter().sum(),
+            prior: Vec::new(),
+            detected: 0.0,
+            p_d,
+            moving: Some(p0),
+        }
+    }
+
+    /// The undetected mass moves one step.
+    pub fn drift(&mut self, transport: &Transport, scratch: &mut Vec<f64>) {
+        if let Some(q) = &mut self.moving {
+            transport.mass(q, scratch);
         }
     }
 
     /// A look at cell `index`, looked at `before` times already.
     pub fn look(&mut self, index: usize, before: u32) {
+        if let Some(q) = &mut self.moving {
+            self.detected += self.p_d * q[index];
+            q[index] *= 1.0 - self.p_d;
+            return;
+        }
         self.detected += self.prior[index]
             * self.p_d
             * (1.0 - self.p_d).powi(before.min(i32::MAX as u32) as i32);
     }
 
     /// A new prior (an operator's command): recomputed from the looks.
-    pub fn reset(&mut self, prior_log_odds: &[f64], looks: &[u32]) {
+    /// Moving targets take the added probability `extra` as new mass
+    /// where it is given (the looks so far do not apply to it).
+    pub fn reset(&mut self, prior_log_odds: &[f64], looks: &[u32], extra: &[f64]) {
+        if let Some(q) = &mut self.moving {
+            q.iter_mut().zip(extra).for_each(|(q, e)| *q += e);
+            self.total += extra.iter().sum::<f64>();
+            return;
+        }
         *self = Pos::new(prior_log_odds, self.p_d);
         self.detected = self
             .prior
@@ -212,6 +285,19 @@ pub struct Belief {
     initial_p: f64,
     observed: u32,
     repeated_looks: u64,
+    /// Set once the map has predicted a drift.
+    predicted: Option<Box<Predicted>>,
+}
+
+/// A predicting map's state at its last prediction.
+#[derive(Clone, Debug, PartialEq)]
+struct Predicted {
+    /// Row length of the grid (for the neighbourhood of a detection).
+    nx: usize,
+    p: Vec<f64>,
+    chi: Vec<f64>,
+    looks: Vec<u32>,
+    hits: Vec<u32>,
 }
 
 impl Belief {
@@ -235,6 +321,7 @@ impl Belief {
             initial_p: sum_p,
             observed: 0,
             repeated_looks: 0,
+            predicted: None,
         }
     }
 
@@ -265,10 +352,59 @@ impl Belief {
         self.refresh(model, index)
     }
 
-    fn refresh(&mut self, model: &SensorModel, index: usize) -> Confirmation {
+    /// `(p, chi)` of a cell.
+    fn value(&self, model: &SensorModel, index: usize) -> (f64, f64) {
         let (looks, hits) = (self.looks[index], self.hits[index]);
-        let p = model.posterior(self.prior[index], looks, hits);
-        let now = model.confirmed(p, hits);
+        match &self.predicted {
+            None => (
+                model.posterior(self.prior[index], looks, hits),
+                uncertainty_after(looks),
+            ),
+            Some(d) => {
+                let (l, h) = (looks - d.looks[index], hits - d.hits[index]);
+                let p = if l == 0 {
+                    d.p[index]
+                } else {
+                    model.updated(d.p[index], l, h)
+                };
+                (p, d.chi[index] * uncertainty_after(l))
+            }
+        }
+    }
+
+    fn refresh(&mut self, model: &SensorModel, index: usize) -> Confirmation {
+        let (p, chi) = self.value(model, index);
+        self.refresh_with(model, index, p, chi)
+    }
+
+    /// Detections in the cell and its eight neighbours (rows `nx` wide): a
+    /// drifting target's looks fall in neighbouring cells.
+    fn hits_near(&self, index: usize, nx: usize) -> u32 {
+        let ny = self.len() / nx;
+        let (cx, cy) = (index % nx, index / nx);
+        let mut n = 0;
+        for y in cy.saturating_sub(1)..(cy + 2).min(ny) {
+            for x in cx.saturating_sub(1)..(cx + 2).min(nx) {
+                n += self.hits[y * nx + x];
+            }
+        }
+        n
+    }
+
+    /// Sets a cell's derived values from its `(p, chi)`.
+    fn refresh_with(
+        &mut self,
+        model: &SensorModel,
+        index: usize,
+        p: f64,
+        chi: f64,
+    ) -> Confirmation {
+        let now = match &self.predicted {
+            Some(d) if d.nx > 0 && p >= model.delta_p => {
+                model.confirmed(p, self.hits_near(index, d.nx))
+            }
+            _ => model.confirmed(p, self.hits[index]),
+        };
         let before = std::mem::replace(&mut self.confirmed[index], now);
         let residual = if now { 0.0 } else { p };
         let planned = if !now && p >= model.delta_p {
@@ -276,7 +412,7 @@ impl Belief {
         } else {
             residual
         };
-        let rev = [planned, uncertainty_after(looks)];
+        let rev = [planned, chi];
         let old = std::mem::replace(&mut self.revenue[index], rev);
         let old_residual = std::mem::replace(&mut self.residual[index], residual);
         self.sum_p += residual - old_residual;
@@ -313,7 +449,99 @@ impl Belief {
 
     /// Existence probability of a cell.
     pub fn probability(&self, model: &SensorModel, index: usize) -> f64 {
-        model.posterior(self.prior[index], self.looks[index], self.hits[index])
+        self.value(model, index).0
+    }
+
+    /// Carries the map one step of a drift (module docs): `p` as a mass,
+    /// `chi` as a concentration. Returns the cells whose confirmation
+    /// changed.
+    pub fn predict(
+        &mut self,
+        model: &SensorModel,
+        transport: &Transport,
+        scratch: &mut Vec<f64>,
+    ) -> Vec<(usize, Confirmation)> {
+        let (mut p, mut chi) = self.values(model);
+        transport.mass(&mut p, scratch);
+        transport.concentration(&mut chi, scratch);
+        // Converging currents may pile a cell past the ceiling; it is held
+        // there (what is cut is reported nowhere: at 1 - 1e-6 it is noise).
+        p.iter_mut().for_each(|v| *v = v.clamp(0.0, P_CEILING));
+        self.rebase(model, p, chi, transport.nx())
+    }
+
+    /// Every cell's `(p, chi)`, reusing a predicting map's buffers.
+    fn values(&mut self, model: &SensorModel) -> (Vec<f64>, Vec<f64>) {
+        let Some(d) = self.predicted.as_mut() else {
+            return (0..self.len()).map(|i| self.value(model, i)).unzip();
+        };
+        let (mut p, mut chi) = (std::mem::take(&mut d.p), std::mem::take(&mut d.chi));
+        for i in 0..p.len() {
+            let l = self.looks[i] - d.looks[i];
+            if l > 0 {
+                p[i] = model.updated(p[i], l, self.hits[i] - d.hits[i]);
+                chi[i] *= uncertainty_after(l);
+            }
+        }
+        (p, chi)
+    }
+
+    /// Makes `(p, chi)` the map's values at its present counts.
+    fn rebase(
+        &mut self,
+        model: &SensorModel,
+        p: Vec<f64>,
+        chi: Vec<f64>,
+        nx: usize,
+    ) -> Vec<(usize, Confirmation)> {
+        let mut d = match self.predicted.take() {
+            Some(mut d) => {
+                d.nx = nx.max(d.nx);
+                d.looks.copy_from_slice(&self.looks);
+                d.hits.copy_from_slice(&self.hits);
+                d
+            }
+            None => Box::new(Predicted {
+                nx,
+                p: Vec::new(),
+                chi: Vec::new(),
+                looks: self.looks.clone(),
+                hits: self.hits.clone(),
+            }),
+        };
+        let mut changed = Vec::new();
+        for i in 0..self.len() {
+            let c = self.refresh_with(model, i, p[i], chi[i]);
+            if c != Confirmation::Unchanged {
+                changed.push((i, c));
+            }
+        }
+        (d.p, d.chi) = (p, chi);
+        self.predicted = Some(d);
+        self.sum_p = self.residual.iter().sum();
+        self.sum_chi = self.revenue.iter().map(|r| r[1]).sum();
+        changed
+    }
+
+    /// Adds probability `extra` per cell to a predicting map (an operator's
+    /// new prior knowledge, where the target is now); a map that never
+    /// predicted takes it through [`Belief::set_prior`] instead. Returns
+    /// the cells whose confirmation changed.
+    pub fn add_probability(
+        &mut self,
+        model: &SensorModel,
+        extra: &[f64],
+    ) -> Vec<(usize, Confirmation)> {
+        let (mut p, chi) = self.values(model);
+        for (p, e) in p.iter_mut().zip(extra) {
+            *p = (*p + e).clamp(0.0, P_CEILING);
+        }
+        self.rebase(model, p, chi, 0)
+    }
+
+    /// True once the map predicts a drift.
+    pub fn is_predicting(&self) -> bool {
+        self.predicted.is_some()
     }
 
     /// `[(1 - zeta) p, chi]` per cell as the planner values them, row-major.
@@ -358,7 +586,10 @@ impl Belief {
 
     /// True when both maps hold the same counts (and so the same values).
     pub fn same_maps(&self, other: &Belief) -> bool {
-        self.looks == other.looks && self.hits == other.hits && self.revenue == other.revenue
+        self.looks == other.looks
+            && self.hits == other.hits
+            && self.revenue == other.revenue
+            && self.predicted == other.predicted
     }
 }
 
@@ -475,6 +706,80 @@ mod tests {
             b.observe(&m, i, z);
         }
         assert!(a.same_maps(&b));
+    }
+
+    /// Three cells of 10 m, a current of 5 m/s, dt 1 s, closed edges: each
+    /// step half of a cell's mass moves one cell east (the east edge keeps
+    /// its own).
+    fn three_cells() -> crate::engine::drift::Transport {
+        use crate::engine::drift::{Drift, Transport};
+        let d = Drift {
+            current: (5.0, 0.0),
+            field: None,
+            diffusion: 0.0,
+            believed: true,
+            prior_age: 0.0,
+        };
+        Transport::new(
+            &crate::engine::grid::Grid::new(30.0, 10.0, 10.0),
+            &d,
+            1.0,
+            None,
+        )
+    }
+
+    #[test]
+    fn pos_of_a_target_drifting_over_three_cells_by_hand() {
+        let t = three_cells();
+        assert_eq!(t.substeps(), 1);
+        let mut pos = Pos::moving(vec![0.2, 0.6, 0.2], 0.8);
+        let mut scratch = Vec::new();
+        // Step 1: q = [0.1, 0.4, 0.5]; a look at cell 1 detects 0.32.
+        pos.drift(&t, &mut scratch);
+        pos.look(1, 0);
+        assert!((pos.value() - 0.32).abs() < 1e-12, "{}", pos.value());
+        // Step 2: q = [0.05, 0.09, 0.54]; a look at cell 2 detects 0.432.
+        pos.drift(&t, &mut scratch);
+        pos.look(2, 0);
+        assert!((pos.value() - 0.752).abs() < 1e-12, "{}", pos.value());
+        // Without drift the same two looks would have found 0.48 + 0.16.
+        let mut still = Pos::moving(vec![0.2, 0.6, 0.2], 0.8);
+        still.look(1, 0);
+        still.look(2, 0);
+        assert!((still.value() - 0.64).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_predicting_map_moves_its_mass_and_its_looks_still_commute() {
+        let m = model();
+        let t = three_cells();
+        let prior = Arc::new([0.2, 0.6, 0.2].map(log_odds).to_vec());
+        let mut a = Belief::new(prior.clone());
+        let mut scratch = Vec::new();
+        a.predict(&m, &t, &mut scratch);
+        let p: Vec<f64> = (0..3).map(|i| a.probability(&m, i)).collect();
+        for (x, y) in p.iter().zip([0.1, 0.4, 0.5]) {
+            assert!((x - y).abs() < 1e-12, "{p:?}");
+        }
+        assert!((a.residual_probability() - 1.0).abs() < 1e-12);
+        // chi as a concentration: the unsearched water keeps chi = 1.
+        assert_eq!(a.uncertainty(), 1.0);
+        // Looks after the prediction: eq. 5 from the carried p, in any
+        // order, bit for bit.
+        let mut b = a.clone();
+        a.observe(&m, 1, false);
+        a.observe(&m, 1, true);
+        b.observe(&m, 1, true);
+        b.observe(&m, 1, false);
+        assert!(a.same_maps(&b));
+        let q = m.eq5(m.eq5(0.4, false), true);
+        assert!((a.probability(&m, 1) - q).abs() < 1e-12);
+        assert_eq!(a.revenue()[1][1], 0.25);
+        // The searched cell's chi flows east with its water.
+        a.predict(&m, &t, &mut scratch);
+        let chi: Vec<f64> = a.revenue().iter().map(|r| r[1]).collect();
+        assert_eq!(chi[0], 1.0);
+        assert!((chi[1] - (0.5 * 0.25 + 0.5 * 1.0)).abs() < 1e-12, "{chi:?}");
     }
 
     #[test]

@@ -10,6 +10,7 @@
 
 use super::baseline::Planner;
 use super::belief::Prior;
+use super::drift::Drift;
 use super::expert::ExpertTable;
 use super::potential::PotentialParams;
 use super::sensor::Footprint;
@@ -35,6 +36,8 @@ pub struct Config {
     pub sensing: Sensing,
     pub targets: Targets,
     pub denied_areas: Vec<DeniedArea>,
+    /// Targets that drift (`None`: they stay put, the paper's world).
+    pub drift: Option<Drift>,
     /// Vehicle types in the document's order (by name).
     pub vehicle_types: Vec<VehicleType>,
     /// One entry per UAV; UAV ids are 1-based in this order.

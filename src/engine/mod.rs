@@ -15,6 +15,7 @@
 //! | [`threat`] | sec. V.B | denied-area geometry and motion |
 //! | [`comms`] | sec. VI | message packages, replay, forwarding |
 //! | [`world`] | sec. VII | true targets and denied areas |
+//! | [`drift`] | — | targets that drift and the maps that predict it |
 //! | [`baseline`] | — | lawnmower and expanding-square planners |
 //! | [`config`] | — | what a run is made of (from `mission::Mission::compile`) |
 //! | [`sim`] | — | the stepper |
@@ -24,6 +25,7 @@ pub mod baseline;
 pub mod belief;
 pub mod comms;
 pub mod config;
+pub mod drift;
 pub mod expert;
 pub mod grid;
 pub mod metrics;

@@ -14,6 +14,7 @@ pub enum Purpose {
     Sensing = 3,
     Comms = 4,
     Solver = 5,
+    Drift = 6,
 }
 
 fn splitmix(mut z: u64) -> u64 {

@@ -42,6 +42,7 @@ impl Mission {
                 .iter()
                 .map(DeniedAreaSpec::compile)
                 .collect(),
+            drift: self.drift.as_ref().map(|d| d.compile()),
             vehicle_types: self
                 .vehicle_types
                 .iter()

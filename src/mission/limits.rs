@@ -44,6 +44,12 @@ pub const MAX_VEHICLE_TYPES: usize = 16;
 /// engine's tens of nanoseconds per node this keeps any run to minutes.
 pub const MAX_SEARCH_NODES: f64 = 6e9;
 
+/// Nodes of a drift's velocity field.
+pub const MAX_DRIFT_FIELD_NODES: usize = 65_536;
+/// Cell updates of a drift's transport over a whole run (maps x cells x
+/// substeps x steps): at a few nanoseconds each, about a minute.
+pub const MAX_DRIFT_WORK: f64 = 2e10;
+
 /// Runs per variant of one experiment on the command line.
 pub const MAX_EXPERIMENT_RUNS: usize = 1_000;
 /// Runs per variant of one experiment over the service's API.

@@ -13,12 +13,14 @@
 mod command;
 mod compile;
 pub mod defaults;
+mod drift;
 mod fleet;
 pub mod limits;
 pub mod scenarios;
 mod validate;
 
 pub use command::Command;
+pub use drift::{Current, DriftSpec, FieldSpec};
 pub use fleet::{ExpertSpec, FleetEntry, Objective, Role, VehicleType};
 
 use std::collections::BTreeMap;
@@ -27,7 +29,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::engine::grid::Grid;
 use crate::engine::sim::Simulation;
-use crate::engine::world::{TrueTarget, World};
+use crate::engine::world::TrueTarget;
 
 pub use crate::engine::baseline::Planner;
 pub use crate::engine::belief::Prior;
@@ -82,6 +84,9 @@ pub struct Mission {
     pub targets: Targets,
     #[serde(default)]
     pub denied_areas: Vec<DeniedAreaSpec>,
+    /// Targets that drift, and maps that predict it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drift: Option<DriftSpec>,
     /// Vehicle types by name.
     pub vehicle_types: BTreeMap<String, VehicleType>,
     /// One entry per UAV; UAV ids are 1-based in this order.
@@ -577,7 +582,7 @@ impl Mission {
     pub fn true_targets(&self, seed: u64) -> Result<Vec<TrueTarget>, MissionError> {
         let config = self.compile()?;
         let grid = Grid::new(config.width, config.height, config.cell);
-        Ok(World::new(&config, &grid, seed).targets)
+        Ok(crate::engine::sim::aged_world(&config, &grid, seed).targets)
     }
 
     /// The vehicle type of UAV `index` (0-based); validated missions only.

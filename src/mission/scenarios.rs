@@ -25,13 +25,27 @@
 //!   from both short edges, a fixed-wing relay, UAV 4 lost at 100 s. The
 //!   base mission is the heterogeneous one (S3); `S1` and `S2` drop the
 //!   fixed-wing, with ideal and range-limited communication.
+//!
+//! - `sea-drift`: a person in the water, 8 x 4 km of sea in 20 m cells.
+//!   Last seen 30 minutes before the search starts at a position known to
+//!   about 300 m (one prior, the truth drawn from it by the seed); since
+//!   then carried by a 0.5 m/s current to the north-east, a leeway of
+//!   0.12-0.18 m/s to the east-south-east growing eastwards (a gridded
+//!   field), and a random walk of 10 m^2/s. Four rotors (100 x 100 m
+//!   footprints, 15 m/s, 1 km radios) and a fixed-wing relay launch from a
+//!   ship 700 m west of the datum (the last known position carried by 30
+//!   minutes of the mean drift, about 1 km east-north-east of it, where
+//!   the prior's mass is at the start); 30 minutes of search,
+//!   decisions every 4 s. The base mission's maps predict the drift;
+//!   variants `static-belief` (the maps stay frozen at the start's while
+//!   the person drifts on) and `lawnmower`.
 
 use serde_json::{Value, json};
 
 use super::{Mission, MissionError, from_value};
 
 /// Names of the built-in scenarios.
-pub const NAMES: [&str; 2] = ["paper-homogeneous", "paper-dynamic"];
+pub const NAMES: [&str; 3] = ["paper-homogeneous", "paper-dynamic", "sea-drift"];
 
 fn rotor(sensor: Value) -> Value {
     json!({
@@ -174,11 +188,66 @@ fn dynamic() -> Value {
     })
 }
 
+fn sea_drift() -> Value {
+    // Leeway by node, 1 km apart: 0.12 m/s to the east-south-east at the
+    // west edge, 0.18 m/s at the east edge.
+    let (nx, ny) = (9, 5);
+    let mut velocities = Vec::new();
+    for _row in 0..ny {
+        for col in 0..nx {
+            let speed = 0.12 + 0.06 * col as f64 / (nx - 1) as f64;
+            let (s, c) = (-20f64).to_radians().sin_cos();
+            let round = |v: f64| (v * 1e4).round() / 1e4;
+            velocities.push(json!([round(speed * c), round(speed * s)]));
+        }
+    }
+    let rotor = json!({
+        "role": "rotor", "altitude": 60, "speed_min": 0, "speed_max": 16, "accel_max": 5,
+        "sensor": {"width": 100, "length": 100, "forward": 0},
+        "comm_range": 1000, "perception_range": 600
+    });
+    let relay = json!({
+        "role": "fixed_wing", "altitude": 300, "speed_min": 20, "speed_max": 40, "accel_max": 4,
+        "comm_range": 3000, "perception_range": 1000
+    });
+    let fleet = vec![
+        uav("rotor", 3800.0, 1900.0, 0.0, None),
+        uav("rotor", 3800.0, 2050.0, 0.0, None),
+        uav("rotor", 3800.0, 2200.0, 0.0, None),
+        uav("rotor", 3800.0, 2350.0, 0.0, None),
+        uav("fixed_wing", 3700.0, 2100.0, 0.0, None),
+    ];
+    json!({
+        "name": "sea-drift",
+        "description": "A person in the water, last seen 30 minutes before the search at a position known to about 300 m, drifting with a 0.5 m/s current, leeway and a random walk over 8 x 4 km of sea; 4 rotors and a fixed-wing relay from a ship near the datum.",
+        "area": {"width": 8000, "height": 4000, "cell": 20},
+        "dt": 4,
+        "duration": 1800,
+        "priors": [{"x": 3500, "y": 1800, "c": 0.3, "v": 300}],
+        "p_floor": 0.001,
+        "targets": {"kind": "from_priors"},
+        "drift": {
+            "current": {"speed": 0.5, "heading": 30},
+            "field": {"spacing": 1000, "nx": nx, "ny": ny, "velocities": velocities},
+            "diffusion": 10,
+            "prior_age": 1800
+        },
+        "vehicle_types": {"rotor": rotor, "fixed_wing": relay},
+        "fleet": fleet,
+        "comms": {"mode": "range", "history": 100},
+        "variants": {
+            "static-belief": {"drift": {"believed": false}},
+            "lawnmower": {"planner": "lawnmower"}
+        }
+    })
+}
+
 /// The built-in scenario `name` as a JSON document.
 pub fn document(name: &str) -> Option<Value> {
     match name {
         "paper-homogeneous" => Some(homogeneous()),
         "paper-dynamic" => Some(dynamic()),
+        "sea-drift" => Some(sea_drift()),
         _ => None,
     }
 }
@@ -225,6 +294,38 @@ mod tests {
             crate::mission::CommsMode::Ideal
         );
         assert_eq!(m.denied_areas.len(), 6);
+    }
+
+    #[test]
+    fn sea_drift_is_a_drifting_person_in_the_water() {
+        let m = scenario("sea-drift").unwrap();
+        let d = m.drift.as_ref().unwrap();
+        assert_eq!(
+            (d.current.speed, d.prior_age, d.believed),
+            (0.5, 1800.0, true)
+        );
+        assert!(
+            !m.with_variant("static-belief")
+                .unwrap()
+                .drift
+                .unwrap()
+                .believed
+        );
+        assert_eq!(
+            m.with_variant("static-belief")
+                .unwrap()
+                .drift
+                .unwrap()
+                .prior_age,
+            1800.0
+        );
+        assert_eq!(m.fleet.len(), 5);
+        // The truth starts 30 minutes of drift (about 0.6 m/s) from where
+        // it was last seen, inside the area.
+        let t = m.true_targets(1).unwrap();
+        assert_eq!(t.len(), 1);
+        let gone = (t[0].x - 3500.0).hypot(t[0].y - 1800.0);
+        assert!((500.0..2500.0).contains(&gone), "{gone}");
     }
 
     #[test]

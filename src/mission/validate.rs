@@ -5,9 +5,9 @@ use super::*;
 use crate::engine::expert::ExpertTable;
 use crate::engine::motion::{MAX_JUMP, usable_jumps};
 
-type Check = Result<(), MissionError>;
+pub(super) type Check = Result<(), MissionError>;
 
-fn finite(field: &str, v: f64) -> Check {
+pub(super) fn finite(field: &str, v: f64) -> Check {
     if v.is_finite() {
         Ok(())
     } else {
@@ -15,7 +15,7 @@ fn finite(field: &str, v: f64) -> Check {
     }
 }
 
-fn positive(field: &str, v: f64) -> Check {
+pub(super) fn positive(field: &str, v: f64) -> Check {
     finite(field, v)?;
     if v > 0.0 {
         Ok(())
@@ -24,7 +24,7 @@ fn positive(field: &str, v: f64) -> Check {
     }
 }
 
-fn non_negative(field: &str, v: f64) -> Check {
+pub(super) fn non_negative(field: &str, v: f64) -> Check {
     finite(field, v)?;
     if v >= 0.0 {
         Ok(())
@@ -33,7 +33,7 @@ fn non_negative(field: &str, v: f64) -> Check {
     }
 }
 
-fn within(field: &str, v: f64, lo: f64, hi: f64) -> Check {
+pub(super) fn within(field: &str, v: f64, lo: f64, hi: f64) -> Check {
     finite(field, v)?;
     if (lo..=hi).contains(&v) {
         Ok(())
@@ -45,7 +45,7 @@ fn within(field: &str, v: f64, lo: f64, hi: f64) -> Check {
     }
 }
 
-fn at_most(field: &str, n: usize, max: usize) -> Check {
+pub(super) fn at_most(field: &str, n: usize, max: usize) -> Check {
     if n <= max {
         Ok(())
     } else {
@@ -95,6 +95,7 @@ impl Mission {
         self.check_targets()?;
         self.check_denied_areas()?;
         self.check_vehicles(cells as usize)?;
+        self.check_drift()?;
         self.check_comms_and_solver()?;
         at_most("variants", self.variants.len(), MAX_VARIANTS)?;
         for (name, v) in &self.variants {
@@ -405,8 +406,15 @@ impl Mission {
         within("weights.w1", w.w1, 0.0, 1e6)?;
         within("weights.w2", w.w2, 0.0, 1e6)?;
         within("weights.w3", w.w3, 0.0, 1e6)?;
-        self.check_potential("hedac", self.hedac.params())?;
-        self.check_potential("guided", self.guided.params())?;
+        // A potential's blocks and interval are checked against the grid
+        // only where a planner reads it: the defaults (16 m blocks, every
+        // 5 s) need not fit a mission of 20 m cells that never uses them.
+        if self.planner == Planner::Hedac || self.hedac != Hedac::default() {
+            self.check_potential("hedac", self.hedac.params())?;
+        }
+        if self.planner == Planner::GuidedMpc || self.guided != Guided::default() {
+            self.check_potential("guided", self.guided.params())?;
+        }
         within("guided.weight", self.guided.weight, 0.0, 1e3)?;
         let k = &self.collision;
         within("collision.k", k.k, 0.0, 1e6)?;

@@ -88,25 +88,41 @@ impl Simulation {
             }
             Command::AddPrior { prior } => {
                 self.priors.push(*prior);
-                let map = prior_map(&self.grid, &self.priors, self.config.p_floor);
                 let step = self.step;
-                for u in &mut self.uavs {
-                    for (idx, c) in u.belief.set_prior(&self.model, map.clone()) {
-                        note_target(&mut u.know, &self.grid, idx, c, step);
-                    }
-                }
-                self.observer.pos.reset(&map, self.observer.global.looks());
                 // The potentials are of the old maps: solved again at once.
                 self.fields.iter_mut().for_each(|f| *f = None);
-                for (idx, c) in self.observer.global.set_prior(&self.model, map) {
+                let changed = if self.drifting.is_some() {
+                    // The maps have moved on from the priors: the new
+                    // knowledge (where the target is now) is added to them.
+                    let extra: Vec<f64> = (0..self.grid.len())
+                        .map(|i| {
+                            let (x, y) = self.grid.centre_of_index(i);
+                            prior_probability(std::slice::from_ref(prior), x, y, 0.0)
+                        })
+                        .collect();
+                    for u in &mut self.uavs {
+                        for (idx, c) in u.belief.add_probability(&self.model, &extra) {
+                            note_target(&mut u.know, &self.grid, idx, c, step);
+                        }
+                    }
+                    self.observer.pos.reset(&[], &[], &extra);
+                    self.observer.global.add_probability(&self.model, &extra)
+                } else {
+                    let map = prior_map(&self.grid, &self.priors, self.config.p_floor);
+                    for u in &mut self.uavs {
+                        for (idx, c) in u.belief.set_prior(&self.model, map.clone()) {
+                            note_target(&mut u.know, &self.grid, idx, c, step);
+                        }
+                    }
+                    self.observer
+                        .pos
+                        .reset(&map, self.observer.global.looks(), &[]);
+                    self.observer.global.set_prior(&self.model, map)
+                };
+                for (idx, c) in changed {
                     self.note_global(idx, c);
                 }
-                for i in 0..self.grid.len() {
-                    if !self.observer.changed_mark[i] {
-                        self.observer.changed_mark[i] = true;
-                        self.observer.changed.push(i as u32);
-                    }
-                }
+                self.observer.mark_all_changed();
             }
         }
         self.hand_over();

@@ -20,7 +20,9 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use super::baseline::{self, Planner, Point, Route};
-use super::belief::{Belief, Confirmation, Pos, Prior, SensorModel, log_odds, prior_probability};
+use super::belief::{
+    Belief, Confirmation, P_CEILING, Pos, Prior, SensorModel, log_odds, prior_probability,
+};
 use super::comms::{
     Knowledge, KnownArea, KnownTarget, Package, Plan, StateRecord, package, receive,
 };
@@ -37,9 +39,10 @@ use super::rng::{Purpose, stream};
 use super::sensor::{Footprint, JumpTable, slot};
 use super::solver::{Solution, exact, ga};
 use super::threat::{MovingArea, Obstacle};
-use super::world::World;
+use super::world::{TrueTarget, World};
 
 mod command;
+mod drifting;
 mod external;
 mod fleet;
 mod flight;
@@ -49,6 +52,8 @@ mod plan;
 mod tests;
 
 pub use command::{Command, CommandError};
+use drifting::Drifting;
+pub use drifting::aged_world;
 pub use external::{NotExternal, Observation, StepInput};
 pub use fleet::Uav;
 use fleet::{Track, VehicleRuntime, build_routes};
@@ -132,6 +137,8 @@ pub struct Simulation {
     potential: Option<Potential>,
     /// Each searcher's latest potential and the step it was solved at.
     fields: Vec<Option<(u32, Arc<Field>)>>,
+    /// The drift, when targets drift.
+    drifting: Option<Box<Drifting>>,
 }
 
 /// What an observer with every message holds: the global maps, POS, and
@@ -150,6 +157,18 @@ struct Observer {
     changed_mark: Vec<bool>,
     changed: Vec<u32>,
     last: StepRecord,
+}
+
+impl Observer {
+    /// Every global-map cell counts as changed since the last record.
+    fn mark_all_changed(&mut self) {
+        for (i, mark) in self.changed_mark.iter_mut().enumerate() {
+            if !*mark {
+                *mark = true;
+                self.changed.push(i as u32);
+            }
+        }
+    }
 }
 
 /// Where a run's observations come from.
@@ -186,7 +205,7 @@ impl Simulation {
     /// simulated truth.
     pub fn new(config: &Config, seed: u64) -> Result<Simulation, ConfigError> {
         let grid = Grid::new(config.width, config.height, config.cell);
-        let world = World::new(config, &grid, seed);
+        let world = aged_world(config, &grid, seed);
         let mut target_cell = vec![false; grid.len()];
         for t in &world.targets {
             target_cell[t.cell] = true;
@@ -208,8 +227,26 @@ impl Simulation {
         let s = &config.sensing;
         let model = SensorModel::new(s.p_d, s.p_f, s.delta_p, s.confirm_detections)
             .with_tentative_weight(s.tentative_weight);
-        let prior = prior_map(&grid, &config.priors, config.p_floor);
-        let pos = Pos::new(&prior, s.p_d);
+        let mut drifting = config
+            .drift
+            .as_ref()
+            .map(|d| Box::new(Drifting::new(d, &grid, config.dt, config.p_floor)));
+        let mut prior = prior_map(&grid, &config.priors, config.p_floor);
+        let pos = match &mut drifting {
+            None => Pos::new(&prior, s.p_d),
+            Some(d) => {
+                // The priors describe the last known time: carried to the
+                // start, for the maps and for POS alike.
+                let p: Vec<f64> = prior.iter().map(|&l| 1.0 / (1.0 + (-l).exp())).collect();
+                let (map, truth) = d.aged(&p, config.dt);
+                prior = Arc::new(
+                    map.iter()
+                        .map(|&v| log_odds(v.clamp(f64::MIN_POSITIVE, P_CEILING)))
+                        .collect(),
+                );
+                Pos::moving(truth, s.p_d)
+            }
+        };
         let types = config
             .vehicle_types
             .iter()
@@ -240,6 +277,7 @@ impl Simulation {
             _ => None,
         };
         let mut sim = Simulation {
+            drifting,
             potential,
             fields: vec![None; fleet],
             config: config.clone(),
@@ -399,6 +437,7 @@ impl Simulation {
         self.step += 1;
         let t = self.time();
         let mut events = Vec::new();
+        self.drift_step();
         self.scheduled_losses(t, &mut events);
         self.fly(t, &mut events);
         self.near_misses(&mut events);

@@ -53,10 +53,17 @@ impl Simulation {
                 continue;
             }
             let tg = self.world.targets[k];
+            // A drifting target is found where a map confirms its cell or,
+            // since it moves on, a neighbour of it.
+            let cells = if self.drifting.is_some() {
+                neighbours(&self.grid, tg.cell)
+            } else {
+                vec![tg.cell]
+            };
             let Some(u) = self
                 .uavs
                 .iter()
-                .find(|u| u.active && u.belief.is_confirmed(tg.cell))
+                .find(|u| u.active && cells.iter().any(|&c| u.belief.is_confirmed(c)))
             else {
                 continue;
             };
@@ -129,13 +136,9 @@ impl Simulation {
     }
 
     pub(super) fn near_true_target(&self, index: usize) -> bool {
-        let (cx, cy) = self.grid.cell_at(index);
-        (-1..=1).any(|dy| {
-            (-1..=1).any(|dx| {
-                let (x, y) = (cx + dx, cy + dy);
-                self.grid.contains(x, y) && self.is_target(self.grid.index(x, y))
-            })
-        })
+        neighbours(&self.grid, index)
+            .into_iter()
+            .any(|i| self.is_target(i))
     }
 
     /// UAV `i` senses its footprint: `z = 1` with `P_D` on a target's cell,
@@ -221,13 +224,22 @@ impl Simulation {
             .sensor_table(pose.j, self.grid.cell)
             .cells_for(&sensor, self.grid.cell, pose.n, pose.heading)
             .into_owned();
+        // A late record is applied where its water is now (`drifting`).
+        let (sx, sy) = self.carried(rec.step, pose);
         for (dx, dy) in cells {
             let (x, y) = (pose.cx + dx, pose.cy + dy);
             if !self.grid.contains(x, y) {
                 continue;
             }
+            let z = rec
+                .detections
+                .binary_search(&(self.grid.index(x, y) as u32))
+                .is_ok();
+            let (x, y) = (x + sx, y + sy);
+            if !self.grid.contains(x, y) {
+                continue;
+            }
             let idx = self.grid.index(x, y);
-            let z = rec.detections.binary_search(&(idx as u32)).is_ok();
             let conf = self.uavs[r].belief.observe(&self.model, idx, z);
             note_target(&mut self.uavs[r].know, &self.grid, idx, conf, self.step);
             if z {
@@ -365,6 +377,20 @@ impl Simulation {
 }
 
 /// Records a confirmation change of a UAV's own map in its target list.
+/// A cell and its (up to eight) neighbours.
+fn neighbours(grid: &Grid, index: usize) -> Vec<usize> {
+    let (cx, cy) = grid.cell_at(index);
+    let mut out = Vec::with_capacity(9);
+    for dy in -1..=1 {
+        for dx in -1..=1 {
+            if grid.contains(cx + dx, cy + dy) {
+                out.push(grid.index(cx + dx, cy + dy));
+            }
+        }
+    }
+    out
+}
+
 pub(super) fn note_target(
     know: &mut Knowledge,
     grid: &Grid,

@@ -32,6 +32,7 @@ fn config() -> Config {
         },
         targets: Targets::Explicit(vec![(60.0, 60.0)]),
         denied_areas: Vec::new(),
+        drift: None,
         vehicle_types: vec![VehicleType {
             name: "rotor".into(),
             role: Role::Rotor,
