@@ -243,7 +243,7 @@ fn pos_by_hand() {
     // A new prior is recomputed from the looks: 1, 0 and 0 -> with priors
     // 0.25, 0.25, 0.5: (0.25 * 0.96 + 0.25 * 0.8) / 1 = 0.44.
     let new: Vec<f64> = [0.25, 0.25, 0.5].iter().map(|&p| log_odds(p)).collect();
-    pos.reset(&new, &[2, 1, 0], &[]);
+    pos.reset(&new, &[2, 1, 0]);
     assert!((pos.value() - 0.44).abs() < 1e-12, "{}", pos.value());
 }
 

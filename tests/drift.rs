@@ -30,15 +30,8 @@ fn under_ideal_links_every_predicting_map_is_the_global_map_bit_for_bit() {
     let mut sim = m.simulation(3).unwrap();
     for _ in 0..40 {
         sim.step();
-        for u in sim.uavs() {
-            assert!(u.belief.is_predicting());
-            assert!(
-                u.belief.same_maps(sim.global()),
-                "UAV {} at step {}",
-                u.id,
-                sim.step_index()
-            );
-        }
+        assert!(sim.uavs().iter().all(|u| u.belief.is_predicting()));
+        common::assert_maps_are_global(&sim);
     }
 }
 
@@ -64,14 +57,8 @@ fn under_range_links_records_heard_at_once_give_the_global_map() {
             break;
         }
         checked += 1;
-        for u in sim.uavs() {
-            assert!(
-                u.belief.same_maps(sim.global()),
-                "UAV {} at step {}",
-                u.id,
-                sim.step_index()
-            );
-        }
+        assert!(sim.uavs().iter().all(|u| u.active));
+        common::assert_maps_are_global(&sim);
     }
     assert!(checked >= 5, "{checked}");
 }

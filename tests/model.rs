@@ -296,14 +296,7 @@ fn under_ideal_comms_every_uav_sees_the_global_maps() {
     let mut sim = m.simulation(5).unwrap();
     for _ in 0..40 {
         sim.step();
-        for u in sim.uavs().iter().filter(|u| u.active) {
-            assert!(
-                u.belief.same_maps(sim.global()),
-                "UAV {} at step {}",
-                u.id,
-                sim.step_index()
-            );
-        }
+        common::assert_maps_are_global(&sim);
     }
 }
 

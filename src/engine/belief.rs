@@ -240,14 +240,7 @@ impl Pos {
     }
 
     /// A new prior (an operator's command): recomputed from the looks.
-    /// Moving targets take the added probability `extra` as new mass
-    /// where it is given (the looks so far do not apply to it).
-    pub fn reset(&mut self, prior_log_odds: &[f64], looks: &[u32], extra: &[f64]) {
-        if let Some(q) = &mut self.moving {
-            q.iter_mut().zip(extra).for_each(|(q, e)| *q += e);
-            self.total += extra.iter().sum::<f64>();
-            return;
-        }
+    pub fn reset(&mut self, prior_log_odds: &[f64], looks: &[u32]) {
         *self = Pos::new(prior_log_odds, self.p_d);
         self.detected = self
             .prior
@@ -255,6 +248,16 @@ impl Pos {
             .zip(looks)
             .map(|(p, &k)| p * (1.0 - (1.0 - self.p_d).powi(k.min(i32::MAX as u32) as i32)))
             .sum();
+    }
+
+    /// New mass `extra` by cell for moving targets (an operator's new
+    /// prior knowledge, where the target is now): the looks so far do not
+    /// apply to it.
+    pub fn add(&mut self, extra: &[f64]) {
+        if let Some(q) = &mut self.moving {
+            q.iter_mut().zip(extra).for_each(|(q, e)| *q += e);
+            self.total += extra.iter().sum::<f64>();
+        }
     }
 
     pub fn value(&self) -> f64 {

@@ -19,6 +19,19 @@ pub struct TrueTarget {
     pub cell: usize,
 }
 
+impl TrueTarget {
+    /// The target at `(x, y)`, in the cell that contains it (clamped into
+    /// the grid).
+    pub fn at(grid: &Grid, (x, y): (f64, f64)) -> TrueTarget {
+        let (cx, cy) = grid.cell_of(x, y);
+        TrueTarget {
+            x,
+            y,
+            cell: grid.index(cx.clamp(0, grid.nx - 1), cy.clamp(0, grid.ny - 1)),
+        }
+    }
+}
+
 /// The world of one run.
 #[derive(Clone, Debug)]
 pub struct World {
@@ -82,14 +95,7 @@ impl World {
         };
         let targets = points
             .into_iter()
-            .map(|(x, y)| {
-                let (cx, cy) = grid.cell_of(x, y);
-                TrueTarget {
-                    x,
-                    y,
-                    cell: grid.index(cx.clamp(0, grid.nx - 1), cy.clamp(0, grid.ny - 1)),
-                }
-            })
+            .map(|p| TrueTarget::at(grid, p))
             .collect();
         World { targets, areas }
     }

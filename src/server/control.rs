@@ -71,10 +71,8 @@ pub enum Refusal {
     NotLive,
     /// The engine refused the command.
     Invalid(CommandError),
-    /// The run ended before it took the order.
+    /// The run takes no orders: a batch run, or one that has ended.
     Ended,
-    /// The run is still queued.
-    NotStarted,
 }
 
 pub type Reply = oneshot::Sender<Result<Event, CommandError>>;
@@ -166,11 +164,7 @@ impl RunControl {
         let (tx, rx) = oneshot::channel();
         let mut inbox = self.inbox();
         if !inbox.open {
-            return Err(if self.stopping() == Stop::Go {
-                Refusal::NotStarted
-            } else {
-                Refusal::Ended
-            });
+            return Err(Refusal::Ended);
         }
         inbox.orders.push_back((order, tx));
         self.wake.notify_all();

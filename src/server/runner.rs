@@ -251,7 +251,11 @@ impl Runner {
                 Some(this.permit().await)
             };
             let id = job.id;
-            let (status, summary) = match this.execute(job, &control).await {
+            let end = this.execute(job, &control).await;
+            // However it ended (stopped before it started, failed to build,
+            // panicked, done), it takes no more orders.
+            control.close_inbox();
+            let (status, summary) = match end {
                 Ok(end) => end,
                 Err(e) => {
                     tracing::error!(run = id, error = %e, "run failed");
@@ -315,10 +319,7 @@ impl Runner {
     async fn execute(&self, job: Job, control: &Arc<RunControl>) -> Result<End, RunError> {
         match control.stopping() {
             Stop::Go => {}
-            stop => {
-                control.close_inbox();
-                return Ok((stop.status(), None));
-            }
+            stop => return Ok((stop.status(), None)),
         }
         let resume = if job.resume {
             self.stored(job.id).await?
@@ -326,10 +327,7 @@ impl Runner {
             None
         };
         // The thread applies the orders that came before its first step.
-        if let Err(e) = self.store.mark_running(job.id).await {
-            control.close_inbox();
-            return Err(e.into());
-        }
+        self.store.mark_running(job.id).await?;
         let (sender, written) = writer::start(self.store.clone(), job.id);
         let thread = control.clone();
         let lane = match (job.live, job.external.is_some()) {
@@ -341,8 +339,6 @@ impl Runner {
         let end = lanes::run_on(lane, name, move || simulate(&job, resume, &thread, &sender))
             .await
             .map_err(RunError::Panic);
-        // A run that failed to build, or panicked, takes no more orders.
-        control.close_inbox();
         // The thread's sender is gone with it: every batch is handed over.
         // A failed write is the run's error, whatever the thread said.
         written.finish().await?;

@@ -297,3 +297,15 @@ pub fn assert_legal_moves(series: &[StepRecord], cell: f64, j_max: i32, label: &
         }
     }
 }
+
+/// Every active UAV's maps are the global maps, bit for bit.
+pub fn assert_maps_are_global(sim: &uavsearch::engine::sim::Simulation) {
+    for u in sim.uavs().iter().filter(|u| u.active) {
+        assert!(
+            u.belief.same_maps(sim.global()),
+            "UAV {} at step {}",
+            u.id,
+            sim.step_index()
+        );
+    }
+}

@@ -105,7 +105,7 @@ impl Simulation {
                             note_target(&mut u.know, &self.grid, idx, c, step);
                         }
                     }
-                    self.observer.pos.reset(&[], &[], &extra);
+                    self.observer.pos.add(&extra);
                     self.observer.global.add_probability(&self.model, &extra)
                 } else {
                     let map = prior_map(&self.grid, &self.priors, self.config.p_floor);
@@ -114,9 +114,7 @@ impl Simulation {
                             note_target(&mut u.know, &self.grid, idx, c, step);
                         }
                     }
-                    self.observer
-                        .pos
-                        .reset(&map, self.observer.global.looks(), &[]);
+                    self.observer.pos.reset(&map, self.observer.global.looks());
                     self.observer.global.set_prior(&self.model, map)
                 };
                 for (idx, c) in changed {

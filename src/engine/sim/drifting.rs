@@ -74,19 +74,10 @@ pub fn aged_world(config: &Config, grid: &Grid, seed: u64) -> World {
                     (1 << 32) + s,
                 );
             }
-            *t = target_at(grid, p);
+            *t = TrueTarget::at(grid, p);
         }
     }
     world
-}
-
-fn target_at(grid: &Grid, (x, y): (f64, f64)) -> TrueTarget {
-    let (cx, cy) = grid.cell_of(x, y);
-    TrueTarget {
-        x,
-        y,
-        cell: grid.index(cx.clamp(0, grid.nx - 1), cy.clamp(0, grid.ny - 1)),
-    }
 }
 
 impl Simulation {
@@ -112,7 +103,7 @@ impl Simulation {
                     k,
                     step as u64,
                 );
-                *t = target_at(&self.grid, p);
+                *t = TrueTarget::at(&self.grid, p);
             }
             for t in &self.world.targets {
                 truth.target_cell[t.cell] = true;

@@ -44,10 +44,6 @@ pub async fn run_command(
     match s.runner.order(row.id, order).await {
         Ok(event) => Ok((StatusCode::OK, Json(event)).into_response()),
         Err(Refusal::Invalid(e)) => Err(unprocessable(e.message, &e.field)),
-        Err(Refusal::NotStarted) => Err(ApiError::new(
-            StatusCode::CONFLICT,
-            format!("run {} is queued; commands apply once it runs", row.id),
-        )),
         Err(Refusal::NotLive | Refusal::Ended) => {
             let status = s.store.run(row.id).await?.map_or(row.status, |r| r.status);
             Err(ApiError::new(
