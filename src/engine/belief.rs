@@ -36,10 +36,11 @@
 //! maps that saw the same looks at the same steps are bit-identical; a look
 //! replayed at a later step than it was made is not the same map (the
 //! simulation carries it forward, `sim::phases`). A cell's detections stay
-//! with the cell (they are not carried); a drifting target's looks fall in
-//! neighbouring cells, so a predicting map confirms a cell whose carried
-//! `p` is at `delta_P` on `confirm_detections` detections in the cell and
-//! its eight neighbours.
+//! with the cell (they are not carried). A drifting target's looks fall in
+//! neighbouring cells, so when targets drift a map (predicting or not,
+//! [`Belief::confirm_near`]) confirms a cell whose `p` is at `delta_P`
+//! on `confirm_detections` detections in the cell and its eight
+//! neighbours.
 
 use std::sync::Arc;
 
@@ -290,13 +291,14 @@ pub struct Belief {
     repeated_looks: u64,
     /// Set once the map has predicted a drift.
     predicted: Option<Box<Predicted>>,
+    /// Row length of the grid when targets drift (a detection's
+    /// neighbourhood counts towards confirmation); 0 otherwise.
+    near: usize,
 }
 
 /// A predicting map's state at its last prediction.
 #[derive(Clone, Debug, PartialEq)]
 struct Predicted {
-    /// Row length of the grid (for the neighbourhood of a detection).
-    nx: usize,
     p: Vec<f64>,
     chi: Vec<f64>,
     looks: Vec<u32>,
@@ -325,7 +327,16 @@ impl Belief {
             observed: 0,
             repeated_looks: 0,
             predicted: None,
+            near: 0,
         }
+    }
+
+    /// Makes this a map for targets that drift on a grid `nx` cells wide: a
+    /// cell at `delta_P` is confirmed on `confirm_detections` detections
+    /// in it and its eight neighbours (a drifting target's looks fall in
+    /// neighbouring cells), whether or not the map predicts the drift.
+    pub fn confirm_near(&mut self, nx: usize) {
+        self.near = nx;
     }
 
     /// Number of cells.
@@ -402,11 +413,10 @@ impl Belief {
         p: f64,
         chi: f64,
     ) -> Confirmation {
-        let now = match &self.predicted {
-            Some(d) if d.nx > 0 && p >= model.delta_p => {
-                model.confirmed(p, self.hits_near(index, d.nx))
-            }
-            _ => model.confirmed(p, self.hits[index]),
+        let now = if self.near > 0 && p >= model.delta_p {
+            model.confirmed(p, self.hits_near(index, self.near))
+        } else {
+            model.confirmed(p, self.hits[index])
         };
         let before = std::mem::replace(&mut self.confirmed[index], now);
         let residual = if now { 0.0 } else { p };
@@ -470,7 +480,7 @@ impl Belief {
         // Converging currents may pile a cell past the ceiling; it is held
         // there (what is cut is reported nowhere: at 1 - 1e-6 it is noise).
         p.iter_mut().for_each(|v| *v = v.clamp(0.0, P_CEILING));
-        self.rebase(model, p, chi, transport.nx())
+        self.rebase(model, p, chi)
     }
 
     /// Every cell's `(p, chi)`, reusing a predicting map's buffers.
@@ -495,17 +505,14 @@ impl Belief {
         model: &SensorModel,
         p: Vec<f64>,
         chi: Vec<f64>,
-        nx: usize,
     ) -> Vec<(usize, Confirmation)> {
         let mut d = match self.predicted.take() {
             Some(mut d) => {
-                d.nx = nx.max(d.nx);
                 d.looks.copy_from_slice(&self.looks);
                 d.hits.copy_from_slice(&self.hits);
                 d
             }
             None => Box::new(Predicted {
-                nx,
                 p: Vec::new(),
                 chi: Vec::new(),
                 looks: self.looks.clone(),
@@ -539,7 +546,7 @@ impl Belief {
         for (p, e) in p.iter_mut().zip(extra) {
             *p = (*p + e).clamp(0.0, P_CEILING);
         }
-        self.rebase(model, p, chi, 0)
+        self.rebase(model, p, chi)
     }
 
     /// True once the map predicts a drift.

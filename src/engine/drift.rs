@@ -283,11 +283,6 @@ impl Transport {
         t
     }
 
-    /// Row length of the grid.
-    pub fn nx(&self) -> usize {
-        self.nx
-    }
-
     /// Substeps per step.
     pub fn substeps(&self) -> u32 {
         self.substeps

@@ -253,7 +253,7 @@ impl Simulation {
             .map(|t| VehicleRuntime::new(t, grid.cell, config.dt))
             .collect::<Result<Vec<_>, _>>()?;
         let fleet = config.fleet.len();
-        let uavs: Vec<Uav> = config
+        let mut uavs: Vec<Uav> = config
             .fleet
             .iter()
             .enumerate()
@@ -269,6 +269,17 @@ impl Simulation {
                 )
             })
             .collect();
+        // Drifting targets are confirmed over a detection's neighbourhood.
+        let near = if config.drift.is_some() {
+            grid.nx as usize
+        } else {
+            0
+        };
+        for u in &mut uavs {
+            u.belief.confirm_near(near);
+        }
+        let mut global = Belief::new(prior);
+        global.confirm_near(near);
         let routes = build_routes(config, &types, &uavs, &grid);
         let g = &config.guidance;
         let potential = match config.planner {
@@ -283,7 +294,7 @@ impl Simulation {
             config: config.clone(),
             seed,
             observer: Observer {
-                global: Belief::new(prior),
+                global,
                 pos,
                 tally: Tally::default(),
                 false_confirmations: 0,
