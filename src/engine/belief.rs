@@ -533,10 +533,11 @@ impl Belief {
         changed
     }
 
-    /// Adds probability `extra` per cell to a predicting map (an operator's
-    /// new prior knowledge, where the target is now); a map that never
-    /// predicted takes it through [`Belief::set_prior`] instead. Returns
-    /// the cells whose confirmation changed.
+    /// Adds probability `extra` per cell to the map as it is now (an
+    /// operator's new prior knowledge when targets drift: where the target
+    /// is now); the map then keeps its values as a predicting map does.
+    /// Drift-free maps take new priors through [`Belief::set_prior`].
+    /// Returns the cells whose confirmation changed.
     pub fn add_probability(
         &mut self,
         model: &SensorModel,
