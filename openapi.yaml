@@ -75,7 +75,8 @@ components:
         `lat`, `lon` (WGS84 degrees; only when the mission has
         `area.origin`). `detections` lists where the sensor saw something
         this step (cells, local positions or lat/lon); the rest of its
-        footprint (known from its type) saw nothing.
+        footprint (known from its type) saw nothing. `battery` (0 to 1)
+        is what its battery has left.
       properties:
         uav: {type: integer, minimum: 1, maximum: 4294967295}
         step: {type: integer, minimum: 0, maximum: 4294967295, description: 'The `step` of the next search point it flew to.'}
@@ -86,6 +87,7 @@ components:
         lon: {type: number}
         heading: {type: number, description: Degrees counterclockwise from east (the mission's convention).}
         altitude: {type: number}
+        battery: {type: number, minimum: 0, maximum: 1, description: 'Battery left, a share of a full one: for a vehicle type with an `endurance` it replaces the engine''s own count and the return home is planned from it; ignored for other types.'}
         detections:
           type: array
           items:

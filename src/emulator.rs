@@ -244,6 +244,7 @@ impl Fleet<'_> {
                     .into_iter()
                     .map(|cell| Position::Cell { cell })
                     .collect(),
+                battery: None,
             };
             let path = format!("/api/runs/{}/telemetry", self.o.run);
             match self.client.post_json(&path, &body).await?.status {

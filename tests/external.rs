@@ -28,6 +28,7 @@ fn reports(session: &Simulation, truth: &Simulation) -> StepInput {
                 y,
                 heading: p.heading,
                 detections: truth.true_detections(i, p, step),
+                battery: None,
             }
         })
         .collect();

@@ -153,6 +153,7 @@ fn external_session() -> String {
                     y,
                     heading: p.heading,
                     detections: truth.true_detections(i, p, step),
+                    battery: None,
                 })
             })
             .collect();

@@ -148,6 +148,18 @@ pub struct VehicleType {
     pub perception_range: f64,
     pub objective: Objective,
     pub expert: Expert,
+    /// Flight time on one battery, s, and the reserve it keeps for
+    /// landing (`None`: it flies for as long as the mission lasts).
+    pub endurance: Option<Endurance>,
+}
+
+/// A vehicle type's battery.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Endurance {
+    /// Seconds of flight on a full battery.
+    pub seconds: f64,
+    /// Seconds left on landing that the return keeps in hand.
+    pub reserve: f64,
 }
 
 /// One UAV.
@@ -161,6 +173,12 @@ pub struct FleetEntry {
     pub heading: f64,
     /// Scheduled loss, seconds.
     pub lost_at: Option<f64>,
+    /// Where it lands to swap batteries, metres.
+    pub launch: (f64, f64),
+    /// Whether it flies again after a landing.
+    pub relaunch: bool,
+    /// Seconds on the ground to swap batteries.
+    pub turnaround: f64,
 }
 
 /// Communication model (spec 7).

@@ -31,6 +31,70 @@ pub struct UavStep {
     pub bytes_received: u64,
     /// Value of the chosen sequence; `None` when no sequence was feasible.
     pub plan_value: Option<f64>,
+    /// Its battery, for a vehicle type with an endurance.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flight: Option<FlightStep>,
+}
+
+/// Where a vehicle with an endurance is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FlightState {
+    /// In the air on its mission.
+    Flying,
+    /// In the air, flying home to land.
+    Returning,
+    /// On the ground at its launch point.
+    Landed,
+}
+
+impl FlightState {
+    /// The name in records and the store.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FlightState::Flying => "flying",
+            FlightState::Returning => "returning",
+            FlightState::Landed => "landed",
+        }
+    }
+
+    /// From [`FlightState::as_str`].
+    pub fn parse(s: &str) -> Option<FlightState> {
+        [
+            FlightState::Flying,
+            FlightState::Returning,
+            FlightState::Landed,
+        ]
+        .into_iter()
+        .find(|f| f.as_str() == s)
+    }
+}
+
+/// A battery at one step.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FlightStep {
+    pub state: FlightState,
+    /// Seconds of flight left on the battery in use.
+    pub endurance: f64,
+    /// Seconds in the air so far, over every battery.
+    pub flight_time: f64,
+    /// Returns started so far.
+    pub returns: u32,
+}
+
+/// A vehicle's flights over a run (vehicle types with an endurance).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FlightTotals {
+    pub uav: u32,
+    /// Seconds in the air.
+    pub flight_time: f64,
+    pub returns: u32,
+    pub landings: u32,
+    /// Landings away from home, the battery too low for another step.
+    pub emergency_landings: u32,
+    pub relaunches: u32,
+    /// The least endurance left at a landing, s (`None`: never landed).
+    pub least_endurance_landed: Option<f64>,
 }
 
 /// The record of one step.
@@ -99,6 +163,28 @@ pub enum EventKind {
     NoFeasiblePlan {
         uav: u32,
     },
+    /// A vehicle turned home: what its battery had left, and the time
+    /// home it estimated (both s).
+    ReturnStarted {
+        uav: u32,
+        endurance: f64,
+        needed: f64,
+    },
+    /// A returning vehicle landed, with `endurance` s left; `emergency`:
+    /// away from home, because another step would have emptied its
+    /// battery in the air (it stays down).
+    Landed {
+        uav: u32,
+        x: f64,
+        y: f64,
+        endurance: f64,
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        emergency: bool,
+    },
+    /// A landed vehicle took off again on a fresh battery.
+    Relaunched {
+        uav: u32,
+    },
     Command {
         command: serde_json::Value,
     },
@@ -143,6 +229,9 @@ pub struct Summary {
     /// Mean relative gap of the GA to the exact optimum, when measured.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ga_gap_mean: Option<f64>,
+    /// By vehicle with an endurance, in fleet order: its flights.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub flights: Vec<FlightTotals>,
 }
 
 /// Decision wall times of a run, milliseconds: measurements, kept beside
@@ -240,6 +329,7 @@ impl Tally {
             no_feasible_plan: self.no_feasible_plan,
             repeated_looks: last.repeated_looks,
             ga_gap_mean: (self.gap_count > 0).then(|| self.gap_sum / self.gap_count as f64),
+            flights: Vec::new(),
         }
     }
 }

@@ -16,6 +16,7 @@
 //! | [`comms`] | sec. VI | message packages, replay, forwarding |
 //! | [`world`] | sec. VII | true targets and denied areas |
 //! | [`drift`] | — | targets that drift and the maps that predict it |
+//! | [`homing`] | — | the way home around known denied areas, and its time |
 //! | [`baseline`] | — | lawnmower and expanding-square planners |
 //! | [`config`] | — | what a run is made of (from `mission::Mission::compile`) |
 //! | [`sim`] | — | the stepper |
@@ -28,6 +29,7 @@ pub mod config;
 pub mod drift;
 pub mod expert;
 pub mod grid;
+pub mod homing;
 pub mod metrics;
 pub mod motion;
 pub mod objective;

@@ -4,8 +4,8 @@
 //! mission document meets the engine.
 
 use super::{
-    CommsMode, DeniedAreaSpec, ExpertSpec, Forward, Mission, MissionError, Motion, Objective, Role,
-    Shape, Solver, Targets, VehicleType,
+    CommsMode, DEFAULT_TURNAROUND, DeniedAreaSpec, ExpertSpec, Forward, Mission, MissionError,
+    Motion, Objective, Role, Shape, Solver, Targets, VehicleType,
 };
 use crate::engine::config;
 use crate::engine::expert::ExpertTable;
@@ -60,6 +60,9 @@ impl Mission {
                     y: e.y,
                     heading: e.heading,
                     lost_at: e.lost_at,
+                    launch: e.launch.map_or((e.x, e.y), |p| (p.x, p.y)),
+                    relaunch: e.relaunch.unwrap_or(false),
+                    turnaround: e.turnaround.unwrap_or(DEFAULT_TURNAROUND),
                 })
                 .collect(),
             comms: config::Comms {
@@ -169,6 +172,10 @@ impl VehicleType {
                 Objective::Relay => config::Objective::Relay,
             },
             expert,
+            endurance: self.endurance.map(|seconds| config::Endurance {
+                seconds,
+                reserve: self.reserve().expect("an endurance has a reserve"),
+            }),
         }
     }
 }

@@ -50,7 +50,20 @@ pub struct VehicleType {
     /// Footprint the `loiter` objective scores (default 200 x 200 m).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub planning_footprint: Option<Footprint>,
+    /// Seconds of flight on a full battery; absent for a vehicle that
+    /// flies as long as the mission lasts.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub endurance: Option<f64>,
+    /// Seconds of flight the return keeps in hand for landing (default
+    /// [`DEFAULT_RESERVE_SHARE`] of the endurance); only with `endurance`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reserve: Option<f64>,
 }
+
+/// The default reserve, as a share of the endurance.
+pub const DEFAULT_RESERVE_SHARE: f64 = 0.1;
+/// The default time on the ground to swap batteries, s.
+pub const DEFAULT_TURNAROUND: f64 = 60.0;
 
 impl VehicleType {
     /// The objective this type optimises.
@@ -73,6 +86,12 @@ impl VehicleType {
             Objective::Search => self.sensor,
             Objective::Relay => None,
         }
+    }
+
+    /// The reserve in force (none without an endurance).
+    pub fn reserve(&self) -> Option<f64> {
+        self.endurance
+            .map(|e| self.reserve.unwrap_or(DEFAULT_RESERVE_SHARE * e))
     }
 
     /// The expert-system table in force.
@@ -115,4 +134,16 @@ pub struct FleetEntry {
     /// Scheduled loss, seconds.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lost_at: Option<f64>,
+    /// Where it lands to swap batteries (default: its start); only for a
+    /// vehicle type with an `endurance`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub launch: Option<super::Point>,
+    /// Whether it flies again after a landing, `turnaround` seconds later
+    /// (default false: a landing ends its search).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub relaunch: Option<bool>,
+    /// Seconds on the ground to swap batteries (default
+    /// [`DEFAULT_TURNAROUND`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turnaround: Option<f64>,
 }

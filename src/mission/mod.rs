@@ -21,7 +21,9 @@ mod validate;
 
 pub use command::Command;
 pub use drift::{Current, DriftSpec, FieldSpec};
-pub use fleet::{ExpertSpec, FleetEntry, Objective, Role, VehicleType};
+pub use fleet::{
+    DEFAULT_RESERVE_SHARE, DEFAULT_TURNAROUND, ExpertSpec, FleetEntry, Objective, Role, VehicleType,
+};
 
 use std::collections::BTreeMap;
 

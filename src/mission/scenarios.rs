@@ -24,7 +24,9 @@
 //!   from the seed, 5 rotors with 40 x 60 m footprints 40 m ahead starting
 //!   from both short edges, a fixed-wing relay, UAV 4 lost at 100 s. The
 //!   base mission is the heterogeneous one (S3); `S1` and `S2` drop the
-//!   fixed-wing, with ideal and range-limited communication.
+//!   fixed-wing, with ideal and range-limited communication; `endurance`
+//!   is S3 with the rotors on batteries of 300 s (60 s reserve) that land
+//!   where they started and fly again after a 60 s swap.
 //!
 //! - `sea-drift`: a person in the water, 8 x 4 km of sea in 20 m cells.
 //!   Last seen 30 minutes before the search starts at a position known to
@@ -157,6 +159,13 @@ fn dynamic() -> Value {
     ];
     let mut with_relay = rotors.clone();
     with_relay.push(uav("fixed_wing", 200.0, 100.0, 0.0, None));
+    // The rotors on batteries: they land where they started, swap and fly
+    // again.
+    let mut on_batteries = with_relay.clone();
+    for u in on_batteries.iter_mut().filter(|u| u["type"] == "rotor") {
+        u["relaunch"] = json!(true);
+        u["turnaround"] = json!(60);
+    }
     json!({
         "name": "paper-dynamic",
         "description": "After paper section VII E: 5 rotors (40 x 60 m footprints 40 m ahead) and a fixed-wing relay, 7 targets, 8 denied areas moving at 4 m/s; UAV 4 lost at 100 s.",
@@ -183,7 +192,11 @@ fn dynamic() -> Value {
         "variants": with_baselines(json!({
             "S1": {"comms": {"mode": "ideal"}, "fleet": rotors},
             "S2": {"fleet": rotors},
-            "S3": {}
+            "S3": {},
+            "endurance": {
+                "vehicle_types": {"rotor": {"endurance": 300, "reserve": 60}},
+                "fleet": on_batteries
+            }
         }))
     })
 }

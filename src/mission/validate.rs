@@ -285,6 +285,27 @@ impl Mission {
                 "must be >= speed_min",
             ));
         }
+        match (t.endurance, t.reserve) {
+            (None, Some(_)) => {
+                return Err(MissionError::new(
+                    format!("{f}.reserve"),
+                    "a reserve needs an endurance",
+                ));
+            }
+            (Some(e), reserve) => {
+                within(&format!("{f}.endurance"), e, self.dt, MAX_DURATION * 10.0)?;
+                if let Some(r) = reserve {
+                    within(&format!("{f}.reserve"), r, 0.0, e)?;
+                    if r >= e {
+                        return Err(MissionError::new(
+                            format!("{f}.reserve"),
+                            format!("must be below the endurance ({e} s)"),
+                        ));
+                    }
+                }
+            }
+            (None, None) => {}
+        }
         let (lo, hi) = usable_jumps(
             t.speed_min,
             t.speed_max,
@@ -364,6 +385,48 @@ impl Mission {
         finite(&format!("{f}.heading"), e.heading)?;
         if let Some(t) = e.lost_at {
             non_negative(&format!("{f}.lost_at"), t)?;
+        }
+        self.check_battery(&f, e)
+    }
+
+    /// A fleet entry's landing, relaunch and turnaround: only for a type
+    /// with an endurance, a launch point in the area that the vehicle can
+    /// reach from its start on one battery.
+    fn check_battery(&self, f: &str, e: &FleetEntry) -> Check {
+        let t = &self.vehicle_types[&e.vehicle_type];
+        let Some(endurance) = t.endurance else {
+            for (name, given) in [
+                ("launch", e.launch.is_some()),
+                ("relaunch", e.relaunch.is_some()),
+                ("turnaround", e.turnaround.is_some()),
+            ] {
+                if given {
+                    return Err(MissionError::new(
+                        format!("{f}.{name}"),
+                        format!(
+                            "vehicle type {:?} has no endurance: it never lands",
+                            e.vehicle_type
+                        ),
+                    ));
+                }
+            }
+            return Ok(());
+        };
+        if let Some(s) = e.turnaround {
+            within(&format!("{f}.turnaround"), s, 0.0, MAX_DURATION)?;
+        }
+        let Some(p) = e.launch else { return Ok(()) };
+        self.inside(&format!("{f}.launch"), p.x, p.y)?;
+        let d = (p.x - e.x).hypot(p.y - e.y);
+        let usable = endurance - t.reserve().unwrap_or(0.0);
+        if t.speed_max <= 0.0 || d / t.speed_max > usable {
+            return Err(MissionError::new(
+                format!("{f}.launch"),
+                format!(
+                    "{d:.0} m from its start: at speed_max that takes {:.0} s, more than the {usable:.0} s its endurance leaves above the reserve",
+                    d / t.speed_max.max(1e-9)
+                ),
+            ));
         }
         Ok(())
     }

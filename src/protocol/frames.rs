@@ -439,6 +439,11 @@ pub struct Telemetry {
     /// positions or lat/lon. The rest of the footprint saw nothing.
     #[serde(default)]
     pub detections: Vec<Position>,
+    /// Battery left, a share of a full one (0 to 1): for a vehicle type
+    /// with an endurance it replaces the engine's own count, and the return
+    /// is planned from it; ignored for other types.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub battery: Option<f64>,
 }
 
 /// A report that was taken (also the body of the REST answer, with

@@ -170,6 +170,13 @@ mod tests {
             bytes_sent: 30,
             bytes_received: 40,
             plan_value: Some(1.5),
+            // One vehicle on a battery: its flight goes out and comes back.
+            flight: (id == 2).then_some(crate::engine::metrics::FlightStep {
+                state: crate::engine::metrics::FlightState::Returning,
+                endurance: 41.5,
+                flight_time: 258.5,
+                returns: 1,
+            }),
         }
     }
 
@@ -197,6 +204,8 @@ mod tests {
         assert_eq!(v["uavs"][0]["decision_ms"], 1.25);
         assert_eq!(v["uavs"][1]["decision_ms"], 0.5);
         assert_eq!(v["uavs"][1]["type"], "rotor");
+        assert_eq!(v["uavs"][1]["flight"]["state"], "returning");
+        assert!(v["uavs"][0].get("flight").is_none());
         assert_eq!(v["step"], 3);
         // The engine's record, with the time in each UAV: today's wire form.
         let mut plain = serde_json::to_value(record()).unwrap();

@@ -182,7 +182,8 @@ pub fn plan(mission: &Mission, series: &[StepRecord], uav: u32) -> Option<Value>
     }))
 }
 
-/// The per-step series as CSV: global columns, then per UAV.
+/// The per-step series as CSV: global columns, then per UAV (and, for a
+/// vehicle with a battery, its state and the seconds of flight left).
 pub fn series_csv(series: &[crate::engine::metrics::StepRecord]) -> String {
     let mut s = String::from(
         "step,t,uncertainty,residual_probability,pos,targets_found,false_confirmations,coverage,repeated_looks,messages,bytes_sent",
@@ -200,6 +201,9 @@ pub fn series_csv(series: &[crate::engine::metrics::StepRecord]) -> String {
                 "residual_probability",
             ] {
                 s.push_str(&format!(",uav{}_{f}", u.id));
+            }
+            if u.flight.is_some() {
+                s.push_str(&format!(",uav{0}_flight,uav{0}_endurance", u.id));
             }
         }
     }
@@ -231,6 +235,9 @@ pub fn series_csv(series: &[crate::engine::metrics::StepRecord]) -> String {
                 u.uncertainty,
                 u.residual_probability
             ));
+            if let Some(f) = &u.flight {
+                s.push_str(&format!(",{},{}", f.state.as_str(), f.endurance));
+            }
         }
         s.push('\n');
     }

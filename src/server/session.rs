@@ -333,6 +333,13 @@ impl Session {
                 refused(Reason::Invalid, "altitude must be finite".into()).field("altitude")
             );
         }
+        if t.battery.is_some_and(|b| !(0.0..=1.0).contains(&b)) {
+            return Err(refused(
+                Reason::Invalid,
+                "battery must be a share of a full battery, from 0 to 1".into(),
+            )
+            .field("battery"));
+        }
         if t.detections.len() > self.grid.len() {
             return Err(
                 refused(Reason::Invalid, "more detections than cells".into()).field("detections"),
@@ -351,6 +358,7 @@ impl Session {
             y,
             heading: t.heading,
             detections,
+            battery: t.battery,
         })
     }
 
@@ -546,6 +554,14 @@ mod tests {
         ] {
             assert!(s.check(&t(bad.clone())).is_err(), "{bad}");
         }
+        // A battery is a share of a full one.
+        for level in [-0.1, 1.5] {
+            let bad = json!({"uav": 1, "step": 1, "t": 1.0, "x": 1.0, "y": 1.0, "heading": 0.0, "battery": level});
+            let e = s.check(&t(bad)).unwrap_err();
+            assert_eq!(e.field.as_deref(), Some("battery"), "{level}");
+        }
+        let full = json!({"uav": 1, "step": 1, "t": 1.0, "x": 1.0, "y": 1.0, "heading": 0.0, "battery": 1.0});
+        assert_eq!(s.check(&t(full)).unwrap().battery, Some(1.0));
         // Not taken before the session opens.
         let ok = t(json!({"uav": 1, "step": 1, "t": 1.0, "x": 1.0, "y": 1.0, "heading": 0.0}));
         assert_eq!(s.submit(&ok).unwrap_err().reason, Reason::NotRunning);

@@ -6,7 +6,7 @@ use sqlx::sqlite::SqliteRow;
 use sqlx::{QueryBuilder, Row, Sqlite};
 
 use super::{Result, Store};
-use crate::engine::metrics::{Event, StepRecord, UavStep};
+use crate::engine::metrics::{Event, FlightState, FlightStep, StepRecord, UavStep};
 use crate::protocol::TimedRecord;
 use crate::protocol::rest::StoredInput;
 
@@ -120,7 +120,26 @@ fn uav_of(r: &SqliteRow) -> Result<UavStep> {
         bytes_sent: count(r, 16)?,
         bytes_received: count(r, 17)?,
         plan_value: r.try_get(19)?,
+        flight: flight_of(r, 20)?,
     })
+}
+
+/// The battery columns of a `uav_steps` row from column `i` on (state,
+/// endurance, flight time, returns): all NULL for a vehicle without one.
+fn flight_of(r: &SqliteRow, i: usize) -> Result<Option<FlightStep>> {
+    let Some(state) = r.try_get::<Option<String>, _>(i)? else {
+        return Ok(None);
+    };
+    let state = FlightState::parse(&state).ok_or_else(|| sqlx::Error::ColumnDecode {
+        index: i.to_string(),
+        source: format!("unknown flight state {state:?}").into(),
+    })?;
+    Ok(Some(FlightStep {
+        state,
+        endurance: r.try_get(i + 1)?,
+        flight_time: r.try_get(i + 2)?,
+        returns: count(r, i + 3)?,
+    }))
 }
 
 /// The global rows of `steps` (64 to a statement).
@@ -175,9 +194,10 @@ async fn insert_uav_steps(
         let mut q: QueryBuilder<Sqlite> = QueryBuilder::new(
             "INSERT INTO uav_steps (run_id, step, uav, type, x, y, heading, j, m, kw1, kw2, kw3, active, \
              uncertainty, residual_probability, messages_sent, messages_received, bytes_sent, bytes_received, \
-             decision_ms, plan_value) ",
+             decision_ms, plan_value, flight, endurance, flight_time, returns) ",
         );
         q.push_values(chunk, |mut b, (step, u, ms)| {
+            let f = u.flight.as_ref();
             b.push_bind(run_id)
                 .push_bind(*step as i64)
                 .push_bind(u.id as i64)
@@ -198,7 +218,11 @@ async fn insert_uav_steps(
                 .push_bind(u.bytes_sent as i64)
                 .push_bind(u.bytes_received as i64)
                 .push_bind(*ms)
-                .push_bind(u.plan_value);
+                .push_bind(u.plan_value)
+                .push_bind(f.map(|f| f.state.as_str()))
+                .push_bind(f.map(|f| f.endurance))
+                .push_bind(f.map(|f| f.flight_time))
+                .push_bind(f.map(|f| f.returns as i64));
         });
         q.build().execute(&mut *tx).await?;
     }
@@ -286,7 +310,8 @@ impl Store {
         .await?;
         let uavs = sqlx::query(
             "SELECT step, uav, type, x, y, heading, j, m, kw1, kw2, kw3, active, uncertainty, residual_probability, \
-             messages_sent, messages_received, bytes_sent, bytes_received, decision_ms, plan_value \
+             messages_sent, messages_received, bytes_sent, bytes_received, decision_ms, plan_value, \
+             flight, endurance, flight_time, returns \
              FROM uav_steps WHERE run_id = ? AND step >= ? AND step < ? ORDER BY step, uav",
         )
         .bind(run_id)

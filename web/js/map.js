@@ -273,6 +273,13 @@ export class MapView {
       return;
     }
     const th = (u.heading * Math.PI) / 180;
+    const state = u.flight ? u.flight.state : 'flying';
+    if (state === 'landed') {
+      // On the ground: a hollow square, no footprint.
+      x.strokeStyle = col; x.lineWidth = 2; x.strokeRect(px - 6, py - 6, 12, 12);
+      x.fillStyle = '#1d232b'; x.font = '600 11px system-ui'; x.fillText(`${u.id} landed`, px, py - 13);
+      return;
+    }
     if (type.comm_range) {
       x.strokeStyle = col; x.globalAlpha = 0.45; x.setLineDash([4, 4]); x.lineWidth = 1;
       x.beginPath(); x.arc(px, py, type.comm_range * S, 0, 2 * Math.PI); x.stroke();
@@ -294,7 +301,8 @@ export class MapView {
     x.fillStyle = col; x.strokeStyle = '#fff'; x.lineWidth = 1.5;
     x.beginPath(); x.moveTo(10, 0); x.lineTo(-6, 6); x.lineTo(-3, 0); x.lineTo(-6, -6); x.closePath(); x.fill(); x.stroke();
     x.restore();
-    x.fillStyle = '#1d232b'; x.font = '600 11px system-ui'; x.fillText(String(u.id), px, py - 13);
+    const label = state === 'returning' ? `${u.id} home` : String(u.id);
+    x.fillStyle = '#1d232b'; x.font = '600 11px system-ui'; x.fillText(label, px, py - 13);
   }
 
   drawScale(x, hgt) {

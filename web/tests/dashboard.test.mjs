@@ -190,6 +190,24 @@ await check('a finished run opens at its URL and seeks to a step', async () => {
   await page.click('#play');
 });
 
+await check('a vehicle on a battery shows its state, endurance and returns', async () => {
+  const id = (await api('POST', '/api/runs', { scenario: 'paper-dynamic', variant: 'endurance', seed: 1, duration: 320 })).id;
+  await waitRun(id);
+  await page.goto(`${base}/runs/${id}`);
+  await page.waitForFunction(() => window.uavsearch.view.done && window.uavsearch.view.step === 320);
+  // The first step at which UAV 1 is no longer on its mission.
+  const k = await view(() => window.uavsearch.view.records.findIndex((r) => r && r.uavs[0].flight && r.uavs[0].flight.state !== 'flying'));
+  assert.ok(k > 0, 'UAV 1 never turned home');
+  await page.$eval('#seek', (el, k) => { el.value = String(k + 1); el.dispatchEvent(new Event('change')); }, k);
+  await page.waitForFunction((k) => window.uavsearch.view.step === k + 1, k);
+  const cell = await page.locator('#uavs tr[data-uav="1"] td.battery').textContent();
+  assert.match(cell, /^(returning|landed), \d+ s$/);
+  // The relay has no battery.
+  assert.equal(await page.locator('#uavs tr[data-uav="6"] td.battery').textContent(), '—');
+  assert.ok((await page.locator('div.events').textContent()).includes('UAV 1 turns home with'));
+  await page.screenshot({ path: path.join(shots, 'run-battery.png') });
+});
+
 await check('the uncertainty layer toggles and the map pans and zooms', async () => {
   const a = await mapDigest();
   await page.click('#layer');

@@ -42,6 +42,10 @@ pub struct Observation {
     /// Grid cells (row-major indices) in which the sensor detected
     /// something; cells of the footprint not listed saw nothing.
     pub detections: Vec<u32>,
+    /// Battery left, a share of a full one: replaces the engine's count
+    /// for a vehicle type with an endurance (ignored for others).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub battery: Option<f64>,
 }
 
 /// The inputs of one step of an external-world session.
@@ -176,6 +180,11 @@ impl Simulation {
             ext.reports.iter_mut().for_each(|r| *r = None);
         }
         Ok(report)
+    }
+
+    /// The battery level UAV `i` reported for the step being taken.
+    pub(super) fn reported_battery(&self, i: usize) -> Option<f64> {
+        self.ext()?.reports.get(i)?.as_ref()?.battery
     }
 
     /// Reported detections outside the reporting vehicle's footprint so

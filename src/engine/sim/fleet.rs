@@ -119,6 +119,8 @@ pub struct Uav {
     /// The `j` it flew this step: decisions repeated between steps (after
     /// an operator's command) rise from it by at most one.
     pub(super) j_flown: i32,
+    /// Its battery, for a vehicle type with an endurance.
+    pub(super) battery: Option<super::endurance::Battery>,
 }
 
 impl Uav {
@@ -155,6 +157,10 @@ impl Uav {
             bytes_received: 0,
             decision_ms: 0.0,
             j_flown: pose.j,
+            battery: t
+                .spec
+                .endurance
+                .map(|spec| super::endurance::Battery::new(spec, e, i as u32 + 1)),
         }
     }
 }

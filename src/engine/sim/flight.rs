@@ -29,7 +29,7 @@ impl Simulation {
     /// violations.
     pub(super) fn fly(&mut self, t: f64, events: &mut Vec<Event>) {
         for i in 0..self.uavs.len() {
-            if !self.uavs[i].active {
+            if !self.uavs[i].active || self.landed(i) {
                 continue;
             }
             let from = self.uavs[i].pose;
@@ -78,7 +78,8 @@ impl Simulation {
             for b in (a + 1)..n {
                 let (ua, ub) = (&self.uavs[a], &self.uavs[b]);
                 let alt = |u: &Uav| self.types[u.kind].spec.altitude;
-                let close = ua.active && ub.active && (alt(ua) - alt(ub)).abs() <= band && {
+                let up = |k: usize| self.uavs[k].active && !self.landed(k);
+                let close = up(a) && up(b) && (alt(ua) - alt(ub)).abs() <= band && {
                     let (pa, pb) = (
                         self.grid.centre(ua.pose.cx, ua.pose.cy),
                         self.grid.centre(ub.pose.cx, ub.pose.cy),
@@ -105,7 +106,8 @@ impl Simulation {
         }
     }
 
-    /// Every active UAV sees the denied areas within its perception range.
+    /// Every active UAV sees the denied areas within its perception range
+    /// (a landed one too: it looks before it takes off).
     pub(super) fn perceive(&mut self) {
         let t = self.time();
         for u in &mut self.uavs {

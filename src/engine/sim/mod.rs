@@ -1,8 +1,9 @@
 //! The stepper: one [`Simulation`] is one run of a mission from a seed.
 //!
 //! A step advances time by `dt` and, in this order (model spec 1):
-//! scheduled losses; every active UAV flies the first action of its plan;
-//! violations and near misses are checked against the truth; UAVs perceive
+//! scheduled losses; every active UAV flies the first action of its plan
+//! (a vehicle with an endurance burns its battery, lands or takes off
+//! again: `endurance`); violations and near misses are checked against the truth; UAVs perceive
 //! denied areas within range; every UAV with a sensor senses its footprint;
 //! message packages are exchanged and replayed; the expert systems and the
 //! solver decide every UAV's next plan; the step's record is written.
@@ -43,6 +44,7 @@ use super::world::{TrueTarget, World};
 
 mod command;
 mod drifting;
+mod endurance;
 mod external;
 mod fleet;
 mod flight;
@@ -139,6 +141,9 @@ pub struct Simulation {
     fields: Vec<Option<(u32, Arc<Field>)>>,
     /// The drift, when targets drift.
     drifting: Option<Box<Drifting>>,
+    /// Events of the decisions before the first step (a vehicle that must
+    /// turn home at once), reported with the first step.
+    early: Vec<Event>,
 }
 
 /// What an observer with every message holds: the global maps, POS, and
@@ -288,6 +293,7 @@ impl Simulation {
             _ => None,
         };
         let mut sim = Simulation {
+            early: Vec::new(),
             drifting,
             potential,
             fields: vec![None; fleet],
@@ -318,9 +324,12 @@ impl Simulation {
             source,
         };
         sim.perceive();
+        let mut early = Vec::new();
         for i in 0..fleet {
+            sim.check_return(i, &mut early);
             sim.decide(i);
         }
+        sim.early = early;
         sim.observer.last = sim.record();
         sim.observer.tally.curve(0.0, sim.observer.last.uncertainty);
         sim.observer.tally.pos_curve(0.0, sim.observer.last.pos);
@@ -384,11 +393,13 @@ impl Simulation {
 
     /// The summary so far.
     pub fn summary(&self) -> Summary {
-        self.observer.tally.summary(
+        let mut s = self.observer.tally.summary(
             &self.observer.last,
             self.world.targets.len() as u32,
             self.time(),
-        )
+        );
+        s.flights = self.flights();
+        s
     }
 
     /// Each UAV's latest decision wall time, milliseconds, in fleet order.
@@ -447,10 +458,11 @@ impl Simulation {
     pub fn step(&mut self) -> StepReport {
         self.step += 1;
         let t = self.time();
-        let mut events = Vec::new();
+        let mut events = std::mem::take(&mut self.early);
         self.drift_step();
         self.scheduled_losses(t, &mut events);
         self.fly(t, &mut events);
+        self.burn(t, &mut events);
         self.near_misses(&mut events);
         self.perceive();
         self.sense_all();

@@ -28,7 +28,8 @@ impl Simulation {
             if !self.uavs[i].active || self.silent(i) {
                 continue;
             }
-            if self.types[self.uavs[i].kind].sensor.is_some() {
+            // A landed vehicle's sensor looks at nothing it searches.
+            if self.types[self.uavs[i].kind].sensor.is_some() && !self.landed(i) {
                 self.sense(i);
             } else {
                 let record = StateRecord {
@@ -353,6 +354,7 @@ impl Simulation {
                     bytes_sent: u.bytes_sent,
                     bytes_received: u.bytes_received,
                     plan_value: u.plan_value.is_finite().then_some(u.plan_value),
+                    flight: u.battery.as_ref().map(|b| b.step_record()),
                 }
             })
             .collect();

@@ -12,7 +12,11 @@ impl Simulation {
     pub(super) fn decide_all(&mut self, events: &mut Vec<Event>) {
         self.hand_over();
         for i in 0..self.uavs.len() {
-            if self.uavs[i].active && self.decide(i) {
+            if !self.uavs[i].active || self.landed(i) {
+                continue;
+            }
+            self.check_return(i, events);
+            if self.decide(i) {
                 let id = self.uavs[i].id;
                 self.event(events, EventKind::NoFeasiblePlan { uav: id });
             }
@@ -23,7 +27,10 @@ impl Simulation {
     /// was feasible even at the smallest `j`.
     pub(super) fn decide(&mut self, i: usize) -> bool {
         let started = Instant::now();
-        self.track[i] = self.route_goal(i);
+        self.track[i] = match self.returning(i).then(|| self.return_goal(i)) {
+            Some(Some(home)) => Some(home),
+            _ => self.route_goal(i),
+        };
         self.refresh_field(i);
         let mut cov = std::mem::take(&mut self.cov);
         let d = self.plan_for(i, &mut cov);
@@ -112,7 +119,18 @@ impl Simulation {
         if self.routes.iter().all(Option::is_none) {
             return;
         }
-        let active: Vec<bool> = self.uavs.iter().map(|u| u.active).collect();
+        // A vehicle landed for good hands its route over as a lost one.
+        let active: Vec<bool> = self
+            .uavs
+            .iter()
+            .map(|u| {
+                u.active
+                    && !u
+                        .battery
+                        .as_ref()
+                        .is_some_and(|b| b.landed() && !b.relaunches())
+            })
+            .collect();
         baseline::hand_over(&mut self.routes, &active);
     }
 

@@ -54,6 +54,7 @@ fn config() -> Config {
             perception_range: 100.0,
             objective: Objective::Search,
             expert: Expert::Fixed { j: 2, m: 3 },
+            endurance: None,
         }],
         fleet: vec![FleetEntry {
             kind: 0,
@@ -61,6 +62,9 @@ fn config() -> Config {
             y: 60.0,
             heading: 0.0,
             lost_at: Some(20.0),
+            launch: (20.0, 60.0),
+            relaunch: false,
+            turnaround: 0.0,
         }],
         comms: Comms {
             ideal: true,

@@ -14,8 +14,19 @@ export function describe(e) {
     case 'false_confirmation': return `false confirmation at (${e.x.toFixed(0)}, ${e.y.toFixed(0)})`;
     case 'no_feasible_plan': return `UAV ${e.uav}: no feasible plan`;
     case 'command': return `operator: ${e.command.kind.replace(/_/g, ' ')}`;
+    case 'return_started': return `UAV ${e.uav} turns home with ${e.endurance.toFixed(0)} s left (needs about ${e.needed.toFixed(0)} s)`;
+    case 'landed': return `UAV ${e.uav} landed with ${e.endurance.toFixed(0)} s left`;
+    case 'relaunched': return `UAV ${e.uav} took off on a fresh battery`;
     default: return e.kind;
   }
+}
+
+// A vehicle's battery: its state and the seconds of flight left ('—'
+// for a vehicle that flies as long as the mission lasts).
+export function battery(u) {
+  if (!u.flight) return '—';
+  const f = u.flight;
+  return f.state === 'flying' ? `${f.endurance.toFixed(0)} s` : `${f.state}, ${f.endurance.toFixed(0)} s`;
 }
 
 // What an external-world session's row says (null for a simulated world).
@@ -38,7 +49,7 @@ export class RunPanels {
     this.chartT = h('canvas', { id: 'chart-t', role: 'img', 'aria-label': 'Targets found over time' });
     this.uavBody = h('tbody');
     this.uavCard = h('section', { class: 'card' }, h('h2', {}, 'UAVs'),
-      h('table', { id: 'uavs' }, h('thead', {}, h('tr', {}, ...['UAV', 'Type', 'j', 'm', 'kw', 'Msgs out/in', 'kB out/in', 'Decide ms'].map((t) => h('th', {}, t)))), this.uavBody));
+      h('table', { id: 'uavs' }, h('thead', {}, h('tr', {}, ...['UAV', 'Type', 'Battery', 'j', 'm', 'kw', 'Msgs out/in', 'kB out/in', 'Decide ms'].map((t) => h('th', {}, t)))), this.uavBody));
     this.eventsBox = h('div', { class: 'events', 'aria-label': 'Events' });
     this.eventsCard = h('section', { class: 'card' }, h('h2', {}, 'Events'), this.eventsBox);
     // External-world sessions: what the vehicles reported, and their state.
@@ -85,7 +96,7 @@ export class RunPanels {
     if (!rec) return;
     this.uavBody.replaceChildren(...rec.uavs.map((u, i) => h('tr', { class: u.active ? '' : 'lost', 'data-uav': u.id },
       h('td', {}, h('span', { class: 'swatch', style: `background:${OKABE_ITO[i % 8]}` }), `${u.id}${u.active ? '' : ' (lost)'}`),
-      h('td', {}, u.type), h('td', {}, u.j), h('td', {}, u.m),
+      h('td', {}, u.type), h('td', { class: 'battery' }, battery(u)), h('td', {}, u.j), h('td', {}, u.m),
       h('td', {}, u.kw.map((k) => k.toFixed(2)).join(' / ')),
       h('td', {}, `${u.messages_sent} / ${u.messages_received}`),
       h('td', {}, `${(u.bytes_sent / 1000).toFixed(1)} / ${(u.bytes_received / 1000).toFixed(1)}`),

@@ -1,0 +1,391 @@
+//! Batteries: a vehicle type with an endurance burns a second of flight
+//! for every second in the air, turns home while what remains still covers
+//! the time home around the denied areas it knows plus its reserve, flies
+//! home under the same limits (sensing on the way), lands, and takes off
+//! again `turnaround` seconds later when its fleet entry says so.
+//!
+//! The time home is [`homing::Cruise::time_home`] of the shortest way
+//! around the known areas ([`homing::way_home`]). A vehicle keeps
+//! searching one more step only if, after that step, what remains would
+//! still cover the time home from wherever the step can take it plus the
+//! reserve: the way's length grows by at most
+//! [`homing::Cruise::growth_per_step`] a step, so the way is computed
+//! again only when that bound no longer proves there is time, when the
+//! vehicle learned of another area or knows a moving one, and every
+//! [`REESTIMATE_STEPS`] steps (for the corners the way may gain).
+//!
+//! The way home skirts moving areas by their reach over a plan's horizon
+//! and the terminal circle, and a returning vehicle aims a few steps along
+//! it (pure pursuit). When that is not enough (a moving area parked over
+//! home) the failsafe lands it where it is once another step would empty
+//! its battery in the air: an emergency landing, counted in the summary,
+//! after which it stays down. A vehicle in the air with less than nothing
+//! left would be a constraint violation, and lost.
+
+use super::*;
+use crate::engine::config::{Endurance, FleetEntry};
+use crate::engine::homing::{self, Cruise, Way};
+use crate::engine::metrics::{FlightState, FlightStep, FlightTotals};
+
+/// How far along its way home a returning vehicle aims, in steps at its
+/// largest `j`.
+const LOOKAHEAD_STEPS: f64 = 3.0;
+
+/// Steps of a moving area's motion the way home keeps clear of, beyond
+/// the terminal circle's: about a plan's horizon.
+const MOVING_STEPS: f64 = 6.0;
+
+/// Steps after which the way home is computed again even when the bound
+/// says there is time: the bound covers the way's length, not corners it
+/// may gain.
+const REESTIMATE_STEPS: u32 = 8;
+
+/// A vehicle's battery and where it lands.
+#[derive(Clone, Debug)]
+pub(super) struct Battery {
+    spec: Endurance,
+    launch: (f64, f64),
+    relaunch: bool,
+    turnaround: f64,
+    pub(super) state: FlightState,
+    /// Seconds in the air on the battery in use.
+    airtime: f64,
+    totals: FlightTotals,
+    /// When a landed vehicle takes off again, s.
+    relaunch_at: Option<f64>,
+    /// The last time home computed: step, seconds, known areas then.
+    estimate: Option<(u32, f64, usize)>,
+}
+
+impl Battery {
+    pub(super) fn new(spec: Endurance, e: &FleetEntry, id: u32) -> Battery {
+        Battery {
+            spec,
+            launch: e.launch,
+            relaunch: e.relaunch,
+            turnaround: e.turnaround,
+            state: FlightState::Flying,
+            airtime: 0.0,
+            totals: FlightTotals {
+                uav: id,
+                flight_time: 0.0,
+                returns: 0,
+                landings: 0,
+                emergency_landings: 0,
+                relaunches: 0,
+                least_endurance_landed: None,
+            },
+            relaunch_at: None,
+            estimate: None,
+        }
+    }
+
+    /// Seconds of flight left.
+    pub(super) fn left(&self) -> f64 {
+        self.spec.seconds - self.airtime
+    }
+
+    /// A reported battery level (a share of a full one, at the end of
+    /// the step's flight) replaces the count.
+    pub(super) fn report(&mut self, level: f64) {
+        self.airtime = (1.0 - level.clamp(0.0, 1.0)) * self.spec.seconds;
+    }
+
+    pub(super) fn step_record(&self) -> FlightStep {
+        FlightStep {
+            state: self.state,
+            endurance: self.left(),
+            flight_time: self.totals.flight_time,
+            returns: self.totals.returns,
+        }
+    }
+
+    pub(super) fn totals(&self) -> FlightTotals {
+        self.totals
+    }
+
+    /// True when on the ground.
+    pub(super) fn landed(&self) -> bool {
+        self.state == FlightState::Landed
+    }
+
+    /// True when it takes off again after a landing.
+    pub(super) fn relaunches(&self) -> bool {
+        self.relaunch
+    }
+}
+
+impl Simulation {
+    /// True when UAV `i` is on the ground (a landed vehicle neither flies,
+    /// senses nor plans; its radio stays on).
+    pub(super) fn landed(&self, i: usize) -> bool {
+        self.uavs[i].battery.as_ref().is_some_and(Battery::landed)
+    }
+
+    /// True when UAV `i` is flying home.
+    pub(super) fn returning(&self, i: usize) -> bool {
+        self.uavs[i]
+            .battery
+            .as_ref()
+            .is_some_and(|b| b.state == FlightState::Returning)
+    }
+
+    fn cruise(&self, i: usize) -> Cruise {
+        let (lo, hi) = self.types[self.uavs[i].kind].jumps;
+        Cruise {
+            lo,
+            hi,
+            cell: self.grid.cell,
+            dt: self.config.dt,
+        }
+    }
+
+    /// The denied areas UAV `i` knows of that affect its altitude, where
+    /// they are now with how much farther they are kept (a moving area's
+    /// reach over [`MOVING_STEPS`] plus the terminal circle's steps, as
+    /// the planner's terminal constraint keeps it), and whether one of
+    /// them moves.
+    fn known_areas(&self, i: usize) -> (Vec<(crate::engine::threat::Geometry, f64)>, bool) {
+        let u = &self.uavs[i];
+        let t = &self.types[u.kind];
+        let now = self.time();
+        let ahead = (MOVING_STEPS + 8.0 * t.orbit_jump(t.jumps.0) as f64) * self.config.dt;
+        let mut moving = false;
+        let areas = u
+            .know
+            .areas
+            .iter()
+            .flatten()
+            .filter(|k| k.area.affects(t.spec.altitude))
+            .map(|k| {
+                moving |= !k.area.is_static();
+                let (vx, vy) = k.area.velocity;
+                (k.area.geometry_at(now), vx.hypot(vy) * ahead)
+            })
+            .collect();
+        (areas, moving)
+    }
+
+    /// True when no denied area UAV `i` knows of is within the planning
+    /// margin plus two steps at its largest `j` of where it is: a landed
+    /// vehicle waits for a passing area to clear before it takes off.
+    fn launch_clear(&self, i: usize) -> bool {
+        let u = &self.uavs[i];
+        let c = self.cruise(i);
+        let room = self.config.safety.denied_margin
+            + 2.0 * c.hi as f64 * c.cell * std::f64::consts::SQRT_2;
+        let at = self.grid.centre(u.pose.cx, u.pose.cy);
+        let (areas, _) = self.known_areas(i);
+        areas.iter().all(|(g, extra)| g.distance(at) > room + extra)
+    }
+
+    /// UAV `i`'s way home from where it is.
+    fn way_home(&self, i: usize, areas: &[(crate::engine::threat::Geometry, f64)]) -> Way {
+        let u = &self.uavs[i];
+        let b = u.battery.as_ref().expect("a battery");
+        let r = self.grid.cell;
+        let margin = self.config.safety.denied_margin;
+        let inset = (self.config.safety.border_cells as f64 + 0.5) * r;
+        homing::way_home(
+            self.grid.centre(u.pose.cx, u.pose.cy),
+            b.launch,
+            areas,
+            margin,
+            margin + r,
+            (
+                (inset, inset),
+                (self.config.width - inset, self.config.height - inset),
+            ),
+        )
+    }
+
+    /// After the flight: every vehicle in the air burns `dt`; one with
+    /// less than nothing left is lost (a violation); a returning vehicle
+    /// within its landing radius of home lands; a landed one whose
+    /// turnaround is over takes off again.
+    pub(super) fn burn(&mut self, t: f64, events: &mut Vec<Event>) {
+        let dt = self.config.dt;
+        for i in 0..self.uavs.len() {
+            if !self.uavs[i].active || self.uavs[i].battery.is_none() {
+                continue;
+            }
+            let id = self.uavs[i].id;
+            let cruise = self.cruise(i);
+            let reported = self.reported_battery(i);
+            let clear = self.launch_clear(i);
+            let at = self.grid.centre(self.uavs[i].pose.cx, self.uavs[i].pose.cy);
+            let b = self.uavs[i].battery.as_mut().expect("checked");
+            match b.state {
+                FlightState::Landed => {
+                    if clear && b.relaunch_at.is_some_and(|when| t + 1e-9 >= when) {
+                        b.state = FlightState::Flying;
+                        b.airtime = 0.0;
+                        b.relaunch_at = None;
+                        b.estimate = None;
+                        b.totals.relaunches += 1;
+                        self.event(events, EventKind::Relaunched { uav: id });
+                    }
+                    continue;
+                }
+                FlightState::Flying | FlightState::Returning => {
+                    match reported {
+                        Some(level) => b.report(level),
+                        None => b.airtime += dt,
+                    }
+                    b.totals.flight_time += dt;
+                }
+            }
+            let left = b.left();
+            if left < 0.0 {
+                self.uavs[i].active = false;
+                self.event(
+                    events,
+                    EventKind::ConstraintViolation {
+                        uav: id,
+                        what: format!("ran out of endurance ({left:.1} s) in the air"),
+                    },
+                );
+                self.event(
+                    events,
+                    EventKind::UavLost {
+                        uav: id,
+                        reason: "endurance".into(),
+                    },
+                );
+                continue;
+            }
+            let home = b.launch;
+            let arrived = b.state == FlightState::Returning
+                && (at.0 - home.0).hypot(at.1 - home.1) <= cruise.landing_radius();
+            // The failsafe: another step would empty the battery in the
+            // air, so it lands where it is and stays down.
+            let emergency = !arrived && left < dt;
+            if arrived || emergency {
+                b.state = FlightState::Landed;
+                b.totals.landings += 1;
+                b.totals.emergency_landings += emergency as u32;
+                b.totals.least_endurance_landed = Some(
+                    b.totals
+                        .least_endurance_landed
+                        .map_or(left, |least| least.min(left)),
+                );
+                b.relaunch_at = (b.relaunch && !emergency).then_some(t + b.turnaround);
+                let u = &mut self.uavs[i];
+                u.next = u.pose;
+                u.plan.clear();
+                self.event(
+                    events,
+                    EventKind::Landed {
+                        uav: id,
+                        x: at.0,
+                        y: at.1,
+                        endurance: left,
+                        emergency,
+                    },
+                );
+            }
+        }
+    }
+
+    /// Before UAV `i` decides: it turns home when one more step of its
+    /// mission would leave too little to come home with its reserve.
+    pub(super) fn check_return(&mut self, i: usize, events: &mut Vec<Event>) {
+        let Some(b) = self.uavs[i].battery.as_ref() else {
+            return;
+        };
+        if b.state != FlightState::Flying {
+            return;
+        }
+        let cruise = self.cruise(i);
+        let dt = self.config.dt;
+        let (left, reserve) = (b.left(), b.spec.reserve);
+        // What the next step may cost: its own time and the way it adds.
+        let after = |need: f64| left - dt - cruise.growth_per_step() - need;
+        let (areas, moving) = self.known_areas(i);
+        if let Some((at, need, known)) = b.estimate {
+            let since = self.step - at;
+            let bound = homing::needed_after(need, since, &cruise);
+            if since < REESTIMATE_STEPS
+                && known == areas.len()
+                && !moving
+                && after(bound) >= reserve
+            {
+                return;
+            }
+        }
+        let way = self.way_home(i, &areas);
+        let need = cruise.time_home(&way);
+        let step = self.step;
+        let id = self.uavs[i].id;
+        let b = self.uavs[i].battery.as_mut().expect("checked");
+        b.estimate = Some((step, need, areas.len()));
+        if after(need) < reserve {
+            b.state = FlightState::Returning;
+            b.totals.returns += 1;
+            self.event(
+                events,
+                EventKind::ReturnStarted {
+                    uav: id,
+                    endurance: left,
+                    needed: need,
+                },
+            );
+        }
+    }
+
+    /// A returning vehicle's waypoint, `j` and horizon: the point
+    /// [`LOOKAHEAD_STEPS`] steps at its largest `j` along its way home
+    /// (pure pursuit: corners are rounded rather than crept up to, and a
+    /// corner of a moving area does not run away from it) when the
+    /// straight line to it keeps the margin from every area it knows, else
+    /// the next corner; at the largest `j`, slowing only for the landing,
+    /// turning at the smallest `j` when more than 30 degrees off (beyond
+    /// what the grid's headings at its `j` can fly). Within four steps of
+    /// home while a moving area is within its reach of home, none: it
+    /// flies as its planner would until home is clear.
+    pub(super) fn return_goal(&self, i: usize) -> Option<Track> {
+        let (areas, _) = self.known_areas(i);
+        let way = self.way_home(i, &areas);
+        let u = &self.uavs[i];
+        let (lo, hi) = self.types[u.kind].jumps;
+        let r = self.grid.cell;
+        let at = self.grid.centre(u.pose.cx, u.pose.cy);
+        let ahead = homing::along(&way, LOOKAHEAD_STEPS * hi as f64 * r);
+        let margin = self.config.safety.denied_margin;
+        let visible = areas
+            .iter()
+            .all(|(g, extra)| g.segment_distance(at, ahead) > margin + extra);
+        let home = way.points[way.points.len() - 1];
+        let reach = hi as f64 * r;
+        // A moving area over home: it flies its mission near home (the
+        // planner keeps it clear of moving areas) rather than be pushed
+        // against the area's edge by one.
+        let near_home = baseline::dist(at, home) <= 4.0 * reach;
+        let held = near_home
+            && areas
+                .iter()
+                .any(|(g, extra)| *extra > 0.0 && g.distance(home) <= margin + extra + reach);
+        if held {
+            return None;
+        }
+        let goal = if visible { ahead } else { way.next() };
+        let bearing = (goal.1 - at.1).atan2(goal.0 - at.0).to_degrees();
+        let off = crate::engine::motion::normalize_heading(bearing - u.pose.heading);
+        // Off by less than half the headings' spacing at the `j` flown
+        // (45 / j degrees) is as straight as the grid flies: counted as
+        // more, a rotor at its smallest `j` (45 degree headings) could
+        // never line up well enough to speed up again.
+        let off = (off.abs() - 22.5 / u.j_flown.max(1) as f64).max(0.0);
+        let j = baseline::cruise_jump(way.length, off, r, lo, hi, false);
+        let d = baseline::dist(at, goal);
+        Some((goal, None, j, baseline::horizon(d, j, r)))
+    }
+
+    /// Every battery's flights, in fleet order.
+    pub(super) fn flights(&self) -> Vec<FlightTotals> {
+        self.uavs
+            .iter()
+            .filter_map(|u| u.battery.as_ref().map(Battery::totals))
+            .collect()
+    }
+}

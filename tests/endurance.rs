@@ -1,0 +1,422 @@
+//! Endurance (issue "vehicles that must come home"): vehicles on batteries
+//! turn home in time around the denied areas they know, land, swap and
+//! fly again; none is ever in the air with less than nothing left.
+
+mod common;
+
+use serde_json::json;
+use uavsearch::engine::metrics::{EventKind, FlightState};
+use uavsearch::engine::sim::RunOutput;
+use uavsearch::mission::Mission;
+
+/// A 1600 x 800 m area whose priors lie east of a wall of denied area
+/// (x 600-700, y 120-680) between them and the launch point in the west:
+/// every way home goes round the wall's end. Rotors of `endurance` s
+/// (reserve 20 s) relaunch after 30 s; a fixed-wing relay of 400 s
+/// (reserve 40 s) lands too.
+fn walled(endurance: f64, duration: f64) -> Mission {
+    Mission::from_json(
+        &json!({
+            "name": "walled",
+            "area": {"width": 1600, "height": 800, "cell": 8},
+            "duration": duration,
+            "priors": [{"x": 1300, "y": 250, "c": 0.5, "v": 80}, {"x": 1250, "y": 600, "c": 0.5, "v": 80}],
+            "targets": {"kind": "explicit", "positions": [{"x": 1320, "y": 240}, {"x": 1230, "y": 610}]},
+            "denied_areas": [
+                {"shape": {"kind": "polygon", "points": [[600, 120], [700, 120], [700, 680], [600, 680]]}}
+            ],
+            "vehicle_types": {
+                "rotor": {
+                    "role": "rotor", "altitude": 40, "speed_min": 0, "speed_max": 20, "accel_max": 10,
+                    "sensor": {"width": 40, "length": 40, "forward": 0},
+                    "comm_range": 300, "perception_range": 300,
+                    "endurance": endurance, "reserve": 20
+                },
+                "relay": {
+                    "role": "fixed_wing", "altitude": 40, "speed_min": 16, "speed_max": 32, "accel_max": 6,
+                    "comm_range": 400, "perception_range": 400,
+                    "endurance": 400, "reserve": 40
+                }
+            },
+            "fleet": [
+                {"type": "rotor", "x": 100, "y": 350, "relaunch": true, "turnaround": 30},
+                {"type": "rotor", "x": 100, "y": 450, "relaunch": true, "turnaround": 30},
+                {"type": "rotor", "x": 120, "y": 400, "launch": {"x": 100, "y": 400}},
+                {"type": "relay", "x": 150, "y": 300, "relaunch": true, "turnaround": 30}
+            ],
+            "comms": {"mode": "range", "history": 50}
+        })
+        .to_string(),
+    )
+    .expect("the walled mission is valid")
+}
+
+/// Every battery rule on one run: no violation, never less than nothing
+/// in the air, returns and landings alternate and match the totals, a
+/// landed vehicle stays put within its landing radius of home and takes
+/// off again after its turnaround.
+fn check_batteries(m: &Mission, out: &RunOutput, label: &str) {
+    assert_eq!(
+        out.summary.constraint_violations, 0,
+        "{label}: {:?}",
+        out.events
+    );
+    let dt = m.dt;
+    for r in &out.series {
+        for u in &r.uavs {
+            let f = u.flight.expect("every vehicle here has a battery");
+            if f.state != FlightState::Landed {
+                assert!(
+                    f.endurance >= 0.0,
+                    "{label}: UAV {} at step {}: {f:?}",
+                    u.id,
+                    r.step
+                );
+            }
+        }
+    }
+    for (k, e) in m.fleet.iter().enumerate() {
+        let id = k as u32 + 1;
+        let launch = e.launch.map_or((e.x, e.y), |p| (p.x, p.y));
+        let turnaround = e.turnaround.unwrap_or(60.0);
+        // Its battery events in order: return, landing, relaunch, ...
+        let mine: Vec<_> = out
+            .events
+            .iter()
+            .filter(|ev| match &ev.kind {
+                EventKind::ReturnStarted { uav, .. }
+                | EventKind::Landed { uav, .. }
+                | EventKind::Relaunched { uav } => *uav == id,
+                _ => false,
+            })
+            .collect();
+        let mut expect = 0;
+        let mut landed_at = None;
+        for ev in &mine {
+            let order = match ev.kind {
+                EventKind::ReturnStarted { .. } => 0,
+                EventKind::Landed { .. } => 1,
+                _ => 2,
+            };
+            assert_eq!(
+                order, expect,
+                "{label}: UAV {id}'s events out of order: {mine:?}"
+            );
+            match &ev.kind {
+                EventKind::Landed {
+                    x,
+                    y,
+                    endurance,
+                    emergency,
+                    ..
+                } => {
+                    assert!(*endurance >= 0.0);
+                    assert!(!emergency, "{label}: UAV {id} landed away from home");
+                    // Within (lo + 1) r sqrt 2 of home, `lo` the type's
+                    // smallest jump.
+                    let t = &m.vehicle_types[&e.vehicle_type];
+                    let (lo, _) = uavsearch::engine::motion::usable_jumps(
+                        t.speed_min,
+                        t.speed_max,
+                        t.accel_max,
+                        m.area.cell,
+                        m.dt,
+                    )
+                    .unwrap();
+                    let d = (x - launch.0).hypot(y - launch.1);
+                    let radius = (lo as f64 + 1.0) * m.area.cell * 2f64.sqrt();
+                    assert!(
+                        d <= radius + 1e-9,
+                        "{label}: landed {d} m from home, radius {radius}"
+                    );
+                    landed_at = Some(ev.t);
+                }
+                EventKind::Relaunched { .. } => {
+                    let waited = ev.t - landed_at.expect("landed first");
+                    assert!(
+                        waited + 1e-9 >= turnaround && waited < turnaround + dt + 1e-9,
+                        "{label}: waited {waited}"
+                    );
+                }
+                _ => {}
+            }
+            expect = (expect + 1) % 3;
+        }
+        let totals = out
+            .summary
+            .flights
+            .iter()
+            .find(|f| f.uav == id)
+            .expect("a battery's totals");
+        let count = |o: usize| {
+            mine.iter()
+                .filter(|ev| {
+                    matches!(
+                        (&ev.kind, o),
+                        (EventKind::ReturnStarted { .. }, 0)
+                            | (EventKind::Landed { .. }, 1)
+                            | (EventKind::Relaunched { .. }, 2)
+                    )
+                })
+                .count() as u32
+        };
+        assert_eq!(totals.returns, count(0), "{label}");
+        assert_eq!(totals.landings, count(1), "{label}");
+        assert_eq!(totals.relaunches, count(2), "{label}");
+        // While landed it stays where it landed.
+        let mut at: Option<(f64, f64)> = None;
+        for r in &out.series {
+            let u = &r.uavs[k];
+            if u.flight.unwrap().state == FlightState::Landed {
+                if let Some(p) = at {
+                    assert_eq!(p, (u.x, u.y), "{label}: UAV {id} moved on the ground");
+                }
+                at = Some((u.x, u.y));
+            } else {
+                at = None;
+            }
+        }
+    }
+}
+
+#[test]
+fn rotors_come_home_round_the_wall_swap_and_fly_again() {
+    let m = walled(220.0, 700.0);
+    for seed in [1, 2, 3] {
+        let out = m.simulation(seed).unwrap().run();
+        let label = format!("walled seed {seed}");
+        check_batteries(&m, &out, &label);
+        let f = &out.summary.flights;
+        assert_eq!(f.len(), 4);
+        // 700 s on 220 s batteries: the relaunching rotors return at least
+        // twice, the third lands once for good.
+        assert!(f[0].returns >= 2 && f[1].returns >= 2, "{label}: {f:?}");
+        assert_eq!(
+            (f[2].returns, f[2].landings, f[2].relaunches),
+            (1, 1, 0),
+            "{label}"
+        );
+        assert!(f[3].landings >= 1, "{label}: the relay lands too: {f:?}");
+        // The third rotor is landed from its landing to the end.
+        let last = out.series.last().unwrap();
+        assert_eq!(last.uavs[2].flight.unwrap().state, FlightState::Landed);
+        assert!(last.uavs[2].active);
+        // The way home went round the wall: some return started east of
+        // it and every landing is west of it.
+        let east = out.events.iter().any(|e| match e.kind {
+            EventKind::ReturnStarted { uav, .. } => {
+                out.series[e.step as usize].uavs[uav as usize - 1].x > 700.0
+            }
+            _ => false,
+        });
+        assert!(east, "{label}: no return from beyond the wall");
+    }
+}
+
+#[test]
+fn the_time_home_estimate_covers_the_flight_home() {
+    // Each return's estimate against the time the flight home took.
+    let m = walled(220.0, 700.0);
+    let mut worst = f64::INFINITY;
+    for seed in [4, 5] {
+        let out = m.simulation(seed).unwrap().run();
+        check_batteries(&m, &out, &format!("seed {seed}"));
+        for (k, e) in out.events.iter().enumerate() {
+            let EventKind::ReturnStarted { uav, needed, .. } = e.kind else {
+                continue;
+            };
+            let landed = out.events[k..]
+                .iter()
+                .find(|l| matches!(l.kind, EventKind::Landed { uav: u, .. } if u == uav));
+            if let Some(l) = landed {
+                worst = worst.min(needed - (l.t - e.t));
+            }
+        }
+    }
+    assert!(worst.is_finite(), "no return landed");
+    assert!(
+        worst >= 0.0,
+        "a flight home took {} s longer than estimated",
+        -worst
+    );
+}
+
+#[test]
+fn vehicles_without_an_endurance_keep_todays_records() {
+    // No battery fields in the records or the summary of a mission
+    // without endurance (the golden hashes hold them too).
+    let m = common::scenario_mission("paper-homogeneous", 20.0);
+    let out = m.simulation(1).unwrap().run();
+    assert!(out.summary.flights.is_empty());
+    assert!(
+        out.series
+            .iter()
+            .all(|r| r.uavs.iter().all(|u| u.flight.is_none()))
+    );
+    let text = serde_json::to_string(&out.series[1]).unwrap();
+    assert!(!text.contains("flight"));
+}
+
+#[test]
+fn paper_dynamic_on_batteries_returns_and_relaunches_without_violation() {
+    let m = common::resolved("paper-dynamic", Some("endurance"), 500.0);
+    let out = m.simulation(11).unwrap().run();
+    check_batteries_rotors(&m, &out);
+}
+
+/// [`check_batteries`] for missions where only some vehicles have one.
+fn check_batteries_rotors(m: &Mission, out: &RunOutput) {
+    assert_eq!(out.summary.constraint_violations, 0, "{:?}", out.events);
+    let rotors: Vec<u32> = m
+        .fleet
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| e.vehicle_type == "rotor")
+        .map(|(k, _)| k as u32 + 1)
+        .collect();
+    assert_eq!(out.summary.flights.len(), rotors.len());
+    for r in &out.series {
+        for u in &r.uavs {
+            match u.flight {
+                Some(f) if f.state != FlightState::Landed => assert!(f.endurance >= 0.0),
+                Some(_) => {}
+                None => assert!(!rotors.contains(&u.id)),
+            }
+        }
+    }
+    let returns: u32 = out.summary.flights.iter().map(|f| f.returns).sum();
+    let relaunches: u32 = out.summary.flights.iter().map(|f| f.relaunches).sum();
+    assert!(returns >= 4 && relaunches >= 3, "{:?}", out.summary.flights);
+}
+
+#[test]
+fn bad_batteries_are_refused_with_the_field_named() {
+    let base = walled(220.0, 100.0);
+    let doc = serde_json::to_value(&base).unwrap();
+    let cases = [
+        (
+            json!({"vehicle_types": {"rotor": {"endurance": null, "reserve": null}}}),
+            "fleet[0].relaunch",
+        ),
+        (
+            json!({"vehicle_types": {"rotor": {"endurance": null, "reserve": 20}}}),
+            "vehicle_types.rotor.reserve",
+        ),
+        (
+            json!({"vehicle_types": {"rotor": {"reserve": 220}}}),
+            "vehicle_types.rotor.reserve",
+        ),
+        (
+            json!({"vehicle_types": {"rotor": {"reserve": 300}}}),
+            "vehicle_types.rotor.reserve",
+        ),
+        (
+            json!({"vehicle_types": {"rotor": {"reserve": -1}}}),
+            "vehicle_types.rotor.reserve",
+        ),
+        (
+            json!({"vehicle_types": {"rotor": {"endurance": 0}}}),
+            "vehicle_types.rotor.endurance",
+        ),
+        (
+            json!({"vehicle_types": {"rotor": {"endurance": "long"}}}),
+            "vehicle_types.rotor.endurance",
+        ),
+    ];
+    for (patch, field) in cases {
+        let mut v = doc.clone();
+        merge(&mut v, &patch);
+        assert_refused(&v, &patch, field);
+    }
+    // Fleet entries: a launch out of reach, out of the area, a negative
+    // turnaround (landing fields on a type without an endurance: above).
+    let fleet_cases = [
+        (json!({"launch": {"x": 1590, "y": 790}}), "fleet[2].launch"),
+        (json!({"launch": {"x": 2000, "y": 400}}), "fleet[2].launch"),
+        (json!({"turnaround": -5}), "fleet[2].turnaround"),
+    ];
+    for (patch, field) in fleet_cases {
+        let mut v = doc.clone();
+        // 60 s batteries (40 s above the reserve: 800 m at 20 m/s).
+        v["vehicle_types"]["rotor"]["endurance"] = json!(60);
+        merge(&mut v["fleet"][2], &patch);
+        assert_refused(&v, &patch, field);
+    }
+}
+
+/// The document `v` (patched by `patch`) is refused at `field`.
+fn assert_refused(v: &serde_json::Value, patch: &serde_json::Value, field: &str) {
+    let e = Mission::from_json(&v.to_string()).unwrap_err();
+    assert!(
+        e.field.starts_with(field),
+        "{patch}: {} ({})",
+        e.field,
+        e.message
+    );
+}
+
+fn merge(v: &mut serde_json::Value, patch: &serde_json::Value) {
+    match (v, patch) {
+        (serde_json::Value::Object(a), serde_json::Value::Object(b)) => {
+            for (k, p) in b {
+                if p.is_null() {
+                    a.remove(k);
+                } else {
+                    merge(a.entry(k.clone()).or_insert(serde_json::Value::Null), p);
+                }
+            }
+        }
+        (slot, p) => *slot = p.clone(),
+    }
+}
+
+#[test]
+fn an_external_session_plans_the_return_from_the_reported_battery() {
+    use uavsearch::engine::sim::{Observation, StepInput};
+    let m = walled(220.0, 100.0);
+    let step_with = |battery: Option<f64>| {
+        let mut session = m.external_session(1).unwrap();
+        let grid = session.grid().clone();
+        let reports = (0..m.fleet.len())
+            .map(|i| {
+                let p = session.next_pose(i);
+                let (x, y) = grid.centre(p.cx, p.cy);
+                Observation {
+                    uav: i as u32 + 1,
+                    x,
+                    y,
+                    heading: p.heading,
+                    detections: Vec::new(),
+                    battery: if i == 0 { battery } else { None },
+                }
+            })
+            .collect();
+        session
+            .step_external(&StepInput {
+                lost: Vec::new(),
+                reports,
+            })
+            .unwrap()
+    };
+    // Counted by the engine: a step flown, 219 s left, no return.
+    let r = step_with(None);
+    assert_eq!(r.record.uavs[0].flight.unwrap().endurance, 219.0);
+    assert!(
+        !r.events
+            .iter()
+            .any(|e| matches!(e.kind, EventKind::ReturnStarted { .. }))
+    );
+    // Reported at a tenth: 22 s left, below the 20 s reserve plus the
+    // time home and a step: it turns home at once.
+    let r = step_with(Some(0.1));
+    let f = r.record.uavs[0].flight.unwrap();
+    assert!((f.endurance - 22.0).abs() < 1e-9, "{f:?}");
+    assert_eq!(f.state, FlightState::Returning);
+    assert!(
+        r.events
+            .iter()
+            .any(|e| matches!(e.kind, EventKind::ReturnStarted { uav: 1, .. }))
+    );
+    // The others keep the engine's count.
+    assert_eq!(r.record.uavs[1].flight.unwrap().endurance, 219.0);
+}
