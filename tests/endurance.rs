@@ -420,3 +420,35 @@ fn an_external_session_plans_the_return_from_the_reported_battery() {
     // The others keep the engine's count.
     assert_eq!(r.record.uavs[1].flight.unwrap().endurance, 219.0);
 }
+
+#[test]
+fn an_operators_command_leaves_a_landed_vehicle_on_the_ground() {
+    // UAV 3 lands for good; a prior added while it is down re-plans the
+    // others, not it: no plan, the same place, still landed.
+    let m = walled(220.0, 400.0);
+    let mut sim = m.simulation(1).unwrap();
+    let landed = |sim: &uavsearch::engine::sim::Simulation| {
+        sim.last_record().uavs[2].flight.unwrap().state == FlightState::Landed
+    };
+    while !landed(&sim) {
+        assert!(!sim.is_finished(), "UAV 3 never landed");
+        sim.step();
+    }
+    let before = sim.uavs()[2].pose;
+    let c: uavsearch::mission::Command = serde_json::from_value(
+        json!({"kind": "add_prior", "prior": {"x": 300, "y": 400, "c": 0.5, "v": 60}}),
+    )
+    .unwrap();
+    m.apply(&mut sim, &c).unwrap();
+    assert!(sim.uavs()[2].plan.is_empty());
+    assert_eq!(sim.uavs()[2].pose, before);
+    while !sim.is_finished() {
+        let r = sim.step();
+        assert_eq!(r.record.uavs[2].flight.unwrap().state, FlightState::Landed);
+        assert_eq!(
+            (r.record.uavs[2].x, r.record.uavs[2].y),
+            sim.grid().centre(before.cx, before.cy)
+        );
+    }
+    assert_eq!(sim.summary().constraint_violations, 0);
+}

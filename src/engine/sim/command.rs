@@ -125,7 +125,8 @@ impl Simulation {
         }
         self.hand_over();
         for i in 0..self.uavs.len() {
-            if self.uavs[i].active {
+            // A landed vehicle has nothing to plan until it takes off.
+            if self.uavs[i].active && !self.landed(i) {
                 self.decide(i);
             }
         }
