@@ -653,3 +653,60 @@ async fn the_emulator_keeps_a_vehicle_quiet_and_it_is_lost_and_rejoins() {
     assert_eq!(last["uavs"][1]["active"], true);
     app.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_reported_battery_turns_a_vehicle_home_and_is_stored() {
+    // paper-homogeneous with the rotors on 300 s batteries (30 s reserve).
+    let mut m = mission(60.0);
+    let rotor = m.vehicle_types.get_mut("rotor").unwrap();
+    rotor.endurance = Some(300.0);
+    rotor.reserve = Some(30.0);
+    let truth = m.simulation(5).unwrap();
+    let mut app = spawn_app(None).await;
+    let id = start(&app, &m, 5, 1.0, 30.0).await;
+    let (_, p) = get_json(&app, &format!("/api/runs/{id}/next")).await;
+    assert_eq!(p["step"], 0);
+    // Step 1: UAV 1 reports a tenth of a battery (30 s: its reserve), the
+    // others nothing about theirs.
+    for uav in 1..=4u32 {
+        let mut r = report_of(&p, uav, &truth);
+        if uav == 1 {
+            r["battery"] = json!(0.1);
+        }
+        let (s, v) = post_json(&app, &format!("/api/runs/{id}/telemetry"), &r.to_string()).await;
+        assert_eq!(s, 202, "{v}");
+    }
+    let after = plan(&app, id, 0).await;
+    // The stored step: UAV 1 returning with 30 s, the others counted.
+    let mut stored = Vec::new();
+    for _ in 0..400 {
+        let (_, v) = get_json(&app, &format!("/api/runs/{id}/metrics")).await;
+        stored = serde_json::from_value::<Vec<StepRecord>>(v["series"].clone()).unwrap();
+        if stored.len() >= 2 {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(25)).await;
+    }
+    let f = stored[1].uavs[0].flight.expect("a battery");
+    assert_eq!(f.state, uavsearch::engine::metrics::FlightState::Returning);
+    assert!((f.endurance - 30.0).abs() < 1e-9, "{f:?}");
+    assert_eq!(f.returns, 1);
+    let other = stored[1].uavs[1].flight.expect("a battery");
+    assert_eq!((other.endurance, other.flight_time), (299.0, 1.0));
+    let (_, events) = get_json(&app, &format!("/api/runs/{id}/events")).await;
+    assert!(
+        events
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|e| e["kind"] == "return_started" && e["uav"] == 1),
+        "{events}"
+    );
+    // A level outside 0..1 is refused with the field named.
+    let mut bad = report_of(&after, 2, &truth);
+    bad["battery"] = json!(1.5);
+    let (s, v) = post_json(&app, &format!("/api/runs/{id}/telemetry"), &bad.to_string()).await;
+    assert_eq!(s, 422, "{v}");
+    assert_eq!(v["field"], "battery", "{v}");
+    app.stop().await;
+}
