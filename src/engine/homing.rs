@@ -22,10 +22,9 @@
 //! ([`needed_after`] bounds how fast the need can grow), so missions with
 //! long endurance and many areas pay for it rarely.
 
+pub use super::baseline::Point;
+use super::baseline::dist;
 use super::threat::{Geometry, Obstacle};
-
-/// A point in the local frame, metres.
-pub type Point = (f64, f64);
 
 /// Sides of the polygon that stands for a circular area.
 pub const CIRCLE_SIDES: usize = 12;
@@ -66,10 +65,6 @@ pub fn along(way: &Way, distance: f64) -> Point {
         left -= d;
     }
     *way.points.last().expect("a way has two points")
-}
-
-fn dist(a: Point, b: Point) -> f64 {
-    (a.0 - b.0).hypot(a.1 - b.1)
 }
 
 /// The convex hull of `points`, counter-clockwise (Andrew's monotone

@@ -212,12 +212,17 @@ impl Simulation {
             let id = self.uavs[i].id;
             let cruise = self.cruise(i);
             let reported = self.reported_battery(i);
-            let clear = self.launch_clear(i);
+            // Only a landed vehicle whose turnaround is over looks.
+            let due = self.uavs[i]
+                .battery
+                .as_ref()
+                .is_some_and(|b| b.landed() && b.relaunch_at.is_some_and(|when| t + 1e-9 >= when));
+            let clear = due && self.launch_clear(i);
             let at = self.grid.centre(self.uavs[i].pose.cx, self.uavs[i].pose.cy);
             let b = self.uavs[i].battery.as_mut().expect("checked");
             match b.state {
                 FlightState::Landed => {
-                    if clear && b.relaunch_at.is_some_and(|when| t + 1e-9 >= when) {
+                    if clear {
                         b.state = FlightState::Flying;
                         b.airtime = 0.0;
                         b.relaunch_at = None;
