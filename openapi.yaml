@@ -539,6 +539,18 @@ paths:
         - name: format
           in: query
           schema: {type: string, enum: [json, csv]}
+        - name: from
+          in: query
+          description: First step of the series (default 0).
+          schema: {type: integer, minimum: 0, maximum: 4294967295}
+        - name: to
+          in: query
+          description: One past the last step (default the run's end); a window with `to` at or before `from` is an empty series.
+          schema: {type: integer, minimum: 0, maximum: 4294967295}
+        - name: uavs
+          in: query
+          description: With every UAV's rows (default true); `false` gives the global metrics alone.
+          schema: {type: boolean}
       responses:
         '200':
           description: The series.

@@ -20,8 +20,8 @@ use crate::engine::sim::RunOutput;
 use crate::experiment::{self, ExperimentSpec, bench};
 use crate::mission::{Mission, MissionError, scenarios};
 pub use args::{
-    BenchArgs, Cli, Command, EmulateArgs, ExperimentArgs, ReportArgs, Seeds, ServeArgs,
-    SimulateArgs, Source,
+    BenchArgs, BenchScaleArgs, Cli, Command, EmulateArgs, ExperimentArgs, ReportArgs, Seeds,
+    ServeArgs, SimulateArgs, Source,
 };
 pub use error::{CliError, EXIT_STATUS, ErrorKind};
 use error::{read_err, write_err};
@@ -63,6 +63,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Simulate(a) => simulate(a),
         Command::Experiment(a) => experiment(a),
         Command::BenchDecision(a) => bench_decision(a),
+        Command::BenchScale(a) => bench_scale(a),
         Command::Report(a) => report(a),
         Command::Scenarios { name } => list_scenarios(name),
         Command::Serve(a) => serve(a),
@@ -380,6 +381,66 @@ pub fn experiment_table(out: &experiment::ExperimentOutput) -> String {
         ));
     }
     s
+}
+
+fn bench_scale(a: BenchScaleArgs) -> Result<(), CliError> {
+    use crate::experiment::scale::{self, Size};
+    let sizes = a
+        .sizes
+        .iter()
+        .map(|s| s.parse::<Size>().map_err(CliError::Input))
+        .collect::<Result<Vec<_>, _>>()?;
+    if sizes.is_empty() {
+        return Err(CliError::Input("--sizes names no size".into()));
+    }
+    if let Some(dir) = &a.missions {
+        for size in &sizes {
+            let mission = scale::mission(*size, a.duration, a.seed)?;
+            let path = dir.join(format!("scale-{}x{}.json", size.uavs, size.cells));
+            write_json(&path, &mission)?;
+            println!("{}", path.display());
+        }
+        return Ok(());
+    }
+    let pb = bar(0);
+    let out = scale::run(&sizes, a.duration, a.seed, &|k, step, total| {
+        if step == 1 {
+            pb.set_length(total as u64);
+            pb.set_message(format!("{} UAVs, {} cells", sizes[k].uavs, sizes[k].cells));
+        }
+        pb.set_position(step as u64);
+    })?;
+    pb.finish_and_clear();
+    println!(
+        "bench-scale: {} s simulated per size, seed {}, one thread",
+        a.duration, a.seed
+    );
+    println!(
+        "{:>5} {:>9} {:>6} {:>9} {:>8} {:>9} {:>10} {:>10} {:>7}",
+        "UAVs", "cells", "steps", "wall s", "steps/s", "x real", "peak MiB", "B/cell/map", "found"
+    );
+    for r in &out.rows {
+        let peak = r.peak_bytes.map_or("-".to_string(), |b| {
+            format!("{:.0}", b as f64 / (1 << 20) as f64)
+        });
+        println!(
+            "{:>5} {:>9} {:>6} {:>9.1} {:>8.1} {:>9.1} {:>10} {:>10} {:>3}/{:<3}",
+            r.uavs,
+            r.cells,
+            r.steps,
+            r.wall_s,
+            r.steps_per_s,
+            r.real_time_factor,
+            peak,
+            r.map_bytes_per_cell,
+            r.targets_found,
+            r.targets_total
+        );
+    }
+    if let Some(p) = &a.out {
+        write_json(p, &out)?;
+    }
+    Ok(())
 }
 
 fn bench_decision(a: BenchArgs) -> Result<(), CliError> {

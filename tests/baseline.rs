@@ -41,7 +41,7 @@ fn strip_coverage(sim: &Simulation, x0: f64, x1: f64) -> f64 {
     let g = sim.grid();
     let looks = sim.global().looks();
     let (mut seen, mut all) = (0, 0);
-    for (i, &k) in looks.iter().enumerate() {
+    for (i, k) in looks.enumerate() {
         let (x, _) = g.centre_of_index(i);
         if x >= x0 && x < x1 {
             all += 1;
@@ -103,7 +103,7 @@ fn lawnmower_detours_around_a_known_denied_area() {
     let g = sim.grid();
     let looks = sim.global().looks();
     let (mut missed, mut all) = (0, 0);
-    for (i, &k) in looks.iter().enumerate() {
+    for (i, k) in looks.enumerate() {
         let (x, y) = g.centre_of_index(i);
         let d = (x - 100.0).hypot(y - 100.0);
         if x < 200.0 && d > 30.0 + 20.0 + 20.0 {
@@ -243,7 +243,7 @@ fn pos_by_hand() {
     // A new prior is recomputed from the looks: 1, 0 and 0 -> with priors
     // 0.25, 0.25, 0.5: (0.25 * 0.96 + 0.25 * 0.8) / 1 = 0.44.
     let new: Vec<f64> = [0.25, 0.25, 0.5].iter().map(|&p| log_odds(p)).collect();
-    pos.reset(&new, &[2, 1, 0]);
+    pos.reset(&new, [2, 1, 0]);
     assert!((pos.value() - 0.44).abs() < 1e-12, "{}", pos.value());
 }
 
@@ -263,7 +263,7 @@ fn pos_in_a_run_matches_the_definition() {
     }
     let g = sim.grid();
     let (mut num, mut den) = (0.0, 0.0);
-    for (i, &k) in sim.global().looks().iter().enumerate() {
+    for (i, k) in sim.global().looks().enumerate() {
         let (x, y) = g.centre_of_index(i);
         let p0 = prior_probability(&m.priors, x, y, m.p_floor).min(1.0 - 1e-6);
         num += p0 * (1.0 - 0.2f64.powi(k as i32));

@@ -3,7 +3,12 @@
 //! two finished batch runs, a finished external session, an interrupted
 //! live run with commands, an experiment) opens with this version,
 //! migrates if it must, and answers every read endpoint and every stored
-//! stream as that version did (tests/fixtures/v0/*.json).
+//! stream as that version did (tests/fixtures/v0/*.json). One deliberate
+//! change: the twelve GeoJSON track and `.plan` answers were re-recorded
+//! when exports moved from an equirectangular sphere to the area's
+//! transverse Mercator (`mission::geo`); every field but the coordinates
+//! was checked equal, and the coordinates moved by at most 5.9e-5 degrees
+//! (the sphere's scale error, 0.3-0.6 %, over the areas' 1.6 km).
 
 mod common;
 

@@ -134,6 +134,7 @@ async fn an_emulator_driven_session_flies_and_plans_as_the_batch_simulation() {
     // The same per-step series and trajectories as the batch simulation.
     let (_, resolved) = get_json(&app, &format!("/api/runs/{id}/mission")).await;
     let resolved: Mission = serde_json::from_value(resolved).unwrap();
+    let frame = resolved.frame();
     let batch = resolved.simulation(3).unwrap().run();
     let (_, stored) = get_json(&app, &format!("/api/runs/{id}/metrics")).await;
     let stored: Vec<StepRecord> = serde_json::from_value(stored["series"].clone()).unwrap();
@@ -171,7 +172,7 @@ async fn an_emulator_driven_session_flies_and_plans_as_the_batch_simulation() {
                 panic!("not a plan: {live}");
             };
             assert_eq!(
-                uavsearch::server::plan::plan_frame(id, &resolved, &sim),
+                uavsearch::server::plan::plan_frame(id, &resolved, &frame, &sim),
                 *live,
                 "plan of step {step}"
             );

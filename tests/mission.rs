@@ -184,8 +184,21 @@ fn work_beyond_the_limits_is_refused() {
     assert!(m.contains("nodes"), "{m}");
     let mut doc = base();
     let uav = doc["fleet"][0].clone();
-    doc["fleet"] = Value::Array(vec![uav; 33]);
+    doc["fleet"] = Value::Array(vec![uav.clone(); limits::MAX_FLEET + 1]);
     assert_eq!(error_of(&doc).0, "fleet");
+    // 128 UAVs on a million cells fit (13 bytes a cell a map: 1.68 GB) ...
+    let mut doc = base();
+    doc["fleet"] = Value::Array(vec![uav; limits::MAX_FLEET]);
+    doc["area"] = json!({"width": 4000, "height": 4000, "cell": 4});
+    doc["duration"] = json!(60);
+    Mission::from_json(&doc.to_string()).expect("128 UAVs on 1M cells");
+    // ... but not when every map predicts a drift (41 bytes a cell).
+    doc["drift"] = json!({"current": {"speed": 0.1}});
+    let (f, m) = error_of(&doc);
+    assert_eq!(f, "fleet");
+    assert!(m.contains("GB of maps"), "{m}");
+    doc["drift"]["believed"] = json!(false);
+    Mission::from_json(&doc.to_string()).expect("frozen maps stay small");
 }
 
 #[test]

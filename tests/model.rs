@@ -46,7 +46,7 @@ fn case(seed: u64) -> Case {
     let prior: Vec<f64> = (0..grid.len())
         .map(|_| log_odds(rng.random_range(0.01..0.5)))
         .collect();
-    let mut belief = Belief::new(Arc::new(prior));
+    let mut belief = Belief::new(Arc::new(prior), &model);
     for _ in 0..2_000 {
         let i = rng.random_range(0..grid.len());
         belief.observe(&model, i, rng.random::<f64>() < 0.2);
@@ -149,8 +149,8 @@ impl Case {
             ) {
                 let cell = (next.cx + dx, next.cy + dy);
                 if self.grid.contains(cell.0, cell.1) && covered.insert(cell) {
-                    let r = self.belief.revenue()[self.grid.index(cell.0, cell.1)];
-                    total += a * r[0] + b * r[1];
+                    let k = self.grid.index(cell.0, cell.1);
+                    total += a * self.belief.revenue().p(k) + b * self.belief.chi(k);
                 }
             }
             let (mut fx, mut fy) = (0.0f64, 0.0f64);
@@ -276,12 +276,12 @@ proptest! {
     ) {
         let model = SensorModel::new(0.8, 1e-4, 0.8, 2);
         let prior = Arc::new((0..50).map(|i| log_odds(0.01 + 0.005 * i as f64)).collect::<Vec<_>>());
-        let mut a = Belief::new(prior.clone());
+        let mut a = Belief::new(prior.clone(), &model);
         for &(i, z) in &looks { a.observe(&model, i, z); }
         let mut shuffled = looks.clone();
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         for k in (1..shuffled.len()).rev() { shuffled.swap(k, rng.random_range(0..=k)); }
-        let mut b = Belief::new(prior);
+        let mut b = Belief::new(prior, &model);
         for &(i, z) in &shuffled { b.observe(&model, i, z); }
         prop_assert!(a.same_maps(&b));
     }
@@ -484,7 +484,7 @@ fn eq13_and_eq26_by_hand() {
     let grid = Grid::new(80.0, 80.0, 4.0);
     let mut prior = vec![log_odds(0.01); grid.len()];
     prior[grid.index(11, 10)] = log_odds(0.5);
-    let belief = Belief::new(Arc::new(prior));
+    let belief = Belief::new(Arc::new(prior), &SensorModel::new(0.8, 1e-4, 0.9, 2));
     let fp = Footprint {
         width: 4.0,
         length: 4.0,

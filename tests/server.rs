@@ -62,6 +62,24 @@ async fn a_run_stores_the_same_series_as_the_engine() {
     let mission = resolved("paper-homogeneous", Some("S3"), 120.0);
     let expected = mission.simulation(3).unwrap().run();
     assert_eq!(m["series"].as_array().unwrap().len(), 121);
+    // A window of steps, and the global metrics without the UAVs' rows.
+    let (s, w) = get_json(
+        &app,
+        &format!("/api/runs/{id}/metrics?from=10&to=20&uavs=false"),
+    )
+    .await;
+    assert_eq!(s, 200);
+    let w = w["series"].as_array().unwrap().clone();
+    assert_eq!(w.len(), 10);
+    assert_eq!(w[0]["step"], 10);
+    assert!(w.iter().all(|r| r["uavs"].as_array().unwrap().is_empty()));
+    assert_eq!(w[3]["uncertainty"], m["series"][13]["uncertainty"]);
+    // An empty window is an empty series, not an error.
+    for q in ["from=20&to=10", "from=10&to=10", "from=4000"] {
+        let (s, e) = get_json(&app, &format!("/api/runs/{id}/metrics?{q}")).await;
+        assert_eq!(s, 200, "{q}: {e}");
+        assert_eq!(e["series"].as_array().map(Vec::len), Some(0), "{q}: {e}");
+    }
     let (got, want) = (
         without_timing(m["series"].clone()),
         without_timing(serde_json::to_value(&expected.series).unwrap()),
@@ -127,7 +145,7 @@ async fn a_run_stores_the_same_series_as_the_engine() {
     let features = geo["features"].as_array().unwrap();
     assert_eq!(features.len(), 5);
     let first = &features[0]["geometry"]["coordinates"][0];
-    let start = uavsearch::mission::GeoOrigin::DEFAULT.lon_lat(202.0, 102.0);
+    let start = mission.frame().lon_lat(202.0, 102.0);
     assert_eq!(
         (first[0].as_f64().unwrap(), first[1].as_f64().unwrap()),
         (start[0], start[1])
@@ -580,8 +598,11 @@ async fn tracks_with_footprints_and_a_qgroundcontrol_plan() {
         first["y"].as_f64().unwrap(),
         first["heading"].as_f64().unwrap(),
     );
-    // Local metres to degrees about 0 N 0 E (the documented default).
-    let deg = |m: f64| (m / uavsearch::mission::EARTH_RADIUS).to_degrees();
+    // Local metres to lon/lat by the mission's projection (about 0 N 0 E,
+    // the documented default).
+    let frame = uavsearch::mission::scenarios::scenario("paper-dynamic")
+        .unwrap()
+        .frame();
 
     let (s, t) = get_json(&app, &format!("/api/runs/{id}/tracks?footprints=true")).await;
     assert_eq!(s, 200);
@@ -607,7 +628,10 @@ async fn tracks_with_footprints_and_a_qgroundcontrol_plan() {
         x + 40.0 * h.to_radians().cos(),
         y + 40.0 * h.to_radians().sin(),
     );
-    assert!((cx - deg(ex)).abs() < 1e-9 && (cy - deg(ey)).abs() < 1e-9);
+    // (The mean of the projected corners is the projected centre within
+    // the projection's curvature over 40 m: under a millimetre.)
+    let [elon, elat] = frame.lon_lat(ex, ey);
+    assert!((cx - elon).abs() < 1e-8 && (cy - elat).abs() < 1e-8);
     let (_, plain) = get_json(&app, &format!("/api/runs/{id}/tracks")).await;
     assert_eq!(plain["features"].as_array().unwrap().len(), 6);
     let (s, _) = get_json(&app, &format!("/api/runs/{id}/tracks?footprints=maybe")).await;
@@ -624,11 +648,9 @@ async fn tracks_with_footprints_and_a_qgroundcontrol_plan() {
         (Some(16), Some(3))
     );
     let params = p["params"].as_array().unwrap();
-    assert!(
-        (params[4].as_f64().unwrap() - deg(y)).abs() < 1e-12,
-        "lat first"
-    );
-    assert!((params[5].as_f64().unwrap() - deg(x)).abs() < 1e-12);
+    let [lon, lat] = frame.lon_lat(x, y);
+    assert_eq!(params[4].as_f64(), Some(lat), "lat first");
+    assert_eq!(params[5].as_f64(), Some(lon));
     assert_eq!(params[6], 40.0, "the rotors' altitude");
     let fence = &plan["geoFence"];
     let polygons = fence["polygons"].as_array().unwrap();

@@ -26,6 +26,9 @@ pub enum Command {
     Experiment(ExperimentArgs),
     /// Decision time by horizon and jump value for both solvers (Fig. 23).
     BenchDecision(BenchArgs),
+    /// Wall time, steps per second and peak memory as fleets and areas
+    /// grow (6 UAVs on 80k cells, 32 on 250k, 100 on 1M by default).
+    BenchScale(BenchScaleArgs),
     /// A self-contained HTML report: the paper's figures, the baselines
     /// and the solvers, each plot with a reading of what it shows.
     Report(ReportArgs),
@@ -183,6 +186,26 @@ pub struct ReportArgs {
     pub seeds: Seeds,
     #[arg(long, default_value = "report.html")]
     pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchScaleArgs {
+    /// Comma-separated sizes, UAVSxCELLS.
+    #[arg(long, value_delimiter = ',', default_values_t = crate::experiment::scale::Size::ISSUE.map(|s| format!("{}x{}", s.uavs, s.cells)).to_vec())]
+    pub sizes: Vec<String>,
+    /// Simulated seconds of each run.
+    #[arg(long, default_value_t = 3600.0)]
+    pub duration: f64,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Write the table as JSON.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write each size's mission document into this directory
+    /// (`scale-UAVSxCELLS.json`) and run nothing: the missions of the
+    /// service's measurement (`web/tests/fleet-bench.mjs`).
+    #[arg(long)]
+    pub missions: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]

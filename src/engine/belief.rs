@@ -161,7 +161,7 @@ pub fn log_odds(p: f64) -> f64 {
 
 /// `chi = 0.5^looks`, exact (powers of two).
 pub fn uncertainty_after(looks: u32) -> f64 {
-    0.5f64.powi(looks.min(2_000) as i32)
+    halves()[(looks as usize).min(HALVES_LEN - 1)]
 }
 
 /// What an observation did to a cell's confirmation.
@@ -241,13 +241,13 @@ impl Pos {
     }
 
     /// A new prior (an operator's command): recomputed from the looks.
-    pub fn reset(&mut self, prior_log_odds: &[f64], looks: &[u32]) {
+    pub fn reset(&mut self, prior_log_odds: &[f64], looks: impl IntoIterator<Item = u32>) {
         *self = Pos::new(prior_log_odds, self.p_d);
         self.detected = self
             .prior
             .iter()
             .zip(looks)
-            .map(|(p, &k)| p * (1.0 - (1.0 - self.p_d).powi(k.min(i32::MAX as u32) as i32)))
+            .map(|(p, k)| p * (1.0 - (1.0 - self.p_d).powi(k.min(i32::MAX as u32) as i32)))
             .sum();
     }
 
@@ -270,20 +270,146 @@ impl Pos {
     }
 }
 
+/// Largest number of looks (and detections) a map counts per cell: the
+/// counts are 16-bit (issue 14, compact maps). A cell looked at more often
+/// than this keeps its values (`chi` is exactly 0 long before, at 1,075
+/// looks, and `p` has long stopped moving); later looks are not counted.
+pub const MAX_CELL_LOOKS: u16 = u16::MAX;
+
+/// Largest `looks` whose `chi = 0.5^looks` is kept by [`uncertainty_after`]
+/// (beyond it `chi` is 0 anyway).
+const HALVES_LEN: usize = 2_001;
+
+/// `0.5^k` for `k = 0..=2000` (exact: powers of two, 0 past 1,074).
+fn halves() -> &'static [f64; HALVES_LEN] {
+    static HALVES: std::sync::LazyLock<[f64; HALVES_LEN]> = std::sync::LazyLock::new(|| {
+        let mut h = [0.0; HALVES_LEN];
+        for (k, v) in h.iter_mut().enumerate() {
+            *v = 0.5f64.powi(k as i32);
+        }
+        h
+    });
+    &HALVES
+}
+
+/// `0.5^looks`: built from its bits while it is a normal number (the
+/// exponent field is `1023 - looks`), from the table past that; the same
+/// value as [`uncertainty_after`] either way.
+#[inline(always)]
+fn half_power(looks: u16, halves: &[f64; HALVES_LEN]) -> f64 {
+    let k = looks as u64;
+    if k <= 1022 {
+        f64::from_bits((1023 - k) << 52)
+    } else {
+        halves[(k as usize).min(HALVES_LEN - 1)]
+    }
+}
+
+/// A cell's confirmation state (eq. 3 with the detection-count rule).
+const PLAIN: u8 = 0;
+/// At `delta_P` on too few detections: the planner weights its `p`.
+const TENTATIVE: u8 = 1;
+const CONFIRMED: u8 = 2;
+/// The bits of the state above that hold it.
+const CONFIRMATION: u8 = 3;
+/// Set on a cell whose prior is the memoised one ([`Memo`]): its `p`
+/// after misses is read without reading the prior.
+const COMMON: u8 = 4;
+
+/// One cell of a map, 13 bytes packed: the planner's `(1 - zeta) p` (a
+/// tentative cell's weighted), the counts and the state. One array of
+/// them is one stream of memory for a look and for the objective alike.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, packed)]
+pub struct Cell {
+    planned: f64,
+    looks: u16,
+    hits: u16,
+    /// `PLAIN`, `TENTATIVE` or `CONFIRMED`, and `COMMON`.
+    state: u8,
+}
+
+impl Cell {
+    fn counts(&self) -> (u16, u16) {
+        (self.looks, self.hits)
+    }
+}
+
+/// A map's per-cell values as the objective reads them: the planner's
+/// `(1 - zeta) p` and `chi`. A drift-free map's `chi` is `0.5^looks`, made
+/// from the cell's count, so it is not stored; a predicting map keeps it
+/// per cell.
+#[derive(Clone, Copy, Debug)]
+pub struct Revenue<'a> {
+    cells: &'a [Cell],
+    /// A predicting map's `chi` per cell.
+    chi: Option<&'a [f64]>,
+    halves: &'static [f64; HALVES_LEN],
+}
+
+impl<'a> Revenue<'a> {
+    /// Number of cells.
+    pub fn len(&self) -> usize {
+        self.cells.len()
+    }
+
+    /// True for a map without cells.
+    pub fn is_empty(&self) -> bool {
+        self.cells.is_empty()
+    }
+
+    /// The planner's `(1 - zeta) p` of cell `i`.
+    pub fn p(&self, i: usize) -> f64 {
+        self.cells[i].planned
+    }
+
+    /// `chi` of cell `i`.
+    pub fn chi(&self, i: usize) -> f64 {
+        match self.chi {
+            None => half_power(self.cells[i].looks, self.halves),
+            Some(v) => v[i],
+        }
+    }
+
+    /// Calls `f(k, p, chi)` for the cells `start + k`, `k = 0..len`, in
+    /// order: the objective's inner loop.
+    #[inline(always)]
+    pub fn each(&self, start: usize, len: usize, mut f: impl FnMut(usize, f64, f64)) {
+        let cells = &self.cells[start..start + len];
+        match self.chi {
+            None => {
+                for (k, c) in cells.iter().enumerate() {
+                    f(k, c.planned, half_power(c.looks, self.halves));
+                }
+            }
+            Some(v) => {
+                for (k, (c, chi)) in cells.iter().zip(&v[start..start + len]).enumerate() {
+                    f(k, c.planned, *chi);
+                }
+            }
+        }
+    }
+}
+
 /// One UAV's (or the global observer's) maps.
+///
+/// Per cell it keeps 13 bytes (issue 14, compact maps, [`Cell`]): the two
+/// 16-bit counts, the planner's `(1 - zeta) p` and the state; `chi`
+/// follows from the looks, the metrics' `(1 - zeta) p` from the planner's
+/// (they differ only on tentative cells, recomputed from the counts when
+/// one changes). A predicting map adds `chi` and its state at the last
+/// prediction.
 #[derive(Clone, Debug)]
 pub struct Belief {
     /// Prior log-odds per cell, shared by every map of a run.
     prior: Arc<Vec<f64>>,
-    looks: Vec<u32>,
-    hits: Vec<u32>,
-    /// Per cell `[(1 - zeta) p, chi]` as the objective reads them (a
-    /// tentative cell's `p` weighted), interleaved so that one cache line
-    /// serves both terms.
-    revenue: Vec<[f64; 2]>,
-    /// `(1 - zeta) p` per cell, for the metrics.
-    residual: Vec<f64>,
-    confirmed: Vec<bool>,
+    /// The common cells' `p` after misses, shared by every map of a run.
+    memo: Option<Arc<Memo>>,
+    /// Per cell: `(1 - zeta) p` as the planner values it, the counts, the
+    /// state.
+    cells: Vec<Cell>,
+    /// `chi` per cell once the map predicts a drift (empty before).
+    chi: Vec<f64>,
     sum_p: f64,
     sum_chi: f64,
     initial_p: f64,
@@ -301,34 +427,120 @@ pub struct Belief {
 struct Predicted {
     p: Vec<f64>,
     chi: Vec<f64>,
-    looks: Vec<u32>,
-    hits: Vec<u32>,
+    counts: Vec<[u16; 2]>,
 }
 
-impl Belief {
-    /// A map that has seen nothing: `p` from the prior, `chi = 1`.
-    pub fn new(prior: Arc<Vec<f64>>) -> Self {
-        let n = prior.len();
-        let revenue: Vec<[f64; 2]> = prior
+/// Looks up to which [`Memo`] keeps a cell's `p` after misses only.
+const MEMO_LOOKS: usize = 512;
+
+/// `p` after `k` misses and no detection, `k = 0..MEMO_LOOKS`, from the
+/// prior's smallest log-odds (the background floor, which most cells of a
+/// map share): the same [`SensorModel::posterior`] values, computed once
+/// per run instead of an exponential per look.
+#[derive(Debug)]
+struct Memo {
+    prior: u64,
+    miss: u64,
+    p: Vec<f64>,
+}
+
+impl Memo {
+    fn new(prior: &[f64], model: &SensorModel) -> Option<Arc<Memo>> {
+        let lo = prior.iter().copied().reduce(f64::min)?;
+        Some(Arc::new(Memo {
+            prior: lo.to_bits(),
+            miss: model.miss.to_bits(),
+            p: (0..MEMO_LOOKS as u32)
+                .map(|k| model.posterior(lo, k, 0))
+                .collect(),
+        }))
+    }
+
+    /// `posterior(common prior, looks, 0)` when memoised.
+    #[inline]
+    fn get(&self, model: &SensorModel, looks: u16) -> Option<f64> {
+        if model.miss.to_bits() == self.miss {
+            self.p.get(looks as usize).copied()
+        } else {
+            None
+        }
+    }
+
+    /// Every cell's state before any look: `PLAIN`, with `COMMON` where
+    /// the prior is the memoised one.
+    fn states(memo: &Option<Arc<Memo>>, prior: &[f64]) -> Vec<u8> {
+        match memo {
+            Some(m) => prior
+                .iter()
+                .map(|l| {
+                    if l.to_bits() == m.prior {
+                        PLAIN | COMMON
+                    } else {
+                        PLAIN
+                    }
+                })
+                .collect(),
+            None => vec![PLAIN; prior.len()],
+        }
+    }
+}
+
+/// What every map of a run starts from: the prior's `p` per cell,
+/// computed once and copied into each map.
+#[derive(Clone, Debug)]
+pub struct BeliefTemplate {
+    prior: Arc<Vec<f64>>,
+    cells: Vec<Cell>,
+    sum_p: f64,
+    memo: Option<Arc<Memo>>,
+}
+
+impl BeliefTemplate {
+    pub fn new(prior: Arc<Vec<f64>>, model: &SensorModel) -> Self {
+        let p: Vec<f64> = prior.iter().map(|&l| 1.0 / (1.0 + (-l).exp())).collect();
+        let sum_p = p.iter().sum();
+        let memo = Memo::new(&prior, model);
+        let cells = p
             .iter()
-            .map(|&l| [1.0 / (1.0 + (-l).exp()), 1.0])
+            .zip(Memo::states(&memo, &prior))
+            .map(|(&planned, state)| Cell {
+                planned,
+                looks: 0,
+                hits: 0,
+                state,
+            })
             .collect();
-        let sum_p = revenue.iter().map(|r| r[0]).sum();
-        Belief {
+        BeliefTemplate {
             prior,
-            looks: vec![0; n],
-            hits: vec![0; n],
-            residual: revenue.iter().map(|r| r[0]).collect(),
-            revenue,
-            confirmed: vec![false; n],
+            cells,
             sum_p,
+            memo,
+        }
+    }
+
+    /// A map that has seen nothing.
+    pub fn belief(&self) -> Belief {
+        let n = self.cells.len();
+        Belief {
+            memo: self.memo.clone(),
+            prior: self.prior.clone(),
+            cells: self.cells.clone(),
+            chi: Vec::new(),
+            sum_p: self.sum_p,
             sum_chi: n as f64,
-            initial_p: sum_p,
+            initial_p: self.sum_p,
             observed: 0,
             repeated_looks: 0,
             predicted: None,
             near: 0,
         }
+    }
+}
+
+impl Belief {
+    /// A map that has seen nothing: `p` from the prior, `chi = 1`.
+    pub fn new(prior: Arc<Vec<f64>>, model: &SensorModel) -> Self {
+        BeliefTemplate::new(prior, model).belief()
     }
 
     /// Makes this a map for targets that drift on a grid `nx` cells wide: a
@@ -341,41 +553,109 @@ impl Belief {
 
     /// Number of cells.
     pub fn len(&self) -> usize {
-        self.looks.len()
+        self.cells.len()
     }
 
     /// True for a map without cells.
     pub fn is_empty(&self) -> bool {
-        self.looks.is_empty()
+        self.cells.is_empty()
+    }
+
+    /// Bytes the map keeps per cell (its own arrays, not the shared prior).
+    pub fn bytes_per_cell(&self) -> usize {
+        let per = std::mem::size_of::<Cell>();
+        let chi = if self.chi.is_empty() { 0 } else { 8 };
+        let predicted = if self.predicted.is_some() { 20 } else { 0 };
+        per + chi + predicted
+    }
+
+    /// `(1 - zeta) p` of a cell as the metrics count it.
+    fn residual(&self, model: &SensorModel, index: usize) -> f64 {
+        let cell = self.cells[index];
+        match cell.state & CONFIRMATION {
+            PLAIN => cell.planned,
+            TENTATIVE => self.value(model, index).0,
+            _ => 0.0,
+        }
+    }
+
+    /// `chi` of a cell.
+    fn chi_at(&self, index: usize) -> f64 {
+        if self.chi.is_empty() {
+            uncertainty_after(self.cells[index].looks as u32)
+        } else {
+            self.chi[index]
+        }
     }
 
     /// Applies one look at cell `index` with result `z` (eqs. 5, 6).
     pub fn observe(&mut self, model: &SensorModel, index: usize, z: bool) -> Confirmation {
-        if self.looks[index] == u32::MAX {
-            return Confirmation::Unchanged; // beyond any mission's limits
+        let (looks, hits) = self.cells[index].counts();
+        if looks == MAX_CELL_LOOKS {
+            return Confirmation::Unchanged;
         }
-        if self.looks[index] == 0 {
+        if looks == 0 {
             self.observed += 1;
         } else {
             self.repeated_looks += 1;
         }
-        self.looks[index] += 1;
-        if z {
-            self.hits[index] += 1;
+        if !z && hits == 0 && self.fast_miss(model, index, looks) {
+            return Confirmation::Unchanged;
         }
-        self.refresh(model, index)
+        let before = (self.residual(model, index), self.chi_at(index));
+        let cell = &mut self.cells[index];
+        (cell.looks, cell.hits) = (looks + 1, hits + z as u16);
+        let (p, chi) = self.value(model, index);
+        self.refresh_with(model, index, p, chi, before)
+    }
+
+    /// A look's common case, a miss on a plain common-prior cell of a
+    /// drift-free map that stays plain: the general path's arithmetic
+    /// (the memoised `p`, the same sums in the same order) without its
+    /// branches and calls. False, with nothing changed, for any other case.
+    #[inline]
+    fn fast_miss(&mut self, model: &SensorModel, index: usize, looks: u16) -> bool {
+        let Some(memo) = &self.memo else {
+            return false;
+        };
+        if self.predicted.is_some() || model.miss.to_bits() != memo.miss {
+            return false;
+        }
+        let cell = &mut self.cells[index];
+        if cell.state != PLAIN | COMMON {
+            return false;
+        }
+        let Some(&p) = memo.p.get(looks as usize + 1) else {
+            return false;
+        };
+        if p >= model.delta_p {
+            return false;
+        }
+        let before = cell.planned;
+        (cell.looks, cell.planned) = (looks + 1, p);
+        self.sum_p += p - before;
+        self.sum_chi += uncertainty_after(looks as u32 + 1) - uncertainty_after(looks as u32);
+        true
     }
 
     /// `(p, chi)` of a cell.
     fn value(&self, model: &SensorModel, index: usize) -> (f64, f64) {
-        let (looks, hits) = (self.looks[index], self.hits[index]);
+        let cell = self.cells[index];
+        let (looks, hits) = cell.counts();
         match &self.predicted {
-            None => (
-                model.posterior(self.prior[index], looks, hits),
-                uncertainty_after(looks),
-            ),
+            None => {
+                let memo = match &self.memo {
+                    Some(m) if hits == 0 && cell.state & COMMON != 0 => m.get(model, looks),
+                    _ => None,
+                };
+                let p = memo.unwrap_or_else(|| {
+                    model.posterior(self.prior[index], looks as u32, hits as u32)
+                });
+                (p, uncertainty_after(looks as u32))
+            }
             Some(d) => {
-                let (l, h) = (looks - d.looks[index], hits - d.hits[index]);
+                let [dl, dh] = d.counts[index];
+                let (l, h) = ((looks - dl) as u32, (hits - dh) as u32);
                 let p = if l == 0 {
                     d.p[index]
                 } else {
@@ -386,11 +666,6 @@ impl Belief {
         }
     }
 
-    fn refresh(&mut self, model: &SensorModel, index: usize) -> Confirmation {
-        let (p, chi) = self.value(model, index);
-        self.refresh_with(model, index, p, chi)
-    }
-
     /// Detections in the cell and its eight neighbours (rows `nx` wide): a
     /// drifting target's looks fall in neighbouring cells.
     fn hits_near(&self, index: usize, nx: usize) -> u32 {
@@ -399,42 +674,56 @@ impl Belief {
         let mut n = 0;
         for y in cy.saturating_sub(1)..(cy + 2).min(ny) {
             for x in cx.saturating_sub(1)..(cx + 2).min(nx) {
-                n += self.hits[y * nx + x];
+                n += self.cells[y * nx + x].hits as u32;
             }
         }
         n
     }
 
-    /// Sets a cell's derived values from its `(p, chi)`.
+    /// Sets a cell's derived values from its `(p, chi)`; `before` is the
+    /// cell's `((1 - zeta) p, chi)` before, for the sums.
     fn refresh_with(
         &mut self,
         model: &SensorModel,
         index: usize,
         p: f64,
         chi: f64,
+        before: (f64, f64),
     ) -> Confirmation {
         let now = if self.near > 0 && p >= model.delta_p {
             model.confirmed(p, self.hits_near(index, self.near))
         } else {
-            model.confirmed(p, self.hits[index])
+            model.confirmed(p, self.cells[index].hits as u32)
         };
-        let before = std::mem::replace(&mut self.confirmed[index], now);
+        let was = self.cells[index].state & CONFIRMATION == CONFIRMED;
         let residual = if now { 0.0 } else { p };
-        let planned = if !now && p >= model.delta_p {
-            model.tentative_weight * p
+        let (planned, state) = if now {
+            (0.0, CONFIRMED)
+        } else if p >= model.delta_p {
+            (model.tentative_weight * p, TENTATIVE)
         } else {
-            residual
+            (p, PLAIN)
         };
-        let rev = [planned, chi];
-        let old = std::mem::replace(&mut self.revenue[index], rev);
-        let old_residual = std::mem::replace(&mut self.residual[index], residual);
-        self.sum_p += residual - old_residual;
-        self.sum_chi += rev[1] - old[1];
-        match (before, now) {
+        let cell = &mut self.cells[index];
+        cell.planned = planned;
+        cell.state = state | (cell.state & COMMON);
+        if !self.chi.is_empty() {
+            self.chi[index] = chi;
+        }
+        self.sum_p += residual - before.0;
+        self.sum_chi += chi - before.1;
+        match (was, now) {
             (false, true) => Confirmation::Confirmed,
             (true, false) => Confirmation::Unconfirmed,
             _ => Confirmation::Unchanged,
         }
+    }
+
+    /// Every cell's sums from scratch, in cell order (after a wholesale
+    /// change).
+    fn resum(&mut self, model: &SensorModel) {
+        self.sum_p = (0..self.len()).map(|i| self.residual(model, i)).sum();
+        self.sum_chi = (0..self.len()).map(|i| self.chi_at(i)).sum();
     }
 
     /// Replaces the prior (an operator added prior knowledge); every cell is
@@ -446,17 +735,21 @@ impl Belief {
         model: &SensorModel,
         prior: Arc<Vec<f64>>,
     ) -> Vec<(usize, Confirmation)> {
+        self.memo = Memo::new(&prior, model);
+        let common = Memo::states(&self.memo, &prior);
+        for (cell, c) in self.cells.iter_mut().zip(common) {
+            cell.state = (cell.state & CONFIRMATION) | c;
+        }
         self.prior = prior;
         let mut changed = Vec::new();
         for i in 0..self.len() {
-            let c = self.refresh(model, i);
+            let (p, chi) = self.value(model, i);
+            let c = self.refresh_with(model, i, p, chi, (0.0, 0.0));
             if c != Confirmation::Unchanged {
                 changed.push((i, c));
             }
         }
-        // Recompute the sums from scratch after a wholesale change.
-        self.sum_p = self.residual.iter().sum();
-        self.sum_chi = self.revenue.iter().map(|r| r[1]).sum();
+        self.resum(model);
         changed
     }
 
@@ -490,9 +783,10 @@ impl Belief {
         };
         let (mut p, mut chi) = (std::mem::take(&mut d.p), std::mem::take(&mut d.chi));
         for i in 0..p.len() {
-            let l = self.looks[i] - d.looks[i];
+            let ((looks, hits), [dl, dh]) = (self.cells[i].counts(), d.counts[i]);
+            let l = (looks - dl) as u32;
             if l > 0 {
-                p[i] = model.updated(p[i], l, self.hits[i] - d.hits[i]);
+                p[i] = model.updated(p[i], l, (hits - dh) as u32);
                 chi[i] *= uncertainty_after(l);
             }
         }
@@ -508,28 +802,30 @@ impl Belief {
     ) -> Vec<(usize, Confirmation)> {
         let mut d = match self.predicted.take() {
             Some(mut d) => {
-                d.looks.copy_from_slice(&self.looks);
-                d.hits.copy_from_slice(&self.hits);
+                for (k, c) in d.counts.iter_mut().zip(&self.cells) {
+                    *k = [c.looks, c.hits];
+                }
                 d
             }
             None => Box::new(Predicted {
                 p: Vec::new(),
                 chi: Vec::new(),
-                looks: self.looks.clone(),
-                hits: self.hits.clone(),
+                counts: self.cells.iter().map(|c| [c.looks, c.hits]).collect(),
             }),
         };
+        if self.chi.is_empty() {
+            self.chi = vec![0.0; self.len()];
+        }
         let mut changed = Vec::new();
         for i in 0..self.len() {
-            let c = self.refresh_with(model, i, p[i], chi[i]);
+            let c = self.refresh_with(model, i, p[i], chi[i], (0.0, 0.0));
             if c != Confirmation::Unchanged {
                 changed.push((i, c));
             }
         }
         (d.p, d.chi) = (p, chi);
         self.predicted = Some(d);
-        self.sum_p = self.residual.iter().sum();
-        self.sum_chi = self.revenue.iter().map(|r| r[1]).sum();
+        self.resum(model);
         changed
     }
 
@@ -556,23 +852,37 @@ impl Belief {
     }
 
     /// `[(1 - zeta) p, chi]` per cell as the planner values them, row-major.
-    pub fn revenue(&self) -> &[[f64; 2]] {
-        &self.revenue
+    pub fn revenue(&self) -> Revenue<'_> {
+        Revenue {
+            cells: &self.cells,
+            chi: (!self.chi.is_empty()).then_some(&self.chi[..]),
+            halves: halves(),
+        }
     }
 
-    /// Looks per cell.
-    pub fn looks(&self) -> &[u32] {
-        &self.looks
+    /// `chi` of a cell.
+    pub fn chi(&self, index: usize) -> f64 {
+        self.chi_at(index)
     }
 
-    /// Detections per cell.
-    pub fn hits(&self) -> &[u32] {
-        &self.hits
+    /// Looks at a cell.
+    pub fn looks_at(&self, index: usize) -> u32 {
+        self.cells[index].looks as u32
+    }
+
+    /// Looks per cell, row-major.
+    pub fn looks(&self) -> impl ExactSizeIterator<Item = u32> + '_ {
+        self.cells.iter().map(|c| c.looks as u32)
+    }
+
+    /// Detections per cell, row-major.
+    pub fn hits(&self) -> impl ExactSizeIterator<Item = u32> + '_ {
+        self.cells.iter().map(|c| c.hits as u32)
     }
 
     /// `zeta` of a cell (eq. 3 with the detection-count rule).
     pub fn is_confirmed(&self, index: usize) -> bool {
-        self.confirmed[index]
+        self.cells[index].state & CONFIRMATION == CONFIRMED
     }
 
     /// Mean `chi` over the area: the paper's environmental uncertainty.
@@ -597,10 +907,7 @@ impl Belief {
 
     /// True when both maps hold the same counts (and so the same values).
     pub fn same_maps(&self, other: &Belief) -> bool {
-        self.looks == other.looks
-            && self.hits == other.hits
-            && self.revenue == other.revenue
-            && self.predicted == other.predicted
+        self.cells == other.cells && self.chi == other.chi && self.predicted == other.predicted
     }
 }
 
@@ -659,40 +966,102 @@ mod tests {
     #[test]
     fn one_false_alarm_is_tentative_and_two_misses_undo_it() {
         let m = model();
-        let mut b = Belief::new(Arc::new(vec![log_odds(0.01)]));
+        let mut b = Belief::new(Arc::new(vec![log_odds(0.01)]), &m);
         assert_eq!(b.observe(&m, 0, true), Confirmation::Unchanged);
         assert!(b.probability(&m, 0) > 0.98 && !b.is_confirmed(0));
         // Tentative: full revenue stays for a second look.
-        assert!(b.revenue()[0][0] > 0.98);
+        assert!(b.revenue().p(0) > 0.98);
         let w = model().with_tentative_weight(10.0);
-        let mut c = Belief::new(Arc::new(vec![log_odds(0.01)]));
+        let mut c = Belief::new(Arc::new(vec![log_odds(0.01)]), &m);
         c.observe(&w, 0, true);
         let p = c.probability(&w, 0);
-        assert_eq!(c.revenue()[0][0], 10.0 * p);
+        assert_eq!(c.revenue().p(0), 10.0 * p);
         assert!((c.residual_probability() - p / 0.01).abs() < 1e-9);
         b.observe(&m, 0, false);
         b.observe(&m, 0, false);
         assert!(b.probability(&m, 0) < 0.9);
         // A real target: a second detection confirms it.
-        let mut t = Belief::new(Arc::new(vec![log_odds(0.3)]));
+        let mut t = Belief::new(Arc::new(vec![log_odds(0.3)]), &m);
         t.observe(&m, 0, true);
         assert_eq!(t.observe(&m, 0, true), Confirmation::Confirmed);
-        assert_eq!(t.revenue()[0][0], 0.0);
+        assert_eq!(t.revenue().p(0), 0.0);
+    }
+
+    #[test]
+    fn the_memo_and_the_fast_miss_change_no_bit() {
+        // The same looks on a map with the memo (and so the fast path) and
+        // on one without: the same values, sums and confirmations, bit for
+        // bit, past the memo's reach (600 looks of one cell) too.
+        let m = model().with_tentative_weight(10.0);
+        let mut prior = vec![log_odds(0.01); 64];
+        prior[5] = log_odds(0.3);
+        prior[6] = log_odds(0.95);
+        let mut a = Belief::new(Arc::new(prior), &m);
+        let mut b = a.clone();
+        b.memo = None;
+        b.cells.iter_mut().for_each(|c| c.state &= CONFIRMATION);
+        let mut seed = 7u64;
+        for k in 0..5_000 {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let i = if k % 8 == 0 {
+                3
+            } else {
+                (seed >> 33) as usize % 64
+            };
+            let z = (seed >> 20) % 97 == 0;
+            assert_eq!(a.observe(&m, i, z), b.observe(&m, i, z), "look {k}");
+        }
+        assert!(a.cells[3].looks > 600);
+        for (x, y) in a.cells.iter().zip(&b.cells) {
+            assert_eq!(
+                (x.planned.to_bits(), x.counts()),
+                (y.planned.to_bits(), y.counts())
+            );
+            assert_eq!(x.state & CONFIRMATION, y.state & CONFIRMATION);
+        }
+        assert_eq!(a.sum_p.to_bits(), b.sum_p.to_bits());
+        assert_eq!(a.sum_chi.to_bits(), b.sum_chi.to_bits());
+    }
+
+    #[test]
+    fn chi_from_bits_equals_the_power() {
+        for k in [
+            0u16,
+            1,
+            2,
+            100,
+            1021,
+            1022,
+            1023,
+            1074,
+            1075,
+            2000,
+            2001,
+            u16::MAX,
+        ] {
+            assert_eq!(
+                half_power(k, halves()),
+                0.5f64.powi((k as i32).min(2000)),
+                "0.5^{k}"
+            );
+        }
     }
 
     #[test]
     fn chi_halves_per_look_and_sums_track() {
         let m = model();
-        let mut b = Belief::new(Arc::new(vec![log_odds(0.01); 4]));
+        let mut b = Belief::new(Arc::new(vec![log_odds(0.01); 4]), &m);
         assert_eq!(b.uncertainty(), 1.0);
         b.observe(&m, 0, false);
         b.observe(&m, 0, false);
         b.observe(&m, 1, false);
-        assert_eq!(b.revenue()[0][1], 0.25);
+        assert_eq!(b.chi(0), 0.25);
         assert_eq!(b.uncertainty(), (0.25 + 0.5 + 1.0 + 1.0) / 4.0);
         assert_eq!(b.coverage(), 0.5);
         assert_eq!(b.repeated_looks(), 1);
-        let direct: f64 = b.revenue().iter().map(|r| r[0]).sum();
+        let direct: f64 = (0..b.len()).map(|i| b.revenue().p(i)).sum();
         assert!((b.residual_probability() - direct / 0.04).abs() < 1e-12);
     }
 
@@ -708,8 +1077,8 @@ mod tests {
             (0, true),
             (1, false),
         ];
-        let mut a = Belief::new(prior.clone());
-        let mut b = Belief::new(prior);
+        let mut a = Belief::new(prior.clone(), &m);
+        let mut b = Belief::new(prior, &m);
         for &(i, z) in &looks {
             a.observe(&m, i, z);
         }
@@ -765,7 +1134,7 @@ mod tests {
         let m = model();
         let t = three_cells();
         let prior = Arc::new([0.2, 0.6, 0.2].map(log_odds).to_vec());
-        let mut a = Belief::new(prior.clone());
+        let mut a = Belief::new(prior.clone(), &m);
         let mut scratch = Vec::new();
         a.predict(&m, &t, &mut scratch);
         let p: Vec<f64> = (0..3).map(|i| a.probability(&m, i)).collect();
@@ -785,10 +1154,10 @@ mod tests {
         assert!(a.same_maps(&b));
         let q = m.eq5(m.eq5(0.4, false), true);
         assert!((a.probability(&m, 1) - q).abs() < 1e-12);
-        assert_eq!(a.revenue()[1][1], 0.25);
+        assert_eq!(a.chi(1), 0.25);
         // The searched cell's chi flows east with its water.
         a.predict(&m, &t, &mut scratch);
-        let chi: Vec<f64> = a.revenue().iter().map(|r| r[1]).collect();
+        let chi: Vec<f64> = (0..a.len()).map(|i| a.chi(i)).collect();
         assert_eq!(chi[0], 1.0);
         assert!((chi[1] - (0.5 * 0.25 + 0.5 * 1.0)).abs() < 1e-12, "{chi:?}");
     }

@@ -142,11 +142,17 @@ impl Knowledge {
 }
 
 /// One broadcast.
+///
+/// Its records are not copied: a package names, per peer, the range of
+/// the sender's log it carries (the last `H` records when it was built).
+/// Logs only grow during a step (they are trimmed between steps), so the
+/// range holds the same records when the package is delivered, even after
+/// the sender has itself received newer ones.
 #[derive(Clone, Debug)]
 pub struct Package {
     pub sender: usize,
-    /// `(peer, its last H records)`.
-    pub records: Vec<(usize, Vec<Arc<StateRecord>>)>,
+    /// `(peer, range of the sender's records of it)`.
+    pub records: Vec<(usize, std::ops::Range<usize>)>,
     pub plans: Vec<(usize, Arc<Plan>)>,
     pub targets: Vec<KnownTarget>,
     pub areas: Vec<KnownArea>,
@@ -169,10 +175,10 @@ pub fn package(
             continue;
         }
         let from = log.records.len().saturating_sub(history);
-        let window = log.records[from..].to_vec();
+        let window = &log.records[from..];
         bytes += window.iter().map(|r| r.bytes()).sum::<u64>();
         if !window.is_empty() {
-            records.push((c, window));
+            records.push((c, from..log.records.len()));
         }
         if let Some(p) = &log.plan {
             bytes += p.bytes();
@@ -193,25 +199,28 @@ pub fn package(
 }
 
 /// Merges a package's records, plans and denied areas into `receiver`'s
-/// knowledge; returns the records it had not seen, `(peer, record)` in
-/// order, for the caller to replay. Targets are merged by the caller, which
-/// can check them against the receiver's maps.
+/// knowledge (`sender` is the knowledge the package was built from);
+/// returns the records it had not seen, `(peer, record)` in order, for the
+/// caller to replay. Targets are merged by the caller, which can check
+/// them against the receiver's maps.
 pub fn receive(
     know: &mut Knowledge,
     receiver: usize,
     pkg: &Package,
+    sender: &Knowledge,
 ) -> Vec<(usize, Arc<StateRecord>)> {
     let mut fresh = Vec::new();
-    for (c, window) in &pkg.records {
+    for (c, range) in &pkg.records {
         if *c == receiver {
             continue;
         }
+        let window = &sender.peers[*c].records[range.clone()];
         let log = &mut know.peers[*c];
-        let newest = log.latest_step();
-        let start = window
-            .iter()
-            .position(|r| newest.is_none_or(|n| r.step > n))
-            .unwrap_or(window.len());
+        // Records are in increasing step order: the first newer one.
+        let start = match log.latest_step() {
+            Some(n) => window.partition_point(|r| r.step <= n),
+            None => 0,
+        };
         for r in &window[start..] {
             log.records.push(r.clone());
             fresh.push((*c, r.clone()));
@@ -270,18 +279,38 @@ mod tests {
         a.peers[2].records = (1..=3).map(record).collect();
         let mut b = Knowledge::new(3, 0);
         b.peers[2].records = (1..=2).map(record).collect();
-        let fresh = receive(&mut b, 1, &package(0, &a, 100, |_| true));
+        let fresh = receive(&mut b, 1, &package(0, &a, 100, |_| true), &a);
         let steps: Vec<(usize, u32)> = fresh.iter().map(|(c, r)| (*c, r.step)).collect();
         assert_eq!(steps, vec![(0, 1), (0, 2), (0, 3), (0, 4), (0, 5), (2, 3)]);
         // Again: nothing new.
-        assert!(receive(&mut b, 1, &package(0, &a, 100, |_| true)).is_empty());
+        assert!(receive(&mut b, 1, &package(0, &a, 100, |_| true), &a).is_empty());
         // A short window loses the older records.
         let mut c = Knowledge::new(3, 0);
-        let fresh = receive(&mut c, 1, &package(0, &a, 2, |_| true));
+        let fresh = receive(&mut c, 1, &package(0, &a, 2, |_| true), &a);
         assert_eq!(fresh.len(), 4);
         // Forwarding only one's own records.
         let mut d = Knowledge::new(3, 0);
-        let fresh = receive(&mut d, 1, &package(0, &a, 100, |c| c == 0));
+        let fresh = receive(&mut d, 1, &package(0, &a, 100, |c| c == 0), &a);
         assert!(fresh.iter().all(|(c, _)| *c == 0));
+    }
+
+    #[test]
+    fn a_package_carries_what_its_sender_knew_when_it_was_built() {
+        // 0 builds its package, then hears of newer records of 2 in the
+        // same step: its package still carries only what it knew.
+        let mut a = Knowledge::new(3, 0);
+        a.peers[2].records = (1..=3).map(record).collect();
+        let pkg = package(0, &a, 100, |_| true);
+        let mut newer = Knowledge::new(3, 0);
+        newer.peers[2].records = (1..=6).map(record).collect();
+        let fresh = receive(&mut a, 0, &package(1, &newer, 100, |_| true), &newer);
+        assert_eq!(fresh.len(), 3);
+        let mut b = Knowledge::new(3, 0);
+        let got: Vec<u32> = receive(&mut b, 1, &pkg, &a)
+            .iter()
+            .map(|(_, r)| r.step)
+            .collect();
+        assert_eq!(got, vec![1, 2, 3]);
+        assert_eq!(pkg.bytes, 3 * 16);
     }
 }

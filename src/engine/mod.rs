@@ -38,5 +38,6 @@ pub mod rng;
 pub mod sensor;
 pub mod sim;
 pub mod solver;
+pub mod spatial;
 pub mod threat;
 pub mod world;

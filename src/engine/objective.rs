@@ -26,6 +26,7 @@
 //! safety margin of a known denied area at that time. Infeasible sequences
 //! rank below every feasible one (the paper's `J^ < 0`).
 
+use super::belief::Revenue;
 use super::grid::Grid;
 use super::motion::Pose;
 use super::potential::Field;
@@ -67,8 +68,8 @@ impl Repulsion {
 pub enum Reward<'a> {
     /// Eqs. 2 and 6 over a footprint (rotor search, fixed-wing loiter).
     Search {
-        /// `[(1 - zeta) p, chi]` per grid cell.
-        revenue: &'a [[f64; 2]],
+        /// `(1 - zeta) p` and `chi` per grid cell.
+        revenue: Revenue<'a>,
         /// Footprints of the scored footprint at the decision's `j`.
         table: &'a JumpTable,
         /// Cells the current footprint covers (offsets from the UAV's cell).
@@ -400,15 +401,13 @@ impl<'a> Problem<'a> {
                 let counts = &cov.counts;
                 let exact = q == 1 || !relaxed;
                 self.for_runs(spans, to, |start, len| {
-                    let rev = &revenue[start..start + len];
                     if exact {
-                        for (r, k) in rev.iter().zip(&counts[start..start + len]) {
-                            gain += ((*k == 0) as u8 as f64) * (a * r[0] + b * r[1]);
-                        }
+                        let seen = &counts[start..start + len];
+                        revenue.each(start, len, |k, p, chi| {
+                            gain += ((seen[k] == 0) as u8 as f64) * (a * p + b * chi);
+                        });
                     } else {
-                        for r in rev {
-                            gain += a * r[0] + b * r[1];
-                        }
+                        revenue.each(start, len, |_, p, chi| gain += a * p + b * chi);
                     }
                 });
             }
@@ -504,16 +503,15 @@ impl<'a> Problem<'a> {
         let spans = self.spans_for(table, q, from, u, to);
         let counts = &mut cov.counts;
         self.for_runs(spans, to, |start, len| {
-            let rev = &revenue[start..start + len];
             let cnt = &mut counts[start..start + len];
             let mut s = 0.0;
             // Branch-free: whether a cell was already covered in this
             // sequence is unpredictable.
-            for (r, k) in rev.iter().zip(cnt.iter_mut()) {
-                let fresh = (*k == 0) as u8 as f64;
-                s += fresh * (a * r[0] + b * r[1]);
-                *k += 1;
-            }
+            revenue.each(start, len, |k, p, chi| {
+                let fresh = (cnt[k] == 0) as u8 as f64;
+                s += fresh * (a * p + b * chi);
+                cnt[k] += 1;
+            });
             gain += s;
         });
         if c != 0.0 {

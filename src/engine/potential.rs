@@ -135,21 +135,17 @@ impl Potential {
         (self.nx, self.ny, self.h)
     }
 
-    /// Block means of the first of a map's per-cell pairs (of the
-    /// objective's `[(1 - zeta) p, chi]`, row-major: the undetected
-    /// probability).
-    pub fn coarsen(&self, cells: &[[f64; 2]]) -> Vec<f64> {
-        assert_eq!(
-            cells.len(),
-            self.fine_nx * self.fine_ny,
-            "one pair per cell"
-        );
+    /// Block means of a per-cell map given by `value(cell index)` (the
+    /// objective's `(1 - zeta) p`, row-major: the undetected probability).
+    pub fn coarsen(&self, value: impl Fn(usize) -> f64) -> Vec<f64> {
         let f = self.factor;
         let mut sum = vec![0.0; self.nx * self.ny];
-        for (cy, row) in cells.chunks_exact(self.fine_nx).enumerate() {
+        for cy in 0..self.fine_ny {
+            let row = cy * self.fine_nx;
             let out = &mut sum[(cy / f) * self.nx..(cy / f + 1) * self.nx];
-            for (o, block) in out.iter_mut().zip(row.chunks(f)) {
-                *o += block.iter().map(|c| c[0]).sum::<f64>();
+            for (bx, o) in out.iter_mut().enumerate() {
+                let (a, b) = (bx * f, ((bx + 1) * f).min(self.fine_nx));
+                *o += (row + a..row + b).map(&value).sum::<f64>();
             }
         }
         // Cells per block: full blocks f^2, the last column and row less.
@@ -357,14 +353,14 @@ mod tests {
         let grid = Grid::new(400.0, 200.0, 4.0);
         let p = Potential::new(&grid, params(75.0 * 75.0, 1.0, 16.0));
         let blob = grid.cell_of(300.0, 100.0);
-        let cells: Vec<[f64; 2]> = (0..grid.len() as i32)
+        let cells: Vec<f64> = (0..grid.len() as i32)
             .map(|i| {
                 let (cx, cy) = (i % grid.nx, i / grid.nx);
                 let near = (cx - blob.0).abs() <= 2 && (cy - blob.1).abs() <= 2;
-                [near as u8 as f64, 0.0]
+                near as u8 as f64
             })
             .collect();
-        let source = p.coarsen(&cells);
+        let source = p.coarsen(|i| cells[i]);
         let f = p.solve(&source);
         for (x, y) in [(50.0, 50.0), (200.0, 150.0), (380.0, 20.0), (250.0, 100.0)] {
             let (gx, gy) = f.gradient(x, y);
@@ -384,7 +380,7 @@ mod tests {
         let grid = Grid::new(40.0, 12.0, 4.0);
         let p = Potential::new(&grid, params(1.0, 1.0, 16.0));
         assert_eq!(p.shape(), (3, 1, 16.0));
-        let cells: Vec<[f64; 2]> = (0..30).map(|i| [(i % 10) as f64, 1.0]).collect();
-        assert_eq!(p.coarsen(&cells), vec![1.5, 5.5, 8.5]);
+        let cells: Vec<f64> = (0..30).map(|i| (i % 10) as f64).collect();
+        assert_eq!(p.coarsen(|i| cells[i]), vec![1.5, 5.5, 8.5]);
     }
 }

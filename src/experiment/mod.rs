@@ -13,6 +13,7 @@
 //! jointly).
 
 pub mod bench;
+pub mod scale;
 pub mod stats;
 
 use rayon::prelude::*;

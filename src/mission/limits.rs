@@ -6,11 +6,15 @@
 pub const MAX_DOCUMENT_BYTES: usize = 1 << 20;
 /// Cells of the grid (`Lx * Wy`).
 pub const MAX_CELLS: usize = 1_000_000;
-/// Cells times (UAVs + 1 global observer): every UAV keeps its own maps,
-/// about 30 bytes a cell, so this bounds a run's maps to about 250 MB.
-pub const MAX_MAP_CELLS: usize = 8_000_000;
+/// Bytes of a run's maps: every UAV keeps its own (and the global
+/// observer one), 13 bytes a cell, 41 when they predict a drift
+/// (`engine::belief`). 128 UAVs on 1,000,000 cells need 1.68 GB.
+pub const MAX_MAP_BYTES: f64 = 1.7e9;
+/// Bytes a map keeps per cell, without and with a predicted drift.
+pub const MAP_BYTES_PER_CELL: f64 = 13.0;
+pub const PREDICTING_MAP_BYTES_PER_CELL: f64 = 41.0;
 /// UAVs in a fleet.
-pub const MAX_FLEET: usize = 32;
+pub const MAX_FLEET: usize = 128;
 /// Prediction horizon `m`.
 pub const MAX_HORIZON: usize = 12;
 /// Blocks a side of a potential's grid (`engine::potential`: the dense

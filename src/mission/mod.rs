@@ -15,6 +15,7 @@ mod compile;
 pub mod defaults;
 mod drift;
 mod fleet;
+pub mod geo;
 pub mod limits;
 pub mod scenarios;
 mod validate;
@@ -141,22 +142,10 @@ pub struct GeoOrigin {
     pub lon: f64,
 }
 
-/// Mean Earth radius (IUGG), metres.
-pub const EARTH_RADIUS: f64 = 6_371_008.8;
-
 impl GeoOrigin {
     /// The origin used for missions that give none: 0° N, 0° E. Exports
     /// are then valid GeoJSON, placed at the equator on the prime meridian.
     pub const DEFAULT: GeoOrigin = GeoOrigin { lat: 0.0, lon: 0.0 };
-
-    /// `[lon, lat]` in degrees of a local point (x east, y north, metres),
-    /// by the equirectangular approximation about the origin (centimetre
-    /// error over a few kilometres).
-    pub fn lon_lat(&self, x: f64, y: f64) -> [f64; 2] {
-        let lat = self.lat + (y / EARTH_RADIUS).to_degrees();
-        let lon = self.lon + (x / (EARTH_RADIUS * self.lat.to_radians().cos())).to_degrees();
-        [lon, lat]
-    }
 }
 
 /// Detection model and confirmation (eqs. 3, 5).
@@ -596,6 +585,16 @@ impl Mission {
     pub fn steps(&self) -> u32 {
         (self.duration / self.dt).round() as u32
     }
+
+    /// The projection of the mission's area to and from WGS84 (from
+    /// [`GeoOrigin::DEFAULT`] when it gives no origin).
+    pub fn frame(&self) -> geo::Frame {
+        geo::Frame::new(
+            self.area.origin.unwrap_or(GeoOrigin::DEFAULT),
+            self.area.width,
+            self.area.height,
+        )
+    }
 }
 
 #[cfg(test)]
@@ -604,15 +603,24 @@ mod tests {
 
     #[test]
     fn lon_lat_by_hand() {
-        // 1 km north is 1000 / 6371008.8 rad = 0.0089932 degrees.
-        let o = GeoOrigin {
+        // 1 km north at 60 N is 1000 m over the meridian's radius of
+        // curvature there, M = a (1 - e^2) / (1 - e^2 sin^2 60)^1.5 =
+        // 6,383,453.9 m: 0.008 975 8 degrees (the mean-radius sphere would
+        // say 0.008 993 2).
+        let mut m = scenarios::scenario("paper-homogeneous").unwrap();
+        m.area.origin = Some(GeoOrigin {
             lat: 60.0,
             lon: 10.0,
-        };
-        let [lon, lat] = o.lon_lat(0.0, 1000.0);
-        assert!((lat - 60.008_993_2).abs() < 1e-7 && lon == 10.0);
-        // 1 km east at 60 N is twice as many degrees of longitude.
-        let [lon, lat] = o.lon_lat(1000.0, 0.0);
-        assert!((lon - 10.017_986_4).abs() < 1e-6 && lat == 60.0);
+        });
+        let f = m.frame();
+        let [lon, lat] = f.lon_lat(0.0, 1000.0);
+        assert!((lat - 60.008_975_8).abs() < 2e-7, "{lat}");
+        assert!((lon - 10.0).abs() < 1e-4, "{lon}");
+        // 1 km east at 60 N: over the prime vertical's radius N cos 60,
+        // N = a / (1 - e^2 sin^2 60)^0.5 = 6,394,209.2 m: 1000 / 3,197,104.6
+        // rad = 0.017 921 1 degrees (twice as many as north, nearly).
+        let [lon, lat] = f.lon_lat(1000.0, 0.0);
+        assert!((lon - 10.017_921_1).abs() < 2e-6, "{lon}");
+        assert!((lat - 60.0).abs() < 1e-4, "{lat}");
     }
 }

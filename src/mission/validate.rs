@@ -239,12 +239,19 @@ impl Mission {
             return Err(MissionError::new("fleet", "needs at least one UAV"));
         }
         at_most("fleet", self.fleet.len(), MAX_FLEET)?;
-        if cells * (self.fleet.len() + 1) > MAX_MAP_CELLS {
+        let per_cell = match &self.drift {
+            Some(d) if d.believed => PREDICTING_MAP_BYTES_PER_CELL,
+            _ => MAP_BYTES_PER_CELL,
+        };
+        let bytes = cells as f64 * (self.fleet.len() + 1) as f64 * per_cell;
+        if bytes > MAX_MAP_BYTES {
             return Err(MissionError::new(
                 "fleet",
                 format!(
-                    "{} UAVs on {cells} cells exceed the map limit of {MAX_MAP_CELLS} cells x maps",
-                    self.fleet.len()
+                    "{} UAVs on {cells} cells need {:.2} GB of maps ({per_cell} bytes a cell each); the limit is {:.2} GB: use larger cells or fewer UAVs",
+                    self.fleet.len(),
+                    bytes / 1e9,
+                    MAX_MAP_BYTES / 1e9
                 ),
             ));
         }

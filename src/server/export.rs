@@ -1,9 +1,9 @@
 //! Exports of a run: the per-step series as CSV (also what `simulate
 //! --csv` writes), GeoJSON tracks (RFC 7946) and QGroundControl `.plan`
 //! files. Tracks and plans place local metres (x east, y north) on the
-//! Earth from the mission's origin, or from
-//! [`GeoOrigin::DEFAULT`](crate::mission::GeoOrigin::DEFAULT) when it has
-//! none.
+//! Earth by the mission's projection ([`Mission::frame`]: from its origin,
+//! or from [`GeoOrigin::DEFAULT`](crate::mission::GeoOrigin::DEFAULT) when
+//! it has none).
 
 use std::collections::BTreeMap;
 
@@ -12,11 +12,8 @@ use serde_json::{Value, json};
 use crate::engine::metrics::StepRecord;
 use crate::engine::sensor::Footprint;
 use crate::engine::threat::Geometry;
-use crate::mission::{GeoOrigin, Mission, Role};
-
-fn origin(mission: &Mission) -> GeoOrigin {
-    mission.area.origin.unwrap_or(GeoOrigin::DEFAULT)
-}
+use crate::mission::geo::Frame;
+use crate::mission::{Mission, Role};
 
 /// The corners of `footprint` for a UAV at `(x, y)` flying `heading_deg`
 /// (0 = east, counter-clockwise), as a closed ring.
@@ -37,7 +34,7 @@ pub fn footprint_ring(footprint: &Footprint, x: f64, y: f64, heading_deg: f64) -
 /// Each UAV's flown track (while active) as a LineString feature; with
 /// `footprints`, also each UAV's sensor footprints as a MultiPolygon.
 pub fn tracks(mission: &Mission, series: &[StepRecord], footprints: bool) -> Value {
-    let o = origin(mission);
+    let o = mission.frame();
     #[derive(Default)]
     struct Track {
         kind: String,
@@ -94,31 +91,30 @@ pub fn tracks(mission: &Mission, series: &[StepRecord], footprints: bool) -> Val
 }
 
 /// `[lat, lon]` (the `.plan` order).
-fn lat_lon(o: &GeoOrigin, x: f64, y: f64) -> [f64; 2] {
+fn lat_lon(o: &Frame, x: f64, y: f64) -> [f64; 2] {
     let [lon, lat] = o.lon_lat(x, y);
     [lat, lon]
 }
 
 /// The `.plan` geofence: the area included, the denied areas excluded.
-fn fence(mission: &Mission) -> Value {
-    let o = origin(mission);
+fn fence(mission: &Mission, o: &Frame) -> Value {
     let (w, h) = (mission.area.width, mission.area.height);
     let mut polygons = vec![json!({
         "inclusion": true,
-        "polygon": [lat_lon(&o, 0.0, 0.0), lat_lon(&o, w, 0.0), lat_lon(&o, w, h), lat_lon(&o, 0.0, h)],
+        "polygon": [lat_lon(o, 0.0, 0.0), lat_lon(o, w, 0.0), lat_lon(o, w, h), lat_lon(o, 0.0, h)],
         "version": 1,
     })];
     let mut circles = Vec::new();
     for area in &mission.denied_areas {
         match area.shape.geometry() {
             Geometry::Circle { x, y, radius } => circles.push(json!({
-                "circle": {"center": lat_lon(&o, x, y), "radius": radius},
+                "circle": {"center": lat_lon(o, x, y), "radius": radius},
                 "inclusion": false,
                 "version": 1,
             })),
             Geometry::Polygon { points } => polygons.push(json!({
                 "inclusion": false,
-                "polygon": points.iter().map(|p| lat_lon(&o, p[0], p[1])).collect::<Vec<_>>(),
+                "polygon": points.iter().map(|p| lat_lon(o, p[0], p[1])).collect::<Vec<_>>(),
                 "version": 1,
             })),
         }
@@ -134,7 +130,7 @@ fn fence(mission: &Mission) -> Value {
 /// `None` when the mission has no such UAV (a run that has not flown yet
 /// gives a plan without waypoints).
 pub fn plan(mission: &Mission, series: &[StepRecord], uav: u32) -> Option<Value> {
-    let o = origin(mission);
+    let o = mission.frame();
     // UAV ids are 1-based in fleet order.
     let entry = mission.fleet.get((uav as usize).checked_sub(1)?)?;
     let kind = mission.vehicle_types.get(&entry.vehicle_type)?;
@@ -177,7 +173,7 @@ pub fn plan(mission: &Mission, series: &[StepRecord], uav: u32) -> Option<Value>
             "plannedHomePosition": [home_lat, home_lon, 0],
             "items": items,
         },
-        "geoFence": fence(mission),
+        "geoFence": fence(mission, &o),
         "rallyPoints": {"points": [], "version": 2},
     }))
 }

@@ -51,7 +51,7 @@ impl Maps {
             p: (0..g.len())
                 .map(|i| quantise(g.probability(model, i)))
                 .collect(),
-            u: g.revenue().iter().map(|r| quantise(r[1])).collect(),
+            u: (0..g.len()).map(|k| quantise(g.chi(k))).collect(),
         }
     }
 
@@ -86,10 +86,7 @@ impl Maps {
         let mut out = Cells::default();
         for i in idx {
             let k = i as usize;
-            let (p, u) = (
-                quantise(g.probability(model, k)),
-                quantise(g.revenue()[k][1]),
-            );
+            let (p, u) = (quantise(g.probability(model, k)), quantise(g.chi(k)));
             if p != self.p[k] || u != self.u[k] {
                 self.p[k] = p;
                 self.u[k] = u;

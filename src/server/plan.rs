@@ -4,14 +4,15 @@
 use crate::engine::grid::Grid;
 use crate::engine::motion::Pose;
 use crate::engine::sim::Simulation;
-use crate::mission::{GeoOrigin, Mission};
+use crate::mission::Mission;
+use crate::mission::geo::Frame;
 use crate::protocol::frames::{
     ConfirmedCell, MissionItem, NextPoint, Plan, PlanPoint, PlanUav, Route,
 };
 use crate::protocol::rest::UavStatus;
 
 /// A point of a plan: local, WGS84, and the vehicle type's altitude.
-fn point(grid: &Grid, o: &GeoOrigin, pose: Pose, alt: f64) -> PlanPoint {
+fn point(grid: &Grid, o: &Frame, pose: Pose, alt: f64) -> PlanPoint {
     let (x, y) = grid.centre(pose.cx, pose.cy);
     let [lon, lat] = o.lon_lat(x, y);
     PlanPoint {
@@ -29,9 +30,8 @@ fn point(grid: &Grid, o: &GeoOrigin, pose: Pose, alt: f64) -> PlanPoint {
 /// lat/lon, with the exact jump-grid pose), its planned sequence, and the
 /// next point as a one-item QGroundControl mission item, for bridges that
 /// forward it over MAVLink.
-pub fn plan_frame(run: i64, mission: &Mission, sim: &Simulation) -> Plan {
+pub fn plan_frame(run: i64, mission: &Mission, o: &Frame, sim: &Simulation) -> Plan {
     let grid = sim.grid();
-    let o = mission.area.origin.unwrap_or(GeoOrigin::DEFAULT);
     let step = sim.step_index();
     let uavs = sim
         .uavs()
@@ -49,7 +49,7 @@ pub fn plan_frame(run: i64, mission: &Mission, sim: &Simulation) -> Plan {
             };
             let route = u.active.then(|| {
                 let next = sim.next_pose(i);
-                let n = point(grid, &o, next, alt);
+                let n = point(grid, o, next, alt);
                 Route {
                     next: NextPoint {
                         point: n,
@@ -59,7 +59,7 @@ pub fn plan_frame(run: i64, mission: &Mission, sim: &Simulation) -> Plan {
                     sequence: sim
                         .planned_poses(i)
                         .into_iter()
-                        .map(|p| point(grid, &o, p, alt))
+                        .map(|p| point(grid, o, p, alt))
                         .collect(),
                     mission_item: MissionItem::waypoint(n.lat, n.lon, alt),
                 }

@@ -24,7 +24,8 @@ use std::time::{Duration, Instant};
 
 use crate::engine::grid::Grid;
 use crate::engine::sim::{Observation, Simulation, StepInput};
-use crate::mission::{EARTH_RADIUS, GeoOrigin, Mission};
+use crate::mission::Mission;
+use crate::mission::geo::Frame;
 use crate::protocol::frames::{Plan, Position, Telemetry, TelemetryAck};
 use crate::protocol::rest::{Counts, Reason, SessionStatus, UavStatus as Status, VehicleStatus};
 
@@ -92,7 +93,11 @@ struct State {
 #[derive(Debug)]
 pub struct Session {
     grid: Grid,
-    origin: Option<GeoOrigin>,
+    /// The mission's projection (plans are placed by it); lat/lon
+    /// telemetry is taken only when `geographic` (the mission gives
+    /// `area.origin`).
+    frame: Frame,
+    geographic: bool,
     timeout: Duration,
     state: Mutex<State>,
     plan: tokio::sync::watch::Sender<Option<Arc<Plan>>>,
@@ -100,21 +105,19 @@ pub struct Session {
     ended: std::sync::atomic::AtomicBool,
 }
 
-/// Local metres of a WGS84 position: the inverse of
-/// [`GeoOrigin::lon_lat`].
-pub fn local_of(o: &GeoOrigin, lat: f64, lon: f64) -> (f64, f64) {
-    let y = (lat - o.lat).to_radians() * EARTH_RADIUS;
-    let x = (lon - o.lon).to_radians() * EARTH_RADIUS * o.lat.to_radians().cos();
-    (x, y)
-}
-
 impl Session {
+    /// The projection the session's plans are placed by.
+    pub fn frame(&self) -> &Frame {
+        &self.frame
+    }
+
     pub fn new(mission: &Mission, spec: ExternalSpec) -> Session {
         let grid = Grid::new(mission.area.width, mission.area.height, mission.area.cell);
         let now = Instant::now();
         Session {
             grid,
-            origin: mission.area.origin,
+            frame: mission.frame(),
+            geographic: mission.area.origin.is_some(),
             timeout: Duration::from_secs_f64(spec.heartbeat_timeout),
             state: Mutex::new(State {
                 open: false,
@@ -161,16 +164,20 @@ impl Session {
         let (p, name) = match (x, y, lat, lon) {
             (Some(x), Some(y), None, None) => ((x, y), "x"),
             (None, None, Some(lat), Some(lon)) => {
-                let Some(o) = &self.origin else {
+                if !self.geographic {
                     return Err(invalid(
                         "lat/lon need a mission with a geographic origin (area.origin); give x and y",
                         prefix("lat"),
                     ));
-                };
+                }
                 if !(lat.is_finite() && lon.is_finite()) {
                     return Err(invalid("lat and lon must be finite", prefix("lat")));
                 }
-                (local_of(o, lat, lon), "lat")
+                let p = self
+                    .frame
+                    .local(lat, lon)
+                    .map_err(|e| invalid(&e.to_string(), prefix("lat")))?;
+                (p, "lat")
             }
             _ => {
                 return Err(invalid(
@@ -499,17 +506,20 @@ impl Session {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mission::GeoOrigin;
     use serde_json::json;
 
     #[test]
     fn local_positions_invert_the_exports_lat_lon() {
-        let o = GeoOrigin {
+        let mut m = crate::mission::scenarios::scenario("paper-homogeneous").unwrap();
+        m.area.origin = Some(GeoOrigin {
             lat: 47.3,
             lon: 8.5,
-        };
+        });
+        let f = m.frame();
         for (x, y) in [(0.0, 0.0), (1234.5, 678.9), (1600.0, 800.0)] {
-            let [lon, lat] = o.lon_lat(x, y);
-            let (bx, by) = local_of(&o, lat, lon);
+            let [lon, lat] = f.lon_lat(x, y);
+            let (bx, by) = f.local(lat, lon).unwrap();
             assert!((bx - x).abs() < 1e-6 && (by - y).abs() < 1e-6, "{x} {y}");
         }
     }
@@ -528,7 +538,7 @@ mod tests {
             },
         );
         let t = |v: serde_json::Value| -> Telemetry { serde_json::from_value(v).unwrap() };
-        let [lon, lat] = m.area.origin.unwrap().lon_lat(302.0, 402.0);
+        let [lon, lat] = m.frame().lon_lat(302.0, 402.0);
         let geo = s
             .check(&t(json!({"uav": 1, "step": 1, "t": 1.0, "lat": lat, "lon": lon, "heading": 0.0,
                              "detections": [{"lat": lat, "lon": lon}, {"cell": 7}, {"x": 2.0, "y": 2.0}]})))

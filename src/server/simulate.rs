@@ -188,7 +188,12 @@ impl<'a> Stepper<'a> {
     fn sync_session(&self) {
         if let Some(x) = self.session {
             x.sync(&self.sim);
-            let plan = Arc::new(plan_frame(self.job.id, &self.job.mission, &self.sim));
+            let plan = Arc::new(plan_frame(
+                self.job.id,
+                &self.job.mission,
+                x.frame(),
+                &self.sim,
+            ));
             self.control
                 .hub
                 .publish_transient(Message::Plan(plan.to_text().into()));

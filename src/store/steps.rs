@@ -298,6 +298,19 @@ impl Store {
 
     /// Stored steps `from..to` of a run, with every UAV's rows.
     pub async fn records(&self, run_id: i64, from: u32, to: u32) -> Result<Vec<TimedRecord>> {
+        self.records_with(run_id, from, to, true).await
+    }
+
+    /// Stored steps `from..to` of a run, with every UAV's rows when
+    /// `uavs` (else the global metrics alone: a hundred-vehicle run's
+    /// whole series without them is a thousandth of the rows).
+    pub async fn records_with(
+        &self,
+        run_id: i64,
+        from: u32,
+        to: u32,
+        uavs: bool,
+    ) -> Result<Vec<TimedRecord>> {
         let (from, to) = (from as i64, to as i64);
         let steps = sqlx::query(
             "SELECT step, t, uncertainty, residual_probability, targets_found, false_confirmations, coverage, \
@@ -308,6 +321,9 @@ impl Store {
         .bind(to)
         .fetch_all(&self.pool)
         .await?;
+        if !uavs {
+            return steps.iter().map(step_of).collect();
+        }
         let uavs = sqlx::query(
             "SELECT step, uav, type, x, y, heading, j, m, kw1, kw2, kw3, active, uncertainty, residual_probability, \
              messages_sent, messages_received, bytes_sent, bytes_received, decision_ms, plan_value, \

@@ -9,6 +9,9 @@
 
 // The bytes of a base64 string (throws on a character outside base64).
 export function decodeCells(b64) {
+  // The built-in decoder where there is one (Chromium 140 on): a million
+  // cells' frame is 2.7 MB of base64.
+  if (typeof Uint8Array.fromBase64 === 'function') return Uint8Array.fromBase64(b64);
   const bin = atob(b64);
   const bytes = new Uint8Array(bin.length);
   for (let i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
@@ -35,19 +38,17 @@ export function forEachRun(bytes, visit) {
   return true;
 }
 
-// Applies packed runs to the maps `p` and `u` (indices beyond them are
-// ignored) and pushes the cells written to `touched`; returns false when
-// the bytes were malformed (the whole runs before the fault are applied).
-export function applyCells(bytes, p, u, touched) {
+// Applies packed runs to the maps `p` and `u` (Uint8Arrays; indices beyond
+// them are ignored) and pushes each run written, as [start, length]
+// clipped to the maps, to `runs`; returns false when the bytes were
+// malformed (the whole runs before the fault are applied).
+export function applyCells(bytes, p, u, runs) {
   return forEachRun(bytes, (start, len, at) => {
-    for (let i = 0; i < len; i++) {
-      const k = start + i;
-      if (k < p.length) {
-        p[k] = bytes[at + i];
-        u[k] = bytes[at + len + i];
-        touched.push(k);
-      }
-    }
+    const n = Math.min(len, p.length - start);
+    if (n <= 0) return;
+    p.set(bytes.subarray(at, at + n), start);
+    u.set(bytes.subarray(at + len, at + len + n), start);
+    runs.push([start, n]);
   });
 }
 

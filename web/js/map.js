@@ -17,6 +17,20 @@ export function ramp(lut) {
   return c;
 }
 
+// A lookup table's colours as opaque RGBA pixels (the image's byte order
+// read as one little-endian u32), once per table.
+const PACKED = new WeakMap();
+function packed(lut) {
+  let p = PACKED.get(lut);
+  if (!p) {
+    p = new Uint32Array(lut.length);
+    const b = new Uint8Array(p.buffer);
+    lut.forEach(([r, g, bl], i) => b.set([r, g, bl, 255], 4 * i));
+    PACKED.set(lut, p);
+  }
+  return p;
+}
+
 export class MapView {
   // `hooks`: changed() when the picture must be redrawn; tool() the active
   // tool ('area' | 'prior' | null); prior(x, y) on a click with the prior
@@ -38,26 +52,47 @@ export class MapView {
     this.off.height = grid.ny;
     this.offCtx = this.off.getContext('2d');
     this.img = this.offCtx.createImageData(grid.nx, grid.ny);
+    this.pixels = null;
+    this.dirty = null;
+    this.tracks = null;
   }
 
-  // Repaints the cells `indices` of the heat image from the bytes `src`
-  // through the lookup table `lut`.
-  paint(indices, src, lut) {
+  // Repaints the runs of cells `runs` ([start, length] each) of the heat
+  // image from the bytes `src` through the lookup table `lut`. The image
+  // reaches the canvas at the next render, once, and only the rectangle
+  // that changed: a large map takes many steps between two animation
+  // frames.
+  paint(runs, src, lut) {
     const { nx, ny } = this.grid;
-    const d = this.img.data;
-    for (const k of indices) {
-      const cx = k % nx; const cy = (k - cx) / nx;
-      const o = ((ny - 1 - cy) * nx + cx) * 4;
-      const c = lut[src[k]];
-      d[o] = c[0]; d[o + 1] = c[1]; d[o + 2] = c[2]; d[o + 3] = 255;
+    const px = this.pixels || (this.pixels = new Uint32Array(this.img.data.buffer));
+    const colours = packed(lut);
+    let { x0, y0, x1, y1 } = this.dirty || { x0: nx, y0: ny, x1: -1, y1: -1 };
+    for (const [start, len] of runs) {
+      // Grid rows grow northwards, image rows downwards.
+      const cs = start % nx; const rs = (start - cs) / nx;
+      const last = start + len - 1;
+      const ce = last % nx; const re = (last - ce) / nx;
+      if (re > rs) { x0 = 0; x1 = nx - 1; } else { x0 = Math.min(x0, cs); x1 = Math.max(x1, ce); }
+      y0 = Math.min(y0, ny - 1 - re); y1 = Math.max(y1, ny - 1 - rs);
+      let cx = cs; let o = (ny - 1 - rs) * nx;
+      for (let k = start; k <= last; k++) {
+        px[o + cx] = colours[src[k]];
+        if (++cx === nx) { cx = 0; o -= nx; }
+      }
     }
-    this.offCtx.putImageData(this.img, 0, 0);
+    if (x1 >= x0) this.dirty = { x0, y0, x1, y1 };
   }
 
   paintAll(src, lut) {
-    const all = new Array(src.length);
-    for (let i = 0; i < all.length; i++) all[i] = i;
-    this.paint(all, src, lut);
+    this.paint([[0, src.length]], src, lut);
+  }
+
+  // Uploads the changed rectangle of the heat image.
+  flush() {
+    const r = this.dirty;
+    if (!r) return;
+    this.dirty = null;
+    this.offCtx.putImageData(this.img, 0, 0, r.x0, r.y0, r.x1 - r.x0 + 1, r.y1 - r.y0 + 1);
   }
 
   fit(w, hgt) {
@@ -160,13 +195,14 @@ export class MapView {
     this.drawTracks(x, rec, scene.records, scene.step);
     if (scene.plan && scene.plan.step === scene.step) this.drawPlans(x, rec, scene.plan);
     this.drawLinks(x, rec, scene.links);
-    for (const [i, u] of rec.uavs.entries()) this.drawUav(x, u, OKABE_ITO[i % 8], scene.types[u.type] || {});
+    this.drawUavs(x, rec.uavs, scene.types);
     x.textAlign = 'start'; x.textBaseline = 'alphabetic';
     this.drawScale(x, hgt);
   }
 
   drawHeat(x, w, hgt) {
     const g = this.grid;
+    this.flush();
     x.fillStyle = '#eef1f4';
     x.fillRect(0, 0, w, hgt);
     const [ax, ay] = this.toScreen(0, g.height);
@@ -215,22 +251,67 @@ export class MapView {
     }
   }
 
-  // Each UAV's track up to `step` (at most about 600 points).
+  // Each UAV's track up to `step`, kept on a layer of its own at screen
+  // resolution: a new step draws only its new segments, a change of view
+  // or a step back redraws the layer (about 600 points a track, fewer in
+  // a large fleet: some 20,000 in all, one path per colour).
   drawTracks(x, rec, records, step) {
-    for (const [i, u] of rec.uavs.entries()) {
-      x.strokeStyle = OKABE_ITO[i % 8]; x.lineWidth = 1.5; x.globalAlpha = 0.8;
-      x.beginPath();
-      let started = false;
-      for (let s = 0; s <= step; s += Math.max(1, Math.floor(step / 600))) {
-        const r = records[s];
-        const v = r && r.uavs[i];
-        if (!v || !v.active) continue;
-        const [px, py] = this.toScreen(v.x, v.y);
-        if (started) x.lineTo(px, py); else { x.moveTo(px, py); started = true; }
+    const c = this.canvas;
+    const key = `${c.width}x${c.height} ${this.view.s} ${this.view.ox} ${this.view.oy}`;
+    let t = this.tracks;
+    if (!t || t.key !== key || step < t.step || t.n !== rec.uavs.length) {
+      if (!t || t.canvas.width !== c.width || t.canvas.height !== c.height) {
+        const canvas = document.createElement('canvas');
+        canvas.width = c.width; canvas.height = c.height;
+        t = { canvas, ctx: canvas.getContext('2d') };
       }
-      if (u.active) { const [px, py] = this.toScreen(u.x, u.y); x.lineTo(px, py); }
-      x.stroke(); x.globalAlpha = 1;
+      t.ctx.setTransform(1, 0, 0, 1, 0, 0);
+      t.ctx.clearRect(0, 0, c.width, c.height);
+      const dpr = c.width / Math.max(1, c.clientWidth);
+      t.ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+      Object.assign(t, { key, step: -1, n: rec.uavs.length, last: rec.uavs.map(() => null) });
+      this.tracks = t;
+      const points = Math.max(60, Math.min(600, Math.floor(20000 / Math.max(1, t.n))));
+      this.extendTracks(records, step, Math.max(1, Math.floor(step / points)));
+    } else {
+      this.extendTracks(records, step, 1);
     }
+    x.save();
+    x.setTransform(1, 0, 0, 1, 0, 0);
+    x.globalAlpha = 0.8;
+    x.drawImage(t.canvas, 0, 0);
+    x.restore();
+  }
+
+  // Draws the tracks' segments from the layer's last step to `step` (every
+  // `stride`-th record, and `step` itself).
+  extendTracks(records, step, stride) {
+    const t = this.tracks;
+    const from = t.step + 1;
+    const steps = [];
+    for (let s = from; s <= step; s += stride) steps.push(s);
+    if (steps[steps.length - 1] !== step && step >= from) steps.push(step);
+    const x = t.ctx;
+    x.lineWidth = 1.5; x.lineJoin = 'round';
+    for (let c = 0; c < Math.min(t.n, OKABE_ITO.length); c++) {
+      x.strokeStyle = OKABE_ITO[c];
+      x.beginPath();
+      for (let i = c; i < t.n; i += OKABE_ITO.length) {
+        let last = t.last[i];
+        for (const s of steps) {
+          const r = records[s];
+          const v = r && r.uavs[i];
+          if (!r) continue;
+          if (!v || !v.active) { last = null; continue; }
+          const p = this.toScreen(v.x, v.y);
+          if (last) { x.moveTo(last[0], last[1]); x.lineTo(p[0], p[1]); }
+          last = p;
+        }
+        t.last[i] = last;
+      }
+      x.stroke();
+    }
+    t.step = Math.max(t.step, step);
   }
 
   // An external session's plans: dashed to each vehicle's next search
@@ -261,48 +342,79 @@ export class MapView {
     }
   }
 
-  // A UAV with its communication range, footprint and heading, or
-  // crossed out when lost.
-  drawUav(x, u, col, type) {
+  // The UAVs: lost ones crossed out, landed ones as hollow squares, the
+  // flying ones with their communication range, footprint, heading and
+  // label, each layer in one path per colour (a hundred vehicles are a
+  // few dozen strokes, not hundreds).
+  drawUavs(x, uavs, types) {
     const S = this.view.s;
-    const [px, py] = this.toScreen(u.x, u.y);
-    if (!u.active) {
-      x.strokeStyle = '#555'; x.lineWidth = 3;
-      x.beginPath(); x.moveTo(px - 7, py - 7); x.lineTo(px + 7, py + 7); x.moveTo(px + 7, py - 7); x.lineTo(px - 7, py + 7); x.stroke();
-      x.fillStyle = '#333'; x.font = '11px system-ui'; x.fillText(`${u.id} lost`, px, py - 14);
-      return;
+    const flying = [];
+    for (const [i, u] of uavs.entries()) {
+      const col = OKABE_ITO[i % 8];
+      const [px, py] = this.toScreen(u.x, u.y);
+      const state = u.flight ? u.flight.state : 'flying';
+      if (!u.active) {
+        x.strokeStyle = '#555'; x.lineWidth = 3;
+        x.beginPath(); x.moveTo(px - 7, py - 7); x.lineTo(px + 7, py + 7); x.moveTo(px + 7, py - 7); x.lineTo(px - 7, py + 7); x.stroke();
+        x.fillStyle = '#333'; x.font = '11px system-ui'; x.fillText(`${u.id} lost`, px, py - 14);
+      } else if (state === 'landed') {
+        x.strokeStyle = col; x.lineWidth = 2; x.strokeRect(px - 6, py - 6, 12, 12);
+        x.fillStyle = '#1d232b'; x.font = '600 11px system-ui'; x.fillText(`${u.id} landed`, px, py - 13);
+      } else {
+        flying.push({ u, c: i % 8, px, py, th: (u.heading * Math.PI) / 180, type: types[u.type] || {}, state });
+      }
     }
-    const th = (u.heading * Math.PI) / 180;
-    const state = u.flight ? u.flight.state : 'flying';
-    if (state === 'landed') {
-      // On the ground: a hollow square, no footprint.
-      x.strokeStyle = col; x.lineWidth = 2; x.strokeRect(px - 6, py - 6, 12, 12);
-      x.fillStyle = '#1d232b'; x.font = '600 11px system-ui'; x.fillText(`${u.id} landed`, px, py - 13);
-      return;
-    }
-    if (type.comm_range) {
-      x.strokeStyle = col; x.globalAlpha = 0.45; x.setLineDash([4, 4]); x.lineWidth = 1;
-      x.beginPath(); x.arc(px, py, type.comm_range * S, 0, 2 * Math.PI); x.stroke();
-      x.setLineDash([]); x.globalAlpha = 1;
-    }
-    if (type.sensor) {
-      const f = type.sensor; const fw = f.forward || 0;
+    const byColour = (draw) => {
+      for (let c = 0; c < OKABE_ITO.length; c++) {
+        x.beginPath();
+        let any = false;
+        for (const f of flying) if (f.c === c) any = draw(f) || any;
+        if (any) { x.strokeStyle = OKABE_ITO[c]; x.fillStyle = OKABE_ITO[c]; x.stroke(); }
+      }
+    };
+    // Communication ranges, dashed.
+    x.globalAlpha = 0.45; x.setLineDash([4, 4]); x.lineWidth = 1;
+    byColour(({ px, py, type }) => {
+      if (!type.comm_range) return false;
+      x.moveTo(px + type.comm_range * S, py);
+      x.arc(px, py, type.comm_range * S, 0, 2 * Math.PI);
+      return true;
+    });
+    x.setLineDash([]); x.globalAlpha = 1;
+    // Footprints.
+    x.lineWidth = 1.5;
+    byColour(({ u, th, type }) => {
+      const f = type.sensor;
+      if (!f) return false;
+      const fw = f.forward || 0;
       const cxw = u.x + fw * Math.cos(th); const cyw = u.y + fw * Math.sin(th);
       const hl = f.length / 2; const hw = f.width / 2;
-      x.strokeStyle = col; x.lineWidth = 1.5; x.beginPath();
       [[-hl, -hw], [hl, -hw], [hl, hw], [-hl, hw]].forEach(([a, b], k) => {
         const [qx, qy] = this.toScreen(cxw + a * Math.cos(th) - b * Math.sin(th), cyw + a * Math.sin(th) + b * Math.cos(th));
         if (k) x.lineTo(qx, qy); else x.moveTo(qx, qy);
       });
-      x.closePath(); x.stroke();
+      x.closePath();
+      return true;
+    });
+    // Headings: an arrow each (screen y grows downwards), filled in its
+    // colour and edged in white.
+    for (let c = 0; c < OKABE_ITO.length; c++) {
+      x.beginPath();
+      let any = false;
+      for (const f of flying) {
+        if (f.c !== c) continue;
+        any = true;
+        const cs = Math.cos(f.th); const sn = Math.sin(f.th);
+        [[10, 0], [-6, 6], [-3, 0], [-6, -6]].forEach(([a, b], k) => {
+          const qx = f.px + a * cs + b * sn; const qy = f.py - a * sn + b * cs;
+          if (k) x.lineTo(qx, qy); else x.moveTo(qx, qy);
+        });
+        x.closePath();
+      }
+      if (any) { x.fillStyle = OKABE_ITO[c]; x.fill(); x.strokeStyle = '#fff'; x.lineWidth = 1.5; x.stroke(); }
     }
-    // The heading: screen y grows downwards.
-    x.save(); x.translate(px, py); x.rotate(-th);
-    x.fillStyle = col; x.strokeStyle = '#fff'; x.lineWidth = 1.5;
-    x.beginPath(); x.moveTo(10, 0); x.lineTo(-6, 6); x.lineTo(-3, 0); x.lineTo(-6, -6); x.closePath(); x.fill(); x.stroke();
-    x.restore();
-    const label = state === 'returning' ? `${u.id} home` : String(u.id);
-    x.fillStyle = '#1d232b'; x.font = '600 11px system-ui'; x.fillText(label, px, py - 13);
+    x.fillStyle = '#1d232b'; x.font = '600 11px system-ui';
+    for (const { u, px, py, state } of flying) x.fillText(state === 'returning' ? `${u.id} home` : String(u.id), px, py - 13);
   }
 
   drawScale(x, hgt) {

@@ -73,7 +73,7 @@ test('cells apply to the maps of a 5 x 4 grid, the last cell included', () => {
   const m = maps(20);
   const touched = [];
   assert.equal(applyCells(decodeCells(fixtureCase('runs of 3, 1, 2 and 1').base64), m.p, m.u, touched), true);
-  assert.deepEqual(touched, [0, 1, 2, 4, 10, 11, 19]);
+  assert.deepEqual(touched, [[0, 3], [4, 1], [10, 2], [19, 1]]);
   const want = maps(20);
   [[0, 0, 255], [1, 1, 254], [2, 254, 1], [4, 255, 0], [10, 128, 127], [11, 51, 204], [19, 7, 9]]
     .forEach(([k, p, u]) => { want.p[k] = p; want.u[k] = u; });
@@ -82,7 +82,7 @@ test('cells apply to the maps of a 5 x 4 grid, the last cell included', () => {
   const one = maps(20);
   const t1 = [];
   applyCells(decodeCells(fixtureCase('the last cell').base64), one.p, one.u, t1);
-  assert.deepEqual(t1, [19]);
+  assert.deepEqual(t1, [[19, 1]]);
   assert.equal(one.p[19], 128);
   assert.equal(one.u[19], 51);
   assert.equal(one.p[18], 99);
@@ -93,13 +93,14 @@ test('cells beyond the maps are ignored', () => {
   const touched = [];
   // A run that starts inside the grid and ends past it.
   assert.equal(applyCells(bytes(18, 0, 0, 0, 3, 0, 1, 2, 3, 4, 5, 6), m.p, m.u, touched), true);
-  assert.deepEqual(touched, [18, 19]);
+  assert.deepEqual(touched, [[18, 2]]);
   assert.deepEqual([m.p[18], m.p[19], m.u[18], m.u[19]], [1, 2, 4, 5]);
   for (const name of ['the two highest', 'indices of two and three bytes']) {
     const t = [];
     const before = maps(400);
     const after = maps(400);
     applyCells(decodeCells(fixtureCase(name).base64), after.p, after.u, t);
+    assert.deepEqual(t, name.startsWith('indices') ? [[300, 1]] : [], name);
     if (name.startsWith('indices')) { before.p[300] = 1; before.u[300] = 4; }
     assert.deepEqual(after, before, name);
   }
@@ -126,9 +127,8 @@ test('a stretch longer than a u16 length is two runs', () => {
   const m = maps(n);
   const touched = [];
   assert.equal(applyCells(decodeCells(Buffer.from(blob).toString('base64')), m.p, m.u, touched), true);
-  assert.equal(touched.length, count);
-  assert.equal(touched[0], 10);
-  assert.equal(touched[count - 1], n - 1);
+  assert.deepEqual(touched, [[10, 65535], [65545, 2]]);
+  assert.equal(touched[1][0] + touched[1][1], n);
   assert.equal(m.p[9], 99);
   for (const k of [0, 1, 250, 251, 65534, 65535, 65536]) {
     assert.equal(m.p[start + k], k % 251, `p of cell ${k}`);
@@ -163,8 +163,8 @@ test('malformed runs are refused; the whole runs before the fault still apply', 
     const m = maps(20);
     const touched = [];
     assert.equal(applyCells(b, m.p, m.u, touched), false, `cut at ${cut}`);
-    const whole = { 5: 0, 11: 0, 15: 3, 18: 3 }[cut] ?? 6;
-    assert.deepEqual(touched, [0, 1, 2, 4, 10, 11].slice(0, whole), `cut at ${cut}`);
+    const whole = { 5: 0, 11: 0, 15: 1, 18: 1 }[cut] ?? 3;
+    assert.deepEqual(touched, [[0, 3], [4, 1], [10, 2]].slice(0, whole), `cut at ${cut}`);
     // Nothing written past the applied runs.
     assert.equal(m.p[19], 99);
   }

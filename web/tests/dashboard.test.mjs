@@ -5,9 +5,11 @@
 //
 // Screenshots go to target/screenshots/.
 import { chromium } from 'playwright-core';
+import { client } from './client.mjs';
 import assert from 'node:assert/strict';
 import { spawn } from 'node:child_process';
 import fs from 'node:fs';
+import os from 'node:os';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 
@@ -16,16 +18,7 @@ const base = process.env.UAVSEARCH_URL || 'http://127.0.0.1:8080';
 const shots = process.env.SCREENSHOTS || path.join(here, '../../target/screenshots');
 fs.mkdirSync(shots, { recursive: true });
 
-async function api(method, p, body) {
-  const r = await fetch(base + p, {
-    method,
-    headers: body ? { 'Content-Type': 'application/json' } : {},
-    body: body ? JSON.stringify(body) : undefined,
-  });
-  const data = await r.json();
-  assert.ok(r.ok, `${method} ${p}: ${JSON.stringify(data)}`);
-  return data;
-}
+const api = client(base);
 
 async function waitRun(id) {
   for (;;) {
@@ -243,6 +236,27 @@ await check('a batch run streamed at full speed keeps the page responsive', asyn
   }));
   assert.equal(await view(() => window.uavsearch.view.step), 900);
   console.log(`(longest gap between animation frames: ${gap.toFixed(0)} ms) `);
+});
+
+await check('a hundred-vehicle run plays to its end with a band for the fleet and a row per UAV', async () => {
+  // The mission of bench-scale's largest size on a smaller area.
+  const bin = process.env.UAVSEARCH_BIN || path.join(here, '../../target/debug/uavsearch');
+  const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'uavsearch-fleet-'));
+  await new Promise((resolve, reject) => {
+    const p = spawn(bin, ['bench-scale', '--sizes', '100x250000', '--duration', '30', '--missions', dir], { stdio: 'ignore' });
+    p.on('exit', (code) => (code === 0 ? resolve() : reject(new Error(`bench-scale --missions exited ${code}`))));
+  });
+  const mission = JSON.parse(fs.readFileSync(path.join(dir, 'scale-100x250000.json'), 'utf8'));
+  fs.rmSync(dir, { recursive: true });
+  const id = (await api('POST', '/api/runs', { mission, seed: 1 })).id;
+  await waitRun(id);
+  await page.goto(`${base}/runs/${id}`);
+  await page.waitForFunction(() => window.uavsearch.view.done && window.uavsearch.view.step === 30);
+  assert.equal(await page.locator('#uavs tbody tr').count(), 100);
+  assert.equal(await page.locator('#uavs tr[data-uav="100"] td').nth(1).textContent(), 'rotor');
+  // The map shows the grid of 500 x 500 cells, painted.
+  assert.deepEqual(await view(() => [window.uavsearch.view.map.grid.nx, window.uavsearch.view.map.grid.ny]), [500, 500]);
+  await page.screenshot({ path: path.join(shots, 'run-fleet-100.png') });
 });
 
 await check('an experiment shows its variants\' mean curves and summary', async () => {

@@ -131,7 +131,7 @@ impl Uav {
         e: &FleetEntry,
         t: &VehicleRuntime,
         grid: &Grid,
-        prior: &Arc<Vec<f64>>,
+        maps: &BeliefTemplate,
         fleet: usize,
         areas: usize,
     ) -> Uav {
@@ -145,7 +145,7 @@ impl Uav {
             next: pose,
             active: true,
             lost_at: e.lost_at,
-            belief: Belief::new(prior.clone()),
+            belief: maps.belief(),
             know: Knowledge::new(fleet, areas),
             plan: Vec::new(),
             plan_value: 0.0,

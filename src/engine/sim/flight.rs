@@ -70,40 +70,51 @@ impl Simulation {
         }
     }
 
+    /// A `near_miss` event for every pair of flying UAVs that came closer
+    /// than the near-miss distance since the last check. The pairs are
+    /// found by a bucket grid (`engine::spatial`) and taken in the order of
+    /// an all-pairs loop.
     pub(super) fn near_misses(&mut self, events: &mut Vec<Event>) {
         let n = self.uavs.len();
         let band = self.config.collision.altitude_band;
         let limit = self.config.safety.near_miss;
+        let pos: Vec<(f64, f64)> = self
+            .uavs
+            .iter()
+            .map(|u| self.grid.centre(u.pose.cx, u.pose.cy))
+            .collect();
+        let up = |k: usize| self.uavs[k].active && !self.landed(k);
+        let index = Buckets::new(&pos, limit, up);
+        let alt = |k: usize| self.types[self.uavs[k].kind].spec.altitude;
+        let mut close = Vec::new();
+        let mut near = Vec::new();
         for a in 0..n {
-            for b in (a + 1)..n {
-                let (ua, ub) = (&self.uavs[a], &self.uavs[b]);
-                let alt = |u: &Uav| self.types[u.kind].spec.altitude;
-                let up = |k: usize| self.uavs[k].active && !self.landed(k);
-                let close = up(a) && up(b) && (alt(ua) - alt(ub)).abs() <= band && {
-                    let (pa, pb) = (
-                        self.grid.centre(ua.pose.cx, ua.pose.cy),
-                        self.grid.centre(ub.pose.cx, ub.pose.cy),
-                    );
-                    (pa.0 - pb.0).hypot(pa.1 - pb.1) < limit
-                };
-                let was = std::mem::replace(&mut self.observer.near[a * n + b], close);
-                if close && !was {
-                    let (pa, pb) = (
-                        self.grid.centre(ua.pose.cx, ua.pose.cy),
-                        self.grid.centre(ub.pose.cx, ub.pose.cy),
-                    );
-                    let (ia, ib) = (ua.id, ub.id);
-                    self.event(
-                        events,
-                        EventKind::NearMiss {
-                            a: ia,
-                            b: ib,
-                            distance: (pa.0 - pb.0).hypot(pa.1 - pb.1),
-                        },
-                    );
+            if !up(a) {
+                continue;
+            }
+            index.near(pos[a], &mut near);
+            for &b in near.iter().filter(|&&b| b > a) {
+                let d = (pos[a].0 - pos[b].0).hypot(pos[a].1 - pos[b].1);
+                if (alt(a) - alt(b)).abs() <= band && d < limit {
+                    close.push((a, b, d));
                 }
             }
         }
+        let was = std::mem::take(&mut self.observer.near);
+        for &(a, b, distance) in &close {
+            if was.binary_search(&(a, b)).is_err() {
+                let (ia, ib) = (self.uavs[a].id, self.uavs[b].id);
+                self.event(
+                    events,
+                    EventKind::NearMiss {
+                        a: ia,
+                        b: ib,
+                        distance,
+                    },
+                );
+            }
+        }
+        self.observer.near = close.into_iter().map(|(a, b, _)| (a, b)).collect();
     }
 
     /// Every active UAV sees the denied areas within its perception range

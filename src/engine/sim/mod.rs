@@ -22,7 +22,8 @@ use serde::{Deserialize, Serialize};
 
 use super::baseline::{self, Planner, Point, Route};
 use super::belief::{
-    Belief, Confirmation, P_CEILING, Pos, Prior, SensorModel, log_odds, prior_probability,
+    Belief, BeliefTemplate, Confirmation, P_CEILING, Pos, Prior, SensorModel, log_odds,
+    prior_probability,
 };
 use super::comms::{
     Knowledge, KnownArea, KnownTarget, Package, Plan, StateRecord, package, receive,
@@ -39,6 +40,7 @@ use super::potential::{Field, Potential};
 use super::rng::{Purpose, stream};
 use super::sensor::{Footprint, JumpTable, slot};
 use super::solver::{Solution, exact, ga};
+use super::spatial::Buckets;
 use super::threat::{MovingArea, Obstacle};
 use super::world::{TrueTarget, World};
 
@@ -156,8 +158,9 @@ struct Observer {
     false_confirmations: u32,
     messages: u64,
     bytes_sent: u64,
-    /// Pairs of UAVs closer than the near-miss distance at the last check.
-    near: Vec<bool>,
+    /// Pairs `(a, b)`, `a < b`, of UAVs closer than the near-miss distance
+    /// at the last check, in increasing order.
+    near: Vec<(usize, usize)>,
     /// Global-map cells changed since the last record (marks and list).
     changed_mark: Vec<bool>,
     changed: Vec<u32>,
@@ -258,21 +261,13 @@ impl Simulation {
             .map(|t| VehicleRuntime::new(t, grid.cell, config.dt))
             .collect::<Result<Vec<_>, _>>()?;
         let fleet = config.fleet.len();
+        // Every map starts from the prior's p, computed once.
+        let maps = BeliefTemplate::new(prior, &model);
         let mut uavs: Vec<Uav> = config
             .fleet
             .iter()
             .enumerate()
-            .map(|(i, e)| {
-                Uav::new(
-                    i,
-                    e,
-                    &types[e.kind],
-                    &grid,
-                    &prior,
-                    fleet,
-                    world.areas.len(),
-                )
-            })
+            .map(|(i, e)| Uav::new(i, e, &types[e.kind], &grid, &maps, fleet, world.areas.len()))
             .collect();
         // Drifting targets are confirmed over a detection's neighbourhood.
         let near = if config.drift.is_some() {
@@ -283,7 +278,7 @@ impl Simulation {
         for u in &mut uavs {
             u.belief.confirm_near(near);
         }
-        let mut global = Belief::new(prior);
+        let mut global = maps.belief();
         global.confirm_near(near);
         let routes = build_routes(config, &types, &uavs, &grid);
         let g = &config.guidance;
@@ -306,7 +301,7 @@ impl Simulation {
                 false_confirmations: 0,
                 messages: 0,
                 bytes_sent: 0,
-                near: vec![false; fleet * fleet],
+                near: Vec::new(),
                 changed_mark: vec![false; grid.len()],
                 changed: Vec::new(),
                 last: empty_record(),

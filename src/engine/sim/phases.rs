@@ -166,7 +166,7 @@ impl Simulation {
             }
             self.observer
                 .pos
-                .look(idx, self.observer.global.looks()[idx]);
+                .look(idx, self.observer.global.looks_at(idx));
             let g = self.observer.global.observe(&self.model, idx, z);
             self.note_global(idx, g);
         }
@@ -262,9 +262,27 @@ impl Simulation {
             .collect();
         let mut rng = stream(self.seed, Purpose::Comms, 0, self.step as u64);
         let mut links = Vec::new();
+        // Range links: the senders within the longest range, by a bucket
+        // grid, in index order (so the packet-loss draws keep the order of
+        // the all-pairs loop).
+        let reach = self
+            .uavs
+            .iter()
+            .filter(|u| u.active)
+            .map(|u| self.types[u.kind].spec.comm_range)
+            .fold(0.0, f64::max);
+        let index = (!ideal).then(|| Buckets::new(&pos, reach, |k| self.uavs[k].active));
+        let mut near = Vec::new();
         for r in 0..n {
-            for s in 0..n {
-                if r == s || !self.uavs[r].active || !self.uavs[s].active {
+            if !self.uavs[r].active {
+                continue;
+            }
+            match &index {
+                Some(b) => b.near(pos[r], &mut near),
+                None => near.extend(0..n),
+            }
+            for s in near.drain(..) {
+                if r == s || !self.uavs[s].active {
                     continue;
                 }
                 let range = self.types[self.uavs[s].kind].spec.comm_range;
@@ -299,7 +317,8 @@ impl Simulation {
         }
         for &(s, r) in &links {
             let pkg = packages[s].as_ref().expect("links join active UAVs");
-            let fresh = receive(&mut self.uavs[r].know, r, pkg);
+            let (receiver, sender) = pair_mut(&mut self.uavs, r, s);
+            let fresh = receive(&mut receiver.know, r, pkg, &sender.know);
             for (c, rec) in fresh {
                 self.replay(r, c, &rec);
             }
@@ -309,7 +328,7 @@ impl Simulation {
             let me = &mut self.uavs[r];
             for t in &pkg.targets {
                 let cell = t.cell as usize;
-                let contradicted = me.belief.looks()[cell] > 0 && !me.belief.is_confirmed(cell);
+                let contradicted = me.belief.looks_at(cell) > 0 && !me.belief.is_confirmed(cell);
                 if !contradicted {
                     note_target(
                         &mut me.know,
@@ -433,5 +452,17 @@ pub(super) fn empty_record() -> StepRecord {
         messages: 0,
         bytes_sent: 0,
         uavs: Vec::new(),
+    }
+}
+
+/// `(&mut xs[a], &xs[b])` for `a != b`.
+fn pair_mut<T>(xs: &mut [T], a: usize, b: usize) -> (&mut T, &T) {
+    assert_ne!(a, b, "a pair of two");
+    if a < b {
+        let (lo, hi) = xs.split_at_mut(b);
+        (&mut lo[a], &hi[0])
+    } else {
+        let (lo, hi) = xs.split_at_mut(a);
+        (&mut hi[0], &lo[b])
     }
 }

@@ -78,7 +78,8 @@ impl Simulation {
                 return;
             }
         }
-        let source = p.coarsen(self.uavs[i].belief.revenue());
+        let revenue = self.uavs[i].belief.revenue();
+        let source = p.coarsen(|k| revenue.p(k));
         self.fields[i] = Some((self.step, Arc::new(p.solve(&source))));
     }
 
@@ -253,6 +254,27 @@ impl Simulation {
                 || p.1 > (1.0 - r.y_share) * h
         });
         table.evaluate(e1, e2, near_border)
+    }
+
+    /// True when no position [`Simulation::predict_peer`] would give for
+    /// `c` over `m` steps can lie within `radius` of `me`: a cheap bound
+    /// (each action of a plan moves to the square ring at the plan's `j`:
+    /// at most `j` cells on each axis), with room to spare for rounding.
+    fn surely_beyond(&self, i: usize, c: usize, m: usize, me: (f64, f64), radius: f64) -> bool {
+        let log = &self.uavs[i].know.peers[c];
+        let Some(last) = log.records.last() else {
+            return true;
+        };
+        let (from, actions) = match &log.plan {
+            Some(plan) if plan.step + 1 >= last.step => {
+                let want = (self.step + m as u32).saturating_sub(plan.step) as usize;
+                (plan.pose, want.min(plan.actions.len()))
+            }
+            _ => (last.pose, 0),
+        };
+        let (x, y) = self.grid.centre(from.cx, from.cy);
+        let travel = (actions + 1) as f64 * from.j.max(1) as f64 * self.grid.cell * 1.5;
+        (x - me.0).hypot(y - me.1) > radius + travel + self.grid.cell
     }
 
     /// Predicted positions of peer `c` as UAV `i` knows it, for steps
@@ -553,6 +575,7 @@ impl Simulation {
         let stale = (STALE_PEER_S / self.config.dt) as u32;
         let mut others = vec![Vec::new(); m];
         let mut relay = Vec::new();
+        let radius = self.config.collision.d_max + reach;
         for c in 0..self.uavs.len() {
             if c == i {
                 continue;
@@ -561,6 +584,15 @@ impl Simulation {
             let Some(latest) = u.know.peers[c].latest_step() else {
                 continue;
             };
+            // Only a relay values every rotor; a searcher skips the peers
+            // that cannot repel it before predicting their paths.
+            let relays = t.objective == Objective::Relay && ct.spec.role == Role::Rotor;
+            let repels = (ct.spec.altitude - alt).abs() <= band
+                && self.step.saturating_sub(latest) <= stale
+                && !self.surely_beyond(i, c, m, me, radius);
+            if !relays && !repels {
+                continue;
+            }
             let Some(path) = self.predict_peer(i, c, m) else {
                 continue;
             };
@@ -581,11 +613,8 @@ impl Simulation {
             }
             let near = path
                 .iter()
-                .any(|p| (p.0 - me.0).hypot(p.1 - me.1) <= self.config.collision.d_max + reach);
-            if (ct.spec.altitude - alt).abs() <= band
-                && self.step.saturating_sub(latest) <= stale
-                && near
-            {
+                .any(|p| (p.0 - me.0).hypot(p.1 - me.1) <= radius);
+            if repels && near {
                 for (q, p) in path.into_iter().enumerate() {
                     others[q].push(p);
                 }

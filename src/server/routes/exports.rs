@@ -18,10 +18,20 @@ use crate::server::state::AppState;
 pub struct MetricsQuery {
     #[serde(default)]
     format: Option<String>,
+    /// First step (default 0).
+    #[serde(default)]
+    from: Option<u32>,
+    /// One past the last step (default: to the end).
+    #[serde(default)]
+    to: Option<u32>,
+    /// With every UAV's rows (default true).
+    #[serde(default)]
+    uavs: Option<bool>,
 }
 
 /// `GET /api/runs/{id}/metrics`: JSON, or CSV with `?format=csv` or
-/// `Accept: text/csv`.
+/// `Accept: text/csv`; `from`/`to` choose steps `from..to`, `uavs=false`
+/// leaves out the per-UAV rows (a large fleet's series is mostly them).
 pub async fn metrics(
     State(s): State<AppState>,
     Path(raw): Path<String>,
@@ -44,7 +54,16 @@ pub async fn metrics(
             .and_then(|v| v.to_str().ok())
             .is_some_and(|a| a.contains("text/csv")),
     };
-    let series = s.store.metrics(id).await?;
+    // A window that ends before it starts holds no steps: an empty
+    // series, as `from` past the run's end gives.
+    let (from, to) = (q.from.unwrap_or(0), q.to.unwrap_or(u32::MAX));
+    let series = if from < to {
+        s.store
+            .records_with(id, from, to, q.uavs.unwrap_or(true))
+            .await?
+    } else {
+        Vec::new()
+    };
     if csv {
         let body = off_thread(move || {
             let records: Vec<_> = series.into_iter().map(|t| t.record).collect();

@@ -42,6 +42,10 @@ export function sessionText(r) {
   return null;
 }
 
+// Fleets larger than this show a band (lowest to highest UAV, with the
+// median) on the curves instead of a line per UAV.
+export const BAND_FLEET = 12;
+
 export class RunPanels {
   constructor() {
     this.chartU = h('canvas', { id: 'chart-u', role: 'img', 'aria-label': 'Uncertainty over time' });
@@ -73,11 +77,29 @@ export class RunPanels {
     // The time axis grows with the run (to its whole duration once it is past a quarter).
     const now = (records[step] || {}).t || 0;
     const tmax = Math.min(duration || 1, Math.max(60, now * 1.25, (duration || 1) * (now > (duration || 1) / 4 ? 1 : 0)));
-    const perUav = (key) => (recs[0] ? recs[0].uavs.map((u0, i) => ({
-      color: OKABE_ITO[i % 8], width: 1, points: recs.filter((r) => r.uavs[i] && r.uavs[i].active).map((r) => [r.t, r.uavs[i][key]]),
-    })) : []);
+    const perUav = (key) => {
+      if (!recs[0]) return [];
+      if (recs[0].uavs.length <= BAND_FLEET) {
+        return recs[0].uavs.map((u0, i) => ({
+          color: OKABE_ITO[i % 8], width: 1, points: recs.filter((r) => r.uavs[i] && r.uavs[i].active).map((r) => [r.t, r.uavs[i][key]]),
+        }));
+      }
+      // A large fleet: the band from the lowest to the highest UAV, and
+      // its median, instead of a line each.
+      const points = [];
+      for (const r of recs) {
+        // Once per record and series: a record does not change.
+        const bands = r.bands || (r.bands = {});
+        if (!bands[key]) {
+          const v = r.uavs.filter((u) => u.active).map((u) => u[key]).sort((a, b) => a - b);
+          bands[key] = v.length ? [r.t, v[v.length >> 1], v[0], v[v.length - 1]] : [];
+        }
+        if (bands[key].length) points.push(bands[key]);
+      }
+      return [{ color: '#0072B2', width: 1, band: 'rgba(0,114,178,.18)', points }];
+    };
     drawChart(this.chartU, {
-      title: 'Uncertainty (global: black; per UAV: colours)', tmax, ymax: 1,
+      title: `Uncertainty (global: black; per UAV: ${(recs[0] && recs[0].uavs.length > BAND_FLEET) ? 'band and median' : 'colours'})`, tmax, ymax: 1,
       series: [...perUav('uncertainty'), { color: '#000', width: 2.2, points: recs.map((r) => [r.t, r.uncertainty]) }],
     });
     drawChart(this.chartR, {
@@ -92,15 +114,32 @@ export class RunPanels {
     });
   }
 
+  // The UAV table at `rec`: its rows are built once per fleet and their
+  // cells rewritten only where the text changed (a hundred rows rebuilt
+  // every animation frame would stall the page).
   updateUavs(rec) {
     if (!rec) return;
-    this.uavBody.replaceChildren(...rec.uavs.map((u, i) => h('tr', { class: u.active ? '' : 'lost', 'data-uav': u.id },
-      h('td', {}, h('span', { class: 'swatch', style: `background:${OKABE_ITO[i % 8]}` }), `${u.id}${u.active ? '' : ' (lost)'}`),
-      h('td', {}, u.type), h('td', { class: 'battery' }, battery(u)), h('td', {}, u.j), h('td', {}, u.m),
-      h('td', {}, u.kw.map((k) => k.toFixed(2)).join(' / ')),
-      h('td', {}, `${u.messages_sent} / ${u.messages_received}`),
-      h('td', {}, `${(u.bytes_sent / 1000).toFixed(1)} / ${(u.bytes_received / 1000).toFixed(1)}`),
-      h('td', {}, u.decision_ms.toFixed(2)))));
+    if (!this.rows || this.rows.length !== rec.uavs.length) {
+      this.rows = rec.uavs.map((u, i) => {
+        const swatch = h('span', { class: 'swatch', style: `background:${OKABE_ITO[i % 8]}` });
+        const cells = ['', '', 'battery', '', '', '', '', '', ''].map((c) => h('td', c ? { class: c } : {}));
+        return { tr: h('tr', { 'data-uav': u.id }, ...cells), cells, swatch, text: [] };
+      });
+      this.uavBody.replaceChildren(...this.rows.map((r) => r.tr));
+    }
+    rec.uavs.forEach((u, i) => {
+      const row = this.rows[i];
+      const text = [`${u.id}${u.active ? '' : ' (lost)'}`, u.type, battery(u), String(u.j), String(u.m),
+        u.kw.map((k) => k.toFixed(2)).join(' / '), `${u.messages_sent} / ${u.messages_received}`,
+        `${(u.bytes_sent / 1000).toFixed(1)} / ${(u.bytes_received / 1000).toFixed(1)}`, u.decision_ms.toFixed(2)];
+      if (row.tr.dataset.uav !== String(u.id)) row.tr.dataset.uav = u.id;
+      row.tr.className = u.active ? '' : 'lost';
+      text.forEach((t, k) => {
+        if (row.text[k] === t) return;
+        row.text[k] = t;
+        if (k === 0) row.cells[0].replaceChildren(row.swatch, t); else row.cells[k].textContent = t;
+      });
+    });
   }
 
   // The last 40 events up to `step`, newest first.

@@ -13,6 +13,10 @@ import { RunControls } from './run-controls.js';
 import { RunPanels } from './run-panels.js';
 
 const PLAYBACK_STEPS_PER_SECOND = 30;
+// Milliseconds of queued frames one animation frame applies at most.
+const DRAIN_MS = 12;
+// The panels beside the map are redrawn at most this often (ms).
+const PANELS_MS = 250;
 
 export class RunView {
   constructor(id) {
@@ -197,9 +201,9 @@ export class RunView {
       return;
     }
     if (f.full) { this.p.fill(0); this.u.fill(0); }
-    const touched = [];
-    applyCells(decodeCells(f.cells), this.p, this.u, touched);
-    if (f.full) this.paintAll(); else this.paint(touched);
+    const runs = [];
+    applyCells(decodeCells(f.cells), this.p, this.u, runs);
+    if (f.full) this.paintAll(); else this.paint(runs);
     this.records[f.step] = f;
     this.step = f.step;
     this.areas = f.areas;
@@ -229,12 +233,23 @@ export class RunView {
     if (applied) {
       this.slider.value = this.step;
       this.sliderLabel.textContent = `step ${this.step} · t = ${(this.records[this.step] || {}).t ?? 0} s`;
+      this.panelsBehind = true;
+    }
+    // The table, the events and the curves follow the map at most every
+    // PANELS_MS while steps stream in (a run followed live at its pace
+    // updates them every step), and at once when the view stops (paused,
+    // a seek's step reached, the run's end).
+    const now = performance.now();
+    const panels = this.panelsBehind && (this.mode === 'paused' || now - (this.panelsAt || 0) >= PANELS_MS);
+    if (panels) {
+      this.panelsBehind = false;
+      this.panelsAt = now;
       this.panels.updateUavs(this.records[this.step]);
       this.panels.updateEvents(this.events, this.step);
       this.fillLose();
     }
-    if (applied || this.dirty) {
-      this.render();
+    if (applied || this.dirty || panels) {
+      this.render(panels);
       this.dirty = false;
     }
   }
@@ -253,7 +268,10 @@ export class RunView {
   // the seek target; returns how many it applied.
   drain(budget) {
     let applied = 0;
-    while (this.queue.length && applied < budget) {
+    // At most some 12 ms of frames a tick: a stored run streams faster
+    // than a large map can be applied, and the page must keep drawing.
+    const until = performance.now() + DRAIN_MS;
+    while (this.queue.length && applied < budget && (applied === 0 || performance.now() < until)) {
       const f = this.queue[0];
       if (this.mode === 'paused' && this.target !== null && f.type === 'step' && f.step > this.target) break;
       if (this.mode === 'paused' && this.target === null && this.done) break;
@@ -268,8 +286,8 @@ export class RunView {
 
   // ------------------------------------------------------------ drawing
 
-  paint(indices) {
-    this.map.paint(indices, this.layer === 'p' ? this.p : this.u, this.layer === 'p' ? LUT_P : LUT_U);
+  paint(runs) {
+    this.map.paint(runs, this.layer === 'p' ? this.p : this.u, this.layer === 'p' ? LUT_P : LUT_U);
   }
 
   paintAll() {
@@ -278,11 +296,12 @@ export class RunView {
     this.dirty = true;
   }
 
-  render() {
+  // The map, and the curves when `charts`.
+  render(charts = true) {
     this.map.render({
       targets: this.hello.targets, found: this.found, records: this.records, step: this.step,
       areas: this.areas, links: this.links, plan: this.plan, types: this.types,
     });
-    this.panels.renderCharts(this.records, this.step, this.duration, this.hello.targets.length);
+    if (charts) this.panels.renderCharts(this.records, this.step, this.duration, this.hello.targets.length);
   }
 }
