@@ -144,7 +144,7 @@ fn external_session() -> String {
                 }
                 let p = session.next_pose(i);
                 let (mut x, y) = grid.centre(p.cx, p.cy);
-                if step % 5 == 0 {
+                if step.is_multiple_of(5) {
                     x += grid.cell;
                 }
                 Some(Observation {

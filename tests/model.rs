@@ -114,6 +114,7 @@ impl Case {
             threats: &self.threats,
             margin: 2.0,
             border: 2,
+            area: None,
             orbit: None,
             guide: None,
         }
@@ -520,6 +521,7 @@ fn eq13_and_eq26_by_hand() {
         threats: &threats,
         margin: 0.0,
         border: 0,
+        area: None,
         orbit: None,
         guide: None,
     };

@@ -412,6 +412,9 @@ pub struct Belief {
     chi: Vec<f64>,
     sum_p: f64,
     sum_chi: f64,
+    /// Cells the area searches (all of them on a rectangle): what
+    /// uncertainty and coverage are shares of.
+    searched: u32,
     initial_p: f64,
     observed: u32,
     repeated_looks: u64,
@@ -446,7 +449,12 @@ struct Memo {
 
 impl Memo {
     fn new(prior: &[f64], model: &SensorModel) -> Option<Arc<Memo>> {
-        let lo = prior.iter().copied().reduce(f64::min)?;
+        // Cells outside an outlined area (`-inf`) are not the background.
+        let lo = prior
+            .iter()
+            .copied()
+            .filter(|l| l.is_finite())
+            .reduce(f64::min)?;
         Some(Arc::new(Memo {
             prior: lo.to_bits(),
             miss: model.miss.to_bits(),
@@ -492,6 +500,7 @@ pub struct BeliefTemplate {
     prior: Arc<Vec<f64>>,
     cells: Vec<Cell>,
     sum_p: f64,
+    searched: u32,
     memo: Option<Arc<Memo>>,
 }
 
@@ -500,34 +509,44 @@ impl BeliefTemplate {
         let p: Vec<f64> = prior.iter().map(|&l| 1.0 / (1.0 + (-l).exp())).collect();
         let sum_p = p.iter().sum();
         let memo = Memo::new(&prior, model);
-        let cells = p
+        // A cell an outlined area does not search (prior `p = 0`) starts
+        // as one looked at so often that its `chi` is 0: it earns nothing
+        // in the objective, adds nothing to the sums, and takes no look.
+        let cells: Vec<Cell> = p
             .iter()
             .zip(Memo::states(&memo, &prior))
-            .map(|(&planned, state)| Cell {
+            .zip(prior.iter())
+            .map(|((&planned, state), l)| Cell {
                 planned,
-                looks: 0,
+                looks: if *l == f64::NEG_INFINITY {
+                    MAX_CELL_LOOKS
+                } else {
+                    0
+                },
                 hits: 0,
                 state,
             })
             .collect();
+        let searched = cells.iter().filter(|c| c.looks == 0).count() as u32;
         BeliefTemplate {
             prior,
             cells,
             sum_p,
+            searched,
             memo,
         }
     }
 
     /// A map that has seen nothing.
     pub fn belief(&self) -> Belief {
-        let n = self.cells.len();
         Belief {
             memo: self.memo.clone(),
             prior: self.prior.clone(),
             cells: self.cells.clone(),
             chi: Vec::new(),
             sum_p: self.sum_p,
-            sum_chi: n as f64,
+            sum_chi: self.searched as f64,
+            searched: self.searched,
             initial_p: self.sum_p,
             observed: 0,
             repeated_looks: 0,
@@ -887,7 +906,7 @@ impl Belief {
 
     /// Mean `chi` over the area: the paper's environmental uncertainty.
     pub fn uncertainty(&self) -> f64 {
-        self.sum_chi / self.len() as f64
+        self.sum_chi / self.searched as f64
     }
 
     /// `sum (1 - zeta) p` relative to its value before any look.
@@ -897,7 +916,7 @@ impl Belief {
 
     /// Share of cells looked at at least once.
     pub fn coverage(&self) -> f64 {
-        self.observed as f64 / self.len() as f64
+        self.observed as f64 / self.searched as f64
     }
 
     /// Looks at cells that had been looked at before.
@@ -1010,7 +1029,7 @@ mod tests {
             } else {
                 (seed >> 33) as usize % 64
             };
-            let z = (seed >> 20) % 97 == 0;
+            let z = (seed >> 20).is_multiple_of(97);
             assert_eq!(a.observe(&m, i, z), b.observe(&m, i, z), "look {k}");
         }
         assert!(a.cells[3].looks > 600);

@@ -8,6 +8,7 @@
 //! fly, [`super::sim::Simulation::new`]). Nothing here is serde: the
 //! mission document is the only input format.
 
+use super::area::Outline;
 use super::baseline::Planner;
 use super::belief::Prior;
 use super::drift::Drift;
@@ -26,6 +27,8 @@ pub struct Config {
     pub height: f64,
     /// Cell side `r`, metres.
     pub cell: f64,
+    /// The area when it is not the whole `L x W` rectangle (`engine::area`).
+    pub outline: Option<Outline>,
     /// Decision interval `dt`, seconds.
     pub dt: f64,
     /// Steps to simulate (`duration / dt`).

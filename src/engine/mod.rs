@@ -5,6 +5,7 @@
 //! | module | paper | what |
 //! |---|---|---|
 //! | [`grid`] | eq. 25 | cells and coordinates |
+//! | [`area`] | — | polygon areas with holes: the searched and flyable cells |
 //! | [`belief`] | eqs. 3-6 | existence probability and uncertainty maps |
 //! | [`sensor`] | sec. III | footprints and the planner's span tables |
 //! | [`motion`] | eqs. 15-24 | the jump grid and usable `j` |
@@ -22,6 +23,7 @@
 //! | [`sim`] | — | the stepper |
 //! | [`metrics`] | sec. VII | per-step records, events, summaries |
 
+pub mod area;
 pub mod baseline;
 pub mod belief;
 pub mod comms;

@@ -26,6 +26,7 @@
 //! safety margin of a known denied area at that time. Infeasible sequences
 //! rank below every feasible one (the paper's `J^ < 0`).
 
+use super::area::Clearance;
 use super::belief::Revenue;
 use super::grid::Grid;
 use super::motion::Pose;
@@ -143,6 +144,10 @@ pub struct Problem<'a> {
     pub margin: f64,
     /// Cells kept clear of the area's edge.
     pub border: i32,
+    /// Where the vehicle may fly on an outlined area (`engine::area`):
+    /// the border is then kept from the outline's edges and holes too.
+    /// `None`: the rectangle.
+    pub area: Option<&'a Clearance>,
     /// The terminal constraint's circles; `None` leaves it out.
     pub orbit: Option<Orbit<'a>>,
     /// The long-range term of the guided MPC; `None` is the paper's MPC.
@@ -255,6 +260,12 @@ impl<'a> Problem<'a> {
         if to.cx < b || to.cy < b || to.cx >= self.grid.nx - b || to.cy >= self.grid.ny - b {
             return false;
         }
+        if let Some(area) = self.area
+            && !(area.allows(self.grid, to.cx, to.cy, b)
+                && area.allows_segment(self.grid, (from.cx, from.cy), (to.cx, to.cy), b))
+        {
+            return false;
+        }
         let threats = &self.threats[q - 1];
         if q == self.m && !self.terminal_safe(to) {
             return false;
@@ -292,6 +303,14 @@ impl<'a> Problem<'a> {
             {
                 return false;
             }
+            if let Some(area) = self.area
+                && !path
+                    .cells
+                    .iter()
+                    .all(|&(dx, dy)| area.allows(self.grid, at.cx + dx, at.cy + dy, b))
+            {
+                return false;
+            }
             threats.iter().all(|t| {
                 let margin = self.margin + t.speed * orbit.seconds;
                 // The whole circle lies within `extent` of the last cell.
@@ -317,6 +336,11 @@ impl<'a> Problem<'a> {
         .into_iter()
         .fold(f64::INFINITY, f64::min)
             * r;
+        // On an outlined area, the distance to where it may not fly.
+        let edge = match self.area {
+            Some(area) => edge.min((area.at(self.grid, to.cx, to.cy) as f64 - 1.0 - b) * r),
+            None => edge,
+        };
         let a = self.grid.centre(from.cx, from.cy);
         let c = self.grid.centre(to.cx, to.cy);
         self.threats[q - 1]

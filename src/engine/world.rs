@@ -5,6 +5,7 @@
 
 use serde::Serialize;
 
+use super::area::{AreaMask, Outline};
 use super::config::{Config, Targets};
 use super::grid::Grid;
 use super::rng::{Purpose, normal, stream};
@@ -30,6 +31,20 @@ impl TrueTarget {
             cell: grid.index(cx.clamp(0, grid.nx - 1), cy.clamp(0, grid.ny - 1)),
         }
     }
+}
+
+/// The centre of the searched cell nearest to `p` (`p` itself when the
+/// area has none, which validation rules out).
+fn nearest_searched(grid: &Grid, outline: &Outline, p: (f64, f64)) -> (f64, f64) {
+    let mask = AreaMask::new(grid, outline);
+    (0..grid.len())
+        .filter(|&i| mask.searched(i))
+        .map(|i| grid.centre_of_index(i))
+        .min_by(|a, b| {
+            let d = |q: &(f64, f64)| (q.0 - p.0).powi(2) + (q.1 - p.1).powi(2);
+            d(a).total_cmp(&d(b))
+        })
+        .unwrap_or(p)
 }
 
 /// The world of one run.
@@ -80,6 +95,11 @@ impl World {
                                 p.y + sigma * normal(&mut rng),
                             );
                             let inside = q.0 >= 0.0 && q.1 >= 0.0 && q.0 < w && q.1 < h;
+                            let inside = inside
+                                && config
+                                    .outline
+                                    .as_ref()
+                                    .is_none_or(|o| o.searches(grid, q.0, q.1));
                             let free = areas
                                 .iter()
                                 .all(|a| !a.is_static() || a.shape.distance(q) > 0.0);
@@ -88,7 +108,13 @@ impl World {
                                 break;
                             }
                         }
-                        (best.0.clamp(0.0, w - 1e-6), best.1.clamp(0.0, h - 1e-6))
+                        let best = (best.0.clamp(0.0, w - 1e-6), best.1.clamp(0.0, h - 1e-6));
+                        match &config.outline {
+                            Some(o) if !o.searches(grid, best.0, best.1) => {
+                                nearest_searched(grid, o, best)
+                            }
+                            _ => best,
+                        }
                     })
                     .collect()
             }

@@ -81,7 +81,7 @@ pub fn mission(size: Size, duration: f64, seed: u64) -> Result<Mission, MissionE
                 "type": "rotor",
                 "x": (i % k) as f64 * spacing + spacing / 2.0,
                 "y": (i / k) as f64 * spacing + spacing / 2.0,
-                "heading": if (i / k) % 2 == 0 { 0.0 } else { 180.0 },
+                "heading": if (i / k).is_multiple_of(2) { 0.0 } else { 180.0 },
             })
         })
         .collect();

@@ -20,6 +20,7 @@ impl Mission {
             width: self.area.width,
             height: self.area.height,
             cell: self.area.cell,
+            outline: self.outline(),
             dt: self.dt,
             steps: self.steps(),
             priors: self.priors.clone(),

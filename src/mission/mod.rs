@@ -17,6 +17,7 @@ mod drift;
 mod fleet;
 pub mod geo;
 pub mod limits;
+pub mod outline;
 pub mod scenarios;
 mod validate;
 
@@ -123,9 +124,11 @@ pub struct Mission {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Area {
-    /// `L`, metres east-west.
+    /// `L`, metres east-west (set from a lon/lat `boundary` when absent).
+    #[serde(default)]
     pub width: f64,
     /// `W`, metres north-south.
+    #[serde(default)]
     pub height: f64,
     /// Cell side `r`, metres.
     #[serde(default = "defaults::cell")]
@@ -133,6 +136,9 @@ pub struct Area {
     /// WGS84 position of the south-west corner.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub origin: Option<GeoOrigin>,
+    /// The area's outline when it is not the whole rectangle (`outline`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub boundary: Option<outline::Boundary>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -496,11 +502,13 @@ pub fn merge_patch(target: &mut serde_json::Value, patch: &serde_json::Value) {
 
 /// Deserialises a mission from a JSON value, naming the failing field.
 pub fn from_value(value: serde_json::Value) -> Result<Mission, MissionError> {
-    serde_path_to_error::deserialize(value).map_err(|e| {
+    let mut m: Mission = serde_path_to_error::deserialize(value).map_err(|e| {
         let path = e.path().to_string();
         let field = if path == "." { String::new() } else { path };
         MissionError::new(field, e.into_inner().to_string())
-    })
+    })?;
+    m.resolve_area()?;
+    Ok(m)
 }
 
 impl Mission {
@@ -516,13 +524,14 @@ impl Mission {
             ));
         }
         let mut de = serde_json::Deserializer::from_str(text);
-        let mission: Mission = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let mut mission: Mission = serde_path_to_error::deserialize(&mut de).map_err(|e| {
             let path = e.path().to_string();
             let field = if path == "." { String::new() } else { path };
             MissionError::new(field, e.into_inner().to_string())
         })?;
         de.end()
             .map_err(|e| MissionError::new("", format!("trailing characters: {e}")))?;
+        mission.resolve_area()?;
         mission.validate()?;
         Ok(mission)
     }

@@ -96,6 +96,7 @@ impl Mission {
         self.check_denied_areas()?;
         self.check_vehicles(cells as usize)?;
         self.check_drift()?;
+        self.check_boundary()?;
         self.check_comms_and_solver()?;
         at_most("variants", self.variants.len(), MAX_VARIANTS)?;
         for (name, v) in &self.variants {
@@ -561,10 +562,10 @@ fn check_expert_table(table: &ExpertTable) -> Result<(), (String, String)> {
             return bad(format!("e2[{i}].from"), "rows must be in increasing order");
         }
     }
-    if let Some(b) = table.border {
-        if !(1..=MAX_HORIZON).contains(&b.m) {
-            return bad("border.m".into(), "must lie in 1..=12");
-        }
+    if let Some(b) = table.border
+        && !(1..=MAX_HORIZON).contains(&b.m)
+    {
+        return bad("border.m".into(), "must lie in 1..=12");
     }
     Ok(())
 }

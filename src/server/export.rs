@@ -49,18 +49,17 @@ pub fn tracks(mission: &Mission, series: &[StepRecord], footprints: bool) -> Val
                 ..Track::default()
             });
             e.coords.push(o.lon_lat(u.x, u.y));
-            if footprints {
-                if let Some(f) = mission
+            if footprints
+                && let Some(f) = mission
                     .vehicle_types
                     .get(&u.vehicle_type)
                     .and_then(|t| t.sensor)
-                {
-                    let ring: Vec<[f64; 2]> = footprint_ring(&f, u.x, u.y, u.heading)
-                        .into_iter()
-                        .map(|(x, y)| o.lon_lat(x, y))
-                        .collect();
-                    e.prints.push(json!([ring]));
-                }
+            {
+                let ring: Vec<[f64; 2]> = footprint_ring(&f, u.x, u.y, u.heading)
+                    .into_iter()
+                    .map(|(x, y)| o.lon_lat(x, y))
+                    .collect();
+                e.prints.push(json!([ring]));
             }
         }
     }
@@ -96,14 +95,29 @@ fn lat_lon(o: &Frame, x: f64, y: f64) -> [f64; 2] {
     [lat, lon]
 }
 
-/// The `.plan` geofence: the area included, the denied areas excluded.
+/// The `.plan` geofence: the area included (its rectangle, or each
+/// polygon of its boundary with the holes as exclusion polygons), the
+/// denied areas excluded.
 fn fence(mission: &Mission, o: &Frame) -> Value {
     let (w, h) = (mission.area.width, mission.area.height);
-    let mut polygons = vec![json!({
-        "inclusion": true,
-        "polygon": [lat_lon(o, 0.0, 0.0), lat_lon(o, w, 0.0), lat_lon(o, w, h), lat_lon(o, 0.0, h)],
-        "version": 1,
-    })];
+    let ring = |inclusion: bool, points: &[[f64; 2]]| {
+        json!({
+            "inclusion": inclusion,
+            "polygon": points.iter().map(|p| lat_lon(o, p[0], p[1])).collect::<Vec<_>>(),
+            "version": 1,
+        })
+    };
+    let mut polygons = match mission.outline() {
+        None => vec![ring(true, &[[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]])],
+        Some(outline) => outline
+            .parts
+            .iter()
+            .flat_map(|p| {
+                std::iter::once(ring(true, &p.shell))
+                    .chain(p.holes.iter().map(|hole| ring(false, &hole.ring)))
+            })
+            .collect(),
+    };
     let mut circles = Vec::new();
     for area in &mission.denied_areas {
         match area.shape.geometry() {
@@ -112,11 +126,7 @@ fn fence(mission: &Mission, o: &Frame) -> Value {
                 "inclusion": false,
                 "version": 1,
             })),
-            Geometry::Polygon { points } => polygons.push(json!({
-                "inclusion": false,
-                "polygon": points.iter().map(|p| lat_lon(o, p[0], p[1])).collect::<Vec<_>>(),
-                "version": 1,
-            })),
+            Geometry::Polygon { points } => polygons.push(ring(false, &points)),
         }
     }
     json!({"circles": circles, "polygons": polygons, "version": 2})

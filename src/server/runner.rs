@@ -293,10 +293,10 @@ impl Runner {
         };
         let mut stored = Stored::default();
         for e in self.store.commands(id).await? {
-            if let (EventKind::Command { command }, true) = (&e.kind, e.step <= last + 1) {
-                if let Ok(c) = serde_json::from_value::<Command>(command.clone()) {
-                    stored.commands.push((e.step, c));
-                }
+            if let (EventKind::Command { command }, true) = (&e.kind, e.step <= last + 1)
+                && let Ok(c) = serde_json::from_value::<Command>(command.clone())
+            {
+                stored.commands.push((e.step, c));
             }
         }
         let check = self.store.records(id, last, last + 1).await?;

@@ -148,10 +148,10 @@ impl Feed {
                         .runner
                         .control(self.run)
                         .and_then(|c| c.session.as_ref().and_then(|x| x.plan()));
-                    if let Some(p) = plan {
-                        if p.step == self.next.saturating_sub(1) {
-                            self.out.push_back(p.to_text());
-                        }
+                    if let Some(p) = plan
+                        && p.step == self.next.saturating_sub(1)
+                    {
+                        self.out.push_back(p.to_text());
                     }
                 }
                 None => {

@@ -108,7 +108,12 @@ impl Simulation {
                     self.observer.pos.add(&extra);
                     self.observer.global.add_probability(&self.model, &extra)
                 } else {
-                    let map = prior_map(&self.grid, &self.priors, self.config.p_floor);
+                    let map = prior_map(
+                        &self.grid,
+                        &self.priors,
+                        self.config.p_floor,
+                        self.area.as_deref(),
+                    );
                     for u in &mut self.uavs {
                         for (idx, c) in u.belief.set_prior(&self.model, map.clone()) {
                             note_target(&mut u.know, &self.grid, idx, c, step);

@@ -204,7 +204,7 @@ impl Simulation {
             .footprint(i, pose)
             .into_iter()
             .map(|(dx, dy)| (pose.cx + dx, pose.cy + dy))
-            .filter(|&(x, y)| self.grid.contains(x, y))
+            .filter(|&(x, y)| self.searchable(x, y))
             .map(|(x, y)| self.grid.index(x, y) as u32)
             .collect();
         inside.sort_unstable();

@@ -5,6 +5,7 @@
 use std::sync::OnceLock;
 
 use super::*;
+use crate::engine::area::Clearance;
 use crate::engine::config::{Expert, FleetEntry, VehicleType};
 
 /// A vehicle type as the engine runs it.
@@ -22,6 +23,8 @@ pub(super) struct VehicleRuntime {
     pub(super) scored_tables: Vec<OnceLock<JumpTable>>,
     /// Full circles by `j` (the terminal constraint), built on first use.
     pub(super) orbits: Vec<OnceLock<Vec<[OrbitPath; 2]>>>,
+    /// Where it may fly on an outlined area, at its altitude.
+    pub(super) clearance: Option<Arc<Clearance>>,
 }
 
 impl VehicleRuntime {
@@ -54,6 +57,7 @@ impl VehicleRuntime {
             sensor_tables: tables(),
             scored_tables: tables(),
             orbits: (0..=MAX_JUMP).map(|_| OnceLock::new()).collect(),
+            clearance: None,
         })
     }
 

@@ -40,7 +40,11 @@ impl Simulation {
             let id = self.uavs[i].id;
             let a = self.grid.centre(from.cx, from.cy);
             let b = self.grid.centre(to.cx, to.cy);
-            if !self.grid.contains(to.cx, to.cy) {
+            let allowed = match &self.types[self.uavs[i].kind].clearance {
+                None => self.grid.contains(to.cx, to.cy),
+                Some(c) => c.at(&self.grid, to.cx, to.cy) > 0,
+            };
+            if !allowed {
                 self.event(
                     events,
                     EventKind::ConstraintViolation {

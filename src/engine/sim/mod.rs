@@ -20,6 +20,7 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
+use super::area::{AreaMask, Clearance};
 use super::baseline::{self, Planner, Point, Route};
 use super::belief::{
     Belief, BeliefTemplate, Confirmation, P_CEILING, Pos, Prior, SensorModel, log_odds,
@@ -146,6 +147,8 @@ pub struct Simulation {
     /// Events of the decisions before the first step (a vehicle that must
     /// turn home at once), reported with the first step.
     early: Vec<Event>,
+    /// The searched cells of an outlined area (`None`: the rectangle).
+    area: Option<Arc<AreaMask>>,
 }
 
 /// What an observer with every message holds: the global maps, POS, and
@@ -197,15 +200,60 @@ struct Truth {
     found: Vec<Option<u32>>,
 }
 
-fn prior_map(grid: &Grid, priors: &[Prior], floor: f64) -> Arc<Vec<f64>> {
+/// The prior's log-odds per cell; `-inf` (`p = 0`) on the cells an
+/// outlined area does not search.
+fn prior_map(grid: &Grid, priors: &[Prior], floor: f64, area: Option<&AreaMask>) -> Arc<Vec<f64>> {
     let mut v = Vec::with_capacity(grid.len());
     for cy in 0..grid.ny {
         for cx in 0..grid.nx {
             let (x, y) = grid.centre(cx, cy);
-            v.push(log_odds(prior_probability(priors, x, y, floor)));
+            if area.is_some_and(|a| !a.searched(v.len())) {
+                v.push(f64::NEG_INFINITY);
+            } else {
+                v.push(log_odds(prior_probability(priors, x, y, floor)));
+            }
         }
     }
     Arc::new(v)
+}
+
+/// Each vehicle type's clearance on an outlined area (one map per
+/// altitude), and a check that every vehicle starts and lands where it
+/// may fly.
+fn outline_clearances(
+    area: &AreaMask,
+    grid: &Grid,
+    config: &Config,
+    types: &mut [VehicleRuntime],
+) -> Result<(), ConfigError> {
+    let mut by_altitude: Vec<(u64, Arc<Clearance>)> = Vec::new();
+    for t in types.iter_mut() {
+        let alt = t.spec.altitude;
+        let c = match by_altitude.iter().find(|(a, _)| *a == alt.to_bits()) {
+            Some((_, c)) => c.clone(),
+            None => {
+                let c = Arc::new(area.clearance(grid, alt));
+                by_altitude.push((alt.to_bits(), c.clone()));
+                c
+            }
+        };
+        t.clearance = Some(c);
+    }
+    for (i, e) in config.fleet.iter().enumerate() {
+        let c = types[e.kind].clearance.as_ref().expect("set above");
+        for (what, (x, y)) in [("start", (e.x, e.y)), ("launch", e.launch)] {
+            let (cx, cy) = grid.cell_of(x, y);
+            if c.at(grid, cx, cy) == 0 {
+                return Err(ConfigError {
+                    field: format!("fleet[{i}]"),
+                    message: format!(
+                        "its {what} ({x}, {y}) is outside the area or in a hole it may not fly over"
+                    ),
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 impl Simulation {
@@ -239,7 +287,11 @@ impl Simulation {
             .drift
             .as_ref()
             .map(|d| Box::new(Drifting::new(d, &grid, config.dt, config.p_floor)));
-        let mut prior = prior_map(&grid, &config.priors, config.p_floor);
+        let area = config
+            .outline
+            .as_ref()
+            .map(|o| Arc::new(AreaMask::new(&grid, o)));
+        let mut prior = prior_map(&grid, &config.priors, config.p_floor, area.as_deref());
         let pos = match &mut drifting {
             None => Pos::new(&prior, s.p_d),
             Some(d) => {
@@ -255,11 +307,14 @@ impl Simulation {
                 Pos::moving(truth, s.p_d)
             }
         };
-        let types = config
+        let mut types = config
             .vehicle_types
             .iter()
             .map(|t| VehicleRuntime::new(t, grid.cell, config.dt))
             .collect::<Result<Vec<_>, _>>()?;
+        if let Some(a) = &area {
+            outline_clearances(a, &grid, config, &mut types)?;
+        }
         let fleet = config.fleet.len();
         // Every map starts from the prior's p, computed once.
         let maps = BeliefTemplate::new(prior, &model);
@@ -317,6 +372,7 @@ impl Simulation {
             track: vec![None; fleet],
             routes,
             source,
+            area,
         };
         sim.perceive();
         let mut early = Vec::new();

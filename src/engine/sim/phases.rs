@@ -142,6 +142,18 @@ impl Simulation {
             .any(|i| self.is_target(i))
     }
 
+    /// True when cell `(x, y)` is part of the search: in the grid and, on
+    /// an outlined area, in it and in no hole. Only such cells are
+    /// sensed.
+    #[inline]
+    pub(super) fn searchable(&self, x: i32, y: i32) -> bool {
+        self.grid.contains(x, y)
+            && self
+                .area
+                .as_ref()
+                .is_none_or(|a| a.searched(self.grid.index(x, y)))
+    }
+
     /// UAV `i` senses its footprint: `z = 1` with `P_D` on a target's cell,
     /// `P_F` elsewhere (spec 3), drawn from the truth, or as the vehicle
     /// reported it when the world is external.
@@ -154,7 +166,7 @@ impl Simulation {
         };
         for (dx, dy) in cells {
             let (x, y) = (pose.cx + dx, pose.cy + dy);
-            if !self.grid.contains(x, y) {
+            if !self.searchable(x, y) {
                 continue;
             }
             let idx = self.grid.index(x, y);
@@ -198,7 +210,7 @@ impl Simulation {
         let mut detections = Vec::new();
         for &(dx, dy) in cells {
             let (x, y) = (pose.cx + dx, pose.cy + dy);
-            if !self.grid.contains(x, y) {
+            if !self.searchable(x, y) {
                 continue;
             }
             let idx = self.grid.index(x, y);
@@ -229,7 +241,7 @@ impl Simulation {
         let (sx, sy) = self.carried(rec.step, pose);
         for (dx, dy) in cells {
             let (x, y) = (pose.cx + dx, pose.cy + dy);
-            if !self.grid.contains(x, y) {
+            if !self.searchable(x, y) {
                 continue;
             }
             let z = rec
@@ -237,7 +249,7 @@ impl Simulation {
                 .binary_search(&(self.grid.index(x, y) as u32))
                 .is_ok();
             let (x, y) = (x + sx, y + sy);
-            if !self.grid.contains(x, y) {
+            if !self.searchable(x, y) {
                 continue;
             }
             let idx = self.grid.index(x, y);

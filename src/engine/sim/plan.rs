@@ -73,10 +73,11 @@ impl Simulation {
         }
         let p = self.potential.as_ref().expect("reads_potential");
         let every = ((p.params.every / self.config.dt).round() as u32).max(1);
-        if let Some((at, _)) = &self.fields[i] {
-            if self.step >= *at && self.step - at < every {
-                return;
-            }
+        if let Some((at, _)) = &self.fields[i]
+            && self.step >= *at
+            && self.step - at < every
+        {
+            return;
         }
         let revenue = self.uavs[i].belief.revenue();
         let source = p.coarsen(|k| revenue.p(k));
@@ -776,6 +777,7 @@ impl DecisionContext {
             threats: &self.threats,
             margin: self.margin,
             border: self.border,
+            area: t.clearance.as_deref(),
             guide: match &self.long_range {
                 Some(LongRange::Guide { field, weight }) => Some(Guide {
                     field,

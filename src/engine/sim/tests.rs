@@ -14,6 +14,7 @@ fn config() -> Config {
         width: 200.0,
         height: 120.0,
         cell: 4.0,
+        outline: None,
         dt: 1.0,
         steps: 30,
         priors: vec![Prior {

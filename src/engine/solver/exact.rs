@@ -140,10 +140,10 @@ impl Search<'_, '_> {
         if to_go == f64::NEG_INFINITY {
             return;
         }
-        if let Some(b) = &self.best {
-            if acc + to_go < b.value - slack(b.value) {
-                return;
-            }
+        if let Some(b) = &self.best
+            && acc + to_go < b.value - slack(b.value)
+        {
+            return;
         }
         // Children by relaxed value, best first.
         let next_to_go = &self.levels[depth + 1].to_go;
@@ -159,10 +159,10 @@ impl Search<'_, '_> {
             if bound == f64::NEG_INFINITY {
                 break;
             }
-            if let Some(b) = &self.best {
-                if acc + bound < b.value - slack(b.value) {
-                    break;
-                }
+            if let Some(b) = &self.best
+                && acc + bound < b.value - slack(b.value)
+            {
+                break;
             }
             let u = ORDER[a];
             let child_state = self.levels[depth].child[state][a] as usize;
@@ -199,14 +199,14 @@ pub fn solve(problem: &Problem, cov: &mut Coverage, warm: &[Vec<i8>]) -> Option<
         nodes: 0,
     };
     for w in warm.iter().filter(|w| w.len() == m) {
-        if let Some(v) = problem.evaluate(cov, w) {
-            if s.best.as_ref().is_none_or(|b| v > b.value) {
-                s.best = Some(Solution {
-                    actions: w.clone(),
-                    value: v,
-                    work: 0,
-                });
-            }
+        if let Some(v) = problem.evaluate(cov, w)
+            && s.best.as_ref().is_none_or(|b| v > b.value)
+        {
+            s.best = Some(Solution {
+                actions: w.clone(),
+                value: v,
+                work: 0,
+            });
         }
     }
     let root = problem.root();

@@ -1,0 +1,439 @@
+//! An area of any shape (issue 12, model spec 1): `area.boundary`, a
+//! GeoJSON `Polygon` or `MultiPolygon` (RFC 7946 geometry) in WGS84
+//! lon/lat, or in the local metres of the rectangle when `units` is
+//! `"metres"`.
+//!
+//! ```json
+//! "area": {
+//!   "cell": 10,
+//!   "boundary": {
+//!     "geometry": {"type": "Polygon", "coordinates": [[[lon, lat], ...], [[...hole...]]]},
+//!     "hole_ceilings": [null, 120]
+//!   }
+//! }
+//! ```
+//!
+//! A geographic boundary fixes the rectangle: when `width`, `height` and
+//! `origin` are not given, parsing sets them (`Mission::resolve_area`) to
+//! the boundary's bounding box in the area's transverse Mercator frame
+//! (`geo::Frame`, centred on the boundary's lon/lat box). A document that
+//! gives them (as one written back by the service does) keeps them, and
+//! validation checks that the boundary lies in that rectangle. Inner
+//! rings are holes; `hole_ceilings[k]` is the ceiling of the `k`-th hole
+//! counted over the polygons in order (absent or `null`: no vehicle may
+//! fly over it). Validity (closed rings, no self-intersection, holes in
+//! their shell) is checked by `geo`'s OGC validation in local metres.
+
+use geo::{Coord, LineString, MultiPolygon, Polygon, Validation};
+use serde::{Deserialize, Serialize};
+
+use super::validate::{finite, positive};
+use super::{GeoOrigin, Mission, MissionError, geo as frame};
+use crate::engine::area::{MAX_HOLES, Outline, Part};
+use crate::engine::grid::Grid;
+
+/// Most vertices over every ring of a boundary.
+pub const MAX_BOUNDARY_VERTICES: usize = 20_000;
+/// Most polygons of a multipolygon.
+pub const MAX_BOUNDARY_PARTS: usize = 64;
+
+/// The outline of an area that is not the whole rectangle.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Boundary {
+    pub geometry: BoundaryGeometry,
+    /// `lonlat` (WGS84 degrees, the default) or `metres` (the local frame).
+    #[serde(default, skip_serializing_if = "BoundaryUnits::is_lon_lat")]
+    pub units: BoundaryUnits,
+    /// Per hole, in order over the polygons: the ceiling above which it
+    /// may be flown over, metres (`null` or absent: never).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub hole_ceilings: Vec<Option<f64>>,
+}
+
+/// A GeoJSON geometry: positions `[x, y]` (or `[lon, lat]`, an optional
+/// third value, the altitude, is ignored), rings closed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type")]
+pub enum BoundaryGeometry {
+    Polygon {
+        coordinates: Vec<Vec<Vec<f64>>>,
+    },
+    MultiPolygon {
+        coordinates: Vec<Vec<Vec<Vec<f64>>>>,
+    },
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundaryUnits {
+    #[default]
+    Lonlat,
+    Metres,
+}
+
+impl BoundaryUnits {
+    fn is_lon_lat(&self) -> bool {
+        *self == BoundaryUnits::Lonlat
+    }
+}
+
+/// The polygons of a geometry, each a list of rings, with the field path
+/// of each ring.
+fn polygons(g: &BoundaryGeometry) -> Vec<(String, &[Vec<Vec<f64>>])> {
+    const F: &str = "area.boundary.geometry.coordinates";
+    match g {
+        BoundaryGeometry::Polygon { coordinates } => vec![(F.to_string(), coordinates.as_slice())],
+        BoundaryGeometry::MultiPolygon { coordinates } => coordinates
+            .iter()
+            .enumerate()
+            .map(|(k, p)| (format!("{F}[{k}]"), p.as_slice()))
+            .collect(),
+    }
+}
+
+impl Boundary {
+    /// Checks the shape of the document (counts, positions, closed rings,
+    /// coordinate ranges) before anything is projected.
+    fn check_positions(&self) -> Result<(), MissionError> {
+        let parts = polygons(&self.geometry);
+        if parts.is_empty() {
+            return Err(MissionError::new(
+                "area.boundary.geometry.coordinates",
+                "a MultiPolygon needs at least one polygon",
+            ));
+        }
+        if parts.len() > MAX_BOUNDARY_PARTS {
+            return Err(MissionError::new(
+                "area.boundary.geometry.coordinates",
+                format!("more than {MAX_BOUNDARY_PARTS} polygons"),
+            ));
+        }
+        let mut vertices = 0;
+        let mut holes = 0;
+        for (f, rings) in &parts {
+            if rings.is_empty() {
+                return Err(MissionError::new(
+                    f.clone(),
+                    "a polygon needs its outer ring",
+                ));
+            }
+            holes += rings.len() - 1;
+            for (r, ring) in rings.iter().enumerate() {
+                let f = format!("{f}[{r}]");
+                vertices += ring.len();
+                if vertices > MAX_BOUNDARY_VERTICES {
+                    return Err(MissionError::new(
+                        f,
+                        format!("the boundary has more than {MAX_BOUNDARY_VERTICES} positions"),
+                    ));
+                }
+                if ring.len() < 4 {
+                    return Err(MissionError::new(
+                        f,
+                        "a ring needs at least 4 positions (3 corners and the first again)",
+                    ));
+                }
+                for (k, p) in ring.iter().enumerate() {
+                    let f = format!("{f}[{k}]");
+                    if !(2..=3).contains(&p.len()) {
+                        return Err(MissionError::new(f, "a position is [x, y] or [x, y, z]"));
+                    }
+                    finite(&format!("{f}[0]"), p[0])?;
+                    finite(&format!("{f}[1]"), p[1])?;
+                    if self.units == BoundaryUnits::Lonlat {
+                        if !(-180.0..=180.0).contains(&p[0]) {
+                            return Err(MissionError::new(
+                                format!("{f}[0]"),
+                                format!("longitude {} is outside [-180, 180]", p[0]),
+                            ));
+                        }
+                        if !(-85.0..=85.0).contains(&p[1]) {
+                            return Err(MissionError::new(
+                                format!("{f}[1]"),
+                                format!("latitude {} is outside [-85, 85]", p[1]),
+                            ));
+                        }
+                    }
+                }
+                if ring[0][..2] != ring[ring.len() - 1][..2] {
+                    return Err(MissionError::new(
+                        f,
+                        "a ring must be closed: its last position repeats its first (RFC 7946)",
+                    ));
+                }
+            }
+        }
+        if holes > MAX_HOLES {
+            return Err(MissionError::new(
+                "area.boundary.geometry.coordinates",
+                format!("more than {MAX_HOLES} holes"),
+            ));
+        }
+        if self.hole_ceilings.len() > holes {
+            return Err(MissionError::new(
+                "area.boundary.hole_ceilings",
+                format!("{} ceilings for {holes} holes", self.hole_ceilings.len()),
+            ));
+        }
+        for (k, c) in self.hole_ceilings.iter().enumerate() {
+            if let Some(c) = c {
+                positive(&format!("area.boundary.hole_ceilings[{k}]"), *c)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The lon/lat bounding box of a geographic boundary:
+/// `(lon_min, lat_min, lon_max, lat_max)`.
+fn lon_lat_box(g: &BoundaryGeometry) -> (f64, f64, f64, f64) {
+    let mut b = (
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for (_, rings) in polygons(g) {
+        for p in rings.iter().flatten() {
+            b = (b.0.min(p[0]), b.1.min(p[1]), b.2.max(p[0]), b.3.max(p[1]));
+        }
+    }
+    b
+}
+
+impl Mission {
+    /// Fills in the rectangle of a geographic boundary that does not give
+    /// it (module docs). Called by parsing, before validation.
+    pub(super) fn resolve_area(&mut self) -> Result<(), MissionError> {
+        let Some(b) = &self.area.boundary else {
+            return Ok(());
+        };
+        b.check_positions()?;
+        if b.units != BoundaryUnits::Lonlat {
+            return Ok(());
+        }
+        let given = (
+            self.area.width != 0.0,
+            self.area.height != 0.0,
+            self.area.origin.is_some(),
+        );
+        match given {
+            (false, false, false) => {}
+            (true, true, true) => return Ok(()),
+            _ => {
+                return Err(MissionError::new(
+                    "area",
+                    "a boundary in lon/lat gives width, height and origin all or none \
+                     (none: they are its bounding box)",
+                ));
+            }
+        }
+        let (lon0, lat0, lon1, lat1) = lon_lat_box(&b.geometry);
+        // A provisional frame centred on the lon/lat box.
+        let k = 111_320.0;
+        let w0 = (lon1 - lon0) * k * ((lat0 + lat1) / 2.0).to_radians().cos();
+        let h0 = (lat1 - lat0) * k;
+        let f0 = frame::Frame::new(
+            GeoOrigin {
+                lat: lat0,
+                lon: lon0,
+            },
+            w0,
+            h0,
+        );
+        let mut bx = (
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        );
+        for (field, rings) in polygons(&b.geometry) {
+            for p in rings.iter().flatten() {
+                let (x, y) = f0.local(p[1], p[0]).map_err(|e| {
+                    MissionError::new(
+                        field.clone(),
+                        format!("{e}: the area spans too much of the globe"),
+                    )
+                })?;
+                bx = (bx.0.min(x), bx.1.min(y), bx.2.max(x), bx.3.max(y));
+            }
+        }
+        let [lon, lat] = f0.lon_lat(bx.0, bx.1);
+        self.area.origin = Some(GeoOrigin { lat, lon });
+        self.area.width = bx.2 - bx.0;
+        self.area.height = bx.3 - bx.1;
+        Ok(())
+    }
+
+    /// The boundary's rings in local metres: by polygon, shell first.
+    fn local_rings(&self, b: &Boundary) -> Result<Vec<Vec<Vec<[f64; 2]>>>, MissionError> {
+        let f = (b.units == BoundaryUnits::Lonlat).then(|| self.frame());
+        polygons(&b.geometry)
+            .into_iter()
+            .map(|(field, rings)| {
+                rings
+                    .iter()
+                    .map(|ring| {
+                        // The closing position is implicit in the engine.
+                        ring[..ring.len() - 1]
+                            .iter()
+                            .map(|p| match &f {
+                                None => Ok([p[0], p[1]]),
+                                Some(f) => f
+                                    .local(p[1], p[0])
+                                    .map(|(x, y)| [x, y])
+                                    .map_err(|e| MissionError::new(field.clone(), e.to_string())),
+                            })
+                            .collect()
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// Validates the boundary of a resolved area: it lies in the
+    /// rectangle, it is a valid (multi)polygon, it searches some cells,
+    /// and the mission uses nothing that does not yet know outlines.
+    pub(super) fn check_boundary(&self) -> Result<(), MissionError> {
+        let Some(b) = &self.area.boundary else {
+            return Ok(());
+        };
+        b.check_positions()?;
+        if self.planner.is_survey() {
+            return Err(MissionError::new(
+                "planner",
+                "the survey planners do not lay out routes on a boundary yet; use mpc, guided_mpc or hedac",
+            ));
+        }
+        if self.drift.is_some() {
+            return Err(MissionError::new(
+                "drift",
+                "targets do not drift on an area with a boundary yet",
+            ));
+        }
+        let rings = self.local_rings(b)?;
+        let (w, h) = (self.area.width, self.area.height);
+        let tol = 1.0 + 1e-6 * w.max(h);
+        for ((field, _), polygon) in polygons(&b.geometry).iter().zip(&rings) {
+            for (r, ring) in polygon.iter().enumerate() {
+                for (k, p) in ring.iter().enumerate() {
+                    if p[0] < -tol || p[1] < -tol || p[0] > w + tol || p[1] > h + tol {
+                        return Err(MissionError::new(
+                            format!("{field}[{r}][{k}]"),
+                            format!(
+                                "lies at ({:.1}, {:.1}) m, outside the {w} x {h} m area",
+                                p[0], p[1]
+                            ),
+                        ));
+                    }
+                }
+            }
+            let poly = Polygon::new(
+                line_string(&polygon[0]),
+                polygon[1..].iter().map(|r| line_string(r)).collect(),
+            );
+            if let Err(e) = poly.check_validation() {
+                return Err(MissionError::new(
+                    field.clone(),
+                    format!("not a valid polygon: {e}"),
+                ));
+            }
+        }
+        if rings.len() > 1 {
+            let multi = MultiPolygon::new(
+                rings
+                    .iter()
+                    .map(|p| {
+                        Polygon::new(
+                            line_string(&p[0]),
+                            p[1..].iter().map(|r| line_string(r)).collect(),
+                        )
+                    })
+                    .collect(),
+            );
+            if let Err(e) = multi.check_validation() {
+                return Err(MissionError::new(
+                    "area.boundary.geometry.coordinates",
+                    format!("not a valid multipolygon: {e}"),
+                ));
+            }
+        }
+        let outline = self.outline().expect("a boundary has an outline");
+        let grid = Grid::new(w, h, self.area.cell);
+        let searched = crate::engine::area::AreaMask::new(&grid, &outline).searched_cells();
+        if searched == 0 {
+            return Err(MissionError::new(
+                "area.boundary",
+                format!("holds no cell centre of {} m cells", self.area.cell),
+            ));
+        }
+        // Where the vehicles start and land, and the true targets.
+        for (i, e) in self.fleet.iter().enumerate() {
+            let alt = self.vehicle_types[&e.vehicle_type].altitude;
+            let launch = e.launch.map(|p| (p.x, p.y));
+            for (f, p) in [
+                (format!("fleet[{i}]"), Some((e.x, e.y))),
+                (format!("fleet[{i}].launch"), launch),
+            ] {
+                let Some((x, y)) = p else { continue };
+                if !outline.flies(&grid, x, y, alt) {
+                    return Err(MissionError::new(
+                        f,
+                        format!(
+                            "({x}, {y}) is outside the area's boundary or in a hole it may not fly over"
+                        ),
+                    ));
+                }
+            }
+        }
+        if let super::Targets::Explicit { positions } = &self.targets {
+            for (i, p) in positions.iter().enumerate() {
+                if !outline.searches(&grid, p.x, p.y) {
+                    return Err(MissionError::new(
+                        format!("targets.positions[{i}]"),
+                        format!(
+                            "({}, {}) is outside the area's boundary or in a hole",
+                            p.x, p.y
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The engine's outline of the area (`None`: the whole rectangle).
+    /// Validated missions only.
+    pub fn outline(&self) -> Option<Outline> {
+        let b = self.area.boundary.as_ref()?;
+        let rings = self.local_rings(b).ok()?;
+        let mut ceilings = b
+            .hole_ceilings
+            .iter()
+            .copied()
+            .chain(std::iter::repeat(None));
+        Some(Outline {
+            parts: rings
+                .into_iter()
+                .map(|mut p| {
+                    let shell = p.remove(0);
+                    Part {
+                        shell,
+                        holes: p
+                            .into_iter()
+                            .map(|ring| crate::engine::area::Hole {
+                                ring,
+                                ceiling: ceilings.next().flatten(),
+                            })
+                            .collect(),
+                    }
+                })
+                .collect(),
+        })
+    }
+}
+
+fn line_string(ring: &[[f64; 2]]) -> LineString {
+    LineString::new(ring.iter().map(|p| Coord { x: p[0], y: p[1] }).collect())
+}

@@ -1,0 +1,372 @@
+//! Areas of any shape (issue 12, items 1-2): a boundary polygon with
+//! holes, in metres or lon/lat. Cells outside it or in a hole are not
+//! part of the search, and no vehicle is ever placed where it may not fly.
+
+use serde_json::{Value, json};
+
+use uavsearch::engine::area::Outline;
+use uavsearch::engine::grid::Grid;
+use uavsearch::engine::metrics::StepRecord;
+use uavsearch::mission::{Mission, scenarios};
+
+/// paper-homogeneous, its rotors only (4), for `duration` s.
+fn rotors(duration: f64) -> Value {
+    let mut doc = scenarios::document("paper-homogeneous").unwrap();
+    doc["duration"] = json!(duration);
+    doc["variants"] = json!({});
+    doc
+}
+
+fn run(doc: &Value, seed: u64) -> Vec<StepRecord> {
+    let m = Mission::from_json(&doc.to_string()).unwrap_or_else(|e| panic!("{e:?}"));
+    let mut sim = m.simulation(seed).unwrap();
+    (0..m.steps()).map(|_| sim.step().record).collect()
+}
+
+fn error_of(doc: &Value) -> (String, String) {
+    match Mission::from_json(&doc.to_string()) {
+        Err(e) => (e.field, e.message),
+        Ok(_) => panic!("accepted: {doc}"),
+    }
+}
+
+fn ring(points: &[[f64; 2]]) -> Value {
+    let mut r: Vec<Value> = points.iter().map(|p| json!(p)).collect();
+    r.push(json!(points[0]));
+    Value::Array(r)
+}
+
+fn rect(x0: f64, y0: f64, x1: f64, y1: f64) -> Vec<[f64; 2]> {
+    vec![[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
+}
+
+fn metres(rings: &[Vec<[f64; 2]>]) -> Value {
+    json!({
+        "geometry": {"type": "Polygon", "coordinates": rings.iter().map(|r| ring(r)).collect::<Vec<_>>()},
+        "units": "metres",
+    })
+}
+
+#[test]
+fn a_boundary_equal_to_the_rectangle_runs_the_rectangle_bit_for_bit() {
+    let plain = rotors(120.0);
+    let mut outlined = plain.clone();
+    outlined["area"]["boundary"] = metres(&[rect(0.0, 0.0, 1600.0, 800.0)]);
+    let (a, b) = (run(&plain, 7), run(&outlined, 7));
+    assert_eq!(
+        serde_json::to_string(&a).unwrap(),
+        serde_json::to_string(&b).unwrap()
+    );
+}
+
+#[test]
+fn the_left_half_as_a_boundary_searches_as_the_half_sized_rectangle() {
+    // Four rotors and targets in the left half (x < 800): a boundary that
+    // is that half of 1600 x 800 and an 800 x 800 rectangle must give the
+    // same flights, and metrics over the same cells.
+    let mut half = rotors(150.0);
+    half["area"]["width"] = json!(800.0);
+    half["denied_areas"] = json!([]);
+    half["priors"] = json!([
+        {"x": 300.0, "y": 600.0, "c": 0.3, "v": 50.0},
+        {"x": 600.0, "y": 200.0, "c": 0.3, "v": 50.0}
+    ]);
+    half["targets"] = json!({"kind": "explicit", "positions": [{"x": 310.0, "y": 590.0}, {"x": 590.0, "y": 230.0}]});
+    half["fleet"] = json!([
+        {"type": "rotor", "x": 100.0, "y": 100.0, "heading": 0.0},
+        {"type": "rotor", "x": 100.0, "y": 700.0, "heading": 0.0},
+        {"type": "rotor", "x": 700.0, "y": 400.0, "heading": 180.0},
+    ]);
+    let mut outlined = half.clone();
+    outlined["area"]["width"] = json!(1600.0);
+    outlined["area"]["boundary"] = metres(&[rect(0.0, 0.0, 800.0, 800.0)]);
+    let (a, b) = (run(&half, 3), run(&outlined, 3));
+    let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * x.abs().max(1.0);
+    for (ra, rb) in a.iter().zip(&b) {
+        let t = ra.t;
+        for (ua, ub) in ra.uavs.iter().zip(&rb.uavs) {
+            assert_eq!(
+                (ua.x, ua.y, ua.heading, ua.j),
+                (ub.x, ub.y, ub.heading, ub.j),
+                "t {t}"
+            );
+        }
+        assert_eq!(ra.targets_found, rb.targets_found, "t {t}");
+        assert_eq!(ra.coverage, rb.coverage, "t {t}");
+        assert_eq!(ra.uncertainty, rb.uncertainty, "t {t}");
+        assert!(
+            close(ra.residual_probability, rb.residual_probability),
+            "t {t}"
+        );
+        assert!(close(ra.pos, rb.pos), "t {t}: {} {}", ra.pos, rb.pos);
+    }
+    // Something was searched.
+    assert!(a.last().unwrap().coverage > 0.05);
+}
+
+/// A U-shaped 1600 x 800 area (a notch from the north between x 600 and
+/// 1100, down to y 350), a lake the fixed-wing may cross (ceiling 100 m)
+/// and a town no vehicle may.
+fn u_shaped() -> Value {
+    let mut doc = scenarios::document("paper-homogeneous").unwrap();
+    doc["duration"] = json!(200.0);
+    let patch = doc["variants"]["S3"].clone();
+    uavsearch::mission::merge_patch(&mut doc, &patch);
+    doc["variants"] = json!({});
+    let shell = vec![
+        [0.0, 0.0],
+        [1600.0, 0.0],
+        [1600.0, 800.0],
+        [1100.0, 800.0],
+        [1100.0, 350.0],
+        [600.0, 350.0],
+        [600.0, 800.0],
+        [0.0, 800.0],
+    ];
+    let mut b = metres(&[
+        shell,
+        rect(300.0, 450.0, 450.0, 600.0),
+        rect(1250.0, 100.0, 1400.0, 250.0),
+    ]);
+    b["hole_ceilings"] = json!([100.0, null]);
+    doc["area"]["boundary"] = b;
+    // Two targets are in the notch: moved out of it.
+    doc["targets"]["positions"][0] = json!({"x": 1300.0, "y": 600.0});
+    doc["targets"]["positions"][3] = json!({"x": 870.0, "y": 300.0});
+    doc
+}
+
+#[test]
+fn on_a_concave_area_with_holes_no_vehicle_is_ever_where_it_may_not_fly() {
+    let doc = u_shaped();
+    let m = Mission::from_json(&doc.to_string()).unwrap();
+    let outline: Outline = m.outline().unwrap();
+    let grid = Grid::new(1600.0, 800.0, 4.0);
+    let altitude = |kind: &str| m.vehicle_types[kind].altitude;
+    let records = run(&doc, 11);
+    let mut over_lake = 0;
+    for r in &records {
+        for u in r.uavs.iter().filter(|u| u.active) {
+            assert!(
+                outline.flies(&grid, u.x, u.y, altitude(&u.vehicle_type)),
+                "t {}: UAV {} ({}) at ({}, {})",
+                r.t,
+                u.id,
+                u.vehicle_type,
+                u.x,
+                u.y
+            );
+            if (300.0..450.0).contains(&u.x) && (450.0..600.0).contains(&u.y) {
+                over_lake += 1;
+            }
+        }
+        assert!((0.0..=1.0).contains(&r.coverage) && (0.0..=1.0).contains(&r.uncertainty));
+    }
+    // Only the fixed-wing, above the lake's ceiling, may have crossed it.
+    let fixed_wing_only = records.iter().all(|r| {
+        r.uavs.iter().all(|u| {
+            u.vehicle_type == "fixed_wing"
+                || !((300.0..450.0).contains(&u.x) && (450.0..600.0).contains(&u.y))
+        })
+    });
+    assert!(fixed_wing_only, "a rotor over the lake ({over_lake} fixes)");
+    let last = records.last().unwrap();
+    assert!(last.coverage > 0.02, "{}", last.coverage);
+    assert_eq!(records[0].targets_found, 0);
+}
+
+#[test]
+fn metrics_count_only_the_searched_cells() {
+    // Cells by centre (4 m cells, centres at 4 c + 2): 400 x 200, less the
+    // notch (x in [600, 1100): 125 columns; y >= 350: rows 87..=199, 113)
+    // and each hole (37 columns by 38 rows, or 38 by 37): 80,000 - 14,125
+    // - 2 x 1,406 = 63,063. Before any look the uncertainty is 1 and the
+    // coverage 0 over them.
+    let doc = u_shaped();
+    let m = Mission::from_json(&doc.to_string()).unwrap();
+    let grid = Grid::new(1600.0, 800.0, 4.0);
+    let mask = uavsearch::engine::area::AreaMask::new(&grid, &m.outline().unwrap());
+    assert_eq!(mask.searched_cells(), 80_000 - 125 * 113 - 2 * 37 * 38);
+    let mut sim = m.simulation(1).unwrap();
+    let r = sim.last_record();
+    assert_eq!((r.uncertainty, r.coverage), (1.0, 0.0));
+    // After a while: no look ever fell on a cell that is not searched, and
+    // the coverage is the share of searched cells looked at.
+    for _ in 0..60 {
+        sim.step();
+    }
+    let looks: Vec<u32> = sim.global().looks().collect();
+    let mut seen = 0;
+    for (i, &l) in looks.iter().enumerate() {
+        if mask.searched(i) {
+            assert!(l < u16::MAX as u32, "{i}");
+            seen += (l > 0) as usize;
+        } else {
+            assert_eq!(l, u16::MAX as u32, "cell {i} was looked at");
+        }
+    }
+    assert!(seen > 0);
+    let c = sim.last_record().coverage;
+    assert_eq!(c, seen as f64 / mask.searched_cells() as f64);
+}
+
+/// About 3.9 x 3.3 km near 46 N, concave, with a square lake.
+fn lon_lat_doc() -> Value {
+    let mut doc = rotors(60.0);
+    doc["vehicle_types"]
+        .as_object_mut()
+        .unwrap()
+        .remove("fixed_wing");
+    doc["denied_areas"] = json!([]);
+    doc["targets"] = json!({"kind": "from_priors"});
+    doc["area"] = json!({
+        "cell": 10.0,
+        "boundary": {"geometry": {"type": "Polygon", "coordinates": [
+            [[10.0, 46.0], [10.05, 46.0], [10.05, 46.03], [10.02, 46.012], [10.0, 46.03], [10.0, 46.0]],
+            [[10.01, 46.005], [10.015, 46.005], [10.015, 46.01], [10.01, 46.01], [10.01, 46.005]]
+        ]}}
+    });
+    doc["priors"] = json!([{"x": 2000.0, "y": 600.0, "c": 0.3, "v": 100.0}]);
+    doc["fleet"] = json!([
+        {"type": "rotor", "x": 2000.0, "y": 300.0, "heading": 0.0},
+        {"type": "rotor", "x": 3000.0, "y": 900.0, "heading": 90.0}
+    ]);
+    doc
+}
+
+#[test]
+fn a_lon_lat_boundary_sets_the_rectangle_and_round_trips() {
+    let doc = lon_lat_doc();
+    let m = Mission::from_json(&doc.to_string()).unwrap_or_else(|e| panic!("{e:?}"));
+    let (w, h) = (m.area.width, m.area.height);
+    // 0.05 degrees of longitude at 46 N: 111.32 km cos 46 x 0.05 = 3.87 km;
+    // 0.03 of latitude: 3.34 km (the ellipsoid's meridian arc).
+    assert!((w - 3_870.0).abs() < 15.0, "{w}");
+    assert!((h - 3_335.0).abs() < 15.0, "{h}");
+    let o = m.area.origin.unwrap();
+    assert!(
+        (o.lon - 10.0).abs() < 1e-3 && (o.lat - 46.0).abs() < 1e-4,
+        "{o:?}"
+    );
+    // Every vertex projects into the rectangle; the frame maps it back.
+    let outline = m.outline().unwrap();
+    let f = m.frame();
+    for p in outline.parts[0]
+        .shell
+        .iter()
+        .chain(&outline.parts[0].holes[0].ring)
+    {
+        assert!(
+            p[0] > -1.0 && p[1] > -1.0 && p[0] < w + 1.0 && p[1] < h + 1.0,
+            "{p:?}"
+        );
+        let [lon, lat] = f.lon_lat(p[0], p[1]);
+        let (x, y) = f.local(lat, lon).unwrap();
+        assert!((x - p[0]).abs() < 1e-6 && (y - p[1]).abs() < 1e-6);
+    }
+    // The resolved document parses to the same mission.
+    let again = Mission::from_json(&serde_json::to_string(&m).unwrap()).unwrap();
+    assert_eq!(again, m);
+    // It runs.
+    let mut sim = m.simulation(2).unwrap();
+    for _ in 0..20 {
+        sim.step();
+    }
+}
+
+#[test]
+fn bad_boundaries_are_refused_naming_the_field() {
+    let with_boundary = |b: Value| {
+        let mut doc = rotors(60.0);
+        doc["area"]["boundary"] = b;
+        doc
+    };
+    let bowtie = metres(&[vec![[0.0, 0.0], [800.0, 800.0], [800.0, 0.0], [0.0, 800.0]]]);
+    let (f, msg) = error_of(&with_boundary(bowtie));
+    assert_eq!(f, "area.boundary.geometry.coordinates");
+    assert!(
+        msg.contains("self-intersect") || msg.contains("intersect"),
+        "{msg}"
+    );
+
+    let hole_out = metres(&[
+        rect(0.0, 0.0, 800.0, 800.0),
+        rect(900.0, 100.0, 1000.0, 200.0),
+    ]);
+    let (f, msg) = error_of(&with_boundary(hole_out));
+    assert_eq!(f, "area.boundary.geometry.coordinates");
+    assert!(
+        msg.contains("interior") || msg.contains("exterior"),
+        "{msg}"
+    );
+
+    let open = json!({"geometry": {"type": "Polygon", "coordinates": [[[0, 0], [800, 0], [800, 800], [0, 800]]]}, "units": "metres"});
+    let (f, msg) = error_of(&with_boundary(open));
+    assert_eq!(f, "area.boundary.geometry.coordinates[0]");
+    assert!(msg.contains("closed"), "{msg}");
+
+    let mut far = rotors(60.0);
+    far["area"] = json!({"cell": 10, "boundary": {"geometry": {"type": "Polygon", "coordinates": [
+        [[10.0, 46.0], [200.0, 46.0], [10.05, 46.03], [10.0, 46.0]]]}}});
+    let (f, msg) = error_of(&far);
+    assert_eq!(f, "area.boundary.geometry.coordinates[0][1][0]");
+    assert!(msg.contains("longitude 200"), "{msg}");
+
+    let outside = metres(&[rect(0.0, 0.0, 1700.0, 800.0)]);
+    let (f, _) = error_of(&with_boundary(outside));
+    assert_eq!(f, "area.boundary.geometry.coordinates[0][1]");
+
+    // A start in the notch of the U.
+    let mut doc = u_shaped();
+    doc["fleet"][0]["x"] = json!(800.0);
+    doc["fleet"][0]["y"] = json!(600.0);
+    let (f, msg) = error_of(&doc);
+    assert_eq!(f, "fleet[0]");
+    assert!(msg.contains("outside the area's boundary"), "{msg}");
+
+    // A rotor may not start on the lake (ceiling 100 m, it flies at 40).
+    let mut doc = u_shaped();
+    doc["fleet"][0]["x"] = json!(400.0);
+    doc["fleet"][0]["y"] = json!(500.0);
+    assert_eq!(error_of(&doc).0, "fleet[0]");
+
+    let mut doc = u_shaped();
+    doc["planner"] = json!("lawnmower");
+    assert_eq!(error_of(&doc).0, "planner");
+
+    let mut doc = u_shaped();
+    doc["area"]["boundary"]["hole_ceilings"] = json!([1.0, 2.0, 3.0]);
+    assert_eq!(error_of(&doc).0, "area.boundary.hole_ceilings");
+}
+
+#[test]
+fn the_plan_export_fences_the_boundary_and_excludes_its_holes() {
+    let m = Mission::from_json(&lon_lat_doc().to_string()).unwrap();
+    let plan = uavsearch::server::export::plan(&m, &[], 1).unwrap();
+    let polygons = plan["geoFence"]["polygons"].as_array().unwrap();
+    let ring = |k: usize| -> Vec<[f64; 2]> {
+        serde_json::from_value(polygons[k]["polygon"].clone()).unwrap()
+    };
+    assert_eq!(polygons[0]["inclusion"], json!(true));
+    assert_eq!(polygons[1]["inclusion"], json!(false));
+    // `[lat, lon]`, the input's vertices back to a micro-degree.
+    let shell = ring(0);
+    let given = [
+        [46.0, 10.0],
+        [46.0, 10.05],
+        [46.03, 10.05],
+        [46.012, 10.02],
+        [46.03, 10.0],
+    ];
+    assert_eq!(shell.len(), given.len());
+    for (a, b) in shell.iter().zip(&given) {
+        assert!(
+            (a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9,
+            "{a:?} {b:?}"
+        );
+    }
+    let lake = ring(1);
+    assert!((lake[0][0] - 46.005).abs() < 1e-9 && (lake[0][1] - 10.01).abs() < 1e-9);
+    // The mission's denied areas follow (none here).
+    assert_eq!(polygons.len(), 2);
+}
