@@ -143,25 +143,69 @@ impl Clearance {
         self.at(grid, cx, cy) as i32 > border
     }
 
-    /// True when the straight flight between the centres of two cells
-    /// passes only through cells [`Clearance::allows`] with `border`:
-    /// sampled every half cell, so a jump cannot cut a concave corner or
-    /// clip a hole.
-    pub fn allows_segment(
+    /// True when a vehicle may fly from cell `from` to cell `to` (both in
+    /// the grid) keeping `border` cells from where it may not be: `to` is
+    /// [`Clearance::allows`]ed and so is every cell the straight flight
+    /// between their centres passes, sampled every half cell, so a jump
+    /// cannot cut a concave corner or clip a hole.
+    #[inline]
+    pub fn allows_move(&self, grid: &Grid, from: (i32, i32), to: (i32, i32), border: i32) -> bool {
+        let nx = grid.nx as usize;
+        let at = |c: (i32, i32)| self.cells[c.1 as usize * nx + c.0 as usize] as i32;
+        let end = at(to);
+        if end <= border {
+            return false;
+        }
+        // Every sampled cell of the way is within half the jump's
+        // Chebyshev length (rounded up) of one end: when both ends are
+        // that far from any edge, nothing to sample.
+        let reach = (to.0 - from.0).abs().max((to.1 - from.1).abs());
+        end.min(at(from)) > (reach + 1) / 2 + border || self.sampled(grid, from, to, reach, border)
+    }
+
+    #[inline(never)]
+    fn sampled(
         &self,
         grid: &Grid,
         from: (i32, i32),
         to: (i32, i32),
+        reach: i32,
         border: i32,
     ) -> bool {
         let (dx, dy) = ((to.0 - from.0) as f64, (to.1 - from.1) as f64);
-        let n = (2.0 * dx.abs().max(dy.abs())).ceil() as i32;
+        let n = 2 * reach;
         (1..n).all(|k| {
             let t = k as f64 / n as f64;
+            // Both ends are cells of the grid: the coordinates are
+            // positive, truncation is the floor.
             let x = from.0 as f64 + 0.5 + t * dx;
             let y = from.1 as f64 + 0.5 + t * dy;
-            self.allows(grid, x.floor() as i32, y.floor() as i32, border)
+            self.allows(grid, x as i32, y as i32, border)
         })
+    }
+}
+
+impl Clearance {
+    /// True when every cell `at + offset` is [`Clearance::allows`]ed, the
+    /// offsets lying within the box `(min dx, max dx, min dy, max dy)`.
+    pub fn allows_all(
+        &self,
+        grid: &Grid,
+        at: (i32, i32),
+        offsets: &[(i32, i32)],
+        bbox: (i32, i32, i32, i32),
+        border: i32,
+    ) -> bool {
+        let reach = bbox
+            .0
+            .abs()
+            .max(bbox.1.abs())
+            .max(bbox.2.abs())
+            .max(bbox.3.abs());
+        self.at(grid, at.0, at.1) as i32 > reach + border
+            || offsets
+                .iter()
+                .all(|&(dx, dy)| self.allows(grid, at.0 + dx, at.1 + dy, border))
     }
 }
 
@@ -414,8 +458,8 @@ mod tests {
         // Both ends are in the L; the diagonal between them crosses the
         // notch's corner cells.
         assert!(c.allows(&grid, 2, 7, 0) && c.allows(&grid, 7, 2, 0));
-        assert!(!c.allows_segment(&grid, (2, 7), (7, 2), 0));
-        assert!(c.allows_segment(&grid, (1, 7), (1, 1), 0));
-        assert!(c.allows_segment(&grid, (1, 1), (7, 1), 0));
+        assert!(!c.allows_move(&grid, (2, 7), (7, 2), 0));
+        assert!(c.allows_move(&grid, (1, 7), (1, 1), 0));
+        assert!(c.allows_move(&grid, (1, 1), (7, 1), 0));
     }
 }

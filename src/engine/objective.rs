@@ -261,8 +261,7 @@ impl<'a> Problem<'a> {
             return false;
         }
         if let Some(area) = self.area
-            && !(area.allows(self.grid, to.cx, to.cy, b)
-                && area.allows_segment(self.grid, (from.cx, from.cy), (to.cx, to.cy), b))
+            && !area.allows_move(self.grid, (from.cx, from.cy), (to.cx, to.cy), b)
         {
             return false;
         }
@@ -304,10 +303,7 @@ impl<'a> Problem<'a> {
                 return false;
             }
             if let Some(area) = self.area
-                && !path
-                    .cells
-                    .iter()
-                    .all(|&(dx, dy)| area.allows(self.grid, at.cx + dx, at.cy + dy, b))
+                && !area.allows_all(self.grid, (at.cx, at.cy), &path.cells, path.bbox, b)
             {
                 return false;
             }
