@@ -370,3 +370,97 @@ fn the_plan_export_fences_the_boundary_and_excludes_its_holes() {
     // The mission's denied areas follow (none here).
     assert_eq!(polygons.len(), 2);
 }
+
+#[test]
+fn segments_spread_their_poa_over_their_cells_and_overlaps_add() {
+    // A: [100, 164]^2, 16 x 16 = 256 cells (centres 4 c + 2, c = 25..=40),
+    // POA 0.4: 0.4 / 256 = 0.0015625 a cell. B: [132, 164]^2, 8 x 8 = 64
+    // cells inside A's corner, POA 0.1: 0.0015625 a cell. The overlap is
+    // the densest (0.003125) and gets segment_peak 0.3; A alone 0.15;
+    // elsewhere the floor 0.01.
+    let mut doc = rotors(60.0);
+    doc["priors"] = json!([]);
+    doc["targets"] = json!({"kind": "explicit", "positions": [{"x": 1000.0, "y": 600.0}]});
+    doc["segments"] = json!([
+        {"points": rect(100.0, 100.0, 164.0, 164.0), "poa": 0.4},
+        {"points": rect(132.0, 132.0, 164.0, 164.0), "poa": 0.1}
+    ]);
+    let m = Mission::from_json(&doc.to_string()).unwrap();
+    let sim = m.simulation(0).unwrap();
+    let g = sim.grid();
+    let p = |x: f64, y: f64| {
+        let (cx, cy) = g.cell_of(x, y);
+        sim.global()
+            .probability(sim.sensor_model(), g.index(cx, cy))
+    };
+    assert!(
+        (p(102.0, 102.0) - 0.15).abs() < 1e-12,
+        "{}",
+        p(102.0, 102.0)
+    );
+    assert!((p(130.0, 162.0) - 0.15).abs() < 1e-12);
+    assert!((p(134.0, 134.0) - 0.3).abs() < 1e-12, "{}", p(134.0, 134.0));
+    assert!((p(162.0, 162.0) - 0.3).abs() < 1e-12);
+    assert!((p(98.0, 102.0) - 0.01).abs() < 1e-12);
+    assert!((p(166.0, 150.0) - 0.01).abs() < 1e-12);
+
+    // On the U: a segment across the notch's edge spreads its POA over its
+    // searched cells only; the notch's cells keep p = 0.
+    let mut doc = u_shaped();
+    doc["priors"] = json!([]);
+    doc["segments"] = json!([{"points": rect(500.0, 300.0, 700.0, 500.0), "poa": 0.5}]);
+    let m = Mission::from_json(&doc.to_string()).unwrap();
+    let sim = m.simulation(0).unwrap();
+    let g = sim.grid();
+    let p = |x: f64, y: f64| {
+        let (cx, cy) = g.cell_of(x, y);
+        sim.global()
+            .probability(sim.sensor_model(), g.index(cx, cy))
+    };
+    assert!((p(502.0, 302.0) - 0.3).abs() < 1e-12);
+    assert!((p(598.0, 498.0) - 0.3).abs() < 1e-12);
+    assert_eq!(p(650.0, 450.0), 0.0);
+    assert!((p(650.0, 310.0) - 0.3).abs() < 1e-12);
+}
+
+#[test]
+fn bad_segments_are_refused_naming_the_field() {
+    let with = |seg: Value| {
+        let mut doc = u_shaped();
+        doc["segments"] = json!([seg]);
+        doc
+    };
+    let square = rect(100.0, 100.0, 200.0, 200.0);
+    assert_eq!(
+        error_of(&with(json!({"points": square, "poa": 1.5}))).0,
+        "segments[0].poa"
+    );
+    assert_eq!(
+        error_of(&with(
+            json!({"points": square, "lon_lat": square, "poa": 0.5})
+        ))
+        .0,
+        "segments[0]"
+    );
+    assert_eq!(
+        error_of(&with(json!({"points": [[0, 0], [10, 10]], "poa": 0.5}))).0,
+        "segments[0].points"
+    );
+    let (f, msg) = error_of(&with(
+        json!({"points": [[100, 100], [200, 200], [200, 100], [100, 200]], "poa": 0.5}),
+    ));
+    assert_eq!(f, "segments[0]");
+    assert!(msg.contains("valid polygon"), "{msg}");
+    let (f, msg) = error_of(&with(
+        json!({"points": rect(700.0, 500.0, 900.0, 700.0), "poa": 0.5}),
+    ));
+    assert_eq!(f, "segments[0]");
+    assert!(msg.contains("no searched cell"), "{msg}");
+    assert_eq!(
+        error_of(&with(
+            json!({"lon_lat": [[10, 46], [10.1, 46], [10, 46.1]], "poa": 0.5})
+        ))
+        .0,
+        "segments[0].lon_lat"
+    );
+}

@@ -311,6 +311,13 @@ impl AreaMask {
     }
 }
 
+/// The cells (row-major indices, ascending) whose centres `ring` encloses.
+pub fn cells_in(grid: &Grid, ring: &Ring) -> Vec<usize> {
+    let mut cells = Vec::new();
+    fill(grid, std::slice::from_ref(ring), |i| cells.push(i));
+    cells
+}
+
 /// Calls `f` for every cell whose centre the rings enclose (even-odd over
 /// all of them), row by row: the crossings of each row's centre line with
 /// the edges, sorted, fill between pairs.

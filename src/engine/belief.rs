@@ -76,6 +76,43 @@ pub fn prior_probability(priors: &[Prior], x: f64, y: f64, floor: f64) -> f64 {
     p.clamp(floor, P_CEILING)
 }
 
+/// The probability search segments add to each cell (model spec 2,
+/// issue 12): segment `k`'s probability of area `POA_k` spread uniformly
+/// over its searched cells (those whose centre it encloses, `searched`
+/// true), a density `POA_k / N_k` per cell; overlapping segments add
+/// their densities. The map is relative, as eq. 4's blobs are: the
+/// densities are scaled so that the densest cell gets `peak` (so POAs
+/// need not sum to 1; only their ratios to the segments' sizes matter),
+/// then added to the blobs' `p` and clamped as eq. 4 is. `None` without
+/// segments (or with no searched cell in any).
+pub fn segment_map(
+    grid: &super::grid::Grid,
+    segments: &super::config::Segments,
+    searched: impl Fn(usize) -> bool,
+) -> Option<Vec<f64>> {
+    let mut density = vec![0.0; grid.len()];
+    for (ring, poa) in &segments.segments {
+        let cells: Vec<usize> = super::area::cells_in(grid, ring)
+            .into_iter()
+            .filter(|&i| searched(i))
+            .collect();
+        if cells.is_empty() {
+            continue;
+        }
+        let d = poa / cells.len() as f64;
+        for i in cells {
+            density[i] += d;
+        }
+    }
+    let max = density.iter().copied().fold(0.0, f64::max);
+    if max <= 0.0 {
+        return None;
+    }
+    let scale = segments.peak / max;
+    density.iter_mut().for_each(|d| *d *= scale);
+    Some(density)
+}
+
 /// The sensor's detection model and the confirmation rule.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SensorModel {

@@ -35,6 +35,8 @@ pub struct Config {
     pub steps: u32,
     /// Prior knowledge (eq. 4) and the background under it.
     pub priors: Vec<Prior>,
+    /// Prior knowledge by search segment (`engine::belief::segment_map`).
+    pub segments: Segments,
     pub p_floor: f64,
     pub sensing: Sensing,
     pub targets: Targets,
@@ -54,6 +56,15 @@ pub struct Config {
     pub guidance: Guidance,
     pub collision: Collision,
     pub safety: Safety,
+}
+
+/// Search segments: polygons (local metres) with a probability of area.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Segments {
+    /// `(ring, POA)` per segment.
+    pub segments: Vec<(Vec<[f64; 2]>, f64)>,
+    /// The `p` the densest cell is given.
+    pub peak: f64,
 }
 
 /// The long-range potentials (`engine::potential`).

@@ -24,6 +24,10 @@ impl Mission {
             dt: self.dt,
             steps: self.steps(),
             priors: self.priors.clone(),
+            segments: config::Segments {
+                segments: self.segment_rings(),
+                peak: self.segment_peak,
+            },
             p_floor: self.p_floor,
             sensing: config::Sensing {
                 p_d: self.sensing.p_d,

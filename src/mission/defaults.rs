@@ -111,3 +111,12 @@ pub fn guided_cell() -> f64 {
 pub fn guided_weight() -> f64 {
     2.0
 }
+
+/// The `p` a segment prior gives its densest cell: the paper's blob peak.
+pub fn segment_peak() -> f64 {
+    0.3
+}
+
+pub fn is_segment_peak(v: &f64) -> bool {
+    *v == segment_peak()
+}

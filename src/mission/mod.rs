@@ -78,6 +78,16 @@ pub struct Mission {
     /// Prior knowledge of where targets may be (eq. 4).
     #[serde(default)]
     pub priors: Vec<Prior>,
+    /// Prior knowledge by search segment: polygons with a probability of
+    /// area (`outline`, issue 12).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub segments: Vec<outline::SegmentSpec>,
+    /// The `p` of the densest segment cell.
+    #[serde(
+        default = "defaults::segment_peak",
+        skip_serializing_if = "defaults::is_segment_peak"
+    )]
+    pub segment_peak: f64,
     /// Background probability under every prior (spec 2).
     #[serde(default = "defaults::p_floor")]
     pub p_floor: f64,

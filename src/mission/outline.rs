@@ -32,6 +32,28 @@ use super::{GeoOrigin, Mission, MissionError, geo as frame};
 use crate::engine::area::{MAX_HOLES, Outline, Part};
 use crate::engine::grid::Grid;
 
+/// Most segments of a mission.
+pub const MAX_SEGMENTS: usize = 256;
+/// Most vertices of one segment.
+pub const MAX_SEGMENT_POINTS: usize = 2_000;
+
+/// A search segment (land and maritime SAR's unit of prior knowledge): a
+/// simple polygon and the probability that the target is in it, spread
+/// uniformly over its searched cells (`engine::belief::segment_map`
+/// says how overlapping segments add and how the map is scaled).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SegmentSpec {
+    /// Vertices `[x, y]` in local metres, not closed (as a denied area's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub points: Option<Vec<[f64; 2]>>,
+    /// Or vertices `[lon, lat]` (WGS84, the mission's projection).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lon_lat: Option<Vec<[f64; 2]>>,
+    /// Probability of area, in [0, 1].
+    pub poa: f64,
+}
+
 /// Most vertices over every ring of a boundary.
 pub const MAX_BOUNDARY_VERTICES: usize = 20_000;
 /// Most polygons of a multipolygon.
@@ -398,6 +420,114 @@ impl Mission {
                         ),
                     ));
                 }
+            }
+        }
+        Ok(())
+    }
+
+    /// The segments' rings in local metres, with their POA (validated
+    /// missions only).
+    pub(super) fn segment_rings(&self) -> Vec<(Vec<[f64; 2]>, f64)> {
+        let f = self.frame();
+        self.segments
+            .iter()
+            .map(|s| {
+                let ring = match (&s.points, &s.lon_lat) {
+                    (Some(p), _) => p.clone(),
+                    (None, Some(ll)) => ll
+                        .iter()
+                        .map(|p| f.local(p[1], p[0]).map_or([f64::NAN; 2], |(x, y)| [x, y]))
+                        .collect(),
+                    (None, None) => Vec::new(),
+                };
+                (ring, s.poa)
+            })
+            .collect()
+    }
+
+    /// Validates the segments: one vertex list each, 3 to
+    /// [`MAX_SEGMENT_POINTS`] vertices inside the rectangle, a valid simple
+    /// polygon, POA in [0, 1], some searched cell; `segment_peak` in (0, 1).
+    pub(super) fn check_segments(&self) -> Result<(), MissionError> {
+        if self.segments.len() > MAX_SEGMENTS {
+            return Err(MissionError::new(
+                "segments",
+                format!("more than {MAX_SEGMENTS} segments"),
+            ));
+        }
+        super::validate::within("segment_peak", self.segment_peak, 1e-6, 1.0 - 1e-6)?;
+        if self.segments.is_empty() {
+            return Ok(());
+        }
+        for (i, s) in self.segments.iter().enumerate() {
+            let f = format!("segments[{i}]");
+            super::validate::within(&format!("{f}.poa"), s.poa, 0.0, 1.0)?;
+            let (key, given) = match (&s.points, &s.lon_lat) {
+                (Some(p), None) => ("points", p),
+                (None, Some(p)) => ("lon_lat", p),
+                _ => {
+                    return Err(MissionError::new(
+                        f,
+                        "give the vertices as exactly one of points ([x, y] metres) or lon_lat",
+                    ));
+                }
+            };
+            if key == "lon_lat" && self.area.origin.is_none() {
+                return Err(MissionError::new(
+                    format!("{f}.lon_lat"),
+                    "lon/lat vertices need the area's origin (or a lon/lat boundary)",
+                ));
+            }
+            if !(3..=MAX_SEGMENT_POINTS).contains(&given.len()) {
+                return Err(MissionError::new(
+                    format!("{f}.{key}"),
+                    format!("a segment has 3 to {MAX_SEGMENT_POINTS} vertices"),
+                ));
+            }
+            for (k, p) in given.iter().enumerate() {
+                finite(&format!("{f}.{key}[{k}][0]"), p[0])?;
+                finite(&format!("{f}.{key}[{k}][1]"), p[1])?;
+                if key == "lon_lat"
+                    && !((-180.0..=180.0).contains(&p[0]) && (-85.0..=85.0).contains(&p[1]))
+                {
+                    return Err(MissionError::new(
+                        format!("{f}.{key}[{k}]"),
+                        "lon must lie in [-180, 180] and lat in [-85, 85]",
+                    ));
+                }
+            }
+        }
+        let (w, h) = (self.area.width, self.area.height);
+        let grid = Grid::new(w, h, self.area.cell);
+        let outline = self.outline();
+        for (i, (ring, _)) in self.segment_rings().iter().enumerate() {
+            let f = format!("segments[{i}]");
+            for (k, p) in ring.iter().enumerate() {
+                if !(p[0] >= 0.0 && p[1] >= 0.0 && p[0] <= w && p[1] <= h) {
+                    return Err(MissionError::new(
+                        format!("{f}: vertex {k}"),
+                        format!(
+                            "lies at ({:.1}, {:.1}) m, outside the {w} x {h} m area",
+                            p[0], p[1]
+                        ),
+                    ));
+                }
+            }
+            if let Err(e) = Polygon::new(line_string(ring), vec![]).check_validation() {
+                return Err(MissionError::new(f, format!("not a valid polygon: {e}")));
+            }
+            let cells = crate::engine::area::cells_in(&grid, ring);
+            let searched = cells.iter().any(|&c| {
+                outline.as_ref().is_none_or(|o| {
+                    let (x, y) = grid.centre_of_index(c);
+                    o.searches(&grid, x, y)
+                })
+            });
+            if !searched {
+                return Err(MissionError::new(
+                    f,
+                    "holds no searched cell centre: its probability would be lost",
+                ));
             }
         }
         Ok(())

@@ -97,6 +97,7 @@ impl Mission {
         self.check_vehicles(cells as usize)?;
         self.check_drift()?;
         self.check_boundary()?;
+        self.check_segments()?;
         self.check_comms_and_solver()?;
         at_most("variants", self.variants.len(), MAX_VARIANTS)?;
         for (name, v) in &self.variants {

@@ -113,6 +113,7 @@ impl Simulation {
                         &self.priors,
                         self.config.p_floor,
                         self.area.as_deref(),
+                        self.segments.as_deref().map(|s| s.as_slice()),
                     );
                     for u in &mut self.uavs {
                         for (idx, c) in u.belief.set_prior(&self.model, map.clone()) {

@@ -24,7 +24,7 @@ use super::area::{AreaMask, Clearance};
 use super::baseline::{self, Planner, Point, Route};
 use super::belief::{
     Belief, BeliefTemplate, Confirmation, P_CEILING, Pos, Prior, SensorModel, log_odds,
-    prior_probability,
+    prior_probability, segment_map,
 };
 use super::comms::{
     Knowledge, KnownArea, KnownTarget, Package, Plan, StateRecord, package, receive,
@@ -149,6 +149,8 @@ pub struct Simulation {
     early: Vec<Event>,
     /// The searched cells of an outlined area (`None`: the rectangle).
     area: Option<Arc<AreaMask>>,
+    /// The `p` the search segments add per cell (`None`: no segments).
+    segments: Option<Arc<Vec<f64>>>,
 }
 
 /// What an observer with every message holds: the global maps, POS, and
@@ -200,15 +202,26 @@ struct Truth {
     found: Vec<Option<u32>>,
 }
 
-/// The prior's log-odds per cell; `-inf` (`p = 0`) on the cells an
+/// The prior's log-odds per cell: the blobs (eq. 4) plus the segments'
+/// `p` ([`segment_map`]), clamped; `-inf` (`p = 0`) on the cells an
 /// outlined area does not search.
-fn prior_map(grid: &Grid, priors: &[Prior], floor: f64, area: Option<&AreaMask>) -> Arc<Vec<f64>> {
+fn prior_map(
+    grid: &Grid,
+    priors: &[Prior],
+    floor: f64,
+    area: Option<&AreaMask>,
+    segments: Option<&[f64]>,
+) -> Arc<Vec<f64>> {
     let mut v = Vec::with_capacity(grid.len());
     for cy in 0..grid.ny {
         for cx in 0..grid.nx {
             let (x, y) = grid.centre(cx, cy);
-            if area.is_some_and(|a| !a.searched(v.len())) {
+            let i = v.len();
+            if area.is_some_and(|a| !a.searched(i)) {
                 v.push(f64::NEG_INFINITY);
+            } else if let Some(s) = segments {
+                let p = prior_probability(priors, x, y, 0.0) + s[i];
+                v.push(log_odds(p.clamp(floor, P_CEILING)));
             } else {
                 v.push(log_odds(prior_probability(priors, x, y, floor)));
             }
@@ -291,7 +304,17 @@ impl Simulation {
             .outline
             .as_ref()
             .map(|o| Arc::new(AreaMask::new(&grid, o)));
-        let mut prior = prior_map(&grid, &config.priors, config.p_floor, area.as_deref());
+        let segments = segment_map(&grid, &config.segments, |i| {
+            area.as_ref().is_none_or(|a| a.searched(i))
+        })
+        .map(Arc::new);
+        let mut prior = prior_map(
+            &grid,
+            &config.priors,
+            config.p_floor,
+            area.as_deref(),
+            segments.as_deref().map(|s| s.as_slice()),
+        );
         let pos = match &mut drifting {
             None => Pos::new(&prior, s.p_d),
             Some(d) => {
@@ -373,6 +396,7 @@ impl Simulation {
             routes,
             source,
             area,
+            segments,
         };
         sim.perceive();
         let mut early = Vec::new();

@@ -15,6 +15,7 @@ fn config() -> Config {
         height: 120.0,
         cell: 4.0,
         outline: None,
+        segments: Default::default(),
         dt: 1.0,
         steps: 30,
         priors: vec![Prior {
