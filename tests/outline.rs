@@ -371,6 +371,14 @@ fn the_plan_export_fences_the_boundary_and_excludes_its_holes() {
     assert_eq!(polygons.len(), 2);
 }
 
+/// The global map's `p` at `(x, y)`.
+fn p_at(sim: &uavsearch::engine::sim::Simulation, x: f64, y: f64) -> f64 {
+    let g = sim.grid();
+    let (cx, cy) = g.cell_of(x, y);
+    sim.global()
+        .probability(sim.sensor_model(), g.index(cx, cy))
+}
+
 #[test]
 fn segments_spread_their_poa_over_their_cells_and_overlaps_add() {
     // A: [100, 164]^2, 16 x 16 = 256 cells (centres 4 c + 2, c = 25..=40),
@@ -387,12 +395,7 @@ fn segments_spread_their_poa_over_their_cells_and_overlaps_add() {
     ]);
     let m = Mission::from_json(&doc.to_string()).unwrap();
     let sim = m.simulation(0).unwrap();
-    let g = sim.grid();
-    let p = |x: f64, y: f64| {
-        let (cx, cy) = g.cell_of(x, y);
-        sim.global()
-            .probability(sim.sensor_model(), g.index(cx, cy))
-    };
+    let p = |x: f64, y: f64| p_at(&sim, x, y);
     assert!(
         (p(102.0, 102.0) - 0.15).abs() < 1e-12,
         "{}",
@@ -411,12 +414,7 @@ fn segments_spread_their_poa_over_their_cells_and_overlaps_add() {
     doc["segments"] = json!([{"points": rect(500.0, 300.0, 700.0, 500.0), "poa": 0.5}]);
     let m = Mission::from_json(&doc.to_string()).unwrap();
     let sim = m.simulation(0).unwrap();
-    let g = sim.grid();
-    let p = |x: f64, y: f64| {
-        let (cx, cy) = g.cell_of(x, y);
-        sim.global()
-            .probability(sim.sensor_model(), g.index(cx, cy))
-    };
+    let p = |x: f64, y: f64| p_at(&sim, x, y);
     assert!((p(502.0, 302.0) - 0.3).abs() < 1e-12);
     assert!((p(598.0, 498.0) - 0.3).abs() < 1e-12);
     assert_eq!(p(650.0, 450.0), 0.0);
