@@ -331,6 +331,52 @@ paths:
         '401': {$ref: '#/components/responses/Unauthorized'}
         '413': {$ref: '#/components/responses/TooLarge'}
         '422': {$ref: '#/components/responses/Unprocessable'}
+  /api/missions/import:
+    post:
+      operationId: importMission
+      summary: Import a mission from a map file and store it.
+      description: >-
+        The body is the file as it is: a GeoJSON FeatureCollection whose
+        features carry `properties.role` (`area`, `hole`, `denied`,
+        `prior`, `start`, `target`; see the README's "Imports"). What the
+        file does not say (vehicle types, sensing, comms, duration, cell)
+        comes from `base`. A file that is not a valid mission is a 422 whose
+        `field` names the feature (`features[3].geometry`); nothing is
+        stored then. QGroundControl `.plan` and KML are not imported yet
+        (422).
+      parameters:
+        - name: format
+          in: query
+          required: false
+          description: The file's format; absent, from the content type (`application/geo+json` or `application/json` is GeoJSON).
+          schema: {type: string, enum: [geojson, plan, kml]}
+        - name: base
+          in: query
+          required: false
+          description: A built-in scenario's name (default paper-homogeneous) or a stored mission's id.
+          schema: {type: string}
+      requestBody:
+        required: true
+        content:
+          application/geo+json:
+            schema: {type: object}
+          application/json:
+            schema: {type: object}
+      responses:
+        '201':
+          description: Stored.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Created'}
+          links:
+            GetImportedMission:
+              operationId: getMission
+              parameters:
+                id: '$response.body#/id'
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '413': {$ref: '#/components/responses/TooLarge'}
+        '422': {$ref: '#/components/responses/Unprocessable'}
   /api/missions/{id}:
     get:
       operationId: getMission

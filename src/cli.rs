@@ -20,8 +20,8 @@ use crate::engine::sim::RunOutput;
 use crate::experiment::{self, ExperimentSpec, bench};
 use crate::mission::{Mission, MissionError, scenarios};
 pub use args::{
-    BenchArgs, BenchScaleArgs, Cli, Command, EmulateArgs, ExperimentArgs, ReportArgs, Seeds,
-    ServeArgs, SimulateArgs, Source,
+    BenchArgs, BenchScaleArgs, Cli, Command, EmulateArgs, ExperimentArgs, ImportArgs, ReportArgs,
+    Seeds, ServeArgs, SimulateArgs, Source,
 };
 pub use error::{CliError, EXIT_STATUS, ErrorKind};
 use error::{read_err, write_err};
@@ -66,9 +66,46 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::BenchScale(a) => bench_scale(a),
         Command::Report(a) => report(a),
         Command::Scenarios { name } => list_scenarios(name),
+        Command::Import(a) => import(a),
         Command::Serve(a) => serve(a),
         Command::Emulate(a) => emulate(a),
     }
+}
+
+/// The base mission of an import: a built-in scenario's name, else a
+/// mission file.
+pub fn base_mission(base: &str) -> Result<Mission, CliError> {
+    if scenarios::NAMES.contains(&base) {
+        return Ok(scenarios::scenario(base)?);
+    }
+    load(&Source {
+        scenario: None,
+        mission: Some(base.into()),
+    })
+}
+
+fn import(a: ImportArgs) -> Result<(), CliError> {
+    use crate::mission::import::{self, Format};
+    let format: Format = match &a.format {
+        Some(f) => f.parse()?,
+        None => match a.file.extension().and_then(|e| e.to_str()) {
+            Some("plan") => Format::Plan,
+            Some("kml") => Format::Kml,
+            _ => Format::GeoJson,
+        },
+    };
+    let base = base_mission(&a.base)?;
+    let meta = std::fs::metadata(&a.file).map_err(read_err(&a.file))?;
+    if meta.len() > crate::mission::limits::MAX_DOCUMENT_BYTES as u64 {
+        return Err(MissionError::new("", "the file is larger than 1 MiB").into());
+    }
+    let text = std::fs::read_to_string(&a.file).map_err(read_err(&a.file))?;
+    let mission = import::import(&text, format, &base)?;
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&mission).expect("a mission serialises")
+    );
+    Ok(())
 }
 
 fn list_scenarios(name: Option<String>) -> Result<(), CliError> {

@@ -34,6 +34,9 @@ pub enum Command {
     Report(ReportArgs),
     /// List the built-in scenarios, or print one as JSON.
     Scenarios { name: Option<String> },
+    /// A mission document from a map file (GeoJSON), completed from a base
+    /// mission; printed as JSON.
+    Import(ImportArgs),
     /// Start the HTTP service.
     Serve(ServeArgs),
     /// Fly an external-world session's vehicles in a simulated world
@@ -221,4 +224,17 @@ pub struct BenchArgs {
     /// Comma-separated jump values.
     #[arg(long, value_delimiter = ',', default_values_t = vec![2, 4, 8, 12])]
     pub jumps: Vec<i32>,
+}
+
+#[derive(Args, Debug)]
+pub struct ImportArgs {
+    /// The file: a GeoJSON FeatureCollection (see the README's "Imports").
+    pub file: PathBuf,
+    /// geojson (default: from the file's extension, else geojson).
+    #[arg(long)]
+    pub format: Option<String>,
+    /// What the file does not say (vehicle types, sensing, comms,
+    /// duration, cell): a built-in scenario's name or a mission file.
+    #[arg(long, default_value = "paper-homogeneous")]
+    pub base: String,
 }

@@ -16,6 +16,7 @@ pub mod defaults;
 mod drift;
 mod fleet;
 pub mod geo;
+pub mod import;
 pub mod limits;
 pub mod outline;
 pub mod scenarios;

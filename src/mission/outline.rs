@@ -28,7 +28,7 @@ use geo::{Coord, LineString, MultiPolygon, Polygon, Validation};
 use serde::{Deserialize, Serialize};
 
 use super::validate::{finite, positive};
-use super::{GeoOrigin, Mission, MissionError, geo as frame};
+use super::{Area, GeoOrigin, Mission, MissionError, geo as frame};
 use crate::engine::area::{MAX_HOLES, Outline, Part};
 use crate::engine::grid::Grid;
 
@@ -228,18 +228,21 @@ impl Mission {
     /// Fills in the rectangle of a geographic boundary that does not give
     /// it (module docs). Called by parsing, before validation.
     pub(super) fn resolve_area(&mut self) -> Result<(), MissionError> {
-        let Some(b) = &self.area.boundary else {
+        self.area.resolve()
+    }
+}
+
+impl Area {
+    /// [`Mission::resolve_area`] of this area.
+    pub(super) fn resolve(&mut self) -> Result<(), MissionError> {
+        let Some(b) = &self.boundary else {
             return Ok(());
         };
         b.check_positions()?;
         if b.units != BoundaryUnits::Lonlat {
             return Ok(());
         }
-        let given = (
-            self.area.width != 0.0,
-            self.area.height != 0.0,
-            self.area.origin.is_some(),
-        );
+        let given = (self.width != 0.0, self.height != 0.0, self.origin.is_some());
         match given {
             (false, false, false) => {}
             (true, true, true) => return Ok(()),
@@ -282,12 +285,14 @@ impl Mission {
             }
         }
         let [lon, lat] = f0.lon_lat(bx.0, bx.1);
-        self.area.origin = Some(GeoOrigin { lat, lon });
-        self.area.width = bx.2 - bx.0;
-        self.area.height = bx.3 - bx.1;
+        self.origin = Some(GeoOrigin { lat, lon });
+        self.width = bx.2 - bx.0;
+        self.height = bx.3 - bx.1;
         Ok(())
     }
+}
 
+impl Mission {
     /// The boundary's rings in local metres: by polygon, shell first.
     fn local_rings(&self, b: &Boundary) -> Result<Vec<Vec<Vec<[f64; 2]>>>, MissionError> {
         let f = (b.units == BoundaryUnits::Lonlat).then(|| self.frame());

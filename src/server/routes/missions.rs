@@ -46,6 +46,11 @@ pub async fn get_scenario(Path(name): Path<String>) -> ApiResult<Json<serde_json
 pub async fn create(State(s): State<AppState>, Body(body): Body) -> ApiResult<Response> {
     well_formed(&body)?;
     let mission = Mission::from_json(&body)?;
+    stored(&s, mission).await
+}
+
+/// Stores a validated mission: `201 {"id", "name"}`.
+async fn stored(s: &AppState, mission: Mission) -> ApiResult<Response> {
     let doc = serde_json::to_string(&mission).expect("missions serialise");
     let id = s.store.insert_mission(&mission.name, &doc).await?;
     Ok((
@@ -56,6 +61,77 @@ pub async fn create(State(s): State<AppState>, Body(body): Body) -> ApiResult<Re
         }),
     )
         .into_response())
+}
+
+/// `?format=&base=` of an import.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImportQuery {
+    format: Option<String>,
+    base: Option<String>,
+}
+
+/// `POST /api/missions/import`: the body is the file as it is; its format
+/// from `format`, else from the content type (`application/geo+json`,
+/// `application/json`); `base` a built-in scenario (default
+/// `paper-homogeneous`) or a stored mission's id. A file that is not a
+/// valid mission is a 422 naming the feature; nothing is stored then.
+pub async fn import(
+    State(s): State<AppState>,
+    q: Result<Query<ImportQuery>, QueryRejection>,
+    headers: axum::http::HeaderMap,
+    Body(body): Body,
+) -> ApiResult<Response> {
+    use crate::mission::import::{self, Format};
+    let Query(q) = q?;
+    let format: Format = match &q.format {
+        Some(f) => f.parse()?,
+        None => {
+            let ct = headers
+                .get(axum::http::header::CONTENT_TYPE)
+                .and_then(|v| v.to_str().ok())
+                .unwrap_or("")
+                .split(';')
+                .next()
+                .unwrap_or("")
+                .trim()
+                .to_ascii_lowercase();
+            match ct.as_str() {
+                "application/geo+json" | "application/json" | "" => Format::GeoJson,
+                "application/vnd.google-earth.kml+xml" => Format::Kml,
+                other => {
+                    return Err(crate::mission::MissionError::new(
+                        "format",
+                        format!("no format given and content type {other:?} is not one imported; give ?format=geojson"),
+                    )
+                    .into());
+                }
+            }
+        }
+    };
+    let base = match q.base.as_deref().unwrap_or("paper-homogeneous") {
+        name if scenarios::NAMES.contains(&name) => scenarios::scenario(name)?,
+        raw => {
+            let mid: i64 = raw.parse().map_err(|_| {
+                crate::mission::MissionError::new(
+                    "base",
+                    format!(
+                        "{raw:?} is neither a built-in scenario ({}) nor a stored mission's id",
+                        scenarios::NAMES.join(", ")
+                    ),
+                )
+            })?;
+            let row = s.store.mission(mid).await?.ok_or_else(|| {
+                ApiError::from(crate::mission::MissionError::new(
+                    "base",
+                    format!("no scenario or stored mission {raw:?}"),
+                ))
+            })?;
+            Mission::from_json(&row.mission.to_string())?
+        }
+    };
+    let mission = import::import(&body, format, &base)?;
+    stored(&s, mission).await
 }
 
 pub async fn list(

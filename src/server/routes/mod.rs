@@ -30,6 +30,7 @@ pub fn routes() -> Router<AppState> {
         .route("/scenarios", get(missions::list_scenarios))
         .route("/scenarios/{name}", get(missions::get_scenario))
         .route("/missions", get(missions::list).post(missions::create))
+        .route("/missions/import", post(missions::import))
         .route(
             "/missions/{id}",
             get(missions::get_one).delete(missions::delete),

@@ -1,0 +1,513 @@
+//! Missions from the operator's map (issue 12, item 4): a GeoJSON
+//! FeatureCollection (RFC 7946, parsed by the georust `geojson` crate)
+//! becomes a complete mission document, the rest taken from a base
+//! mission (vehicle types, sensing, comms, duration, cell size, solver).
+//!
+//! Each feature's `properties.role`:
+//!
+//! | role | geometry | properties |
+//! |---|---|---|
+//! | `area` | Polygon or MultiPolygon | (several area features are the parts of one area) |
+//! | `hole` | Polygon (its outer ring) | `ceiling` (m, optional: vehicles above may cross) |
+//! | `denied` | Polygon, or Point with `radius` (m) | `speed`, `heading`, `ceiling` (optional) |
+//! | `prior` | Point with `c`, `v` (a blob, eq. 4), or Polygon with `poa` (a segment) | |
+//! | `start` | Point | `type` (a vehicle type of the base), `heading` (degrees, default 0) |
+//! | `target` | Point | (true positions, for simulation) |
+//!
+//! A hole belongs to the area polygon whose outer ring holds its first
+//! vertex. Positions are projected into the area's frame
+//! (`geo::Frame`). Every refusal names the feature
+//! (`features[3].geometry`, `features[2].properties.role`); the mission's
+//! own validation runs last and its fields are translated back to the
+//! features they came from.
+
+use std::str::FromStr;
+
+use geojson::{Feature, GeoJson, GeometryValue, JsonObject, Position};
+use serde_json::{Value, json};
+
+use super::outline::{Boundary, BoundaryGeometry, BoundaryUnits};
+use super::{Area, Mission, MissionError, from_value, limits};
+
+/// Most features of an imported file.
+pub const MAX_FEATURES: usize = 10_000;
+
+/// The formats `import` reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    GeoJson,
+    Plan,
+    Kml,
+}
+
+impl FromStr for Format {
+    type Err = MissionError;
+    fn from_str(s: &str) -> Result<Format, MissionError> {
+        match s {
+            "geojson" => Ok(Format::GeoJson),
+            "plan" => Ok(Format::Plan),
+            "kml" => Ok(Format::Kml),
+            _ => Err(MissionError::new(
+                "format",
+                format!("unknown format {s:?}; known: geojson, plan, kml"),
+            )),
+        }
+    }
+}
+
+/// The mission document `text` describes in `format`, completed from
+/// `base`; validated.
+pub fn import(text: &str, format: Format, base: &Mission) -> Result<Mission, MissionError> {
+    if text.len() > limits::MAX_DOCUMENT_BYTES {
+        return Err(MissionError::new(
+            "",
+            format!(
+                "the file is larger than {} bytes",
+                limits::MAX_DOCUMENT_BYTES
+            ),
+        ));
+    }
+    match format {
+        Format::GeoJson => geojson_mission(text, base),
+        Format::Plan | Format::Kml => Err(MissionError::new(
+            "format",
+            "only geojson is imported yet (QGroundControl .plan and KML are planned)",
+        )),
+    }
+}
+
+/// One feature's place in the mission, for translating the mission's
+/// error fields back.
+struct Origin {
+    /// The mission field prefix, e.g. `fleet[2]`.
+    field: String,
+    feature: usize,
+}
+
+fn feature_error(i: usize, part: &str, message: impl Into<String>) -> MissionError {
+    MissionError::new(format!("features[{i}].{part}"), message)
+}
+
+fn number(props: &JsonObject, i: usize, key: &str) -> Result<Option<f64>, MissionError> {
+    match props.get(key) {
+        None | Some(Value::Null) => Ok(None),
+        Some(v) => v
+            .as_f64()
+            .filter(|x| x.is_finite())
+            .map(Some)
+            .ok_or_else(|| feature_error(i, &format!("properties.{key}"), "must be a number")),
+    }
+}
+
+fn lon_lat(p: &Position, i: usize) -> Result<[f64; 2], MissionError> {
+    let s = p.as_slice();
+    if !(2..=3).contains(&s.len()) {
+        return Err(feature_error(
+            i,
+            "geometry",
+            "a position is [lon, lat] or [lon, lat, alt]",
+        ));
+    }
+    let (lon, lat) = (s[0], s[1]);
+    if !(lon.is_finite() && (-180.0..=180.0).contains(&lon)) {
+        return Err(feature_error(
+            i,
+            "geometry",
+            format!("longitude {lon} is outside [-180, 180]"),
+        ));
+    }
+    if !(lat.is_finite() && (-85.0..=85.0).contains(&lat)) {
+        return Err(feature_error(
+            i,
+            "geometry",
+            format!("latitude {lat} is outside [-85, 85]"),
+        ));
+    }
+    Ok([lon, lat])
+}
+
+fn rings(poly: &[Vec<Position>], i: usize) -> Result<Vec<Vec<[f64; 2]>>, MissionError> {
+    poly.iter()
+        .map(|r| r.iter().map(|p| lon_lat(p, i)).collect())
+        .collect()
+}
+
+/// Even-odd point in ring (lon/lat degrees, for assigning holes).
+fn ring_holds(ring: &[[f64; 2]], p: [f64; 2]) -> bool {
+    let mut inside = false;
+    for k in 0..ring.len() {
+        let (a, b) = (ring[k], ring[(k + 1) % ring.len()]);
+        if (a[1] <= p[1]) != (b[1] <= p[1])
+            && a[0] + (p[1] - a[1]) * (b[0] - a[0]) / (b[1] - a[1]) <= p[0]
+        {
+            inside = !inside;
+        }
+    }
+    inside
+}
+
+/// What the features say, in lon/lat, before projection.
+#[derive(Default)]
+struct Parsed {
+    /// Area polygons (rings, shell first) and the feature of each.
+    parts: Vec<(Vec<Vec<[f64; 2]>>, usize)>,
+    /// Holes: ring, ceiling, feature.
+    holes: Vec<(Vec<[f64; 2]>, Option<f64>, usize)>,
+    denied: Vec<(Value, usize)>,
+    blobs: Vec<([f64; 2], f64, f64, usize)>,
+    segments: Vec<(Vec<[f64; 2]>, f64, usize)>,
+    starts: Vec<([f64; 2], String, f64, usize)>,
+    targets: Vec<([f64; 2], usize)>,
+}
+
+fn parse_feature(
+    p: &mut Parsed,
+    i: usize,
+    f: &Feature,
+    base: &Mission,
+) -> Result<(), MissionError> {
+    let empty = JsonObject::new();
+    let props = f.properties.as_ref().unwrap_or(&empty);
+    let role = props.get("role").and_then(Value::as_str).ok_or_else(|| {
+        feature_error(
+            i,
+            "properties.role",
+            "missing: one of area, hole, denied, prior, start, target",
+        )
+    })?;
+    const ROLES: [&str; 6] = ["area", "hole", "denied", "prior", "start", "target"];
+    if !ROLES.contains(&role) {
+        return Err(feature_error(
+            i,
+            "properties.role",
+            format!("unknown role {role:?}; known: {}", ROLES.join(", ")),
+        ));
+    }
+    let geometry = f
+        .geometry
+        .as_ref()
+        .map(|g| &g.value)
+        .ok_or_else(|| feature_error(i, "geometry", "missing"))?;
+    let wrong = |what: &str| feature_error(i, "geometry", format!("a {role} feature is {what}"));
+    match (role, geometry) {
+        ("area", GeometryValue::Polygon { coordinates }) => {
+            p.parts.push((rings(coordinates, i)?, i))
+        }
+        ("area", GeometryValue::MultiPolygon { coordinates }) => {
+            for poly in coordinates {
+                p.parts.push((rings(poly, i)?, i));
+            }
+        }
+        ("area", _) => return Err(wrong("a Polygon or MultiPolygon")),
+        ("hole", GeometryValue::Polygon { coordinates }) if !coordinates.is_empty() => {
+            let ring = rings(&coordinates[..1], i)?.remove(0);
+            p.holes.push((ring, number(props, i, "ceiling")?, i));
+        }
+        ("hole", _) => return Err(wrong("a Polygon")),
+        ("denied", g) => {
+            let shape = match g {
+                GeometryValue::Point { coordinates } => {
+                    let radius = number(props, i, "radius")?.ok_or_else(|| {
+                        feature_error(
+                            i,
+                            "properties.radius",
+                            "a denied Point needs a radius in metres",
+                        )
+                    })?;
+                    json!({"kind": "circle", "lon_lat": lon_lat(coordinates, i)?, "radius": radius})
+                }
+                GeometryValue::Polygon { coordinates } if !coordinates.is_empty() => {
+                    let mut ring = rings(&coordinates[..1], i)?.remove(0);
+                    ring.pop();
+                    json!({"kind": "polygon", "lon_lat": ring})
+                }
+                _ => return Err(wrong("a Polygon or a Point with a radius")),
+            };
+            let mut area = json!({"shape": shape});
+            if let Some(speed) = number(props, i, "speed")? {
+                area["motion"] = json!({"speed": speed});
+                if let Some(h) = number(props, i, "heading")? {
+                    area["motion"]["heading"] = json!(h);
+                }
+            }
+            if let Some(c) = number(props, i, "ceiling")? {
+                area["ceiling"] = json!(c);
+            }
+            p.denied.push((area, i));
+        }
+        ("prior", GeometryValue::Point { coordinates }) => {
+            let c = number(props, i, "c")?.ok_or_else(|| {
+                feature_error(i, "properties.c", "a prior Point needs its peak c")
+            })?;
+            let v = number(props, i, "v")?.ok_or_else(|| {
+                feature_error(
+                    i,
+                    "properties.v",
+                    "a prior Point needs its width v in metres",
+                )
+            })?;
+            p.blobs.push((lon_lat(coordinates, i)?, c, v, i));
+        }
+        ("prior", GeometryValue::Polygon { coordinates }) if !coordinates.is_empty() => {
+            let poa = number(props, i, "poa")?.ok_or_else(|| {
+                feature_error(
+                    i,
+                    "properties.poa",
+                    "a prior Polygon (a segment) needs its poa",
+                )
+            })?;
+            let mut ring = rings(&coordinates[..1], i)?.remove(0);
+            ring.pop();
+            p.segments.push((ring, poa, i));
+        }
+        ("prior", _) => return Err(wrong("a Point (with c and v) or a Polygon (with poa)")),
+        ("start", GeometryValue::Point { coordinates }) => {
+            let kind = match props.get("type") {
+                Some(Value::String(s)) => s.clone(),
+                None => base
+                    .fleet
+                    .first()
+                    .map(|e| e.vehicle_type.clone())
+                    .unwrap_or_default(),
+                Some(_) => {
+                    return Err(feature_error(
+                        i,
+                        "properties.type",
+                        "must be a vehicle type's name",
+                    ));
+                }
+            };
+            if !base.vehicle_types.contains_key(&kind) {
+                return Err(feature_error(
+                    i,
+                    "properties.type",
+                    format!(
+                        "unknown vehicle type {kind:?}; the base has {:?}",
+                        base.vehicle_types.keys().collect::<Vec<_>>()
+                    ),
+                ));
+            }
+            let heading = number(props, i, "heading")?.unwrap_or(0.0);
+            p.starts.push((lon_lat(coordinates, i)?, kind, heading, i));
+        }
+        ("start", _) => return Err(wrong("a Point")),
+        ("target", GeometryValue::Point { coordinates }) => {
+            p.targets.push((lon_lat(coordinates, i)?, i))
+        }
+        ("target", _) => return Err(wrong("a Point")),
+        // Checked above; kept total without a panic.
+        (other, _) => {
+            return Err(feature_error(
+                i,
+                "properties.role",
+                format!("unknown role {other:?}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn geojson_mission(text: &str, base: &Mission) -> Result<Mission, MissionError> {
+    let collection = match GeoJson::from_str(text) {
+        Ok(GeoJson::FeatureCollection(c)) => c,
+        Ok(_) => return Err(MissionError::new("type", "expected a FeatureCollection")),
+        Err(e) => return Err(MissionError::new("", format!("not GeoJSON: {e}"))),
+    };
+    if collection.features.len() > MAX_FEATURES {
+        return Err(MissionError::new(
+            "features",
+            format!("more than {MAX_FEATURES} features"),
+        ));
+    }
+    let mut p = Parsed::default();
+    for (i, f) in collection.features.iter().enumerate() {
+        parse_feature(&mut p, i, f, base)?;
+    }
+    if p.parts.is_empty() {
+        return Err(MissionError::new("features", "no feature with role area"));
+    }
+    if p.starts.is_empty() {
+        return Err(MissionError::new(
+            "features",
+            "no feature with role start: the fleet needs its positions",
+        ));
+    }
+    // Holes join the polygon that holds their first vertex.
+    let mut origins: Vec<Origin> = Vec::new();
+    let mut ceilings: Vec<Vec<Option<f64>>> = vec![Vec::new(); p.parts.len()];
+    let mut hole_features: Vec<Vec<usize>> = vec![Vec::new(); p.parts.len()];
+    for (ring, ceiling, i) in p.holes {
+        let first = *ring
+            .first()
+            .ok_or_else(|| feature_error(i, "geometry", "an empty ring"))?;
+        let k = p
+            .parts
+            .iter()
+            .position(|(rs, _)| rs.first().is_some_and(|shell| ring_holds(shell, first)))
+            .ok_or_else(|| feature_error(i, "geometry", "a hole outside every area polygon"))?;
+        p.parts[k].0.push(ring);
+        ceilings[k].push(ceiling);
+        hole_features[k].push(i);
+    }
+    for (k, (_, i)) in p.parts.iter().enumerate() {
+        let f = if p.parts.len() == 1 {
+            "area.boundary.geometry.coordinates".to_string()
+        } else {
+            format!("area.boundary.geometry.coordinates[{k}]")
+        };
+        origins.push(Origin {
+            field: format!("{f}[0]"),
+            feature: *i,
+        });
+        for (h, &hf) in hole_features[k].iter().enumerate() {
+            origins.push(Origin {
+                field: format!("{f}[{}]", h + 1),
+                feature: hf,
+            });
+        }
+        origins.push(Origin {
+            field: f,
+            feature: *i,
+        });
+    }
+    let to_positions = |rs: &[Vec<[f64; 2]>]| -> Vec<Vec<Vec<f64>>> {
+        rs.iter()
+            .map(|r| r.iter().map(|q| q.to_vec()).collect())
+            .collect()
+    };
+    let geometry = if p.parts.len() == 1 {
+        BoundaryGeometry::Polygon {
+            coordinates: to_positions(&p.parts[0].0),
+        }
+    } else {
+        BoundaryGeometry::MultiPolygon {
+            coordinates: p.parts.iter().map(|(rs, _)| to_positions(rs)).collect(),
+        }
+    };
+    let mut area = Area {
+        width: 0.0,
+        height: 0.0,
+        cell: base.area.cell,
+        origin: None,
+        boundary: Some(Boundary {
+            geometry,
+            units: BoundaryUnits::Lonlat,
+            hole_ceilings: ceilings.into_iter().flatten().collect(),
+        }),
+    };
+    area.resolve().map_err(|e| translate(e, &origins))?;
+    let frame = super::geo::Frame::new(area.origin.expect("resolved"), area.width, area.height);
+    let local = |q: [f64; 2], i: usize| {
+        frame
+            .local(q[1], q[0])
+            .map_err(|e| feature_error(i, "geometry", e.to_string()))
+    };
+    let mut doc = serde_json::to_value(base).expect("a mission serialises");
+    doc["name"] = json!(
+        collection
+            .foreign_members
+            .as_ref()
+            .and_then(|m| m.get("name"))
+            .and_then(Value::as_str)
+            .unwrap_or("imported")
+    );
+    doc["description"] = json!(format!("imported from GeoJSON onto {}", base.name));
+    doc["area"] = serde_json::to_value(&area).expect("an area serialises");
+    doc["variants"] = json!({});
+    let mut priors = Vec::new();
+    for (k, (q, c, v, i)) in p.blobs.iter().enumerate() {
+        let (x, y) = local(*q, *i)?;
+        priors.push(json!({"x": x, "y": y, "c": c, "v": v}));
+        origins.push(Origin {
+            field: format!("priors[{k}]"),
+            feature: *i,
+        });
+    }
+    doc["priors"] = json!(priors);
+    let segments: Vec<Value> = p
+        .segments
+        .iter()
+        .enumerate()
+        .map(|(k, (ring, poa, i))| {
+            origins.push(Origin {
+                field: format!("segments[{k}]"),
+                feature: *i,
+            });
+            json!({"lon_lat": ring, "poa": poa})
+        })
+        .collect();
+    doc["segments"] = json!(segments);
+    let mut denied = Vec::new();
+    for (k, (mut d, i)) in p.denied.into_iter().enumerate() {
+        let shape = &mut d["shape"];
+        let ll: Vec<[f64; 2]> = match shape["lon_lat"].clone() {
+            Value::Array(a) if a.first().is_some_and(Value::is_array) => {
+                serde_json::from_value(Value::Array(a)).expect("built above")
+            }
+            one => vec![serde_json::from_value(one).expect("built above")],
+        };
+        let xy: Vec<[f64; 2]> = ll
+            .iter()
+            .map(|&q| local(q, i).map(|(x, y)| [x, y]))
+            .collect::<Result<_, _>>()?;
+        shape.as_object_mut().expect("an object").remove("lon_lat");
+        if shape["kind"] == "circle" {
+            shape["x"] = json!(xy[0][0]);
+            shape["y"] = json!(xy[0][1]);
+        } else {
+            shape["points"] = json!(xy);
+        }
+        denied.push(d);
+        origins.push(Origin {
+            field: format!("denied_areas[{k}]"),
+            feature: i,
+        });
+    }
+    doc["denied_areas"] = json!(denied);
+    let mut fleet = Vec::new();
+    for (k, (q, kind, heading, i)) in p.starts.iter().enumerate() {
+        let (x, y) = local(*q, *i)?;
+        fleet.push(json!({"type": kind, "x": x, "y": y, "heading": heading}));
+        origins.push(Origin {
+            field: format!("fleet[{k}]"),
+            feature: *i,
+        });
+    }
+    doc["fleet"] = json!(fleet);
+    if p.targets.is_empty() {
+        doc["targets"] = json!({"kind": "from_priors"});
+    } else {
+        let mut positions = Vec::new();
+        for (k, (q, i)) in p.targets.iter().enumerate() {
+            let (x, y) = local(*q, *i)?;
+            positions.push(json!({"x": x, "y": y}));
+            origins.push(Origin {
+                field: format!("targets.positions[{k}]"),
+                feature: *i,
+            });
+        }
+        doc["targets"] = json!({"kind": "explicit", "positions": positions});
+    }
+    let mission = from_value(doc).map_err(|e| translate(e, &origins))?;
+    mission.validate().map_err(|e| translate(e, &origins))?;
+    Ok(mission)
+}
+
+/// The feature a mission error's field came from, when it came from one:
+/// `features[i].geometry` (or `.properties...` for a property), the
+/// mission's own words after it.
+fn translate(e: MissionError, origins: &[Origin]) -> MissionError {
+    let hit = origins.iter().find(|o| {
+        e.field == o.field
+            || e.field.starts_with(&format!("{}.", o.field))
+            || e.field.starts_with(&format!("{}[", o.field))
+            || e.field.starts_with(&format!("{}:", o.field))
+    });
+    match hit {
+        Some(o) => MissionError::new(
+            format!("features[{}].geometry", o.feature),
+            format!("{} ({})", e.message, e.field),
+        ),
+        None => e,
+    }
+}

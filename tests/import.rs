@@ -1,0 +1,253 @@
+//! Missions from map files (issue 12, item 4): GeoJSON through the
+//! library, the real `uavsearch import` binary and the real server.
+
+mod common;
+
+use proptest::prelude::*;
+use serde_json::{Value, json};
+
+use common::*;
+use uavsearch::engine::grid::Grid;
+use uavsearch::mission::import::{Format, import};
+use uavsearch::mission::{Mission, Targets, scenarios};
+
+const LAKE: &str = include_str!("fixtures/lake.geojson");
+
+fn base() -> Mission {
+    scenarios::scenario("paper-homogeneous").unwrap()
+}
+
+fn refused(text: &str) -> (String, String) {
+    match import(text, Format::GeoJson, &base()) {
+        Err(e) => (e.field, e.message),
+        Ok(_) => panic!("accepted: {text}"),
+    }
+}
+
+/// The fixture with feature `i` replaced.
+fn with_feature(i: usize, f: Value) -> String {
+    let mut doc: Value = serde_json::from_str(LAKE).unwrap();
+    doc["features"][i] = f;
+    doc.to_string()
+}
+
+#[test]
+fn a_feature_collection_becomes_a_complete_mission() {
+    let m = import(LAKE, Format::GeoJson, &base()).unwrap();
+    assert_eq!(m.name, "lake test");
+    // 0.03 degrees of longitude at 46 N is 2.32 km, 0.02 of latitude 2.22.
+    assert!((m.area.width - 2_324.0).abs() < 5.0, "{}", m.area.width);
+    assert!((m.area.height - 2_223.0).abs() < 5.0, "{}", m.area.height);
+    let b = m.area.boundary.as_ref().unwrap();
+    assert_eq!(b.hole_ceilings, vec![Some(150.0)]);
+    let outline = m.outline().unwrap();
+    assert_eq!(outline.parts.len(), 1);
+    assert_eq!(outline.parts[0].holes.len(), 1);
+    // From the base: the cell, the vehicle types, the sensing.
+    assert_eq!(m.area.cell, base().area.cell);
+    assert_eq!(m.vehicle_types, base().vehicle_types);
+    assert!(m.variants.is_empty());
+    // The two starts, projected: 0.001 degrees of longitude apart (77 m
+    // at 46 N), 111 m north of the area's southern edge.
+    assert_eq!(m.fleet.len(), 2);
+    assert!((m.fleet[1].x - m.fleet[0].x - 77.4).abs() < 0.5);
+    assert!((m.fleet[0].y - 111.0).abs() < 1.0 && m.fleet[0].heading == 90.0);
+    assert_eq!(m.denied_areas.len(), 2);
+    assert_eq!(m.denied_areas[1].ceiling, Some(100.0));
+    assert_eq!(m.priors.len(), 1);
+    assert_eq!(m.segments.len(), 1);
+    assert_eq!(m.segments[0].poa, 0.5);
+    match &m.targets {
+        Targets::Explicit { positions } => assert_eq!(positions.len(), 1),
+        other => panic!("{other:?}"),
+    }
+    // It runs, and nobody leaves the area.
+    let grid = Grid::new(m.area.width, m.area.height, m.area.cell);
+    let mut sim = m.simulation(4).unwrap();
+    for _ in 0..60 {
+        let r = sim.step().record;
+        for u in &r.uavs {
+            assert!(
+                outline.flies(&grid, u.x, u.y, 40.0),
+                "{} at ({}, {})",
+                u.id,
+                u.x,
+                u.y
+            );
+        }
+    }
+    // The imported document is a mission document: it parses back.
+    let again = Mission::from_json(&serde_json::to_string(&m).unwrap()).unwrap();
+    assert_eq!(again, m);
+}
+
+#[test]
+fn bad_files_name_the_feature() {
+    let (f, _) = refused("{not json");
+    assert_eq!(f, "");
+    let (f, _) = refused(r#"{"type": "Point", "coordinates": [10, 46]}"#);
+    assert_eq!(f, "type");
+    let point = |role: &str, lon: f64, lat: f64| json!({"type": "Feature", "properties": {"role": role}, "geometry": {"type": "Point", "coordinates": [lon, lat]}});
+    let (f, msg) = refused(&with_feature(4, point("lighthouse", 10.01, 46.01)));
+    assert_eq!(f, "features[4].properties.role");
+    assert!(msg.contains("lighthouse"), "{msg}");
+    // A start in the notch of the area (between its two northern lobes).
+    let mut start = point("start", 10.015, 46.015);
+    start["properties"]["type"] = json!("rotor");
+    let (f, msg) = refused(&with_feature(6, start));
+    assert_eq!(f, "features[6].geometry");
+    assert!(msg.contains("outside the area"), "{msg}");
+    // A start of a type the base does not have.
+    let mut start = point("start", 10.015, 46.001);
+    start["properties"]["type"] = json!("blimp");
+    assert_eq!(
+        refused(&with_feature(6, start)).0,
+        "features[6].properties.type"
+    );
+    let (f, msg) = refused(&with_feature(0, point("target", 10.02, 46.01)));
+    assert_eq!(f, "features");
+    assert!(msg.contains("no feature with role area"), "{msg}");
+    let area = |ring: Value| json!({"type": "Feature", "properties": {"role": "area"}, "geometry": {"type": "Polygon", "coordinates": [ring]}});
+    let bowtie = json!([
+        [10.0, 46.0],
+        [10.03, 46.02],
+        [10.03, 46.0],
+        [10.0, 46.02],
+        [10.0, 46.0]
+    ]);
+    let (f, msg) = refused(&with_feature(0, area(bowtie)));
+    assert_eq!(f, "features[0].geometry");
+    assert!(msg.contains("intersect"), "{msg}");
+    let far = json!([[10.0, 46.0], [200.0, 46.0], [10.03, 46.02], [10.0, 46.0]]);
+    let (f, msg) = refused(&with_feature(0, area(far)));
+    assert_eq!(f, "features[0].geometry");
+    assert!(msg.contains("longitude 200"), "{msg}");
+    let lake_away = json!({"type": "Feature", "properties": {"role": "hole"}, "geometry": {"type": "Polygon",
+        "coordinates": [[[11.0, 47.0], [11.01, 47.0], [11.01, 47.01], [11.0, 47.0]]]}});
+    let (f, msg) = refused(&with_feature(1, lake_away));
+    assert_eq!(f, "features[1].geometry");
+    assert!(msg.contains("outside every area"), "{msg}");
+    let no_radius = point("denied", 10.02, 46.004);
+    assert_eq!(
+        refused(&with_feature(2, no_radius)).0,
+        "features[2].properties.radius"
+    );
+    assert!(import(LAKE, Format::Kml, &base()).is_err());
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+
+    /// No file makes the importer panic: arbitrary text, and the fixture
+    /// with bytes cut out or numbers changed.
+    #[test]
+    fn no_file_panics_the_importer(
+        junk in "\\PC{0,200}",
+        cut in 0usize..1800,
+        len in 0usize..40,
+        number in prop::num::f64::ANY,
+    ) {
+        let _ = import(&junk, Format::GeoJson, &base());
+        let at = cut.min(LAKE.len());
+        let end = (at + len).min(LAKE.len());
+        if LAKE.is_char_boundary(at) && LAKE.is_char_boundary(end) {
+            let mut cut_text = LAKE.to_string();
+            cut_text.replace_range(at..end, "");
+            let _ = import(&cut_text, Format::GeoJson, &base());
+        }
+        let shown = if number.is_finite() { format!("{number}") } else { "1e400".into() };
+        let swapped = LAKE.replacen("10.03", &shown, 1 + cut % 3);
+        let _ = import(&swapped, Format::GeoJson, &base());
+    }
+}
+
+#[test]
+fn the_import_command_prints_a_valid_mission() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_uavsearch"))
+        .args([
+            "import",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/lake.geojson"),
+        ])
+        .args(["--base", "paper-dynamic"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let m = Mission::from_json(std::str::from_utf8(&out.stdout).unwrap()).unwrap();
+    assert_eq!(m.name, "lake test");
+    assert_eq!(
+        m.area.cell,
+        scenarios::scenario("paper-dynamic").unwrap().area.cell
+    );
+    let bad = std::env::temp_dir().join(format!("uavsearch-bad-{}.geojson", std::process::id()));
+    std::fs::write(
+        &bad,
+        with_feature(
+            0,
+            json!({"type": "Feature", "properties": {"role": "area"}, "geometry": null}),
+        ),
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_uavsearch"))
+        .arg("import")
+        .arg(&bad)
+        .output()
+        .unwrap();
+    std::fs::remove_file(&bad).ok();
+    assert_eq!(out.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("features[0].geometry"));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_server_stores_an_import_and_refuses_a_bad_file_storing_nothing() {
+    let app = spawn_app(None).await;
+    let (s, _, b) = request(
+        &app,
+        "POST",
+        "/api/missions/import?base=paper-homogeneous",
+        &[("Content-Type", "application/geo+json")],
+        LAKE.as_bytes(),
+    )
+    .await;
+    let created: Value = serde_json::from_slice(&b).unwrap();
+    assert_eq!(s, 201, "{created}");
+    assert_eq!(created["name"], "lake test");
+    let id = created["id"].as_i64().unwrap();
+    let (s, got) = get_json(&app, &format!("/api/missions/{id}")).await;
+    assert_eq!(s, 200);
+    assert!(got["mission"]["area"]["boundary"].is_object());
+    // A stored mission is a base too.
+    let (s, _, _) = request(
+        &app,
+        "POST",
+        &format!("/api/missions/import?format=geojson&base={id}"),
+        &[],
+        LAKE.as_bytes(),
+    )
+    .await;
+    assert_eq!(s, 201);
+    let bad = with_feature(
+        3,
+        json!({"type": "Feature", "properties": {"role": "moat"}, "geometry": null}),
+    );
+    let (s, _, b) = request(&app, "POST", "/api/missions/import", &[], bad.as_bytes()).await;
+    let e: Value = serde_json::from_slice(&b).unwrap();
+    assert_eq!(s, 422, "{e}");
+    assert_eq!(e["field"], "features[3].properties.role", "{e}");
+    for query in ["format=kml", "format=shapefile", "base=nowhere", "base=999"] {
+        let (s, _, b) = request(
+            &app,
+            "POST",
+            &format!("/api/missions/import?{query}"),
+            &[],
+            LAKE.as_bytes(),
+        )
+        .await;
+        assert_eq!(s, 422, "{query}: {}", String::from_utf8_lossy(&b));
+    }
+    let (_, list) = get_json(&app, "/api/missions?limit=100").await;
+    assert_eq!(list.as_array().unwrap().len(), 2);
+}
