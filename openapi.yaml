@@ -907,6 +907,30 @@ paths:
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
+  /api/runs/{id}/area.geojson:
+    get:
+      operationId: getRunArea
+      summary: The run's area as flown, GeoJSON (RFC 7946, lon/lat by the area's projection).
+      description: >-
+        One `area` feature (the rectangle, or the boundary as a Polygon or
+        MultiPolygon with its holes as inner rings; `hole_ceilings` by
+        hole) and one `denied` feature per denied area where the mission
+        places it at t = 0 (a circle as a 64-gon with its `radius`).
+      parameters:
+        - $ref: '#/components/parameters/Id'
+      responses:
+        '200':
+          description: A FeatureCollection.
+          content:
+            application/geo+json:
+              schema:
+                type: object
+                properties:
+                  type: {type: string, enum: [FeatureCollection]}
+                  features: {type: array, items: {type: object}}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
   /api/experiments:
     get:
       summary: Experiments, newest first, without their results.

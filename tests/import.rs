@@ -250,4 +250,61 @@ async fn the_server_stores_an_import_and_refuses_a_bad_file_storing_nothing() {
     }
     let (_, list) = get_json(&app, "/api/missions?limit=100").await;
     assert_eq!(list.as_array().unwrap().len(), 2);
+
+    // A run of it, and its area as flown: the boundary back in lon/lat
+    // (the file's vertices to 1e-9 degrees), the lake as an inner ring
+    // with its ceiling, the two denied areas.
+    let (s, run) = post_json(
+        &app,
+        "/api/runs",
+        &json!({"mission_id": id, "seed": 1, "duration": 20}).to_string(),
+    )
+    .await;
+    assert_eq!(s, 202, "{run}");
+    let (s, _, b) = request(
+        &app,
+        "GET",
+        &format!("/api/runs/{}/area.geojson", run["id"]),
+        &[],
+        b"",
+    )
+    .await;
+    assert_eq!(s, 200);
+    let fc: Value = serde_json::from_slice(&b).unwrap();
+    let given: Value = serde_json::from_str(LAKE).unwrap();
+    let area = &fc["features"][0];
+    assert_eq!(area["properties"]["role"], "area");
+    assert_eq!(area["properties"]["hole_ceilings"], json!([150.0]));
+    let rings = area["geometry"]["coordinates"].as_array().unwrap();
+    assert_eq!(rings.len(), 2);
+    for (got, want) in [
+        (
+            &rings[0],
+            &given["features"][0]["geometry"]["coordinates"][0],
+        ),
+        (
+            &rings[1],
+            &given["features"][1]["geometry"]["coordinates"][0],
+        ),
+    ] {
+        let (got, want) = (got.as_array().unwrap(), want.as_array().unwrap());
+        assert_eq!(got.len(), want.len());
+        for (a, b) in got.iter().zip(want) {
+            for k in 0..2 {
+                assert!(
+                    (a[k].as_f64().unwrap() - b[k].as_f64().unwrap()).abs() < 1e-9,
+                    "{a} {b}"
+                );
+            }
+        }
+    }
+    let denied: Vec<&Value> = fc["features"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|f| f["properties"]["role"] == "denied")
+        .collect();
+    assert_eq!(denied.len(), 2);
+    assert_eq!(denied[0]["properties"]["radius"], 60.0);
+    assert_eq!(denied[1]["properties"]["ceiling"], 100.0);
 }

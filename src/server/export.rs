@@ -89,6 +89,87 @@ pub fn tracks(mission: &Mission, series: &[StepRecord], footprints: bool) -> Val
     json!({"type": "FeatureCollection", "features": features})
 }
 
+/// The area as flown, GeoJSON (RFC 7946, lon/lat by the area's
+/// projection): one `area` feature, a Polygon or MultiPolygon (the
+/// rectangle, or the boundary with its holes as inner rings; each hole's
+/// ceiling in `hole_ceilings`), and one `denied` feature per denied area
+/// where the mission places it at t = 0 (a circle as a 64-gon, with its
+/// `radius`), with its `ceiling` and `speed` when it has them.
+pub fn area(mission: &Mission) -> Value {
+    let o = mission.frame();
+    let ring = |points: &[[f64; 2]]| -> Vec<[f64; 2]> {
+        let mut r: Vec<[f64; 2]> = points.iter().map(|p| o.lon_lat(p[0], p[1])).collect();
+        if let Some(&first) = r.first() {
+            r.push(first);
+        }
+        r
+    };
+    let (w, h) = (mission.area.width, mission.area.height);
+    let (geometry, ceilings) = match mission.outline() {
+        None => (
+            json!({"type": "Polygon", "coordinates": [ring(&[[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]])]}),
+            Vec::new(),
+        ),
+        Some(outline) => {
+            let polygons: Vec<Vec<Vec<[f64; 2]>>> = outline
+                .parts
+                .iter()
+                .map(|p| {
+                    std::iter::once(ring(&p.shell))
+                        .chain(p.holes.iter().map(|hole| ring(&hole.ring)))
+                        .collect()
+                })
+                .collect();
+            let ceilings: Vec<Option<f64>> = outline
+                .parts
+                .iter()
+                .flat_map(|p| p.holes.iter().map(|h| h.ceiling))
+                .collect();
+            let geometry = if polygons.len() == 1 {
+                json!({"type": "Polygon", "coordinates": polygons[0]})
+            } else {
+                json!({"type": "MultiPolygon", "coordinates": polygons})
+            };
+            (geometry, ceilings)
+        }
+    };
+    let mut features = vec![json!({
+        "type": "Feature",
+        "properties": {"role": "area", "cell": mission.area.cell, "hole_ceilings": ceilings},
+        "geometry": geometry,
+    })];
+    for (i, d) in mission.denied_areas.iter().enumerate() {
+        let (points, radius) = match d.shape.geometry() {
+            Geometry::Circle { x, y, radius } => (
+                (0..64)
+                    .map(|k| {
+                        let a = k as f64 / 64.0 * std::f64::consts::TAU;
+                        [x + radius * a.cos(), y + radius * a.sin()]
+                    })
+                    .collect::<Vec<_>>(),
+                Some(radius),
+            ),
+            Geometry::Polygon { points } => (points, None),
+        };
+        let mut props = json!({"role": "denied", "index": i});
+        if let Some(r) = radius {
+            props["radius"] = json!(r);
+        }
+        if let Some(c) = d.ceiling {
+            props["ceiling"] = json!(c);
+        }
+        if let Some(m) = d.motion {
+            props["speed"] = json!(m.speed);
+        }
+        features.push(json!({
+            "type": "Feature",
+            "properties": props,
+            "geometry": {"type": "Polygon", "coordinates": [ring(&points)]},
+        }));
+    }
+    json!({"type": "FeatureCollection", "name": mission.name, "features": features})
+}
+
 /// `[lat, lon]` (the `.plan` order).
 fn lat_lon(o: &Frame, x: f64, y: f64) -> [f64; 2] {
     let [lon, lat] = o.lon_lat(x, y);

@@ -116,6 +116,13 @@ pub async fn tracks(
     Ok(([(header::CONTENT_TYPE, "application/geo+json")], body).into_response())
 }
 
+/// `GET /api/runs/{id}/area.geojson`: the area as flown (GeoJSON).
+pub async fn area(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<Response> {
+    let (_, mission) = run_and_mission(&s, &raw).await?;
+    let body = off_thread(move || export::area(&mission).to_string()).await?;
+    Ok(([(header::CONTENT_TYPE, "application/geo+json")], body).into_response())
+}
+
 /// `GET /api/runs/{id}/uavs/{uav}/plan`: a QGroundControl plan.
 pub async fn uav_plan(
     State(s): State<AppState>,

@@ -50,6 +50,7 @@ pub fn routes() -> Router<AppState> {
         .route("/runs/{id}/metrics", get(exports::metrics))
         .route("/runs/{id}/events", get(exports::events))
         .route("/runs/{id}/tracks", get(exports::tracks))
+        .route("/runs/{id}/area.geojson", get(exports::area))
         .route(
             "/experiments",
             get(experiments::list).post(experiments::create),
