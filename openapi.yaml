@@ -679,7 +679,9 @@ paths:
         JSON text frames, each with a `type`: one `hello` (run, status,
         mode, current `step`, `steps_total`, `from_step`, `grid`, `origin`,
         true `targets` (none for an external session; `world` says which),
-        the resolved `mission`); then one `step` per step
+        an outlined area's `outline` (rings in local metres by polygon,
+        shell first; absent for the whole rectangle), the resolved
+        `mission`); then one `step` per step
         from `from_step` (the step's record: `t`, global metrics and
         `uavs`; `links` that delivered, targets `found`, `events`, denied
         `areas` where they are (to the centimetre), and `cells` — base64 of

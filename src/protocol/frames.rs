@@ -92,6 +92,10 @@ pub struct Hello {
     pub origin: LatLon,
     /// The simulated truth (none in an external session).
     pub targets: Vec<TargetPoint>,
+    /// An outlined area's rings in local metres, by polygon (shell first,
+    /// then its holes); empty for the whole rectangle.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub outline: Vec<Vec<Vec<[f64; 2]>>>,
     pub mission: Mission,
 }
 

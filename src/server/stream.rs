@@ -294,6 +294,16 @@ fn hello(row: &RunRow, mission: &Mission, from_step: u32) -> String {
             lon: origin.lon,
         },
         targets,
+        outline: mission.outline().map_or_else(Vec::new, |o| {
+            o.parts
+                .into_iter()
+                .map(|p| {
+                    std::iter::once(p.shell)
+                        .chain(p.holes.into_iter().map(|h| h.ring))
+                        .collect()
+                })
+                .collect()
+        }),
         mission: mission.clone(),
     }
     .to_text()

@@ -55,6 +55,13 @@ export class MapView {
     this.pixels = null;
     this.dirty = null;
     this.tracks = null;
+    this.outline = [];
+  }
+
+  // An outlined area's rings (local metres; by polygon, shell then holes):
+  // what lies outside it or in a hole is veiled and the rings drawn.
+  setOutline(parts) {
+    this.outline = parts || [];
   }
 
   // Repaints the runs of cells `runs` ([start, length] each) of the heat
@@ -209,7 +216,24 @@ export class MapView {
     x.imageSmoothingEnabled = false;
     x.drawImage(this.off, ax, ay, g.nx * g.cell * this.view.s, g.ny * g.cell * this.view.s);
     x.strokeStyle = '#1d232b'; x.lineWidth = 1;
-    x.strokeRect(ax, ay, g.width * this.view.s, g.height * this.view.s);
+    if (!this.outline.length) {
+      x.strokeRect(ax, ay, g.width * this.view.s, g.height * this.view.s);
+      return;
+    }
+    const rings = new Path2D();
+    for (const part of this.outline) {
+      for (const ring of part) {
+        ring.forEach(([wx, wy], i) => { const [px, py] = this.toScreen(wx, wy); if (i) rings.lineTo(px, py); else rings.moveTo(px, py); });
+        rings.closePath();
+      }
+    }
+    const veil = new Path2D();
+    veil.rect(ax, ay, g.width * this.view.s, g.height * this.view.s);
+    veil.addPath(rings);
+    x.fillStyle = 'rgba(238,241,244,.88)';
+    x.fill(veil, 'evenodd');
+    x.lineWidth = 1.5;
+    x.stroke(rings);
   }
 
   // Denied areas where they are, and the one being drawn.

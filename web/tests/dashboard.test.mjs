@@ -183,6 +183,29 @@ await check('a finished run opens at its URL and seeks to a step', async () => {
   await page.click('#play');
 });
 
+await check('a mission imported from GeoJSON shows its boundary: outside and in the lake is veiled', async () => {
+  const lake = JSON.parse(fs.readFileSync(path.join(here, '../../tests/fixtures/lake.geojson'), 'utf8'));
+  const m = await api('POST', '/api/missions/import?base=paper-homogeneous', lake);
+  const id = (await api('POST', '/api/runs', { mission_id: m.id, seed: 1, duration: 60 })).id;
+  await waitRun(id);
+  await page.goto(`${base}/runs/${id}`);
+  await page.waitForFunction(() => window.uavsearch.view.done);
+  await page.waitForTimeout(300);
+  const shape = await view(() => window.uavsearch.view.map.outline.map((p) => p.length));
+  assert.deepEqual(shape, [2]);
+  // The notch of the area (300 m above its inner vertex) is veiled, light
+  // grey over whatever the map holds; the inner vertex itself is drawn.
+  const px = await view(() => {
+    const map = window.uavsearch.view.map;
+    const [vx, vy] = map.outline[0][0][3];
+    const [sx, sy] = map.toScreen(vx, vy + 300);
+    const dpr = window.devicePixelRatio || 1;
+    return Array.from(map.canvas.getContext('2d').getImageData(Math.round(sx * dpr), Math.round(sy * dpr), 1, 1).data);
+  });
+  assert.ok(px[0] >= 200 && px[1] >= 200 && px[2] >= 200, `notch pixel ${px}`);
+  await page.screenshot({ path: path.join(shots, 'run-boundary.png') });
+});
+
 await check('a vehicle on a battery shows its state, endurance and returns', async () => {
   const id = (await api('POST', '/api/runs', { scenario: 'paper-dynamic', variant: 'endurance', seed: 1, duration: 320 })).id;
   await waitRun(id);

@@ -162,6 +162,7 @@ export class RunView {
       this.p = new Uint8Array(n);
       this.u = new Uint8Array(n);
       this.map.setGrid(f.grid);
+      this.map.setOutline(f.outline);
       this.types = f.mission.vehicle_types;
       this.fleet = f.mission.fleet;
       this.duration = f.mission.duration || f.steps_total;
