@@ -342,8 +342,10 @@ paths:
         file does not say (vehicle types, sensing, comms, duration, cell)
         comes from `base`. A file that is not a valid mission is a 422 whose
         `field` names the feature (`features[3].geometry`); nothing is
-        stored then. QGroundControl `.plan` and KML are not imported yet
-        (422).
+        stored then. `format=plan` reads a QGroundControl plan (inclusion
+        fence polygons are the area, else the first Survey item's polygon;
+        exclusion polygons and circles are denied areas; the planned home
+        position is the fleet's start). KML is not imported yet (422).
       parameters:
         - name: format
           in: query

@@ -308,3 +308,126 @@ async fn the_server_stores_an_import_and_refuses_a_bad_file_storing_nothing() {
     assert_eq!(denied[0]["properties"]["radius"], 60.0);
     assert_eq!(denied[1]["properties"]["ceiling"], 100.0);
 }
+
+const PLAN: &str = include_str!("fixtures/search.plan");
+
+fn plan_refused(text: &str) -> (String, String) {
+    match import(text, Format::Plan, &base()) {
+        Err(e) => (e.field, e.message),
+        Ok(_) => panic!("accepted: {text}"),
+    }
+}
+
+#[test]
+fn a_qgroundcontrol_plan_gives_the_area_the_denied_areas_and_the_start() {
+    let m = import(PLAN, Format::Plan, &base()).unwrap();
+    // 0.03 degrees of longitude at 47 N over the prime vertical's N cos 47
+    // = 4,357,686 m: 2,281.7 m; 0.02 of latitude over the meridian's
+    // M = 6,369,623 m: 2,223.4 m (the projection's bounding box of the
+    // fence, which is a lon/lat rectangle: within a metre).
+    assert!((m.area.width - 2_281.7).abs() < 1.0, "{}", m.area.width);
+    assert!((m.area.height - 2_223.4).abs() < 1.0, "{}", m.area.height);
+    assert_eq!(m.denied_areas.len(), 2);
+    assert_eq!(m.denied_areas[1].shape.geometry(), {
+        let uavsearch::engine::threat::Geometry::Circle { x, y, .. } =
+            m.denied_areas[1].shape.geometry()
+        else {
+            panic!("a circle")
+        };
+        uavsearch::engine::threat::Geometry::Circle { x, y, radius: 80.0 }
+    });
+    // The base's four rotors at home, 10 m apart eastwards, 111 m north of
+    // the fence's southern edge.
+    assert_eq!(m.fleet.len(), base().fleet.len());
+    for (k, e) in m.fleet.iter().enumerate() {
+        // 10 m by the sphere's degree: 10.02 m on the ellipsoid.
+        assert!(
+            (e.x - m.fleet[0].x - 10.0 * k as f64).abs() < 0.1 * k as f64 + 1e-9,
+            "{k}: {}",
+            e.x
+        );
+        assert!((e.y - 111.2).abs() < 0.5, "{}", e.y);
+        assert_eq!(e.vehicle_type, base().fleet[k].vehicle_type);
+    }
+    let mut sim = m.simulation(2).unwrap();
+    for _ in 0..30 {
+        sim.step();
+    }
+    // Without a fence, the first Survey item's polygon is the area.
+    let mut doc: Value = serde_json::from_str(PLAN).unwrap();
+    let fence = doc["geoFence"]["polygons"][0]["polygon"].clone();
+    doc["geoFence"] = json!({"version": 2, "polygons": [], "circles": []});
+    doc["mission"]["items"] = json!([{"type": "SimpleItem"}, {"type": "ComplexItem", "complexItemType": "survey", "polygon": fence}]);
+    let survey = import(&doc.to_string(), Format::Plan, &base()).unwrap();
+    assert_eq!(survey.area.width, m.area.width);
+}
+
+#[test]
+fn our_own_plan_export_imports_back_to_its_area() {
+    // The lake mission's .plan (the fence: the boundary, the lake as an
+    // exclusion polygon) comes back with the same boundary vertices.
+    let lake = import(LAKE, Format::GeoJson, &base()).unwrap();
+    let exported = uavsearch::server::export::plan(&lake, &[], 1).unwrap();
+    let back = import(&exported.to_string(), Format::Plan, &base()).unwrap();
+    let given = lake.outline().unwrap().parts[0].shell.clone();
+    let got = back.outline().unwrap().parts[0].shell.clone();
+    assert_eq!(given.len(), got.len());
+    let (f1, f2) = (lake.frame(), back.frame());
+    for (a, b) in given.iter().zip(&got) {
+        let (a, b) = (f1.lon_lat(a[0], a[1]), f2.lon_lat(b[0], b[1]));
+        assert!(
+            (a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9,
+            "{a:?} {b:?}"
+        );
+    }
+    // The lake and the two denied areas are exclusions: three denied areas.
+    assert_eq!(back.denied_areas.len(), 3);
+}
+
+#[test]
+fn bad_plans_name_the_field() {
+    assert_eq!(plan_refused("[]").0, "");
+    let with = |pointer: &str, v: Value| {
+        let mut doc: Value = serde_json::from_str(PLAN).unwrap();
+        *doc.pointer_mut(pointer).unwrap() = v;
+        doc.to_string()
+    };
+    assert_eq!(
+        plan_refused(&with("/fileType", json!("Fence"))).0,
+        "fileType"
+    );
+    let (f, msg) = plan_refused(&with("/geoFence/polygons/0/polygon/2", json!([95.0, 8.03])));
+    assert_eq!(f, "geoFence.polygons[0].polygon[2]");
+    assert!(msg.contains("latitude 95"), "{msg}");
+    let (f, msg) = plan_refused(&with(
+        "/mission/plannedHomePosition",
+        json!([46.9, 8.015, 400]),
+    ));
+    assert_eq!(f, "mission.plannedHomePosition");
+    assert!(msg.contains("outside the"), "{msg}");
+    let (f, _) = plan_refused(&with("/geoFence/polygons", json!([])));
+    assert_eq!(f, "geoFence.polygons");
+    let (f, _) = plan_refused(&with("/geoFence/polygons/0/inclusion", json!("yes")));
+    assert_eq!(f, "geoFence.polygons[0].inclusion");
+    let bowtie = json!([[47.0, 8.0], [47.02, 8.03], [47.0, 8.03], [47.02, 8.0]]);
+    let (f, msg) = plan_refused(&with("/geoFence/polygons/0/polygon", bowtie));
+    assert_eq!(f, "geoFence.polygons[0].polygon");
+    assert!(msg.contains("intersect"), "{msg}");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    /// No plan file makes the importer panic.
+    #[test]
+    fn no_plan_panics_the_importer(cut in 0usize..1200, len in 0usize..40, junk in "\\PC{0,120}") {
+        let _ = import(&junk, Format::Plan, &base());
+        let at = cut.min(PLAN.len());
+        let end = (at + len).min(PLAN.len());
+        if PLAN.is_char_boundary(at) && PLAN.is_char_boundary(end) {
+            let mut text = PLAN.to_string();
+            text.replace_range(at..end, "");
+            let _ = import(&text, Format::Plan, &base());
+        }
+    }
+}

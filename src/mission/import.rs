@@ -1,7 +1,10 @@
 //! Missions from the operator's map (issue 12, item 4): a GeoJSON
-//! FeatureCollection (RFC 7946, parsed by the georust `geojson` crate)
-//! becomes a complete mission document, the rest taken from a base
-//! mission (vehicle types, sensing, comms, duration, cell size, solver).
+//! FeatureCollection (RFC 7946, parsed by the georust `geojson` crate) or
+//! a QGroundControl `.plan` ([`plan_mission`]) becomes a complete mission
+//! document, the rest taken from a base mission (vehicle types, sensing,
+//! comms, duration, cell size, solver). Both readers fill one [`Parsed`]
+//! (lon/lat, each item labelled with the field an error names), which
+//! [`assemble`] projects and validates.
 //!
 //! Each feature's `properties.role`:
 //!
@@ -69,9 +72,10 @@ pub fn import(text: &str, format: Format, base: &Mission) -> Result<Mission, Mis
     }
     match format {
         Format::GeoJson => geojson_mission(text, base),
-        Format::Plan | Format::Kml => Err(MissionError::new(
+        Format::Plan => plan_mission(text, base),
+        Format::Kml => Err(MissionError::new(
             "format",
-            "only geojson is imported yet (QGroundControl .plan and KML are planned)",
+            "KML is not imported yet (geojson and plan are)",
         )),
     }
 }
@@ -158,6 +162,8 @@ struct Parsed {
     segments: Vec<(Vec<[f64; 2]>, f64, usize)>,
     starts: Vec<([f64; 2], String, f64, usize)>,
     targets: Vec<([f64; 2], usize)>,
+    /// By source item (the `usize` above): the field an error names.
+    labels: Vec<String>,
 }
 
 fn parse_feature(
@@ -322,6 +328,7 @@ fn geojson_mission(text: &str, base: &Mission) -> Result<Mission, MissionError> 
     let mut p = Parsed::default();
     for (i, f) in collection.features.iter().enumerate() {
         parse_feature(&mut p, i, f, base)?;
+        p.labels.push(format!("features[{i}].geometry"));
     }
     if p.parts.is_empty() {
         return Err(MissionError::new("features", "no feature with role area"));
@@ -332,6 +339,23 @@ fn geojson_mission(text: &str, base: &Mission) -> Result<Mission, MissionError> 
             "no feature with role start: the fleet needs its positions",
         ));
     }
+    let name = collection
+        .foreign_members
+        .as_ref()
+        .and_then(|m| m.get("name"))
+        .and_then(Value::as_str)
+        .unwrap_or("imported")
+        .to_string();
+    assemble(p, &name, "GeoJSON", base)
+}
+
+/// The mission of what a file said, on `base`.
+fn assemble(
+    mut p: Parsed,
+    name: &str,
+    source: &str,
+    base: &Mission,
+) -> Result<Mission, MissionError> {
     // Holes join the polygon that holds their first vertex.
     let mut origins: Vec<Origin> = Vec::new();
     let mut ceilings: Vec<Vec<Option<f64>>> = vec![Vec::new(); p.parts.len()];
@@ -395,23 +419,17 @@ fn geojson_mission(text: &str, base: &Mission) -> Result<Mission, MissionError> 
             hole_ceilings: ceilings.into_iter().flatten().collect(),
         }),
     };
-    area.resolve().map_err(|e| translate(e, &origins))?;
+    area.resolve()
+        .map_err(|e| translate(e, &origins, &p.labels))?;
     let frame = super::geo::Frame::new(area.origin.expect("resolved"), area.width, area.height);
     let local = |q: [f64; 2], i: usize| {
         frame
             .local(q[1], q[0])
-            .map_err(|e| feature_error(i, "geometry", e.to_string()))
+            .map_err(|e| MissionError::new(p.labels[i].clone(), e.to_string()))
     };
     let mut doc = serde_json::to_value(base).expect("a mission serialises");
-    doc["name"] = json!(
-        collection
-            .foreign_members
-            .as_ref()
-            .and_then(|m| m.get("name"))
-            .and_then(Value::as_str)
-            .unwrap_or("imported")
-    );
-    doc["description"] = json!(format!("imported from GeoJSON onto {}", base.name));
+    doc["name"] = json!(name);
+    doc["description"] = json!(format!("imported from {source} onto {}", base.name));
     doc["area"] = serde_json::to_value(&area).expect("an area serialises");
     doc["variants"] = json!({});
     let mut priors = Vec::new();
@@ -474,8 +492,12 @@ fn geojson_mission(text: &str, base: &Mission) -> Result<Mission, MissionError> 
         });
     }
     doc["fleet"] = json!(fleet);
-    if p.targets.is_empty() {
+    if p.targets.is_empty() && !p.blobs.is_empty() {
         doc["targets"] = json!({"kind": "from_priors"});
+    } else if p.targets.is_empty() {
+        // Nothing to draw targets from: a search with no true target (its
+        // coverage and uncertainty still tell).
+        doc["targets"] = json!({"kind": "explicit", "positions": []});
     } else {
         let mut positions = Vec::new();
         for (k, (q, i)) in p.targets.iter().enumerate() {
@@ -488,15 +510,17 @@ fn geojson_mission(text: &str, base: &Mission) -> Result<Mission, MissionError> 
         }
         doc["targets"] = json!({"kind": "explicit", "positions": positions});
     }
-    let mission = from_value(doc).map_err(|e| translate(e, &origins))?;
-    mission.validate().map_err(|e| translate(e, &origins))?;
+    let mission = from_value(doc).map_err(|e| translate(e, &origins, &p.labels))?;
+    mission
+        .validate()
+        .map_err(|e| translate(e, &origins, &p.labels))?;
     Ok(mission)
 }
 
 /// The feature a mission error's field came from, when it came from one:
 /// `features[i].geometry` (or `.properties...` for a property), the
 /// mission's own words after it.
-fn translate(e: MissionError, origins: &[Origin]) -> MissionError {
+fn translate(e: MissionError, origins: &[Origin], labels: &[String]) -> MissionError {
     let hit = origins.iter().find(|o| {
         e.field == o.field
             || e.field.starts_with(&format!("{}.", o.field))
@@ -505,9 +529,199 @@ fn translate(e: MissionError, origins: &[Origin]) -> MissionError {
     });
     match hit {
         Some(o) => MissionError::new(
-            format!("features[{}].geometry", o.feature),
+            labels[o.feature].clone(),
             format!("{} ({})", e.message, e.field),
         ),
         None => e,
     }
+}
+
+/// A QGroundControl `.plan` (its JSON), as much as a search needs.
+#[derive(serde::Deserialize)]
+struct PlanFile {
+    #[serde(rename = "fileType")]
+    file_type: String,
+    #[serde(rename = "geoFence", default)]
+    geo_fence: Option<GeoFence>,
+    #[serde(default)]
+    mission: Option<PlanItems>,
+}
+
+#[derive(serde::Deserialize)]
+struct GeoFence {
+    #[serde(default)]
+    polygons: Vec<FencePolygon>,
+    #[serde(default)]
+    circles: Vec<FenceCircle>,
+}
+
+#[derive(serde::Deserialize)]
+struct FencePolygon {
+    inclusion: bool,
+    /// `[lat, lon]` vertices, not closed.
+    polygon: Vec<Vec<f64>>,
+}
+
+#[derive(serde::Deserialize)]
+struct FenceCircle {
+    inclusion: bool,
+    circle: Circle,
+}
+
+#[derive(serde::Deserialize)]
+struct Circle {
+    center: Vec<f64>,
+    radius: f64,
+}
+
+#[derive(serde::Deserialize)]
+struct PlanItems {
+    #[serde(rename = "plannedHomePosition", default)]
+    home: Option<Vec<f64>>,
+    #[serde(default)]
+    items: Vec<Value>,
+}
+
+/// `[lat, lon, ...]` (the `.plan` order) to `[lon, lat]`, checked.
+fn plan_point(p: &[f64], field: &str) -> Result<[f64; 2], MissionError> {
+    if p.len() < 2 {
+        return Err(MissionError::new(
+            field,
+            "a position is [lat, lon] or [lat, lon, alt]",
+        ));
+    }
+    let position = Position::from(vec![p[1], p[0]]);
+    lon_lat(&position, 0).map_err(|e| MissionError::new(field, e.message))
+}
+
+fn plan_ring(points: &[Vec<f64>], field: &str) -> Result<Vec<[f64; 2]>, MissionError> {
+    if points.len() < 3 {
+        return Err(MissionError::new(
+            field,
+            "a polygon needs at least 3 vertices",
+        ));
+    }
+    let mut ring: Vec<[f64; 2]> = points
+        .iter()
+        .enumerate()
+        .map(|(k, p)| plan_point(p, &format!("{field}[{k}]")))
+        .collect::<Result<_, _>>()?;
+    ring.push(ring[0]);
+    Ok(ring)
+}
+
+/// A QGroundControl plan: the inclusion geofence polygons are the area
+/// (else the polygon of the first Survey complex item), exclusion
+/// polygons and circles are denied areas (all altitudes), and the planned
+/// home position is the fleet's start: the base's fleet, in its order and
+/// types, 10 m apart eastwards from home.
+fn plan_mission(text: &str, base: &Mission) -> Result<Mission, MissionError> {
+    let mut de = serde_json::Deserializer::from_str(text);
+    let plan: PlanFile = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let path = e.path().to_string();
+        let field = if path == "." { String::new() } else { path };
+        MissionError::new(
+            field,
+            format!("not a QGroundControl plan: {}", e.into_inner()),
+        )
+    })?;
+    if plan.file_type != "Plan" {
+        return Err(MissionError::new(
+            "fileType",
+            "a QGroundControl plan says \"Plan\"",
+        ));
+    }
+    let mut p = Parsed::default();
+    let label = |p: &mut Parsed, field: String| {
+        p.labels.push(field);
+        p.labels.len() - 1
+    };
+    let fence = plan.geo_fence.unwrap_or(GeoFence {
+        polygons: Vec::new(),
+        circles: Vec::new(),
+    });
+    if fence.polygons.len() + fence.circles.len() > MAX_FEATURES {
+        return Err(MissionError::new(
+            "geoFence",
+            format!("more than {MAX_FEATURES} fences"),
+        ));
+    }
+    for (k, f) in fence.polygons.iter().enumerate() {
+        let field = format!("geoFence.polygons[{k}].polygon");
+        let ring = plan_ring(&f.polygon, &field)?;
+        let i = label(&mut p, field);
+        if f.inclusion {
+            p.parts.push((vec![ring], i));
+        } else {
+            let mut open = ring;
+            open.pop();
+            p.denied
+                .push((json!({"shape": {"kind": "polygon", "lon_lat": open}}), i));
+        }
+    }
+    for (k, c) in fence.circles.iter().enumerate() {
+        let field = format!("geoFence.circles[{k}].circle");
+        let centre = plan_point(&c.circle.center, &format!("{field}.center"))?;
+        if c.inclusion {
+            return Err(MissionError::new(
+                format!("geoFence.circles[{k}].inclusion"),
+                "an inclusion circle is not an area uavsearch searches; draw the area as a polygon",
+            ));
+        }
+        let i = label(&mut p, field);
+        p.denied.push((
+            json!({"shape": {"kind": "circle", "lon_lat": centre, "radius": c.circle.radius}}),
+            i,
+        ));
+    }
+    let items = plan
+        .mission
+        .as_ref()
+        .map_or(&[][..], |m| m.items.as_slice());
+    if p.parts.is_empty() {
+        let survey = items
+            .iter()
+            .enumerate()
+            .find(|(_, it)| it["type"] == "ComplexItem" && it["complexItemType"] == "survey");
+        let Some((k, it)) = survey else {
+            return Err(MissionError::new(
+                "geoFence.polygons",
+                "no inclusion polygon and no Survey item: the plan has no area",
+            ));
+        };
+        let field = format!("mission.items[{k}].polygon");
+        let points: Vec<Vec<f64>> = serde_json::from_value(it["polygon"].clone()).map_err(|e| {
+            MissionError::new(
+                field.clone(),
+                format!("a survey polygon is [[lat, lon], ...]: {e}"),
+            )
+        })?;
+        let ring = plan_ring(&points, &field)?;
+        let i = label(&mut p, field);
+        p.parts.push((vec![ring], i));
+    }
+    let home_field = "mission.plannedHomePosition".to_string();
+    let home = plan
+        .mission
+        .as_ref()
+        .and_then(|m| m.home.as_deref())
+        .ok_or_else(|| {
+            MissionError::new(
+                home_field.clone(),
+                "the plan has no planned home position: the fleet needs its start",
+            )
+        })?;
+    let home = plan_point(home, &home_field)?;
+    // 10 m east per vehicle: degrees of longitude at the home's latitude.
+    let step = 10.0 / (111_320.0 * home[1].to_radians().cos().max(1e-6));
+    for (k, e) in base.fleet.iter().enumerate() {
+        let i = label(&mut p, home_field.clone());
+        p.starts.push((
+            [home[0] + k as f64 * step, home[1]],
+            e.vehicle_type.clone(),
+            e.heading,
+            i,
+        ));
+    }
+    assemble(p, "imported plan", "a QGroundControl plan", base)
 }
