@@ -1,10 +1,10 @@
 //! Missions from the operator's map (issue 12, item 4): a GeoJSON
 //! FeatureCollection (RFC 7946, parsed by the georust `geojson` crate) or
-//! a QGroundControl `.plan` ([`plan_mission`]) becomes a complete mission
+//! a QGroundControl `.plan` (`plan_mission`) becomes a complete mission
 //! document, the rest taken from a base mission (vehicle types, sensing,
-//! comms, duration, cell size, solver). Both readers fill one [`Parsed`]
+//! comms, duration, cell size, solver). Both readers fill one `Parsed`
 //! (lon/lat, each item labelled with the field an error names), which
-//! [`assemble`] projects and validates.
+//! `assemble` projects and validates.
 //!
 //! Each feature's `properties.role`:
 //!
