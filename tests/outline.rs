@@ -462,3 +462,56 @@ fn bad_segments_are_refused_naming_the_field() {
         "segments[0].lon_lat"
     );
 }
+
+#[test]
+fn positions_may_be_given_in_lon_lat_and_are_projected_into_the_frame() {
+    let mut doc = lon_lat_doc();
+    doc["fleet"] = json!([
+        {"type": "rotor", "lon": 10.025, "lat": 46.003, "heading": 0.0},
+        {"type": "rotor", "x": 3000.0, "y": 900.0, "heading": 90.0}
+    ]);
+    doc["priors"] = json!([{"lon": 10.03, "lat": 46.006, "c": 0.3, "v": 100.0}]);
+    doc["targets"] = json!({"kind": "explicit", "positions": [{"lon": 10.031, "lat": 46.0065}]});
+    doc["denied_areas"] = json!([
+        {"shape": {"kind": "circle", "lon": 10.04, "lat": 46.004, "radius": 50.0}},
+        {"shape": {"kind": "polygon", "lon_lat": [[10.042, 46.008], [10.044, 46.008], [10.044, 46.009]]}, "ceiling": 100.0}
+    ]);
+    let m = Mission::from_json(&doc.to_string()).unwrap_or_else(|e| panic!("{e:?}"));
+    let f = m.frame();
+    let at = |lon: f64, lat: f64| f.local(lat, lon).unwrap();
+    let (x, y) = at(10.025, 46.003);
+    assert_eq!((m.fleet[0].x, m.fleet[0].y), (x, y));
+    assert_eq!((m.fleet[1].x, m.fleet[1].y), (3000.0, 900.0));
+    assert_eq!((m.priors[0].x, m.priors[0].y), at(10.03, 46.006));
+    // The document written back is in metres and parses to the same.
+    let back = serde_json::to_value(&m).unwrap();
+    assert!(back["fleet"][0].get("lon").is_none() && back["fleet"][0]["x"].is_number());
+    assert_eq!(Mission::from_json(&back.to_string()).unwrap(), m);
+    // A variant may move things in lon/lat too.
+    let mut doc2 = doc.clone();
+    doc2["variants"] = json!({"east": {"fleet": [{"type": "rotor", "lon": 10.035, "lat": 46.003, "heading": 0.0}]}});
+    let v = Mission::from_json(&doc2.to_string())
+        .unwrap()
+        .with_variant("east")
+        .unwrap();
+    assert_eq!((v.fleet[0].x, v.fleet[0].y), at(10.035, 46.003));
+
+    let mut both = doc.clone();
+    both["fleet"][0]["x"] = json!(10.0);
+    assert_eq!(error_of(&both).0, "fleet[0]");
+    let mut far = doc.clone();
+    far["priors"][0]["lat"] = json!(95.0);
+    let (f, msg) = error_of(&far);
+    assert_eq!(f, "priors[0]");
+    assert!(msg.contains("lat 95"), "{msg}");
+    // A rectangle without an origin has no lon/lat.
+    let mut plain = rotors(60.0);
+    plain["fleet"][0] = json!({"type": "rotor", "lon": 10.0, "lat": 46.0, "heading": 0.0});
+    let (f, msg) = error_of(&plain);
+    assert_eq!(f, "fleet[0]");
+    assert!(msg.contains("origin"), "{msg}");
+    // An unknown field is still named as before.
+    let mut typo = rotors(60.0);
+    typo["fleet"][0]["altitude"] = json!(3);
+    assert_eq!(error_of(&typo).0, "fleet[0].altitude");
+}

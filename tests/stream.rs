@@ -534,7 +534,16 @@ async fn a_client_frame_over_the_limit_closes_the_stream() {
     // The server itself is fine.
     let (s, _) = get_json(&app, "/api/health").await;
     assert_eq!(s, 200);
-    let (_, row) = get_json(&app, &format!("/api/runs/{id}")).await;
+    // The run goes on (on a loaded machine it may still be waiting for
+    // its lane: queued, then running; never failed or cancelled).
+    let mut row = Value::Null;
+    for _ in 0..300 {
+        row = get_json(&app, &format!("/api/runs/{id}")).await.1;
+        if row["status"] != "queued" {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
     assert_eq!(row["status"], "running", "the run went on");
     let (s, _) = post_json(&app, &format!("/api/runs/{id}/cancel"), "").await;
     assert_eq!(s, 202);

@@ -512,7 +512,8 @@ pub fn merge_patch(target: &mut serde_json::Value, patch: &serde_json::Value) {
 }
 
 /// Deserialises a mission from a JSON value, naming the failing field.
-pub fn from_value(value: serde_json::Value) -> Result<Mission, MissionError> {
+pub fn from_value(mut value: serde_json::Value) -> Result<Mission, MissionError> {
+    outline::resolve_positions(&mut value)?;
     let mut m: Mission = serde_path_to_error::deserialize(value).map_err(|e| {
         let path = e.path().to_string();
         let field = if path == "." { String::new() } else { path };
@@ -535,13 +536,30 @@ impl Mission {
             ));
         }
         let mut de = serde_json::Deserializer::from_str(text);
-        let mut mission: Mission = serde_path_to_error::deserialize(&mut de).map_err(|e| {
-            let path = e.path().to_string();
-            let field = if path == "." { String::new() } else { path };
-            MissionError::new(field, e.into_inner().to_string())
-        })?;
-        de.end()
-            .map_err(|e| MissionError::new("", format!("trailing characters: {e}")))?;
+        let parsed: Result<Mission, MissionError> = serde_path_to_error::deserialize(&mut de)
+            .map_err(|e| {
+                let path = e.path().to_string();
+                let field = if path == "." { String::new() } else { path };
+                MissionError::new(field, e.into_inner().to_string())
+            });
+        let mut mission = match parsed {
+            Ok(m) => {
+                de.end()
+                    .map_err(|e| MissionError::new("", format!("trailing characters: {e}")))?;
+                m
+            }
+            // Positions in lon/lat are not fields of the types: they are
+            // projected on the document (`outline::resolve_positions`).
+            Err(e) => {
+                let Ok(mut value) = serde_json::from_str::<serde_json::Value>(text) else {
+                    return Err(e);
+                };
+                if !outline::resolve_positions(&mut value)? {
+                    return Err(e);
+                }
+                from_value(value)?
+            }
+        };
         mission.resolve_area()?;
         mission.validate()?;
         Ok(mission)

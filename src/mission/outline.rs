@@ -572,3 +572,139 @@ impl Mission {
 fn line_string(ring: &[[f64; 2]]) -> LineString {
     LineString::new(ring.iter().map(|p| Coord { x: p[0], y: p[1] }).collect())
 }
+
+/// The document's field of a JSON pointer (`/fleet/2/launch` is
+/// `fleet[2].launch`).
+fn field_of(pointer: &str) -> String {
+    let mut f = String::new();
+    for part in pointer.split('/').skip(1) {
+        if part.parse::<usize>().is_ok() {
+            f.push_str(&format!("[{part}]"));
+        } else {
+            if !f.is_empty() {
+                f.push('.');
+            }
+            f.push_str(part);
+        }
+    }
+    f
+}
+
+/// True when a position object gives `lon` or `lat`.
+fn gives_lon_lat(v: &serde_json::Value) -> bool {
+    v.get("lon").is_some() || v.get("lat").is_some()
+}
+
+/// Positions given as `lon`/`lat` (WGS84 degrees) instead of `x`/`y`:
+/// priors, fleet starts and launches, explicit targets, circle centres;
+/// polygon denied areas as `lon_lat` instead of `points`. Each is
+/// projected into the area's frame (its origin given, or set by a lon/lat
+/// boundary) and written back as `x`/`y` (or `points`), so the parsed
+/// mission, and the document the service stores, is in metres. Works on
+/// the document before it is deserialised; true when it changed one.
+pub(super) fn resolve_positions(doc: &mut serde_json::Value) -> Result<bool, MissionError> {
+    let mut points: Vec<String> = Vec::new();
+    let mut rings: Vec<String> = Vec::new();
+    // The arrays are as long as the document (at most 1 MiB) allows;
+    // validation bounds them afterwards.
+    let each = |doc: &serde_json::Value, key: &str| {
+        0..doc
+            .pointer(key)
+            .and_then(|v| v.as_array())
+            .map_or(0, |a| a.len())
+    };
+    for i in each(doc, "/priors") {
+        points.push(format!("/priors/{i}"));
+    }
+    for i in each(doc, "/fleet") {
+        points.push(format!("/fleet/{i}"));
+        points.push(format!("/fleet/{i}/launch"));
+    }
+    for i in each(doc, "/targets/positions") {
+        points.push(format!("/targets/positions/{i}"));
+    }
+    for i in each(doc, "/denied_areas") {
+        points.push(format!("/denied_areas/{i}/shape"));
+        rings.push(format!("/denied_areas/{i}/shape"));
+    }
+    points.retain(|p| doc.pointer(p).is_some_and(gives_lon_lat));
+    rings.retain(|p| doc.pointer(p).is_some_and(|v| v.get("lon_lat").is_some()));
+    let Some(first) = points.first().or(rings.first()) else {
+        return Ok(false);
+    };
+    let first = field_of(first);
+    let mut area: Area = serde_path_to_error::deserialize(
+        doc.get("area").cloned().unwrap_or(serde_json::Value::Null),
+    )
+    .map_err(|e| MissionError::new(format!("area.{}", e.path()), e.into_inner().to_string()))?;
+    area.resolve()?;
+    let Some(origin) = area.origin else {
+        return Err(MissionError::new(
+            first,
+            "lon/lat positions need the area's origin (or a lon/lat boundary)",
+        ));
+    };
+    let f = frame::Frame::new(origin, area.width, area.height);
+    let project = |field: &str, lon: &serde_json::Value, lat: &serde_json::Value| {
+        let (Some(lon), Some(lat)) = (lon.as_f64(), lat.as_f64()) else {
+            return Err(MissionError::new(
+                field,
+                "lon and lat are numbers, both given",
+            ));
+        };
+        if !((-180.0..=180.0).contains(&lon) && (-85.0..=85.0).contains(&lat)) {
+            return Err(MissionError::new(
+                field,
+                format!("lon {lon}, lat {lat}: lon must lie in [-180, 180] and lat in [-85, 85]"),
+            ));
+        }
+        f.local(lat, lon)
+            .map_err(|e| MissionError::new(field, e.to_string()))
+    };
+    for p in &points {
+        let field = field_of(p);
+        let obj = doc
+            .pointer_mut(p)
+            .and_then(|v| v.as_object_mut())
+            .ok_or_else(|| MissionError::new(field.clone(), "a position is an object"))?;
+        if obj.contains_key("x") || obj.contains_key("y") {
+            return Err(MissionError::new(
+                field,
+                "give x and y, or lon and lat, not both",
+            ));
+        }
+        let lon = obj.remove("lon").unwrap_or_default();
+        let lat = obj.remove("lat").unwrap_or_default();
+        let (x, y) = project(&field, &lon, &lat)?;
+        obj.insert("x".into(), x.into());
+        obj.insert("y".into(), y.into());
+    }
+    for p in &rings {
+        let field = field_of(p);
+        let obj = doc
+            .pointer_mut(p)
+            .and_then(|v| v.as_object_mut())
+            .ok_or_else(|| MissionError::new(field.clone(), "a shape is an object"))?;
+        if obj.contains_key("points") {
+            return Err(MissionError::new(field, "give points or lon_lat, not both"));
+        }
+        let ll = obj.remove("lon_lat").unwrap_or_default();
+        let ll = ll.as_array().ok_or_else(|| {
+            MissionError::new(format!("{field}.lon_lat"), "vertices [[lon, lat], ...]")
+        })?;
+        let mut xy = Vec::with_capacity(ll.len().min(super::limits::MAX_POLYGON_POINTS + 1));
+        for (k, v) in ll
+            .iter()
+            .enumerate()
+            .take(super::limits::MAX_POLYGON_POINTS + 1)
+        {
+            let pair = v.as_array().filter(|a| a.len() == 2).ok_or_else(|| {
+                MissionError::new(format!("{field}.lon_lat[{k}]"), "a vertex is [lon, lat]")
+            })?;
+            let (x, y) = project(&format!("{field}.lon_lat[{k}]"), &pair[0], &pair[1])?;
+            xy.push(serde_json::json!([x, y]));
+        }
+        obj.insert("points".into(), serde_json::Value::Array(xy));
+    }
+    Ok(true)
+}
