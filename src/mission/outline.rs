@@ -322,9 +322,10 @@ impl Mission {
     /// Validates the boundary of a resolved area: it lies in the
     /// rectangle, it is a valid (multi)polygon, it searches some cells,
     /// and the mission uses nothing that does not yet know outlines.
-    pub(super) fn check_boundary(&self) -> Result<(), MissionError> {
+    /// Returns the outline it checked (`None`: the whole rectangle).
+    pub(super) fn check_boundary(&self) -> Result<Option<Outline>, MissionError> {
         let Some(b) = &self.area.boundary else {
-            return Ok(());
+            return Ok(None);
         };
         b.check_positions()?;
         if self.planner.is_survey() {
@@ -386,7 +387,7 @@ impl Mission {
                 ));
             }
         }
-        let outline = self.outline().expect("a boundary has an outline");
+        let outline = outline_of(b, rings);
         let grid = Grid::new(w, h, self.area.cell);
         let searched = crate::engine::area::AreaMask::new(&grid, &outline).searched_cells();
         if searched == 0 {
@@ -427,7 +428,7 @@ impl Mission {
                 }
             }
         }
-        Ok(())
+        Ok(Some(outline))
     }
 
     /// The segments' rings in local metres, with their POA (validated
@@ -453,7 +454,7 @@ impl Mission {
     /// Validates the segments: one vertex list each, 3 to
     /// [`MAX_SEGMENT_POINTS`] vertices inside the rectangle, a valid simple
     /// polygon, POA in [0, 1], some searched cell; `segment_peak` in (0, 1).
-    pub(super) fn check_segments(&self) -> Result<(), MissionError> {
+    pub(super) fn check_segments(&self, outline: Option<&Outline>) -> Result<(), MissionError> {
         if self.segments.len() > MAX_SEGMENTS {
             return Err(MissionError::new(
                 "segments",
@@ -504,7 +505,6 @@ impl Mission {
         }
         let (w, h) = (self.area.width, self.area.height);
         let grid = Grid::new(w, h, self.area.cell);
-        let outline = self.outline();
         for (i, (ring, _)) in self.segment_rings().iter().enumerate() {
             let f = format!("segments[{i}]");
             for (k, p) in ring.iter().enumerate() {
@@ -523,7 +523,7 @@ impl Mission {
             }
             let cells = crate::engine::area::cells_in(&grid, ring);
             let searched = cells.iter().any(|&c| {
-                outline.as_ref().is_none_or(|o| {
+                outline.is_none_or(|o| {
                     let (x, y) = grid.centre_of_index(c);
                     o.searches(&grid, x, y)
                 })
@@ -543,29 +543,35 @@ impl Mission {
     pub fn outline(&self) -> Option<Outline> {
         let b = self.area.boundary.as_ref()?;
         let rings = self.local_rings(b).ok()?;
-        let mut ceilings = b
-            .hole_ceilings
-            .iter()
-            .copied()
-            .chain(std::iter::repeat(None));
-        Some(Outline {
-            parts: rings
-                .into_iter()
-                .map(|mut p| {
-                    let shell = p.remove(0);
-                    Part {
-                        shell,
-                        holes: p
-                            .into_iter()
-                            .map(|ring| crate::engine::area::Hole {
-                                ring,
-                                ceiling: ceilings.next().flatten(),
-                            })
-                            .collect(),
-                    }
-                })
-                .collect(),
-        })
+        Some(outline_of(b, rings))
+    }
+}
+
+/// The engine's outline of a boundary's local rings (by polygon, shell
+/// first), each hole with its ceiling.
+fn outline_of(b: &Boundary, rings: Vec<Vec<Vec<[f64; 2]>>>) -> Outline {
+    let mut ceilings = b
+        .hole_ceilings
+        .iter()
+        .copied()
+        .chain(std::iter::repeat(None));
+    Outline {
+        parts: rings
+            .into_iter()
+            .map(|mut p| {
+                let shell = p.remove(0);
+                Part {
+                    shell,
+                    holes: p
+                        .into_iter()
+                        .map(|ring| crate::engine::area::Hole {
+                            ring,
+                            ceiling: ceilings.next().flatten(),
+                        })
+                        .collect(),
+                }
+            })
+            .collect(),
     }
 }
 

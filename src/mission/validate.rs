@@ -96,8 +96,8 @@ impl Mission {
         self.check_denied_areas()?;
         self.check_vehicles(cells as usize)?;
         self.check_drift()?;
-        self.check_boundary()?;
-        self.check_segments()?;
+        let outline = self.check_boundary()?;
+        self.check_segments(outline.as_ref())?;
         self.check_comms_and_solver()?;
         at_most("variants", self.variants.len(), MAX_VARIANTS)?;
         for (name, v) in &self.variants {
