@@ -346,12 +346,16 @@ paths:
         fence polygons are the area, else the first Survey item's polygon;
         exclusion polygons and circles are denied areas; the planned home
         position is the fleet's start). KML is not imported yet (422).
+        `format=geotiff` (a GeoTIFF in EPSG:4326) and `format=ascii` (an
+        Esri ASCII grid in lon/lat) are raster priors: the stored mission
+        is `base` (which must be geographic) with that raster as its
+        `raster` prior.
       parameters:
         - name: format
           in: query
           required: false
-          description: The file's format; absent, from the content type (`application/geo+json` or `application/json` is GeoJSON).
-          schema: {type: string, enum: [geojson, plan, kml]}
+          description: The file's format; absent, from the content type (`application/geo+json` or `application/json` is GeoJSON, `application/vnd.google-earth.kml+xml` KML, `image/tiff` a GeoTIFF).
+          schema: {type: string, enum: [geojson, plan, kml, geotiff, ascii]}
         - name: base
           in: query
           required: false
@@ -364,6 +368,8 @@ paths:
             schema: {type: object}
           application/json:
             schema: {type: object}
+          image/tiff:
+            schema: {type: string, format: binary}
       responses:
         '201':
           description: Stored.
@@ -935,6 +941,40 @@ paths:
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
+  /api/runs/{id}/maps/{file}:
+    get:
+      operationId: getRunMap
+      summary: One global map of a step as a GeoTIFF.
+      description: >-
+        The map after step `step` (default: the last stored), replayed
+        from the run's seed and its stored commands and inputs: the
+        probability `p`, the uncertainty `chi`, or each cell's share of
+        POS (they sum to the step's `pos`). A float32 single-band GeoTIFF
+        in the mission's transverse Mercator frame (declared in its
+        GeoKeys; its coordinates are the mission's local metres), pixel is
+        area, the upper-left corner at (0, rows x cell); cells outside the
+        area or in a hole are nodata (-9999). Replays run one at a time.
+      parameters:
+        - $ref: '#/components/parameters/Id'
+        - name: file
+          in: path
+          required: true
+          schema: {type: string, enum: [probability.tif, uncertainty.tif, pos.tif]}
+        - name: step
+          in: query
+          required: false
+          description: The step (0 is the prior); at most the last stored step.
+          schema: {type: integer, minimum: 0, maximum: 4294967295}
+      responses:
+        '200':
+          description: The GeoTIFF.
+          content:
+            image/tiff:
+              schema: {type: string, format: binary}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+        '422': {$ref: '#/components/responses/Unprocessable'}
   /api/experiments:
     get:
       summary: Experiments, newest first, without their results.

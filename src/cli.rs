@@ -88,19 +88,20 @@ fn import(a: ImportArgs) -> Result<(), CliError> {
     use crate::mission::import::{self, Format};
     let format: Format = match &a.format {
         Some(f) => f.parse()?,
-        None => match a.file.extension().and_then(|e| e.to_str()) {
-            Some("plan") => Format::Plan,
-            Some("kml") => Format::Kml,
-            _ => Format::GeoJson,
-        },
+        None => a
+            .file
+            .extension()
+            .and_then(|e| e.to_str())
+            .and_then(Format::of_extension)
+            .unwrap_or(Format::GeoJson),
     };
     let base = base_mission(&a.base)?;
     let meta = std::fs::metadata(&a.file).map_err(read_err(&a.file))?;
     if meta.len() > crate::mission::limits::MAX_DOCUMENT_BYTES as u64 {
         return Err(MissionError::new("", "the file is larger than 1 MiB").into());
     }
-    let text = std::fs::read_to_string(&a.file).map_err(read_err(&a.file))?;
-    let mission = import::import(&text, format, &base)?;
+    let file = std::fs::read(&a.file).map_err(read_err(&a.file))?;
+    let mission = import::import(&file, format, &base)?;
     println!(
         "{}",
         serde_json::to_string_pretty(&mission).expect("a mission serialises")

@@ -358,7 +358,7 @@ fn a_qgroundcontrol_plan_gives_the_area_the_denied_areas_and_the_start() {
     let fence = doc["geoFence"]["polygons"][0]["polygon"].clone();
     doc["geoFence"] = json!({"version": 2, "polygons": [], "circles": []});
     doc["mission"]["items"] = json!([{"type": "SimpleItem"}, {"type": "ComplexItem", "complexItemType": "survey", "polygon": fence}]);
-    let survey = import(&doc.to_string(), Format::Plan, &base()).unwrap();
+    let survey = import(doc.to_string(), Format::Plan, &base()).unwrap();
     assert_eq!(survey.area.width, m.area.width);
 }
 
@@ -368,7 +368,7 @@ fn our_own_plan_export_imports_back_to_its_area() {
     // exclusion polygon) comes back with the same boundary vertices.
     let lake = import(LAKE, Format::GeoJson, &base()).unwrap();
     let exported = uavsearch::server::export::plan(&lake, &[], 1).unwrap();
-    let back = import(&exported.to_string(), Format::Plan, &base()).unwrap();
+    let back = import(exported.to_string(), Format::Plan, &base()).unwrap();
     let given = lake.outline().unwrap().parts[0].shell.clone();
     let got = back.outline().unwrap().parts[0].shell.clone();
     assert_eq!(given.len(), got.len());

@@ -228,9 +228,13 @@ pub struct BenchArgs {
 
 #[derive(Args, Debug)]
 pub struct ImportArgs {
-    /// The file: a GeoJSON FeatureCollection (see the README's "Imports").
+    /// The file: a GeoJSON FeatureCollection, a QGroundControl .plan, a
+    /// KML document, or a raster prior (GeoTIFF, Esri ASCII grid) for the
+    /// base mission (see the README's "Imports").
     pub file: PathBuf,
-    /// geojson (default: from the file's extension, else geojson).
+    /// geojson, plan, kml, geotiff or ascii (default: from the file's
+    /// extension: .geojson/.json, .plan, .kml, .tif/.tiff, .asc; else
+    /// geojson).
     #[arg(long)]
     pub format: Option<String>,
     /// What the file does not say (vehicle types, sensing, comms,

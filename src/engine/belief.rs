@@ -76,20 +76,37 @@ pub fn prior_probability(priors: &[Prior], x: f64, y: f64, floor: f64) -> f64 {
     p.clamp(floor, P_CEILING)
 }
 
-/// The probability search segments add to each cell (model spec 2,
-/// issue 12): segment `k`'s probability of area `POA_k` spread uniformly
-/// over its searched cells (those whose centre it encloses, `searched`
-/// true), a density `POA_k / N_k` per cell; overlapping segments add
-/// their densities. The map is relative, as eq. 4's blobs are: the
-/// densities are scaled so that the densest cell gets `peak` (so POAs
-/// need not sum to 1; only their ratios to the segments' sizes matter),
-/// then added to the blobs' `p` and clamped as eq. 4 is. `None` without
-/// segments (or with no searched cell in any).
-pub fn segment_map(
+/// The probability search segments and a raster prior add to each cell
+/// (model spec 2, issue 12), `None` when they add nothing.
+///
+/// Segment `k`'s probability of area `POA_k` is spread uniformly over its
+/// searched cells (those whose centre it encloses, `searched` true), a
+/// density `POA_k / N_k` per cell; overlapping segments add their
+/// densities. A raster gives its mass by cell (resampled by the
+/// mission). Each map is relative, as eq. 4's blobs are: scaled so that
+/// its densest searched cell gets its `peak` (so POAs need not sum to 1,
+/// only their ratios to the segments' sizes matter; a raster's total
+/// does not matter either). The two are added, then added to the blobs'
+/// `p` and clamped as eq. 4 is.
+pub fn added_map(
     grid: &super::grid::Grid,
     segments: &super::config::Segments,
+    raster: Option<&super::config::RasterPrior>,
     searched: impl Fn(usize) -> bool,
 ) -> Option<Vec<f64>> {
+    let scaled = |mut density: Vec<f64>, peak: f64| -> Option<Vec<f64>> {
+        let max = density
+            .iter()
+            .enumerate()
+            .filter(|&(i, _)| searched(i))
+            .fold(0.0, |m, (_, &d)| f64::max(m, d));
+        if max <= 0.0 {
+            return None;
+        }
+        let scale = peak / max;
+        density.iter_mut().for_each(|d| *d *= scale);
+        Some(density)
+    };
     let mut density = vec![0.0; grid.len()];
     for (ring, poa) in &segments.segments {
         let cells: Vec<usize> = super::area::cells_in(grid, ring)
@@ -104,13 +121,15 @@ pub fn segment_map(
             density[i] += d;
         }
     }
-    let max = density.iter().copied().fold(0.0, f64::max);
-    if max <= 0.0 {
-        return None;
+    let segments = scaled(density, segments.peak);
+    let raster = raster.and_then(|r| scaled(r.mass.to_vec(), r.peak));
+    match (segments, raster) {
+        (Some(mut s), Some(r)) => {
+            s.iter_mut().zip(r).for_each(|(s, r)| *s += r);
+            Some(s)
+        }
+        (s, r) => s.or(r),
     }
-    let scale = segments.peak / max;
-    density.iter_mut().for_each(|d| *d *= scale);
-    Some(density)
 }
 
 /// The sensor's detection model and the confirmation rule.
@@ -229,6 +248,8 @@ pub struct Pos {
     p_d: f64,
     /// The undetected mass by cell when targets move.
     moving: Option<Vec<f64>>,
+    /// With moving targets: the mass detected at each cell.
+    found: Vec<f64>,
 }
 
 impl Pos {
@@ -244,6 +265,7 @@ impl Pos {
             detected: 0.0,
             p_d,
             moving: None,
+            found: Vec::new(),
         }
     }
 
@@ -254,6 +276,7 @@ impl Pos {
             prior: Vec::new(),
             detected: 0.0,
             p_d,
+            found: vec![0.0; p0.len()],
             moving: Some(p0),
         }
     }
@@ -269,6 +292,7 @@ impl Pos {
     pub fn look(&mut self, index: usize, before: u32) {
         if let Some(q) = &mut self.moving {
             self.detected += self.p_d * q[index];
+            self.found[index] += self.p_d * q[index];
             q[index] *= 1.0 - self.p_d;
             return;
         }
@@ -296,6 +320,22 @@ impl Pos {
             q.iter_mut().zip(extra).for_each(|(q, e)| *q += e);
             self.total += extra.iter().sum::<f64>();
         }
+    }
+
+    /// Each cell's share of [`Pos::value`] (they sum to it): the prior
+    /// mass detected there over the prior's total, `p0 (1 - (1 -
+    /// P_D)^looks) / sum p0` (moving targets: the mass detected at the
+    /// cell). `looks` is the fleet's looks by cell.
+    pub fn by_cell(&self, looks: impl IntoIterator<Item = u32>) -> Vec<f64> {
+        let total = if self.total > 0.0 { self.total } else { 1.0 };
+        if self.moving.is_some() {
+            return self.found.iter().map(|f| f / total).collect();
+        }
+        self.prior
+            .iter()
+            .zip(looks)
+            .map(|(p, k)| p * (1.0 - (1.0 - self.p_d).powi(k.min(i32::MAX as u32) as i32)) / total)
+            .collect()
     }
 
     pub fn value(&self) -> f64 {

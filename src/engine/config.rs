@@ -35,8 +35,11 @@ pub struct Config {
     pub steps: u32,
     /// Prior knowledge (eq. 4) and the background under it.
     pub priors: Vec<Prior>,
-    /// Prior knowledge by search segment (`engine::belief::segment_map`).
+    /// Prior knowledge by search segment (`engine::belief::added_map`).
     pub segments: Segments,
+    /// Prior knowledge as a probability raster, resampled onto the grid
+    /// (`engine::belief::added_map`).
+    pub raster: Option<RasterPrior>,
     pub p_floor: f64,
     pub sensing: Sensing,
     pub targets: Targets,
@@ -64,6 +67,15 @@ pub struct Segments {
     /// `(ring, POA)` per segment.
     pub segments: Vec<(Vec<[f64; 2]>, f64)>,
     /// The `p` the densest cell is given.
+    pub peak: f64,
+}
+
+/// A raster prior: the probability mass it puts on each cell (the
+/// mission resamples the raster onto the grid), and the `p` the densest
+/// searched cell is given.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RasterPrior {
+    pub mass: std::sync::Arc<Vec<f64>>,
     pub peak: f64,
 }
 

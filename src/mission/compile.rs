@@ -28,6 +28,10 @@ impl Mission {
                 segments: self.segment_rings(),
                 peak: self.segment_peak,
             },
+            raster: self.raster_mass().map(|mass| config::RasterPrior {
+                mass: std::sync::Arc::new(mass),
+                peak: self.raster.as_ref().map_or(0.3, |r| r.peak),
+            }),
             p_floor: self.p_floor,
             sensing: config::Sensing {
                 p_d: self.sensing.p_d,

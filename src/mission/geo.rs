@@ -86,6 +86,18 @@ impl Frame {
         frame
     }
 
+    /// The frame as a transverse Mercator with false easting and
+    /// northing: its coordinates are the local metres (what a GeoTIFF
+    /// export declares).
+    pub fn tm(&self) -> super::raster::TmFrame {
+        super::raster::TmFrame {
+            lat0: self.centre.lat,
+            lon0: self.centre.lon,
+            false_easting: -self.corner.0,
+            false_northing: -self.corner.1,
+        }
+    }
+
     fn projected(&self, lon: f64, lat: f64) -> Option<(f64, f64)> {
         let mut p = (lon.to_radians(), lat.to_radians(), 0.0);
         proj4rs::transform::transform(&self.wgs84, &self.tm, &mut p).ok()?;

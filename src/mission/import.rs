@@ -41,6 +41,10 @@ pub enum Format {
     GeoJson,
     Plan,
     Kml,
+    /// A raster prior (EPSG:4326 GeoTIFF) put on the base mission.
+    GeoTiff,
+    /// A raster prior as an Esri ASCII grid in lon/lat.
+    Ascii,
 }
 
 impl FromStr for Format {
@@ -50,18 +54,50 @@ impl FromStr for Format {
             "geojson" => Ok(Format::GeoJson),
             "plan" => Ok(Format::Plan),
             "kml" => Ok(Format::Kml),
+            "geotiff" => Ok(Format::GeoTiff),
+            "ascii" => Ok(Format::Ascii),
             _ => Err(MissionError::new(
                 "format",
-                format!("unknown format {s:?}; known: geojson, plan, kml"),
+                format!("unknown format {s:?}; known: geojson, plan, kml, geotiff, ascii"),
             )),
         }
     }
 }
 
-/// The mission document `text` describes in `format`, completed from
-/// `base`; validated.
-pub fn import(text: &str, format: Format, base: &Mission) -> Result<Mission, MissionError> {
-    if text.len() > limits::MAX_DOCUMENT_BYTES {
+impl Format {
+    /// The format of a file by its extension (`None`: not one of ours).
+    pub fn of_extension(ext: &str) -> Option<Format> {
+        match ext.to_ascii_lowercase().as_str() {
+            "geojson" | "json" => Some(Format::GeoJson),
+            "plan" => Some(Format::Plan),
+            "kml" => Some(Format::Kml),
+            "tif" | "tiff" => Some(Format::GeoTiff),
+            "asc" => Some(Format::Ascii),
+            _ => None,
+        }
+    }
+
+    /// The format of a request body by its content type.
+    pub fn of_content_type(ct: &str) -> Option<Format> {
+        match ct {
+            "application/geo+json" | "application/json" | "" => Some(Format::GeoJson),
+            "application/vnd.google-earth.kml+xml" => Some(Format::Kml),
+            "image/tiff" | "image/geotiff" => Some(Format::GeoTiff),
+            _ => None,
+        }
+    }
+}
+
+/// The mission document `file` describes in `format`, completed from
+/// `base`; validated. A raster (`geotiff`, `ascii`) is a prior: the
+/// mission is `base` with that raster.
+pub fn import(
+    file: impl AsRef<[u8]>,
+    format: Format,
+    base: &Mission,
+) -> Result<Mission, MissionError> {
+    let bytes = file.as_ref();
+    if bytes.len() > limits::MAX_DOCUMENT_BYTES {
         return Err(MissionError::new(
             "",
             format!(
@@ -70,7 +106,16 @@ pub fn import(text: &str, format: Format, base: &Mission) -> Result<Mission, Mis
             ),
         ));
     }
+    if format == Format::GeoTiff {
+        use base64::Engine;
+        let data = base64::engine::general_purpose::STANDARD.encode(bytes);
+        return raster_mission(super::raster::RasterFormat::Geotiff, data, base);
+    }
+    let text = std::str::from_utf8(bytes)
+        .map_err(|e| MissionError::new("", format!("the file is not UTF-8 text: {e}")))?;
     match format {
+        Format::Ascii => raster_mission(super::raster::RasterFormat::Ascii, text.to_string(), base),
+        Format::GeoTiff => unreachable!("read as bytes above"),
         Format::GeoJson => geojson_mission(text, base),
         Format::Plan => plan_mission(text, base),
         Format::Kml => Err(MissionError::new(
@@ -78,6 +123,42 @@ pub fn import(text: &str, format: Format, base: &Mission) -> Result<Mission, Mis
             "KML is not imported yet (geojson and plan are)",
         )),
     }
+}
+
+/// `base` with a raster prior (a lon/lat raster: the base must be
+/// geographic). The mission must stay a document the service stores.
+fn raster_mission(
+    format: super::raster::RasterFormat,
+    data: String,
+    base: &Mission,
+) -> Result<Mission, MissionError> {
+    if base.area.origin.is_none() {
+        return Err(MissionError::new(
+            "base",
+            "a raster prior is in lon/lat: the base mission needs a geographic area \
+             (an origin or a lon/lat boundary)",
+        ));
+    }
+    let mut m = base.clone();
+    m.raster = Some(super::raster::RasterSpec {
+        format,
+        data,
+        units: BoundaryUnits::Lonlat,
+        peak: super::defaults::segment_peak(),
+    });
+    m.validate()?;
+    let size = serde_json::to_vec(&m).map_or(usize::MAX, |v| v.len());
+    if size > limits::MAX_DOCUMENT_BYTES {
+        return Err(MissionError::new(
+            "",
+            format!(
+                "the mission with this raster would be {size} bytes, over the {} byte \
+                 document limit: coarsen or compress it (gdal_translate -co COMPRESS=DEFLATE)",
+                limits::MAX_DOCUMENT_BYTES
+            ),
+        ));
+    }
+    Ok(m)
 }
 
 /// One feature's place in the mission, for translating the mission's

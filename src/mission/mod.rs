@@ -19,6 +19,7 @@ pub mod geo;
 pub mod import;
 pub mod limits;
 pub mod outline;
+pub mod raster;
 pub mod scenarios;
 mod validate;
 
@@ -89,6 +90,10 @@ pub struct Mission {
         skip_serializing_if = "defaults::is_segment_peak"
     )]
     pub segment_peak: f64,
+    /// Prior knowledge as a probability raster from another tool
+    /// (`raster`, issue 12).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub raster: Option<raster::RasterSpec>,
     /// Background probability under every prior (spec 2).
     #[serde(default = "defaults::p_floor")]
     pub p_floor: f64,

@@ -39,7 +39,7 @@ pub const MAX_SEGMENT_POINTS: usize = 2_000;
 
 /// A search segment (land and maritime SAR's unit of prior knowledge): a
 /// simple polygon and the probability that the target is in it, spread
-/// uniformly over its searched cells (`engine::belief::segment_map`
+/// uniformly over its searched cells (`engine::belief::added_map`
 /// says how overlapping segments add and how the map is scaled).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -98,6 +98,7 @@ impl Mission {
         self.check_drift()?;
         let outline = self.check_boundary()?;
         self.check_segments(outline.as_ref())?;
+        self.check_raster(outline.as_ref())?;
         self.check_comms_and_solver()?;
         at_most("variants", self.variants.len(), MAX_VARIANTS)?;
         for (name, v) in &self.variants {

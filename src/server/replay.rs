@@ -4,9 +4,11 @@
 //! step. The runner replays an interrupted run to its last stored step
 //! before carrying on; the tests replay a session offline.
 
+use crate::engine::metrics::EventKind;
 use crate::engine::sim::{Simulation, StepInput};
 use crate::mission::{Command, CommandError, Mission, MissionError};
 use crate::protocol::World;
+use crate::store::{Store, StoreError};
 
 /// What a replay re-applies.
 #[derive(Clone, Debug, Default)]
@@ -15,6 +17,28 @@ pub struct Stored {
     pub commands: Vec<(u32, Command)>,
     /// External sessions: the input of each step, in step order.
     pub inputs: Vec<(u32, StepInput)>,
+}
+
+impl Stored {
+    /// What run `id` stored for its steps up to `until`: the engine
+    /// commands before step `until + 1` and the external inputs.
+    pub async fn load(store: &Store, id: i64, until: u32) -> Result<Stored, StoreError> {
+        let mut stored = Stored::default();
+        for e in store.commands(id).await? {
+            if let (EventKind::Command { command }, true) = (&e.kind, e.step <= until + 1)
+                && let Ok(c) = serde_json::from_value::<Command>(command.clone())
+            {
+                stored.commands.push((e.step, c));
+            }
+        }
+        stored.inputs = store
+            .inputs(id)
+            .await?
+            .into_iter()
+            .map(|i| (i.step, i.input))
+            .collect();
+        Ok(stored)
+    }
 }
 
 /// A replayed run and the stored commands that no longer applied.

@@ -32,9 +32,8 @@ use super::replay::Stored;
 use super::session::{Refused, Session};
 use super::simulate::{End, Resume, RunError, simulate};
 use super::writer;
-use crate::engine::metrics::{Event, EventKind};
+use crate::engine::metrics::Event;
 use crate::experiment::{ExperimentSpec, Plan};
-use crate::mission::Command;
 use crate::protocol::frames::{Done, Telemetry, TelemetryAck};
 use crate::protocol::{ExperimentStatus, Outgoing, Reason, RunStatus};
 use crate::store::Store;
@@ -291,22 +290,8 @@ impl Runner {
         let Some(last) = self.store.last_step(id).await? else {
             return Ok(None);
         };
-        let mut stored = Stored::default();
-        for e in self.store.commands(id).await? {
-            if let (EventKind::Command { command }, true) = (&e.kind, e.step <= last + 1)
-                && let Ok(c) = serde_json::from_value::<Command>(command.clone())
-            {
-                stored.commands.push((e.step, c));
-            }
-        }
+        let stored = Stored::load(&self.store, id, last).await?;
         let check = self.store.records(id, last, last + 1).await?;
-        stored.inputs = self
-            .store
-            .inputs(id)
-            .await?
-            .into_iter()
-            .map(|i| (i.step, i.input))
-            .collect();
         Ok(Some(Resume {
             last,
             stored,

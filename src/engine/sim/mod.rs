@@ -23,8 +23,8 @@ use serde::{Deserialize, Serialize};
 use super::area::{AreaMask, Clearance};
 use super::baseline::{self, Planner, Point, Route};
 use super::belief::{
-    Belief, BeliefTemplate, Confirmation, P_CEILING, Pos, Prior, SensorModel, log_odds,
-    prior_probability, segment_map,
+    Belief, BeliefTemplate, Confirmation, P_CEILING, Pos, Prior, SensorModel, added_map, log_odds,
+    prior_probability,
 };
 use super::comms::{
     Knowledge, KnownArea, KnownTarget, Package, Plan, StateRecord, package, receive,
@@ -149,7 +149,7 @@ pub struct Simulation {
     early: Vec<Event>,
     /// The searched cells of an outlined area (`None`: the rectangle).
     area: Option<Arc<AreaMask>>,
-    /// The `p` the search segments add per cell (`None`: no segments).
+    /// The `p` search segments and a raster add per cell (`None`: none).
     segments: Option<Arc<Vec<f64>>>,
 }
 
@@ -203,7 +203,7 @@ struct Truth {
 }
 
 /// The prior's log-odds per cell: the blobs (eq. 4) plus the segments'
-/// `p` ([`segment_map`]), clamped; `-inf` (`p = 0`) on the cells an
+/// and raster's `p` ([`added_map`]), clamped; `-inf` (`p = 0`) on the cells an
 /// outlined area does not search.
 fn prior_map(
     grid: &Grid,
@@ -304,7 +304,7 @@ impl Simulation {
             .outline
             .as_ref()
             .map(|o| Arc::new(AreaMask::new(&grid, o)));
-        let segments = segment_map(&grid, &config.segments, |i| {
+        let segments = added_map(&grid, &config.segments, config.raster.as_ref(), |i| {
             area.as_ref().is_none_or(|a| a.searched(i))
         })
         .map(Arc::new);
@@ -454,6 +454,17 @@ impl Simulation {
     /// The global observer's maps.
     pub fn global(&self) -> &Belief {
         &self.observer.global
+    }
+
+    /// Whether cell `index` is part of the search (in the area, not in a
+    /// hole).
+    pub fn searched(&self, index: usize) -> bool {
+        self.area.as_ref().is_none_or(|a| a.searched(index))
+    }
+
+    /// Each cell's share of POS ([`Pos::by_cell`]).
+    pub fn pos_by_cell(&self) -> Vec<f64> {
+        self.observer.pos.by_cell(self.observer.global.looks())
     }
 
     /// The sensor model.

@@ -16,6 +16,7 @@ fn config() -> Config {
         cell: 4.0,
         outline: None,
         segments: Default::default(),
+        raster: None,
         dt: 1.0,
         steps: 30,
         priors: vec![Prior {

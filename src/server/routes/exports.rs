@@ -1,5 +1,5 @@
 //! A stored run's exports: its metrics (JSON or CSV), events, GeoJSON
-//! tracks and QGroundControl plans.
+//! tracks and area, QGroundControl plans and GeoTIFF maps.
 
 use axum::Json;
 use axum::extract::rejection::QueryRejection;
@@ -11,6 +11,7 @@ use serde::Deserialize;
 use crate::server::error::ApiError;
 use crate::server::export;
 use crate::server::lookup::{ApiResult, off_thread, run_and_mission, stored_run};
+use crate::server::replay::{Stored as Replay, replay};
 use crate::server::state::AppState;
 
 #[derive(Debug, Deserialize)]
@@ -121,6 +122,106 @@ pub async fn area(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResu
     let (_, mission) = run_and_mission(&s, &raw).await?;
     let body = off_thread(move || export::area(&mission).to_string()).await?;
     Ok(([(header::CONTENT_TYPE, "application/geo+json")], body).into_response())
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MapQuery {
+    /// The step whose map (default: the last stored).
+    #[serde(default)]
+    step: Option<u32>,
+}
+
+/// One map at a time is replayed: a replay is a whole run's work up to
+/// its step, and exports must not take the simulation threads' cores.
+static MAP_REPLAYS: tokio::sync::Semaphore = tokio::sync::Semaphore::const_new(1);
+
+/// `GET /api/runs/{id}/maps/{probability|uncertainty|pos}.tif?step=N`: the
+/// global map of that step (replayed from the seed and the stored
+/// commands and inputs) as a float32 GeoTIFF in the mission's transverse
+/// Mercator frame; cells outside the area are nodata (-9999).
+pub async fn map(
+    State(s): State<AppState>,
+    Path((raw, file)): Path<(String, String)>,
+    q: Result<Query<MapQuery>, QueryRejection>,
+) -> ApiResult<Response> {
+    #[derive(Clone, Copy)]
+    enum Kind {
+        Probability,
+        Uncertainty,
+        Pos,
+    }
+    let Query(q) = q?;
+    let kind = match file.as_str() {
+        "probability.tif" => Kind::Probability,
+        "uncertainty.tif" => Kind::Uncertainty,
+        "pos.tif" => Kind::Pos,
+        other => {
+            return Err(ApiError::not_found(format!(
+                "map {other:?} (probability.tif, uncertainty.tif or pos.tif)"
+            )));
+        }
+    };
+    let (row, mission) = run_and_mission(&s, &raw).await?;
+    let last = s.store.last_step(row.id).await?.unwrap_or(0);
+    let step = q.step.unwrap_or(last);
+    if step > last {
+        return Err(crate::mission::MissionError::new(
+            "step",
+            format!("run {} has stored steps 0 to {last}, not {step}", row.id),
+        )
+        .into());
+    }
+    let stored = Replay::load(&s.store, row.id, step).await?;
+    let _turn = MAP_REPLAYS
+        .acquire()
+        .await
+        .map_err(|_| ApiError::new(axum::http::StatusCode::SERVICE_UNAVAILABLE, "shutting down"))?;
+    let (seed, world) = (row.seed as u64, row.world);
+    let id = row.id;
+    let bytes = off_thread(move || -> ApiResult<Vec<u8>> {
+        let r = replay(&mission, seed, world, &stored, step)?;
+        let sim = r.sim;
+        let g = sim.global();
+        let model = sim.sensor_model();
+        let values: Vec<f64> = match kind {
+            Kind::Probability => (0..g.len()).map(|i| g.probability(model, i)).collect(),
+            Kind::Uncertainty => (0..g.len()).map(|i| g.chi(i)).collect(),
+            Kind::Pos => sim.pos_by_cell(),
+        };
+        let values: Vec<f64> = values
+            .into_iter()
+            .enumerate()
+            .map(|(i, v)| if sim.searched(i) { v } else { f64::NAN })
+            .collect();
+        let grid = sim.grid();
+        crate::mission::raster::geotiff(
+            grid.nx as usize,
+            grid.ny as usize,
+            grid.cell,
+            mission.frame().tm(),
+            &values,
+        )
+        .map_err(|e| {
+            tracing::error!(run = id, error = %e, "a GeoTIFF export failed");
+            ApiError::new(
+                axum::http::StatusCode::INTERNAL_SERVER_ERROR,
+                "internal error",
+            )
+        })
+    })
+    .await??;
+    Ok((
+        [
+            (header::CONTENT_TYPE, "image/tiff".to_string()),
+            (
+                header::CONTENT_DISPOSITION,
+                format!("attachment; filename=\"run-{id}-step-{step}-{file}\""),
+            ),
+        ],
+        bytes,
+    )
+        .into_response())
 }
 
 /// `GET /api/runs/{id}/uavs/{uav}/plan`: a QGroundControl plan.

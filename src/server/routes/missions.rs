@@ -9,8 +9,8 @@ use axum::response::{IntoResponse, Response};
 use super::{Page, deleted, page};
 use crate::mission::{Mission, scenarios};
 use crate::protocol::rest::{Health, MissionBrief, MissionCreated, MissionRow, ScenarioEntry};
-use crate::server::error::{ApiError, Body};
-use crate::server::lookup::{ApiResult, id, well_formed};
+use crate::server::error::{ApiError, Body, RawBody};
+use crate::server::lookup::{ApiResult, id, off_thread, well_formed};
 use crate::server::state::AppState;
 
 pub async fn health() -> Json<Health> {
@@ -45,7 +45,10 @@ pub async fn get_scenario(Path(name): Path<String>) -> ApiResult<Json<serde_json
 /// that is not a valid mission is a 422 naming the field.
 pub async fn create(State(s): State<AppState>, Body(body): Body) -> ApiResult<Response> {
     well_formed(&body)?;
-    let mission = Mission::from_json(&body)?;
+    // Validation of a large mission (a raster to decode and resample, a
+    // million-cell outline) takes tens of milliseconds: off the async
+    // threads.
+    let mission = off_thread(move || Mission::from_json(&body)).await??;
     stored(&s, mission).await
 }
 
@@ -73,14 +76,15 @@ pub struct ImportQuery {
 
 /// `POST /api/missions/import`: the body is the file as it is; its format
 /// from `format`, else from the content type (`application/geo+json`,
-/// `application/json`); `base` a built-in scenario (default
+/// `application/json`, `application/vnd.google-earth.kml+xml`,
+/// `image/tiff`); `base` a built-in scenario (default
 /// `paper-homogeneous`) or a stored mission's id. A file that is not a
 /// valid mission is a 422 naming the feature; nothing is stored then.
 pub async fn import(
     State(s): State<AppState>,
     q: Result<Query<ImportQuery>, QueryRejection>,
     headers: axum::http::HeaderMap,
-    Body(body): Body,
+    RawBody(body): RawBody,
 ) -> ApiResult<Response> {
     use crate::mission::import::{self, Format};
     let Query(q) = q?;
@@ -96,17 +100,15 @@ pub async fn import(
                 .unwrap_or("")
                 .trim()
                 .to_ascii_lowercase();
-            match ct.as_str() {
-                "application/geo+json" | "application/json" | "" => Format::GeoJson,
-                "application/vnd.google-earth.kml+xml" => Format::Kml,
-                other => {
-                    return Err(crate::mission::MissionError::new(
-                        "format",
-                        format!("no format given and content type {other:?} is not one imported; give ?format=geojson"),
-                    )
-                    .into());
-                }
-            }
+            Format::of_content_type(&ct).ok_or_else(|| {
+                crate::mission::MissionError::new(
+                    "format",
+                    format!(
+                        "no format given and content type {ct:?} is not one imported; \
+                         give ?format=geojson, plan, kml, geotiff or ascii"
+                    ),
+                )
+            })?
         }
     };
     let base = match q.base.as_deref().unwrap_or("paper-homogeneous") {
@@ -130,7 +132,7 @@ pub async fn import(
             Mission::from_json(&row.mission.to_string())?
         }
     };
-    let mission = import::import(&body, format, &base)?;
+    let mission = off_thread(move || import::import(&body, format, &base)).await??;
     stored(&s, mission).await
 }
 

@@ -51,6 +51,7 @@ pub fn routes() -> Router<AppState> {
         .route("/runs/{id}/events", get(exports::events))
         .route("/runs/{id}/tracks", get(exports::tracks))
         .route("/runs/{id}/area.geojson", get(exports::area))
+        .route("/runs/{id}/maps/{file}", get(exports::map))
         .route(
             "/experiments",
             get(experiments::list).post(experiments::create),
