@@ -345,7 +345,11 @@ paths:
         stored then. `format=plan` reads a QGroundControl plan (inclusion
         fence polygons are the area, else the first Survey item's polygon;
         exclusion polygons and circles are denied areas; the planned home
-        position is the fleet's start). KML is not imported yet (422).
+        position is the fleet's start). `format=kml` reads a KML document:
+        each Placemark is a feature, its role from its ExtendedData `role`
+        or the first word of its name that is a role, its other
+        ExtendedData values its properties, a Polygon's inner boundaries
+        holes; errors name `placemarks[i]`.
         `format=geotiff` (a GeoTIFF in EPSG:4326) and `format=ascii` (an
         Esri ASCII grid in lon/lat) are raster priors: the stored mission
         is `base` (which must be geographic) with that raster as its

@@ -18,7 +18,12 @@ fn base() -> Mission {
 }
 
 fn refused(text: &str) -> (String, String) {
-    match import(text, Format::GeoJson, &base()) {
+    refused_as(Format::GeoJson, text)
+}
+
+/// The field and message of a refused file.
+fn refused_as(format: Format, text: &str) -> (String, String) {
+    match import(text, format, &base()) {
         Err(e) => (e.field, e.message),
         Ok(_) => panic!("accepted: {text}"),
     }
@@ -312,10 +317,7 @@ async fn the_server_stores_an_import_and_refuses_a_bad_file_storing_nothing() {
 const PLAN: &str = include_str!("fixtures/search.plan");
 
 fn plan_refused(text: &str) -> (String, String) {
-    match import(text, Format::Plan, &base()) {
-        Err(e) => (e.field, e.message),
-        Ok(_) => panic!("accepted: {text}"),
-    }
+    refused_as(Format::Plan, text)
 }
 
 #[test]
@@ -429,5 +431,178 @@ proptest! {
             text.replace_range(at..end, "");
             let _ = import(&text, Format::Plan, &base());
         }
+    }
+}
+
+const KML: &str = include_str!("fixtures/lake.kml");
+
+fn kml_refused(text: &str) -> (String, String) {
+    refused_as(Format::Kml, text)
+}
+
+/// The KML fixture says what the GeoJSON one says (roles from names and
+/// from ExtendedData, a folder, properties as ExtendedData): the same
+/// mission.
+#[test]
+fn a_kml_document_gives_the_geojson_files_mission() {
+    let mut k = import(KML, Format::Kml, &base()).unwrap();
+    let g = import(LAKE, Format::GeoJson, &base()).unwrap();
+    assert_eq!(k.description, "imported from KML onto paper-homogeneous");
+    k.description = g.description.clone();
+    assert_eq!(k, g);
+}
+
+/// A KML Polygon's inner boundaries are holes of the area (no vehicle
+/// flies over them: KML has no ceiling per ring).
+#[test]
+fn kml_inner_boundaries_are_holes() {
+    let lake = "<innerBoundaryIs><LinearRing><coordinates>10.004,46.003 10.008,46.003 \
+                10.008,46.006 10.004,46.006</coordinates></LinearRing></innerBoundaryIs>";
+    let text: String = KML
+        .lines()
+        .filter(|l| !l.contains("Hole: the lake"))
+        .map(|l| {
+            if l.contains("Search area") {
+                l.replace("</outerBoundaryIs>", &format!("</outerBoundaryIs>{lake}"))
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let m = import(&text, Format::Kml, &base()).unwrap();
+    let b = m.area.boundary.as_ref().unwrap();
+    match &b.geometry {
+        uavsearch::mission::outline::BoundaryGeometry::Polygon { coordinates } => {
+            assert_eq!(coordinates.len(), 2);
+            // The open ring was closed.
+            assert_eq!(coordinates[1].len(), 5);
+            assert_eq!(coordinates[1][0], coordinates[1][4]);
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(b.hole_ceilings.iter().all(Option::is_none));
+}
+
+#[test]
+fn bad_kml_names_the_placemark() {
+    let line = |i: usize| {
+        KML.lines()
+            .filter(|l| l.contains("<Placemark>"))
+            .nth(i)
+            .unwrap()
+    };
+    let cases = [
+        (
+            KML.replace(line(0), "<Placemark><name>Search area</name><LineString><coordinates>10,46 10.01,46</coordinates></LineString></Placemark>"),
+            "placemarks[0].geometry",
+            "LineString",
+        ),
+        (
+            KML.replace("<name>Target</name>", "<name>Lighthouse</name>"),
+            "placemarks[8].properties.role",
+            "\"Lighthouse\"",
+        ),
+        (
+            KML.replace("<value>denied</value>", "<value>moat</value>"),
+            "placemarks[2].properties.role",
+            "unknown role \"moat\"",
+        ),
+        (
+            KML.replace("10.03,46.02,0 10.015", "10.0,46.01,0 10.03,46.01,0 10.015"),
+            "placemarks[0].geometry",
+            "",
+        ),
+        (
+            KML.replace("10.016,46.001", "10.016,95.0"),
+            "placemarks[7].geometry",
+            "latitude 95",
+        ),
+        (
+            KML.replace(line(0), ""),
+            "placemarks",
+            "no placemark with role area",
+        ),
+        ("<kml><Document><Placemark>".into(), "", "not KML"),
+        (
+            format!("<kml>{}</kml>", "<Folder>".repeat(100)),
+            "",
+            "nest deeper",
+        ),
+    ];
+    for (text, field, says) in cases {
+        let (f, m) = kml_refused(&text);
+        assert_eq!(f, field, "{m}");
+        assert!(m.contains(says), "{f}: {m}");
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn kml_imports_by_content_type_and_by_extension() {
+    let app = spawn_app(None).await;
+    let (s, _, b) = request(
+        &app,
+        "POST",
+        "/api/missions/import",
+        &[("Content-Type", "application/vnd.google-earth.kml+xml")],
+        KML.as_bytes(),
+    )
+    .await;
+    let created: Value = serde_json::from_slice(&b).unwrap();
+    assert_eq!(s, 201, "{created}");
+    assert_eq!(created["name"], "lake test");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_uavsearch"))
+        .args([
+            "import",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/lake.kml"),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let m = Mission::from_json(std::str::from_utf8(&out.stdout).unwrap()).unwrap();
+    assert!(m.area.boundary.is_some());
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
+
+    /// No document panics the KML importer: junk, and the fixture cut
+    /// or with a run of junk put in.
+    #[test]
+    fn no_kml_panics_the_importer(cut in 0usize..3000, len in 0usize..60, junk in "\\PC{0,120}") {
+        let _ = import(&junk, Format::Kml, &base());
+        let at = cut.min(KML.len());
+        let end = (at + len).min(KML.len());
+        if KML.is_char_boundary(at) && KML.is_char_boundary(end) {
+            let mut text = KML.to_string();
+            text.replace_range(at..end, &junk);
+            let _ = import(&text, Format::Kml, &base());
+        }
+    }
+
+    /// Nor does a well-formed document of odd KML: empty and misplaced
+    /// elements of every kind the reader knows, put in between tags (the
+    /// reader loops on the wrong shapes unless checked first).
+    #[test]
+    fn no_well_formed_kml_hangs_or_panics_the_importer(
+        at in 0usize..40,
+        parts in proptest::collection::vec(0usize..16, 1..6),
+    ) {
+        const SNIPPETS: [&str; 16] = [
+            "<Point/>", "<Point></Point>", "<Polygon></Polygon>", "<outerBoundaryIs/>",
+            "<LinearRing></LinearRing>", "<coordinates/>", "<coordinates>1,2</coordinates>",
+            "<name/>", "<ExtendedData><Data/></ExtendedData>", "<MultiGeometry></MultiGeometry>",
+            "<Folder/>", "<Document></Document>", "<Placemark/>", "<Placemark></Placemark>",
+            "<innerBoundaryIs><LinearRing/></innerBoundaryIs>", "<LineString><coordinates>x</coordinates></LineString>",
+        ];
+        let ends: Vec<usize> = KML.match_indices('>').map(|(k, _)| k + 1).collect();
+        let k = ends[at % ends.len()];
+        let snippet: String = parts.iter().map(|&p| SNIPPETS[p]).collect();
+        let text = format!("{}{snippet}{}", &KML[..k], &KML[k..]);
+        let _ = import(&text, Format::Kml, &base());
     }
 }

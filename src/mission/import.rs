@@ -118,10 +118,7 @@ pub fn import(
         Format::GeoTiff => unreachable!("read as bytes above"),
         Format::GeoJson => geojson_mission(text, base),
         Format::Plan => plan_mission(text, base),
-        Format::Kml => Err(MissionError::new(
-            "format",
-            "KML is not imported yet (geojson and plan are)",
-        )),
+        Format::Kml => kml_mission(text, base),
     }
 }
 
@@ -395,6 +392,18 @@ fn parse_feature(
 }
 
 fn geojson_mission(text: &str, base: &Mission) -> Result<Mission, MissionError> {
+    collection_mission(text, base, "GeoJSON")
+}
+
+/// A KML document: its placemarks as features (`kml`), errors naming the
+/// placemark.
+fn kml_mission(text: &str, base: &Mission) -> Result<Mission, MissionError> {
+    let (fc, names) = super::kml::collection(text)?;
+    collection_mission(&fc.to_string(), base, "KML")
+        .map_err(|e| super::kml::placemark_error(e, &names))
+}
+
+fn collection_mission(text: &str, base: &Mission, source: &str) -> Result<Mission, MissionError> {
     let collection = match GeoJson::from_str(text) {
         Ok(GeoJson::FeatureCollection(c)) => c,
         Ok(_) => return Err(MissionError::new("type", "expected a FeatureCollection")),
@@ -427,7 +436,7 @@ fn geojson_mission(text: &str, base: &Mission) -> Result<Mission, MissionError> 
         .and_then(Value::as_str)
         .unwrap_or("imported")
         .to_string();
-    assemble(p, &name, "GeoJSON", base)
+    assemble(p, &name, source, base)
 }
 
 /// The mission of what a file said, on `base`.

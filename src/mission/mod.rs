@@ -17,6 +17,7 @@ mod drift;
 mod fleet;
 pub mod geo;
 pub mod import;
+mod kml;
 pub mod limits;
 pub mod outline;
 pub mod raster;
