@@ -331,8 +331,8 @@ fn bad_boundaries_are_refused_naming_the_field() {
     assert_eq!(error_of(&doc).0, "fleet[0]");
 
     let mut doc = u_shaped();
-    doc["planner"] = json!("lawnmower");
-    assert_eq!(error_of(&doc).0, "planner");
+    doc["survey_angle"] = json!(400.0);
+    assert_eq!(error_of(&doc).0, "survey_angle");
 
     let mut doc = u_shaped();
     doc["area"]["boundary"]["hole_ceilings"] = json!([1.0, 2.0, 3.0]);
@@ -514,4 +514,111 @@ fn positions_may_be_given_in_lon_lat_and_are_projected_into_the_frame() {
     let mut typo = rotors(60.0);
     typo["fleet"][0]["altitude"] = json!(3);
     assert_eq!(error_of(&typo).0, "fleet[0].altitude");
+}
+
+/// A concave area (a notch from the north, a slanted east edge) with two
+/// holes no vehicle may fly over, four rotors, no denied areas.
+fn concave_with_two_holes(planner: &str, duration: f64) -> Value {
+    let mut doc = rotors(duration);
+    doc["planner"] = json!(planner);
+    doc["denied_areas"] = json!([]);
+    doc["targets"] = json!({"kind": "explicit", "positions": []});
+    doc["fleet"] = json!([
+        {"type": "rotor", "x": 100.0, "y": 100.0, "heading": 0.0},
+        {"type": "rotor", "x": 140.0, "y": 100.0, "heading": 0.0},
+        {"type": "rotor", "x": 180.0, "y": 100.0, "heading": 0.0},
+        {"type": "rotor", "x": 220.0, "y": 100.0, "heading": 0.0},
+    ]);
+    let shell = vec![
+        [0.0, 0.0],
+        [1300.0, 0.0],
+        [1600.0, 800.0],
+        [1000.0, 800.0],
+        [800.0, 380.0],
+        [600.0, 800.0],
+        [0.0, 800.0],
+    ];
+    let b = metres(&[
+        shell,
+        rect(250.0, 400.0, 420.0, 560.0),
+        vec![[1100.0, 200.0], [1300.0, 260.0], [1150.0, 400.0]],
+    ]);
+    doc["area"]["boundary"] = b;
+    doc
+}
+
+/// The lawnmower laid out on the area (issue 12, item 5): tracks across
+/// its narrowest width, cut by the holes, shared among the rotors; at
+/// least 98 % of the searched cells seen, no track point and no rotor
+/// where it may not fly.
+#[test]
+fn the_lawnmower_covers_a_concave_area_with_two_holes() {
+    let doc = concave_with_two_holes("lawnmower", 1500.0);
+    let m = Mission::from_json(&doc.to_string()).unwrap();
+    let outline = m.outline().unwrap();
+    let grid = Grid::new(1600.0, 800.0, 4.0);
+    let mut sim = m.simulation(2).unwrap();
+    let routes: Vec<Vec<(f64, f64)>> = (0..4).map(|i| sim.route(i).unwrap().own.clone()).collect();
+    for (i, r) in routes.iter().enumerate() {
+        assert!(r.len() >= 6, "rotor {i}: {} waypoints", r.len());
+        for p in r {
+            assert!(
+                outline.flies(&grid, p.0, p.1, 40.0),
+                "rotor {i}: waypoint {p:?}"
+            );
+        }
+    }
+    // Shared by length: each rotor's tracks within a fifth of the mean.
+    let len = |r: &Vec<(f64, f64)>| -> f64 {
+        r.chunks(2)
+            .map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1))
+            .sum()
+    };
+    let mean = routes.iter().map(len).sum::<f64>() / 4.0;
+    for r in &routes {
+        assert!((len(r) - mean).abs() < 0.2 * mean, "{} vs {mean}", len(r));
+    }
+    let mut coverage = 0.0;
+    for _ in 0..m.steps() {
+        let r = sim.step().record;
+        for u in r.uavs.iter().filter(|u| u.active) {
+            assert!(
+                outline.flies(&grid, u.x, u.y, 40.0),
+                "t {}: UAV {} at ({}, {})",
+                r.t,
+                u.id,
+                u.x,
+                u.y
+            );
+        }
+        coverage = r.coverage;
+    }
+    eprintln!("lawnmower coverage of the concave area with two holes: {coverage:.4}");
+    assert!(coverage >= 0.98, "coverage {coverage}");
+}
+
+/// The expanding square cut to the area: every waypoint where the rotors
+/// may fly, nobody ever elsewhere.
+#[test]
+fn the_expanding_square_is_cut_to_the_area() {
+    let doc = concave_with_two_holes("expanding_square", 300.0);
+    let m = Mission::from_json(&doc.to_string()).unwrap();
+    let outline = m.outline().unwrap();
+    let grid = Grid::new(1600.0, 800.0, 4.0);
+    let mut sim = m.simulation(2).unwrap();
+    for i in 0..4 {
+        let r = &sim.route(i).unwrap().own;
+        assert!(r.len() > 10);
+        assert!(r.iter().all(|p| outline.flies(&grid, p.0, p.1, 40.0)));
+    }
+    for _ in 0..m.steps() {
+        let r = sim.step().record;
+        assert!(
+            r.uavs
+                .iter()
+                .filter(|u| u.active)
+                .all(|u| outline.flies(&grid, u.x, u.y, 40.0))
+        );
+    }
+    assert!(sim.last_record().coverage > 0.1);
 }

@@ -194,6 +194,273 @@ pub fn expanding_square(
     out
 }
 
+/// The direction (radians, counter-clockwise from east) of the tracks
+/// that cross a region in the fewest: parallel to the edge of the convex
+/// hull of `points` at which the hull is narrowest (rotating calipers).
+/// East (0) for fewer than three distinct points.
+pub fn min_width_angle(points: &[Point]) -> f64 {
+    let hull = super::homing::convex_hull(points);
+    let h = hull.len();
+    if h < 3 {
+        return 0.0;
+    }
+    let (mut best, mut angle) = (f64::INFINITY, 0.0);
+    let mut far = 1;
+    for i in 0..h {
+        let (a, b) = (hull[i], hull[(i + 1) % h]);
+        let len = dist(a, b);
+        if len < 1e-12 {
+            continue;
+        }
+        let height = |p: Point| ((b.0 - a.0) * (p.1 - a.1) - (b.1 - a.1) * (p.0 - a.0)) / len;
+        // The farthest vertex from edge i moves forward with i.
+        while height(hull[(far + 1) % h]) > height(hull[far]) + 1e-12 {
+            far = (far + 1) % h;
+        }
+        let w = height(hull[far]);
+        if w < best - 1e-9 {
+            best = w;
+            angle = (b.1 - a.1).atan2(b.0 - a.0);
+        }
+    }
+    angle
+}
+
+/// One lane's stretch of a region: `(lane, u0, u1)` along the lane
+/// direction, `u0 < u1`.
+pub type Stretch = (usize, f64, f64);
+
+/// A boustrophedon cell: stretches on consecutive lanes, each overlapping
+/// the next, with no split or merge between them, so one rotor sweeps it
+/// lane by lane with short turns.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Piece {
+    pub stretches: Vec<Stretch>,
+}
+
+/// The lawnmower of a region of any shape: lanes in direction `angle`
+/// (radians) `<= spacing` apart across the hull of `corners`, each
+/// sampled every `step` metres and cut where `allowed(x, y)` is false
+/// (outside, a hole, a margin), the stretches grouped into boustrophedon
+/// cells ([`Piece`]) in sweep order. Returns the pieces and the frame:
+/// `to_xy(lane, u)`.
+pub fn sweep(
+    corners: &[Point],
+    angle: f64,
+    spacing: f64,
+    step: f64,
+    allowed: &dyn Fn(f64, f64) -> bool,
+) -> (Vec<Piece>, Sweep) {
+    let (s, c) = angle.sin_cos();
+    // u along the lanes, v across.
+    let uv = |p: Point| (p.0 * c + p.1 * s, -p.0 * s + p.1 * c);
+    let (mut u_lo, mut u_hi, mut v_lo, mut v_hi) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for &p in corners {
+        let (u, v) = uv(p);
+        (u_lo, u_hi, v_lo, v_hi) = (u_lo.min(u), u_hi.max(u), v_lo.min(v), v_hi.max(v));
+    }
+    let lanes = (((v_hi - v_lo) / spacing).ceil().max(1.0)) as usize;
+    let frame = Sweep {
+        sin: s,
+        cos: c,
+        v0: v_lo,
+        lane_step: (v_hi - v_lo) / lanes as f64,
+    };
+    let samples = (((u_hi - u_lo) / step).ceil() as usize).max(1);
+    let mut by_lane: Vec<Vec<(f64, f64)>> = vec![Vec::new(); lanes];
+    for (lane, out) in by_lane.iter_mut().enumerate() {
+        let mut open: Option<(f64, f64)> = None;
+        for k in 0..=samples {
+            let u = u_lo + (u_hi - u_lo) * k as f64 / samples as f64;
+            let (x, y) = frame.to_xy(lane, u);
+            if allowed(x, y) {
+                open = Some(open.map_or((u, u), |(a, _)| (a, u)));
+            } else if let Some(st) = open.take() {
+                out.push(st);
+            }
+        }
+        out.extend(open);
+    }
+    // Cells: a stretch continues the piece of the one stretch of the
+    // previous lane it overlaps when that one overlaps only it.
+    let overlaps = |a: (f64, f64), b: (f64, f64)| a.0 <= b.1 && b.0 <= a.1;
+    let mut pieces: Vec<Piece> = Vec::new();
+    let mut prev: Vec<usize> = Vec::new();
+    for lane in 0..lanes {
+        let here = &by_lane[lane];
+        let mut now = Vec::with_capacity(here.len());
+        for &st in here {
+            let above: Vec<usize> = (0..prev.len())
+                .filter(|&k| overlaps(by_lane[lane - 1][k], st))
+                .collect();
+            let joins = above.len() == 1 && {
+                let a = by_lane[lane - 1][above[0]];
+                here.iter().filter(|&&b| overlaps(a, b)).count() == 1
+            };
+            let id = if joins {
+                prev[above[0]]
+            } else {
+                pieces.push(Piece {
+                    stretches: Vec::new(),
+                });
+                pieces.len() - 1
+            };
+            pieces[id].stretches.push((lane, st.0, st.1));
+            now.push(id);
+        }
+        prev = now;
+    }
+    (pieces, frame)
+}
+
+/// The lanes' frame of a [`sweep`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sweep {
+    sin: f64,
+    cos: f64,
+    v0: f64,
+    lane_step: f64,
+}
+
+impl Sweep {
+    /// The point at `u` along lane `lane`.
+    pub fn to_xy(&self, lane: usize, u: f64) -> Point {
+        let v = self.v0 + self.lane_step * (lane as f64 + 0.5);
+        (u * self.cos - v * self.sin, u * self.sin + v * self.cos)
+    }
+
+    /// The across-lane coordinate of a point (to rank rotors by).
+    pub fn across(&self, p: Point) -> f64 {
+        -p.0 * self.sin + p.1 * self.cos
+    }
+}
+
+/// Shares the pieces among `n` rotors by length (lane length stands for
+/// area: the lanes are equally spaced): the pieces' stretches in sweep
+/// order are cut into `n` runs of about equal length, each stretch going
+/// whole to the run its middle falls in. Run `k`'s parts, each the
+/// stretches of one piece (consecutive lanes, so connected).
+pub fn share(pieces: &[Piece], n: usize) -> Vec<Vec<Vec<Stretch>>> {
+    let total: f64 = pieces
+        .iter()
+        .flat_map(|p| &p.stretches)
+        .map(|s| s.2 - s.1)
+        .sum();
+    let mut runs: Vec<Vec<Vec<Stretch>>> = vec![Vec::new(); n.max(1)];
+    let mut done = 0.0;
+    for p in pieces {
+        let mut last: Option<usize> = None;
+        for &st in &p.stretches {
+            let len = st.2 - st.1;
+            let mid = done + len / 2.0;
+            let k = if total > 0.0 {
+                ((mid / total * n as f64).floor() as usize).min(n.max(1) - 1)
+            } else {
+                0
+            };
+            if last != Some(k) {
+                runs[k].push(Vec::new());
+                last = Some(k);
+            }
+            runs[k].last_mut().expect("pushed").push(st);
+            done += len;
+        }
+    }
+    runs
+}
+
+/// The waypoints of one rotor's run from `from`: each part flown
+/// boustrophedon (lanes in order or reverse, alternating direction), the
+/// part's first lane and end chosen nearest where the rotor is; parts in
+/// run order, or reversed when its last part is nearer the start.
+pub fn run_route(parts: &[Vec<Stretch>], frame: &Sweep, from: Point) -> Vec<Point> {
+    let ends = |part: &[Stretch]| -> [Point; 4] {
+        let (a, b) = (part[0], part[part.len() - 1]);
+        [
+            frame.to_xy(a.0, a.1),
+            frame.to_xy(a.0, a.2),
+            frame.to_xy(b.0, b.1),
+            frame.to_xy(b.0, b.2),
+        ]
+    };
+    let nearest = |part: &[Stretch], p: Point| {
+        ends(part)
+            .iter()
+            .map(|&q| dist(q, p))
+            .fold(f64::INFINITY, f64::min)
+    };
+    let mut order: Vec<&Vec<Stretch>> = parts.iter().filter(|p| !p.is_empty()).collect();
+    if let (Some(f), Some(l)) = (order.first(), order.last())
+        && nearest(l, from) < nearest(f, from)
+    {
+        order.reverse();
+    }
+    let mut out = Vec::new();
+    let mut at = from;
+    for part in order {
+        let e = ends(part);
+        let k = (0..4)
+            .min_by(|&a, &b| dist(e[a], at).total_cmp(&dist(e[b], at)))
+            .expect("four ends");
+        let lanes: Vec<Stretch> = if k < 2 {
+            part.clone()
+        } else {
+            part.iter().rev().copied().collect()
+        };
+        let mut forward = k % 2 == 0;
+        for (lane, u0, u1) in lanes {
+            let (a, b) = if forward { (u0, u1) } else { (u1, u0) };
+            out.push(frame.to_xy(lane, a));
+            out.push(frame.to_xy(lane, b));
+            forward = !forward;
+        }
+        at = *out.last().expect("a part has a lane");
+    }
+    out
+}
+
+/// A route cut to where `allowed`: each leg sampled every `step` metres,
+/// the allowed stretches' ends kept in order (the expanding square on an
+/// area of any shape).
+pub fn clip(route: &[Point], step: f64, allowed: &dyn Fn(f64, f64) -> bool) -> Vec<Point> {
+    let mut out: Vec<Point> = Vec::new();
+    let push = |p: Point, out: &mut Vec<Point>| {
+        if out.last().is_none_or(|l| dist(*l, p) > 1e-9) {
+            out.push(p);
+        }
+    };
+    for w in route.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let n = ((dist(a, b) / step).ceil() as usize).max(1);
+        let mut inside = false;
+        let mut last = a;
+        for k in 0..=n {
+            let t = k as f64 / n as f64;
+            let p = (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t);
+            let ok = allowed(p.0, p.1);
+            if ok && !inside {
+                push(p, &mut out);
+            } else if !ok && inside {
+                push(last, &mut out);
+            }
+            inside = ok;
+            last = p;
+        }
+        if inside {
+            push(b, &mut out);
+        }
+    }
+    if route.len() == 1 && allowed(route[0].0, route[0].1) {
+        out.push(route[0]);
+    }
+    out
+}
+
 /// Tracks are one footprint width apart less one cell: a rotor flies
 /// through cell centres, up to half a cell off its track on either side,
 /// and a cell counts as seen only when its centre is in the footprint.
@@ -568,5 +835,94 @@ mod tests {
         assert_eq!(horizon(100.0, 8, 4.0), 4);
         assert_eq!(horizon(1000.0, 8, 4.0), TRACK_HORIZON);
         assert_eq!(horizon(1.0, 8, 4.0), MIN_TRACK_HORIZON);
+    }
+}
+
+#[cfg(test)]
+mod shaped_tests {
+    use super::*;
+
+    /// A 100 x 20 rectangle turned by 30 degrees is narrowest across its
+    /// long sides: tracks along them.
+    #[test]
+    fn the_narrowest_direction_by_hand() {
+        let (s, c) = 30f64.to_radians().sin_cos();
+        let rot = |x: f64, y: f64| (x * c - y * s, x * s + y * c);
+        let pts = [
+            rot(0.0, 0.0),
+            rot(100.0, 0.0),
+            rot(100.0, 20.0),
+            rot(0.0, 20.0),
+            rot(50.0, 10.0),
+        ];
+        let a = min_width_angle(&pts).to_degrees().rem_euclid(180.0);
+        assert!((a - 30.0).abs() < 1e-9, "{a}");
+        // A triangle: narrowest across its longest side's height.
+        let t = [(0.0, 0.0), (10.0, 0.0), (0.0, 100.0)];
+        let a = min_width_angle(&t).to_degrees().rem_euclid(180.0);
+        let want = (-100f64).atan2(10.0).to_degrees().rem_euclid(180.0);
+        assert!((a - want).abs() < 1e-9, "{a} vs {want}");
+    }
+
+    /// A 100 x 100 square with a hole in its middle: lanes of 10 m, the
+    /// hole splits lanes 4 and 5 in two: four cells (below, left, right,
+    /// above), in sweep order.
+    #[test]
+    fn a_hole_splits_the_sweep_into_four_cells() {
+        let sq = [(0.0, 0.0), (100.0, 0.0), (100.0, 100.0), (0.0, 100.0)];
+        let allowed = |x: f64, y: f64| {
+            (0.0..=100.0).contains(&x)
+                && (0.0..=100.0).contains(&y)
+                && !((40.0..60.0).contains(&x) && (40.0..60.0).contains(&y))
+        };
+        let (pieces, frame) = sweep(&sq, 0.0, 10.0, 1.0, &allowed);
+        let lanes = |p: &Piece| p.stretches.iter().map(|s| s.0).collect::<Vec<_>>();
+        assert_eq!(pieces.len(), 4);
+        assert_eq!(lanes(&pieces[0]), vec![0, 1, 2, 3]);
+        assert_eq!(lanes(&pieces[1]), vec![4, 5]);
+        assert_eq!(lanes(&pieces[2]), vec![4, 5]);
+        assert_eq!(lanes(&pieces[3]), vec![6, 7, 8, 9]);
+        // Left of the hole up to x 39, right from 60.
+        assert_eq!(
+            (pieces[1].stretches[0].1, pieces[1].stretches[0].2),
+            (0.0, 39.0)
+        );
+        assert_eq!(
+            (pieces[2].stretches[0].1, pieces[2].stretches[0].2),
+            (60.0, 100.0)
+        );
+        assert_eq!(frame.to_xy(4, 25.0), (25.0, 45.0));
+        // Two rotors: the first sweeps the bottom cell and the left one
+        // (and part of the right), the second the rest; each part
+        // connected.
+        let runs = share(&pieces, 2);
+        let total: f64 = runs.iter().flatten().flatten().map(|s| s.2 - s.1).sum();
+        let first: f64 = runs[0].iter().flatten().map(|s| s.2 - s.1).sum();
+        assert!((first - total / 2.0).abs() <= 100.0, "{first} of {total}");
+        for part in runs.iter().flatten() {
+            assert!(part.windows(2).all(|w| w[1].0 == w[0].0 + 1));
+        }
+        // A run's route: boustrophedon from the end nearest the start.
+        let r = run_route(&runs[0], &frame, (0.0, 0.0));
+        assert_eq!(r[0], (0.0, 5.0));
+        assert_eq!(r[1], (100.0, 5.0));
+        assert_eq!(r[2], (100.0, 15.0));
+        assert_eq!(r[3], (0.0, 15.0));
+    }
+
+    #[test]
+    fn a_clipped_leg_keeps_its_allowed_stretches() {
+        let allowed = |x: f64, _: f64| !(40.0..60.0).contains(&x);
+        let r = clip(&[(0.0, 0.0), (100.0, 0.0), (100.0, 50.0)], 1.0, &allowed);
+        assert_eq!(
+            r,
+            vec![
+                (0.0, 0.0),
+                (39.0, 0.0),
+                (60.0, 0.0),
+                (100.0, 0.0),
+                (100.0, 50.0)
+            ]
+        );
     }
 }

@@ -53,6 +53,10 @@ pub struct Config {
     pub comms: Comms,
     pub solver: Solver,
     pub planner: Planner,
+    /// The lawnmower's track direction, degrees counter-clockwise from
+    /// east (`None`: the area's narrowest direction on a shaped area,
+    /// the strips of `engine::baseline::lawnmower` on a rectangle).
+    pub survey_angle: Option<f64>,
     /// `w1, w2, w3` (eq. 13).
     pub weights: [f64; 3],
     /// The potentials of `hedac` and `guided_mpc`.

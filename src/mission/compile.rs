@@ -28,6 +28,7 @@ impl Mission {
                 segments: self.segment_rings(),
                 peak: self.segment_peak,
             },
+            survey_angle: self.survey_angle,
             raster: self.raster_mass().map(|mass| config::RasterPrior {
                 mass: std::sync::Arc::new(mass),
                 peak: self.raster.as_ref().map_or(0.3, |r| r.peak),

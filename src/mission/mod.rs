@@ -120,6 +120,11 @@ pub struct Mission {
     /// pattern to compare it against (`engine::baseline`).
     #[serde(default, skip_serializing_if = "Planner::is_mpc")]
     pub planner: Planner,
+    /// The lawnmower's track direction, degrees counter-clockwise from
+    /// east (absent: across the area's narrowest width on an area with a
+    /// boundary; the strips of the paper's rectangle otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub survey_angle: Option<f64>,
     #[serde(default)]
     pub weights: Weights,
     /// The potential `planner: "hedac"` climbs (`engine::potential`).

@@ -328,12 +328,6 @@ impl Mission {
             return Ok(None);
         };
         b.check_positions()?;
-        if self.planner.is_survey() {
-            return Err(MissionError::new(
-                "planner",
-                "the survey planners do not lay out routes on a boundary yet; use mpc, guided_mpc or hedac",
-            ));
-        }
         if self.drift.is_some() {
             return Err(MissionError::new(
                 "drift",

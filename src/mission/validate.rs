@@ -467,6 +467,9 @@ impl Mission {
     }
 
     fn check_comms_and_solver(&self) -> Check {
+        if let Some(a) = self.survey_angle {
+            within("survey_angle", a, -360.0, 360.0)?;
+        }
         let c = &self.comms;
         if c.history == 0 || c.history > MAX_HISTORY {
             return Err(MissionError::new(

@@ -215,9 +215,62 @@ pub(super) fn build_routes(
             _ => Some(p),
         })
         .map_or((w / 2.0, h / 2.0), |p| (p.x, p.y));
-    for (rank, &i) in order.iter().enumerate() {
+    // On an area of any shape (or with a given track angle) the survey
+    // is laid out on the area: tracks and spiral cut where the searchers
+    // may fly, one cell inside their border margin.
+    let shaped = config.outline.is_some() || config.survey_angle.is_some();
+    let border = config.safety.border_cells;
+    let allowed = |x: f64, y: f64| -> bool {
+        let (cx, cy) = grid.cell_of(x, y);
+        grid.contains(cx, cy)
+            && searchers
+                .iter()
+                .all(|&i| match &types[uavs[i].kind].clearance {
+                    Some(c) => c.allows(grid, cx, cy, border + 1),
+                    None => {
+                        let b = border + 1;
+                        cx >= b && cx < grid.nx - b && cy >= b && cy < grid.ny - b
+                    }
+                })
+    };
+    let step = grid.cell / 2.0;
+    let spacing_of = |i: usize| {
         let sensor = types[uavs[i].kind].sensor.expect("searchers have sensors");
-        let spacing = baseline::track_spacing(sensor.width, grid.cell);
+        baseline::track_spacing(sensor.width, grid.cell)
+    };
+    if shaped && config.planner == Planner::Lawnmower {
+        let corners: Vec<baseline::Point> = match &config.outline {
+            Some(o) => o
+                .parts
+                .iter()
+                .flat_map(|p| p.shell.iter().map(|v| (v[0], v[1])))
+                .collect(),
+            None => vec![(0.0, 0.0), (w, 0.0), (w, h), (0.0, h)],
+        };
+        let angle = config
+            .survey_angle
+            .map_or_else(|| baseline::min_width_angle(&corners), f64::to_radians);
+        let spacing = searchers
+            .iter()
+            .map(|&i| spacing_of(i))
+            .fold(f64::INFINITY, f64::min);
+        let (pieces, frame) = baseline::sweep(&corners, angle, spacing, step, &allowed);
+        let runs = baseline::share(&pieces, n);
+        let mut order = searchers.clone();
+        order.sort_by(|&a, &b| {
+            frame
+                .across(start(a))
+                .total_cmp(&frame.across(start(b)))
+                .then(a.cmp(&b))
+        });
+        for (rank, &i) in order.iter().enumerate() {
+            let own = baseline::run_route(&runs[rank], &frame, start(i));
+            routes[i] = Some(Route::new(rank, own));
+        }
+        return routes;
+    }
+    for (rank, &i) in order.iter().enumerate() {
+        let spacing = spacing_of(i);
         // Tracks end as near the edge as the border margin lets a rotor
         // fly, so that the footprint reaches over it.
         let inset = (config.safety.border_cells as f64 + 1.5) * grid.cell;
@@ -229,7 +282,12 @@ pub(super) fn build_routes(
                 start(i),
             ),
             Planner::ExpandingSquare => {
-                baseline::expanding_square(w, h, centre, n, rank, spacing, inset)
+                let spiral = baseline::expanding_square(w, h, centre, n, rank, spacing, inset);
+                if shaped {
+                    baseline::clip(&spiral, step, &allowed)
+                } else {
+                    spiral
+                }
             }
             Planner::Hedac => Vec::new(),
             Planner::Mpc | Planner::GuidedMpc => unreachable!("returned above"),

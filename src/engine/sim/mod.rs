@@ -456,6 +456,11 @@ impl Simulation {
         &self.observer.global
     }
 
+    /// UAV `i`'s survey route (`None`: it flies none).
+    pub fn route(&self, i: usize) -> Option<&crate::engine::baseline::Route> {
+        self.routes.get(i)?.as_ref()
+    }
+
     /// Whether cell `index` is part of the search (in the area, not in a
     /// hole).
     pub fn searched(&self, index: usize) -> bool {

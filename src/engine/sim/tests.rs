@@ -17,6 +17,7 @@ fn config() -> Config {
         outline: None,
         segments: Default::default(),
         raster: None,
+        survey_angle: None,
         dt: 1.0,
         steps: 30,
         priors: vec![Prior {
