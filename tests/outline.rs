@@ -622,3 +622,68 @@ fn the_expanding_square_is_cut_to_the_area() {
     }
     assert!(sim.last_record().coverage > 0.1);
 }
+
+/// `targets: drawn` draws from the whole prior map: with one segment
+/// over the floor (p 0.3 against 1e-9 on 20,000 times as many cells),
+/// every hiker of every seed is in the segment; the same seed draws the
+/// same hikers, another seed others.
+#[test]
+fn drawn_targets_come_from_the_prior_map() {
+    let mut doc = rotors(30.0);
+    doc["priors"] = json!([]);
+    doc["p_floor"] = json!(1e-9);
+    doc["targets"] = json!({"kind": "drawn", "count": 4});
+    doc["segments"] = json!([{"points": rect(1000.0, 100.0, 1100.0, 200.0), "poa": 0.5}]);
+    let m = Mission::from_json(&doc.to_string()).unwrap();
+    let mut all = Vec::new();
+    for seed in 0..20 {
+        let t = m.true_targets(seed).unwrap();
+        assert_eq!(t.len(), 4);
+        for p in &t {
+            assert!(
+                (1000.0..1100.0).contains(&p.x) && (100.0..200.0).contains(&p.y),
+                "seed {seed}: {p:?}"
+            );
+        }
+        // Four different cells.
+        let mut cells: Vec<usize> = t.iter().map(|p| p.cell).collect();
+        cells.dedup();
+        assert_eq!(cells.len(), 4);
+        assert_eq!(t, m.true_targets(seed).unwrap());
+        all.push(t);
+    }
+    assert_ne!(all[0], all[1]);
+    let mut doc = rotors(30.0);
+    doc["targets"] = json!({"kind": "drawn", "count": 0});
+    assert_eq!(error_of(&doc).0, "targets.count");
+}
+
+/// Right of way: two rotors starting in one cell with one heading (as an
+/// import that places a fleet 10 m apart on 10 m cells can) part company;
+/// without it they plan alike and fly as one for the whole run (on
+/// `lake-search` two rotors did, all 1800 steps).
+#[test]
+fn two_rotors_in_one_cell_part_company() {
+    let mut doc = rotors(120.0);
+    doc["fleet"] = json!([
+        {"type": "rotor", "x": 200.0, "y": 100.0, "heading": 0.0},
+        {"type": "rotor", "x": 201.0, "y": 101.0, "heading": 0.0},
+    ]);
+    let records = run(&doc, 3);
+    let together: Vec<u32> = records
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| {
+            let (a, b) = (&r.uavs[0], &r.uavs[1]);
+            (a.x - b.x).hypot(a.y - b.y) < 1.0
+        })
+        .map(|(k, _)| k as u32)
+        .collect();
+    // At j = 8 the jump grid turns them apart only slowly: they part
+    // within 20 steps (16 here) and never meet in one cell again.
+    assert!(
+        together.iter().all(|&k| k < 20),
+        "together at steps {together:?} of {}",
+        records.len()
+    );
+}

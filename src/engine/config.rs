@@ -111,6 +111,10 @@ pub enum Targets {
     Explicit(Vec<(f64, f64)>),
     /// One per prior, drawn by the run's seed from the prior's Gaussian.
     FromPriors,
+    /// This many, drawn by the run's seed from the whole prior map (blobs,
+    /// segments, raster and floor): a cell with probability proportional
+    /// to its `p`, a point uniformly in it (`engine::world`).
+    Drawn(usize),
 }
 
 /// Constant-velocity motion that bounces off the area boundary.

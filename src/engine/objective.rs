@@ -138,6 +138,13 @@ pub struct Problem<'a> {
     pub repulsion: Repulsion,
     /// Other UAVs' predicted positions for steps `1..=m` (index `q - 1`).
     pub others: &'a [Vec<(f64, f64)>],
+    /// Right of way: the predicted cells, at steps `1..=m` (index `q -
+    /// 1`), of lower-numbered UAVs in its altitude band last seen in this
+    /// vehicle's own cell, which it may not enter at that step. Without it
+    /// two UAVs in one cell with one heading and one map plan alike and
+    /// fly as one for good (eq. 7's repulsion is nearly flat over a cell);
+    /// with it the higher-numbered one gives way. Empty: none.
+    pub yields: &'a [Vec<(i32, i32)>],
     /// Known denied areas at steps `1..=m` (index `q - 1`).
     pub threats: &'a [Vec<Obstacle>],
     /// Safety margin around denied areas, metres.
@@ -258,6 +265,13 @@ impl<'a> Problem<'a> {
     pub fn feasible(&self, q: usize, from: Node, to: Node) -> bool {
         let b = self.border;
         if to.cx < b || to.cy < b || to.cx >= self.grid.nx - b || to.cy >= self.grid.ny - b {
+            return false;
+        }
+        if self
+            .yields
+            .get(q - 1)
+            .is_some_and(|cells| cells.contains(&(to.cx, to.cy)))
+        {
             return false;
         }
         if let Some(area) = self.area

@@ -57,7 +57,17 @@ pub struct World {
 impl World {
     /// The world of `config` for `seed`: denied areas with their (possibly
     /// drawn) headings, targets given or drawn from the priors.
+    /// [`Targets::Drawn`] needs the prior map: [`World::with_prior`].
     pub fn new(config: &Config, grid: &Grid, seed: u64) -> World {
+        World::with_prior(config, grid, seed, None)
+    }
+
+    /// [`World::new`], drawing [`Targets::Drawn`] from `prior` (the prior
+    /// probability by cell, 0 where nothing is searched): cells by their
+    /// `p` (a cumulative table and a uniform draw each), a point uniform
+    /// in the cell; a cell already holding a target, or a point in a
+    /// static denied area, is drawn again (up to 32 times).
+    pub fn with_prior(config: &Config, grid: &Grid, seed: u64, prior: Option<&[f64]>) -> World {
         let (w, h) = (config.width, config.height);
         let mut rng = stream(seed, Purpose::DeniedAreas, 0, 0);
         let areas: Vec<MovingArea> = config
@@ -79,6 +89,47 @@ impl World {
             .collect();
         let points: Vec<(f64, f64)> = match &config.targets {
             Targets::Explicit(positions) => positions.clone(),
+            Targets::Drawn(count) => {
+                use rand::Rng;
+                let p = prior.unwrap_or(&[]);
+                let mut cumulative = Vec::with_capacity(p.len());
+                let mut total = 0.0;
+                for &q in p {
+                    total += q.max(0.0);
+                    cumulative.push(total);
+                }
+                let mut rng = stream(seed, Purpose::Targets, 1, 0);
+                let mut taken: Vec<usize> = Vec::with_capacity(*count);
+                let mut out = Vec::with_capacity(*count);
+                if total > 0.0 {
+                    for _ in 0..*count {
+                        let mut pick = None;
+                        for _ in 0..32 {
+                            let r = rng.random_range(0.0..total);
+                            let i = cumulative.partition_point(|&c| c <= r).min(p.len() - 1);
+                            let (cx, cy) =
+                                ((i % grid.nx as usize) as f64, (i / grid.nx as usize) as f64);
+                            let q = (
+                                (cx + rng.random_range(0.0..1.0)) * grid.cell,
+                                (cy + rng.random_range(0.0..1.0)) * grid.cell,
+                            );
+                            let q = (q.0.min(w - 1e-6), q.1.min(h - 1e-6));
+                            let free = areas
+                                .iter()
+                                .all(|a| !a.is_static() || a.shape.distance(q) > 0.0);
+                            pick = Some((q, i));
+                            if free && !taken.contains(&i) {
+                                break;
+                            }
+                        }
+                        if let Some((q, i)) = pick {
+                            taken.push(i);
+                            out.push(q);
+                        }
+                    }
+                }
+                out
+            }
             Targets::FromPriors => {
                 let mut rng = stream(seed, Purpose::Targets, 0, 0);
                 config

@@ -46,6 +46,7 @@ impl Mission {
                     config::Targets::Explicit(positions.iter().map(|p| (p.x, p.y)).collect())
                 }
                 Targets::FromPriors => config::Targets::FromPriors,
+                Targets::Drawn { count } => config::Targets::Drawn(*count),
             },
             denied_areas: self
                 .denied_areas

@@ -226,6 +226,10 @@ pub enum Targets {
     /// One target per prior, drawn by the run's seed from the prior's
     /// Gaussian (`sigma = v / sqrt 2`), so the priors are off the truth.
     FromPriors,
+    /// `count` targets drawn by the run's seed from the whole prior map
+    /// (blobs, segments, raster, floor): where a SAR planner's POA says
+    /// the subject is (`engine::world`).
+    Drawn { count: usize },
 }
 
 impl Default for Targets {

@@ -41,13 +41,34 @@
 //!   decisions every 4 s. The base mission's maps predict the drift;
 //!   variants `static-belief` (the maps stay frozen at the start's while
 //!   the person drifts on) and `lawnmower`.
+//!
+//! - `lake-search`: three hikers overdue around a lake in the Julian Alps
+//!   (modelled on Lake Bled's size and place; the coordinates are drawn by
+//!   hand, not survey data): a concave area of 4.5 x 3.2 km in lon/lat
+//!   (about 13 km^2, a notch cut from its south-east) in 10 m cells, the
+//!   lake (2.1 x 1.4 km) a hole the rotors may not cross (ceiling 100 m)
+//!   and the relay may, the town on the east shore a no-fly zone for all.
+//!   The prior is a SAR planner's segments: the trail the party took from
+//!   the road (POA 0.4), the north and south shores (0.25 each), the
+//!   western woods (0.1); the three hikers are drawn by the seed from the
+//!   prior map. Four rotors (60 x 60 m footprints, 15 m/s, 800 m radios)
+//!   and a fixed-wing relay start along the road at the trail's foot;
+//!   an hour of search, decisions every 2 s. Variants: `lawnmower`,
+//!   `expanding-square`, and `raster`, the same knowledge as a probability
+//!   raster from another tool (`data/lake-search-prior.tif`, EPSG:4326)
+//!   instead of the segments.
 
 use serde_json::{Value, json};
 
 use super::{Mission, MissionError, from_value};
 
 /// Names of the built-in scenarios.
-pub const NAMES: [&str; 3] = ["paper-homogeneous", "paper-dynamic", "sea-drift"];
+pub const NAMES: [&str; 4] = [
+    "paper-homogeneous",
+    "paper-dynamic",
+    "sea-drift",
+    "lake-search",
+];
 
 fn rotor(sensor: Value) -> Value {
     json!({
@@ -255,12 +276,93 @@ fn sea_drift() -> Value {
     })
 }
 
+/// The `raster` variant's prior (`data/lake-search-prior.py` made it).
+const LAKE_SEARCH_RASTER: &[u8] = include_bytes!("../../data/lake-search-prior.tif");
+
+fn lake_search() -> Value {
+    use base64::Engine;
+    let shell = json!([
+        [14.066, 46.347],
+        [14.100, 46.347],
+        [14.108, 46.3545],
+        [14.124, 46.351],
+        [14.124, 46.376],
+        [14.066, 46.376],
+        [14.066, 46.347]
+    ]);
+    let lake = json!([
+        [14.10768, 46.3627],
+        [14.10623, 46.36552],
+        [14.10212, 46.36766],
+        [14.09645, 46.36864],
+        [14.09082, 46.36809],
+        [14.0847, 46.36777],
+        [14.08001, 46.36568],
+        [14.08068, 46.3627],
+        [14.08191, 46.36014],
+        [14.08528, 46.35797],
+        [14.09044, 46.35655],
+        [14.09683, 46.35601],
+        [14.10153, 46.35807],
+        [14.10434, 46.3603],
+        [14.10768, 46.3627]
+    ]);
+    let rotor = json!({
+        "role": "rotor", "altitude": 50, "speed_min": 0, "speed_max": 15, "accel_max": 5,
+        "sensor": {"width": 60, "length": 60, "forward": 0},
+        "comm_range": 800, "perception_range": 400
+    });
+    let relay = json!({
+        "role": "fixed_wing", "altitude": 200, "speed_min": 20, "speed_max": 40, "accel_max": 4,
+        "comm_range": 2500, "perception_range": 800
+    });
+    // Along the road at the trail's foot, vehicles about 40 m apart
+    // fanning out (two rotors side by side with one heading and one map
+    // plan alike and stay together: see the README's note on starts).
+    let at = |k: f64, kind: &str| json!({"type": kind, "lon": 14.0700 + 0.0005 * k, "lat": 46.3495, "heading": 30.0 + 30.0 * k});
+    let raster = base64::engine::general_purpose::STANDARD.encode(LAKE_SEARCH_RASTER);
+    json!({
+        "name": "lake-search",
+        "description": "Three hikers overdue around a lake (modelled on Lake Bled; hand-drawn coordinates): a concave 13 km^2 area in lon/lat with the lake as a hole and the town as a no-fly zone, segment priors on the trail, the shores and the woods; 4 rotors and a fixed-wing relay from a road point.",
+        "area": {
+            "cell": 10,
+            "boundary": {
+                "geometry": {"type": "Polygon", "coordinates": [shell, lake]},
+                "hole_ceilings": [100]
+            }
+        },
+        "dt": 2,
+        "duration": 3600,
+        "priors": [],
+        "segments": [
+            {"lon_lat": [[14.0700, 46.3490], [14.0730, 46.3485], [14.0790, 46.3700], [14.0760, 46.3705]], "poa": 0.4},
+            {"lon_lat": [[14.0790, 46.3655], [14.1085, 46.3660], [14.1085, 46.3705], [14.0790, 46.3700]], "poa": 0.25},
+            {"lon_lat": [[14.0800, 46.3540], [14.1070, 46.3545], [14.1070, 46.3585], [14.0800, 46.3585]], "poa": 0.25},
+            {"lon_lat": [[14.0665, 46.3475], [14.0780, 46.3475], [14.0780, 46.3755], [14.0665, 46.3755]], "poa": 0.1}
+        ],
+        "p_floor": 0.002,
+        "targets": {"kind": "drawn", "count": 3},
+        "denied_areas": [
+            {"shape": {"kind": "polygon", "lon_lat": [[14.1085, 46.3655], [14.1185, 46.3655], [14.1185, 46.3725], [14.1085, 46.3725]]}}
+        ],
+        "vehicle_types": {"rotor": rotor, "fixed_wing": relay},
+        "fleet": [at(0.0, "rotor"), at(1.0, "rotor"), at(2.0, "rotor"), at(3.0, "rotor"), at(4.0, "fixed_wing")],
+        "comms": {"mode": "range", "history": 100},
+        "variants": {
+            "lawnmower": {"planner": "lawnmower"},
+            "expanding-square": {"planner": "expanding_square"},
+            "raster": {"segments": [], "raster": {"format": "geotiff", "data": raster}}
+        }
+    })
+}
+
 /// The built-in scenario `name` as a JSON document.
 pub fn document(name: &str) -> Option<Value> {
     match name {
         "paper-homogeneous" => Some(homogeneous()),
         "paper-dynamic" => Some(dynamic()),
         "sea-drift" => Some(sea_drift()),
+        "lake-search" => Some(lake_search()),
         _ => None,
     }
 }
@@ -339,6 +441,50 @@ mod tests {
         assert_eq!(t.len(), 1);
         let gone = (t[0].x - 3500.0).hypot(t[0].y - 1800.0);
         assert!((500.0..2500.0).contains(&gone), "{gone}");
+    }
+
+    #[test]
+    fn lake_search_is_on_real_coordinates() {
+        let m = scenario("lake-search").unwrap();
+        let o = m.area.origin.unwrap();
+        // The south-west corner of the boundary's box in the area's frame
+        // (grid north, not the meridian: a few metres off the lon/lat box).
+        assert!(
+            (o.lon - 14.066).abs() < 2e-4 && (o.lat - 46.347).abs() < 2e-4,
+            "{o:?}"
+        );
+        // 4.5 x 3.2 km, 10 m cells.
+        assert!((4400.0..4500.0).contains(&m.area.width), "{}", m.area.width);
+        assert!(
+            (3200.0..3260.0).contains(&m.area.height),
+            "{}",
+            m.area.height
+        );
+        let b = m.area.boundary.as_ref().unwrap();
+        assert_eq!(b.hole_ceilings, vec![Some(100.0)]);
+        assert_eq!(
+            (m.segments.len(), m.denied_areas.len(), m.fleet.len()),
+            (4, 1, 5)
+        );
+        // The starts were given in lon/lat: 38.5 m apart along the road.
+        let (a, b2) = (&m.fleet[0], &m.fleet[1]);
+        assert!(((b2.x - a.x).hypot(b2.y - a.y) - 38.5).abs() < 0.5);
+        // Three hikers, drawn anew by each seed, on searched ground outside
+        // the town.
+        let outline = m.outline().unwrap();
+        let grid = crate::engine::grid::Grid::new(m.area.width, m.area.height, m.area.cell);
+        let (t1, t2) = (m.true_targets(1).unwrap(), m.true_targets(2).unwrap());
+        assert_eq!((t1.len(), t2.len()), (3, 3));
+        assert_ne!(t1, t2);
+        let town = m.denied_areas[0].compile().geometry;
+        for t in t1.iter().chain(&t2) {
+            assert!(outline.searches(&grid, t.x, t.y), "{t:?}");
+            assert!(town.distance((t.x, t.y)) > 0.0, "{t:?} in the town");
+        }
+        // The raster variant: the segments' knowledge as a GeoTIFF.
+        let r = m.with_variant("raster").unwrap();
+        assert!(r.segments.is_empty());
+        assert!(r.compile().unwrap().raster.is_some());
     }
 
     #[test]

@@ -167,6 +167,14 @@ impl Mission {
                     self.inside(&format!("targets.positions[{i}]"), p.x, p.y)?;
                 }
             }
+            Targets::Drawn { count } => {
+                if !(1..=MAX_TARGETS).contains(count) {
+                    return Err(MissionError::new(
+                        "targets.count",
+                        format!("must lie in 1..={MAX_TARGETS}"),
+                    ));
+                }
+            }
             Targets::FromPriors => {
                 if self.priors.is_empty() {
                     return Err(MissionError::new(

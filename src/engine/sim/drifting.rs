@@ -59,7 +59,11 @@ impl Drifting {
 /// time, then drifted): what a run starts from. Pre-start steps draw from
 /// streams no running step uses (step numbers from 2^32).
 pub fn aged_world(config: &Config, grid: &Grid, seed: u64) -> World {
-    let mut world = World::new(config, grid, seed);
+    // Drawn targets come from the prior map (computed here once more:
+    // only for such missions).
+    let prior = matches!(config.targets, crate::engine::config::Targets::Drawn(_))
+        .then(|| super::prior_probabilities(config, grid));
+    let mut world = World::with_prior(config, grid, seed, prior.as_deref());
     if let Some(d) = &config.drift {
         let steps = (d.prior_age / config.dt).round() as u64;
         for (k, t) in world.targets.iter_mut().enumerate() {

@@ -230,6 +230,36 @@ fn prior_map(
     Arc::new(v)
 }
 
+/// The area's mask, the `p` segments and a raster add, and the prior's
+/// log-odds by cell (at the priors' time) of `config`.
+type InitialPrior = (Option<Arc<AreaMask>>, Option<Arc<Vec<f64>>>, Arc<Vec<f64>>);
+
+fn initial_prior(config: &Config, grid: &Grid) -> InitialPrior {
+    let area = config
+        .outline
+        .as_ref()
+        .map(|o| Arc::new(AreaMask::new(grid, o)));
+    let added = added_map(grid, &config.segments, config.raster.as_ref(), |i| {
+        area.as_ref().is_none_or(|a| a.searched(i))
+    })
+    .map(Arc::new);
+    let prior = prior_map(
+        grid,
+        &config.priors,
+        config.p_floor,
+        area.as_deref(),
+        added.as_deref().map(|s| s.as_slice()),
+    );
+    (area, added, prior)
+}
+
+/// The prior probability by cell (0 off the area): what
+/// `targets: drawn` draws from.
+pub(super) fn prior_probabilities(config: &Config, grid: &Grid) -> Vec<f64> {
+    let (_, _, prior) = initial_prior(config, grid);
+    prior.iter().map(|&l| 1.0 / (1.0 + (-l).exp())).collect()
+}
+
 /// Each vehicle type's clearance on an outlined area (one map per
 /// altitude), and a check that every vehicle starts and lands where it
 /// may fly.
@@ -300,21 +330,7 @@ impl Simulation {
             .drift
             .as_ref()
             .map(|d| Box::new(Drifting::new(d, &grid, config.dt, config.p_floor)));
-        let area = config
-            .outline
-            .as_ref()
-            .map(|o| Arc::new(AreaMask::new(&grid, o)));
-        let segments = added_map(&grid, &config.segments, config.raster.as_ref(), |i| {
-            area.as_ref().is_none_or(|a| a.searched(i))
-        })
-        .map(Arc::new);
-        let mut prior = prior_map(
-            &grid,
-            &config.priors,
-            config.p_floor,
-            area.as_deref(),
-            segments.as_deref().map(|s| s.as_slice()),
-        );
+        let (area, segments, mut prior) = initial_prior(config, &grid);
         let pos = match &mut drifting {
             None => Pos::new(&prior, s.p_d),
             Some(d) => {

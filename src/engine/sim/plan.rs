@@ -466,7 +466,7 @@ impl Simulation {
         ];
         let r = self.grid.cell;
         let reach = (m as f64 * pose.j as f64 * r) * std::f64::consts::SQRT_2 + r;
-        let (others, relay) = self.peers(i, pose, m, reach);
+        let (others, yields, relay) = self.peers(i, pose, m, reach);
         let current = match t.scored {
             Some(fp) => t
                 .scored_table(pose.j, r)
@@ -503,6 +503,7 @@ impl Simulation {
             m,
             weights,
             others,
+            yields,
             threats: self.threats(i, pose, m, reach),
             relay,
             margin: self.config.safety.denied_margin,
@@ -557,17 +558,11 @@ impl Simulation {
             .collect()
     }
 
-    /// What UAV `i` predicts of its peers over `m` steps: by step, the
+    /// What UAV `i` predicts of its peers over `m` steps ([`Peers`]): by step, the
     /// positions of those in its altitude band with recent information
     /// near enough to repel, and (for a relay) every rotor's path with the
     /// age of what it knows of it and of what it last delivered to it.
-    fn peers(
-        &self,
-        i: usize,
-        pose: Pose,
-        m: usize,
-        reach: f64,
-    ) -> (Vec<Vec<(f64, f64)>>, Vec<RelayPeer>) {
+    fn peers(&self, i: usize, pose: Pose, m: usize, reach: f64) -> Peers {
         let u = &self.uavs[i];
         let t = &self.types[u.kind];
         let me = self.grid.centre(pose.cx, pose.cy);
@@ -575,6 +570,7 @@ impl Simulation {
         let alt = t.spec.altitude;
         let stale = (STALE_PEER_S / self.config.dt) as u32;
         let mut others = vec![Vec::new(); m];
+        let mut yields: Vec<Vec<(i32, i32)>> = vec![Vec::new(); m];
         let mut relay = Vec::new();
         let radius = self.config.collision.d_max + reach;
         for c in 0..self.uavs.len() {
@@ -615,13 +611,32 @@ impl Simulation {
             let near = path
                 .iter()
                 .any(|p| (p.0 - me.0).hypot(p.1 - me.1) <= radius);
+            // Right of way (`Problem::yields`): a lower-numbered peer last
+            // seen in this vehicle's cell (its cell now, or its own cell at
+            // the peer's latest record when that is its own latest) keeps
+            // its course and this one keeps off it.
+            let together = c < i
+                && u.know.peers[c].records.last().is_some_and(|r| {
+                    let mine = u.know.peers[i]
+                        .records
+                        .iter()
+                        .rev()
+                        .find(|m| m.step <= r.step)
+                        .map_or((pose.cx, pose.cy), |m| (m.pose.cx, m.pose.cy));
+                    r.step == u.know.peers[i].latest_step().unwrap_or(r.step)
+                        && (r.pose.cx, r.pose.cy) == mine
+                        || (r.pose.cx, r.pose.cy) == (pose.cx, pose.cy)
+                });
             if repels && near {
                 for (q, p) in path.into_iter().enumerate() {
+                    if together {
+                        yields[q].push(self.grid.cell_of(p.0, p.1));
+                    }
                     others[q].push(p);
                 }
             }
         }
-        (others, relay)
+        (others, yields, relay)
     }
 }
 
@@ -717,6 +732,11 @@ pub(super) enum LongRange {
     Guide { field: Arc<Field>, weight: f64 },
 }
 
+/// What a UAV predicts of its peers: by step, the positions that repel
+/// it, the cells it must leave to lower-numbered peers in its own cell
+/// (`Problem::yields`), and a relay's rotors.
+type Peers = (Vec<Vec<(f64, f64)>>, Vec<Vec<(i32, i32)>>, Vec<RelayPeer>);
+
 /// The parts of a decision problem that come from the UAV's knowledge.
 pub struct DecisionContext {
     pub(super) long_range: Option<LongRange>,
@@ -726,6 +746,8 @@ pub struct DecisionContext {
     pub m: usize,
     pub weights: [f64; 3],
     pub others: Vec<Vec<(f64, f64)>>,
+    /// Cells of lower-numbered peers by step (`Problem::yields`).
+    pub yields: Vec<Vec<(i32, i32)>>,
     pub threats: Vec<Vec<Obstacle>>,
     pub(super) relay: Vec<RelayPeer>,
     /// The scored footprint at the current pose (already sensed).
@@ -774,6 +796,7 @@ impl DecisionContext {
             directions: &t.sensor_table(pose.j, grid.cell).directions,
             repulsion: self.repulsion,
             others: &self.others,
+            yields: &self.yields,
             threats: &self.threats,
             margin: self.margin,
             border: self.border,
