@@ -96,8 +96,18 @@ pub struct Hello {
     /// then its holes); empty for the whole rectangle.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub outline: Vec<Vec<Vec<[f64; 2]>>>,
+    /// On a geographic mission (an `origin`): `[lon, lat]` of the area's
+    /// projection at a lattice of `(LONLAT_NODES + 1)^2` points over the
+    /// rectangle, row by row from the south-west corner, for the
+    /// dashboard to read positions under the cursor (bilinear between
+    /// nodes: within a centimetre on a 5 km area).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub lon_lat: Vec<[f64; 2]>,
     pub mission: Mission,
 }
+
+/// Intervals of the hello frame's lon/lat lattice along each side.
+pub const LONLAT_NODES: usize = 16;
 
 impl Outgoing for Hello {
     const TYPE: &'static str = "hello";

@@ -304,6 +304,21 @@ fn hello(row: &RunRow, mission: &Mission, from_step: u32) -> String {
                 })
                 .collect()
         }),
+        lon_lat: match mission.area.origin {
+            Some(_) => {
+                let f = mission.frame();
+                let n = crate::protocol::frames::LONLAT_NODES;
+                (0..=n)
+                    .flat_map(|j| (0..=n).map(move |i| (i, j)))
+                    .map(|(i, j)| {
+                        let x = grid.width * i as f64 / n as f64;
+                        let y = grid.height * j as f64 / n as f64;
+                        f.lon_lat(x, y)
+                    })
+                    .collect()
+            }
+            None => Vec::new(),
+        },
         mission: mission.clone(),
     }
     .to_text()

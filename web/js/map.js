@@ -64,6 +64,27 @@ export class MapView {
     this.outline = parts || [];
   }
 
+  // The hello frame's lon/lat lattice ((n + 1)^2 nodes over the area,
+  // rows from the south), for positions under the cursor; none without an
+  // origin.
+  setLonLat(nodes) {
+    this.lonLat = nodes && nodes.length ? nodes : null;
+  }
+
+  // [lon, lat] of a local point, bilinear between the lattice's nodes.
+  lonLatOf(x, y) {
+    const L = this.lonLat;
+    if (!L) return null;
+    const n = Math.round(Math.sqrt(L.length)) - 1;
+    const u = Math.min(Math.max((x / this.grid.width) * n, 0), n);
+    const v = Math.min(Math.max((y / this.grid.height) * n, 0), n);
+    const i = Math.min(Math.floor(u), n - 1); const j = Math.min(Math.floor(v), n - 1);
+    const a = u - i; const b = v - j;
+    const at = (p, q) => L[q * (n + 1) + p];
+    return [0, 1].map((k) => (1 - a) * (1 - b) * at(i, j)[k] + a * (1 - b) * at(i + 1, j)[k]
+      + (1 - a) * b * at(i, j + 1)[k] + a * b * at(i + 1, j + 1)[k]);
+  }
+
   // Repaints the runs of cells `runs` ([start, length] each) of the heat
   // image from the bytes `src` through the lookup table `lut`. The image
   // reaches the canvas at the next render, once, and only the rectangle
@@ -135,6 +156,12 @@ export class MapView {
     });
     c.addEventListener('pointermove', (e) => {
       const [px, py] = pos(e);
+      if (this.view && this.grid) {
+        const [wx, wy] = this.toWorld(px, py);
+        const ll = this.lonLatOf(wx, wy);
+        this.cursor = { x: wx, y: wy, lon: ll ? ll[0] : null, lat: ll ? ll[1] : null };
+        if (!drag && !this.draw) this.hooks.changed();
+      }
       if (this.draw) {
         const [x, y] = this.toWorld(px, py);
         this.draw.r = Math.hypot(x - this.draw.c[0], y - this.draw.c[1]);
@@ -145,6 +172,7 @@ export class MapView {
         this.hooks.changed();
       }
     });
+    c.addEventListener('pointerleave', () => { this.cursor = null; this.hooks.changed(); });
     c.addEventListener('pointerup', () => {
       if (this.draw) {
         const { c: [x, y], r } = this.draw;
@@ -205,6 +233,23 @@ export class MapView {
     this.drawUavs(x, rec.uavs, scene.types);
     x.textAlign = 'start'; x.textBaseline = 'alphabetic';
     this.drawScale(x, hgt);
+    this.drawCursor(x, w, hgt);
+  }
+
+  // Where the cursor is: local metres, and lon/lat on a geographic area.
+  drawCursor(x, w, hgt) {
+    const k = this.cursor;
+    if (!k) return;
+    const deg = (v, pos, neg) => `${Math.abs(v).toFixed(5)}° ${v >= 0 ? pos : neg}`;
+    const text = k.lat === null
+      ? `${k.x.toFixed(0)} m, ${k.y.toFixed(0)} m`
+      : `${deg(k.lat, 'N', 'S')}, ${deg(k.lon, 'E', 'W')}  (${k.x.toFixed(0)} m, ${k.y.toFixed(0)} m)`;
+    this.cursorText = text;
+    x.font = '11px system-ui'; x.textAlign = 'right';
+    const tw = x.measureText(text).width;
+    x.fillStyle = 'rgba(255,255,255,0.85)'; x.fillRect(w - tw - 14, hgt - 20, tw + 10, 16);
+    x.fillStyle = '#1d232b'; x.fillText(text, w - 9, hgt - 8);
+    x.textAlign = 'start';
   }
 
   drawHeat(x, w, hgt) {
@@ -441,9 +486,15 @@ export class MapView {
     for (const { u, px, py, state } of flying) x.fillText(state === 'returning' ? `${u.id} home` : String(u.id), px, py - 13);
   }
 
+  // A scale bar of a round length (1, 2 or 5 x 10^k m) near 100 px.
   drawScale(x, hgt) {
-    const bar = 100 * this.view.s;
+    const want = 100 / this.view.s;
+    const p = 10 ** Math.floor(Math.log10(want));
+    const metres = [1, 2, 5, 10].map((m) => m * p).filter((m) => m <= want * 1.5).pop() || p;
+    const bar = metres * this.view.s;
+    this.scaleMetres = metres;
     x.fillStyle = '#1d232b'; x.fillRect(10, hgt - 14, bar, 3);
-    x.font = '11px system-ui'; x.fillText('100 m', 10, hgt - 18);
+    x.font = '11px system-ui';
+    x.fillText(metres >= 1000 ? `${metres / 1000} km` : `${metres} m`, 10, hgt - 18);
   }
 }

@@ -203,6 +203,28 @@ await check('a mission imported from GeoJSON shows its boundary: outside and in 
     return Array.from(map.canvas.getContext('2d').getImageData(Math.round(sx * dpr), Math.round(sy * dpr), 1, 1).data);
   });
   assert.ok(px[0] >= 200 && px[1] >= 200 && px[2] >= 200, `notch pixel ${px}`);
+  // Lon/lat under the cursor: the lattice gives the file's own vertices
+  // back (10.03 E, 46.0 N is the shell's second vertex) to 1e-7 degrees,
+  // and the readout follows the mouse.
+  const back = await view(() => {
+    const map = window.uavsearch.view.map;
+    const [vx, vy] = map.outline[0][0][1];
+    return map.lonLatOf(vx, vy);
+  });
+  assert.ok(Math.abs(back[0] - 10.03) < 1e-7 && Math.abs(back[1] - 46.0) < 1e-7, `vertex ${back}`);
+  const box = await page.locator('#map').boundingBox();
+  const at = await view(() => {
+    const map = window.uavsearch.view.map;
+    return map.toScreen(map.grid.width / 2, map.grid.height / 2);
+  });
+  await page.mouse.move(box.x + at[0], box.y + at[1]);
+  await page.waitForFunction(() => window.uavsearch.view.map.cursorText);
+  const cursor = await view(() => ({ ...window.uavsearch.view.map.cursor, text: window.uavsearch.view.map.cursorText }));
+  assert.ok(Math.abs(cursor.lat - 46.01) < 0.002 && Math.abs(cursor.lon - 10.015) < 0.002, JSON.stringify(cursor));
+  assert.match(cursor.text, /^46\.0\d{4}° N, 10\.0\d{4}° E/);
+  // The scale bar is a round length.
+  const metres = await view(() => window.uavsearch.view.map.scaleMetres);
+  assert.ok([100, 200, 500, 1000].includes(metres), `scale ${metres}`);
   await page.screenshot({ path: path.join(shots, 'run-boundary.png') });
 });
 

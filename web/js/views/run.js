@@ -163,6 +163,7 @@ export class RunView {
       this.u = new Uint8Array(n);
       this.map.setGrid(f.grid);
       this.map.setOutline(f.outline);
+      this.map.setLonLat(f.lon_lat);
       this.types = f.mission.vehicle_types;
       this.fleet = f.mission.fleet;
       this.duration = f.mission.duration || f.steps_total;
