@@ -172,6 +172,16 @@ fn serve(a: ServeArgs) -> Result<(), CliError> {
                 })
         })
         .collect::<Result<Vec<_>, _>>()?;
+    if let Some(t) = &a.tiles {
+        let ok = (t.starts_with("http://") || t.starts_with("https://"))
+            && ["{z}", "{x}", "{y}"].iter().all(|k| t.contains(k))
+            && !t.contains(char::is_whitespace);
+        if !ok {
+            return Err(CliError::Input(format!(
+                "--tiles {t:?}: give an http(s) URL template with {{z}}, {{x}} and {{y}}"
+            )));
+        }
+    }
     let rt = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
@@ -199,6 +209,7 @@ fn serve(a: ServeArgs) -> Result<(), CliError> {
         );
         let state = crate::server::AppState::new(store, workers, a.token)
             .with_cors(cors)
+            .with_tiles(a.tiles.clone())
             .with_live_sessions(a.live_sessions as usize);
         if !a.no_auto_resume {
             let resumed = crate::server::routes::resume_interrupted(&state).await;

@@ -91,6 +91,12 @@ pub struct ServeArgs {
     /// `--cors-origin https://ops.example.org`); CORS is off without it.
     #[arg(long = "cors-origin", value_name = "ORIGIN")]
     pub cors_origins: Vec<String>,
+    /// A base map under the dashboard's map on geographic missions: a
+    /// tile URL template in Web Mercator (XYZ), e.g.
+    /// https://tile.openstreetmap.org/{z}/{x}/{y}.png (off by default; the
+    /// browser fetches the tiles, mind the provider's usage policy).
+    #[arg(long, value_name = "URL_TEMPLATE")]
+    pub tiles: Option<String>,
     /// Do not resume interrupted live sessions at start (by default they
     /// carry on by themselves, external-world sessions first).
     #[arg(long)]

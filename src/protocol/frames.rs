@@ -103,6 +103,10 @@ pub struct Hello {
     /// nodes: within a centimetre on a 5 km area).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub lon_lat: Vec<[f64; 2]>,
+    /// The server's base-map tile URL template (`serve --tiles`), on a
+    /// geographic mission.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tiles: Option<String>,
     pub mission: Mission,
 }
 

@@ -19,6 +19,9 @@ pub struct AppState {
     pub cors: Arc<[HeaderValue]>,
     /// Becomes true when the server shuts down.
     pub closing: Arc<tokio::sync::watch::Sender<bool>>,
+    /// A base map's tile URL template (`{z}`, `{x}`, `{y}`) the dashboard
+    /// draws under the map (`serve --tiles`; none: no base map).
+    pub tiles: Option<Arc<str>>,
 }
 
 impl AppState {
@@ -29,7 +32,14 @@ impl AppState {
             token: token.map(Arc::from),
             cors: Arc::from(Vec::new()),
             closing: Arc::new(tokio::sync::watch::channel(false).0),
+            tiles: None,
         }
+    }
+
+    /// A base map from tiles at `template` (`https://.../{z}/{x}/{y}.png`).
+    pub fn with_tiles(mut self, template: Option<String>) -> Self {
+        self.tiles = template.map(Arc::from);
+        self
     }
 
     /// Admits up to `n` live runs at once (default [`LIVE_SESSIONS`]).

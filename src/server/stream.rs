@@ -262,7 +262,7 @@ fn true_targets(mission: &Mission, seed: u64) -> Vec<TargetPoint> {
 }
 
 /// The `hello` frame.
-fn hello(row: &RunRow, mission: &Mission, from_step: u32) -> String {
+fn hello(row: &RunRow, mission: &Mission, from_step: u32, tiles: Option<&str>) -> String {
     let grid = Grid::new(mission.area.width, mission.area.height, mission.area.cell);
     // An external session has no simulated truth: no true targets.
     let targets = match row.world {
@@ -319,6 +319,9 @@ fn hello(row: &RunRow, mission: &Mission, from_step: u32) -> String {
             }
             None => Vec::new(),
         },
+        tiles: tiles
+            .filter(|_| mission.area.origin.is_some())
+            .map(String::from),
         mission: mission.clone(),
     }
     .to_text()
@@ -336,6 +339,7 @@ pub async fn session(
     let run = row.id;
     let mut closing = state.closing.subscribe();
     let cells = Grid::new(mission.area.width, mission.area.height, mission.area.cell).len();
+    let first = hello(&row, &mission, from_step, state.tiles.as_deref());
     let mut feed = Feed {
         state,
         run,
@@ -343,7 +347,7 @@ pub async fn session(
         start: from_step,
         shadow: (from_step > 0).then(|| Maps::zero(cells)),
         live: None,
-        out: VecDeque::from([hello(&row, &mission, from_step)]),
+        out: VecDeque::from([first]),
         finished: false,
         deleted: false,
     };

@@ -71,14 +71,94 @@ export class MapView {
     this.lonLat = nodes && nodes.length ? nodes : null;
   }
 
+  // A base map from XYZ tiles (`serve --tiles`), drawn on geographic
+  // missions under the heat map.
+  setTiles(template) {
+    this.tiles = template || null;
+    this.tileImages = new Map();
+  }
+
+  // The local point of [lon, lat]: the lattice's map inverted by Newton's
+  // method (three steps from the corners' affine guess: under a millimetre).
+  localOf(lon, lat) {
+    const g = this.grid;
+    let p = [g.width / 2, g.height / 2];
+    for (let k = 0; k < 4; k++) {
+      const f = this.lonLatOf(p[0], p[1]);
+      const fx = this.lonLatOf(p[0] + 1, p[1]); const fy = this.lonLatOf(p[0], p[1] + 1);
+      const a = fx[0] - f[0]; const b = fy[0] - f[0]; const c = fx[1] - f[1]; const d = fy[1] - f[1];
+      const det = a * d - b * c;
+      const r0 = lon - f[0]; const r1 = lat - f[1];
+      p = [p[0] + (d * r0 - b * r1) / det, p[1] + (a * r1 - c * r0) / det];
+    }
+    return p;
+  }
+
+  // Draws the tiles over the area at the zoom nearest the view's scale
+  // (each tile placed by its corners, as an affine image); true when any
+  // was drawn. Tiles load once and redraw the map when they arrive.
+  drawTiles(x) {
+    if (!this.tiles || !this.lonLat) return false;
+    const g = this.grid;
+    const corners = [[0, 0], [g.width, 0], [0, g.height], [g.width, g.height]].map(([a, b]) => this.lonLatOf(a, b));
+    const lons = corners.map((c) => c[0]); const lats = corners.map((c) => c[1]);
+    const lat0 = (Math.min(...lats) + Math.max(...lats)) / 2;
+    const merc = (lat) => (1 - Math.log(Math.tan(Math.PI / 4 + (lat * Math.PI) / 360)) / Math.PI) / 2;
+    let z = Math.round(Math.log2(156543.03392 * Math.cos((lat0 * Math.PI) / 180) * this.view.s));
+    z = Math.min(19, Math.max(0, z));
+    let range;
+    for (;; z--) {
+      const n = 2 ** z;
+      range = [Math.floor(((Math.min(...lons) + 180) / 360) * n), Math.floor(((Math.max(...lons) + 180) / 360) * n),
+        Math.floor(merc(Math.max(...lats)) * n), Math.floor(merc(Math.min(...lats)) * n)];
+      if (z === 0 || (range[1] - range[0] + 1) * (range[3] - range[2] + 1) <= 64) break;
+    }
+    const n = 2 ** z;
+    const lonOf = (tx) => (tx / n) * 360 - 180;
+    const latOf = (ty) => (Math.atan(Math.sinh(Math.PI * (1 - (2 * ty) / n))) * 180) / Math.PI;
+    const dpr = window.devicePixelRatio || 1;
+    const [ax, ay] = this.toScreen(0, g.height);
+    x.save();
+    x.beginPath(); x.rect(ax, ay, g.width * this.view.s, g.height * this.view.s); x.clip();
+    let drawn = false;
+    for (let tx = range[0]; tx <= range[1]; tx++) {
+      for (let ty = range[2]; ty <= range[3]; ty++) {
+        const url = this.tiles.replace('{z}', z).replace('{x}', tx).replace('{y}', ty);
+        let img = this.tileImages.get(url);
+        if (!img) {
+          img = new Image();
+          // CORS (OpenStreetMap's and most tile servers allow it): the
+          // map canvas stays readable (no cross-origin taint).
+          img.crossOrigin = 'anonymous';
+          img.onload = () => this.hooks.changed();
+          img.src = url;
+          this.tileImages.set(url, img);
+        }
+        if (!img.complete || !img.naturalWidth) continue;
+        const [nw, ne, sw] = [[lonOf(tx), latOf(ty)], [lonOf(tx + 1), latOf(ty)], [lonOf(tx), latOf(ty + 1)]]
+          .map(([lo, la]) => this.toScreen(...this.localOf(lo, la)));
+        const k = img.naturalWidth;
+        x.setTransform(dpr * (ne[0] - nw[0]) / k, dpr * (ne[1] - nw[1]) / k, dpr * (sw[0] - nw[0]) / k,
+          dpr * (sw[1] - nw[1]) / k, dpr * nw[0], dpr * nw[1]);
+        x.drawImage(img, 0, 0);
+        x.setTransform(dpr, 0, 0, dpr, 0, 0);
+        drawn = true;
+      }
+    }
+    x.restore();
+    this.tilesDrawn = drawn;
+    return drawn;
+  }
+
   // [lon, lat] of a local point, bilinear between the lattice's nodes.
   lonLatOf(x, y) {
     const L = this.lonLat;
     if (!L) return null;
     const n = Math.round(Math.sqrt(L.length)) - 1;
-    const u = Math.min(Math.max((x / this.grid.width) * n, 0), n);
-    const v = Math.min(Math.max((y / this.grid.height) * n, 0), n);
-    const i = Math.min(Math.floor(u), n - 1); const j = Math.min(Math.floor(v), n - 1);
+    // Beyond the area, the edge cells' bilinear map carries on.
+    const u = (x / this.grid.width) * n;
+    const v = (y / this.grid.height) * n;
+    const i = Math.min(Math.max(Math.floor(u), 0), n - 1); const j = Math.min(Math.max(Math.floor(v), 0), n - 1);
     const a = u - i; const b = v - j;
     const at = (p, q) => L[q * (n + 1) + p];
     return [0, 1].map((k) => (1 - a) * (1 - b) * at(i, j)[k] + a * (1 - b) * at(i + 1, j)[k]
@@ -257,9 +337,13 @@ export class MapView {
     this.flush();
     x.fillStyle = '#eef1f4';
     x.fillRect(0, 0, w, hgt);
+    const tiles = this.drawTiles(x);
     const [ax, ay] = this.toScreen(0, g.height);
     x.imageSmoothingEnabled = false;
+    // Over a base map the heat lets it show through.
+    x.globalAlpha = tiles ? 0.6 : 1;
     x.drawImage(this.off, ax, ay, g.nx * g.cell * this.view.s, g.ny * g.cell * this.view.s);
+    x.globalAlpha = 1;
     x.strokeStyle = '#1d232b'; x.lineWidth = 1;
     if (!this.outline.length) {
       x.strokeRect(ax, ay, g.width * this.view.s, g.height * this.view.s);

@@ -164,6 +164,7 @@ export class RunView {
       this.map.setGrid(f.grid);
       this.map.setOutline(f.outline);
       this.map.setLonLat(f.lon_lat);
+      this.map.setTiles(f.tiles);
       this.types = f.mission.vehicle_types;
       this.fleet = f.mission.fleet;
       this.duration = f.mission.duration || f.steps_total;
