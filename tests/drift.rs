@@ -80,3 +80,57 @@ fn a_drifting_mission_runs_clean_and_static_belief_never_predicts() {
     // The same truth: both runs' person starts at the same place.
     assert_eq!(m.true_targets(5).unwrap(), frozen.true_targets(5).unwrap());
 }
+
+/// Drift on an area of any shape: the small sea with an island (a hole)
+/// and its east edge cut off. The person never drifts into the island or
+/// out of the area, the maps hold no probability there, and a boundary
+/// equal to the rectangle drifts exactly as the rectangle does.
+#[test]
+fn drift_on_an_area_with_an_island() {
+    use serde_json::json;
+    use uavsearch::mission::Mission;
+    let mut doc = serde_json::to_value(small(CommsMode::Ideal)).unwrap();
+    let ring = |pts: &[[f64; 2]]| {
+        let mut r: Vec<_> = pts.iter().map(|p| json!(p)).collect();
+        r.push(json!(pts[0]));
+        r
+    };
+    let rect = |x0: f64, y0: f64, x1: f64, y1: f64| ring(&[[x0, y0], [x1, y0], [x1, y1], [x0, y1]]);
+    let same = {
+        let mut d = doc.clone();
+        d["area"]["boundary"] = json!({"units": "metres",
+            "geometry": {"type": "Polygon", "coordinates": [rect(0.0, 0.0, 2000.0, 1000.0)]}});
+        d
+    };
+    let (a, b) = (
+        Mission::from_json(&doc.to_string()).unwrap(),
+        Mission::from_json(&same.to_string()).unwrap(),
+    );
+    let (ra, rb) = (
+        a.simulation(5).unwrap().run(),
+        b.simulation(5).unwrap().run(),
+    );
+    assert_eq!(ra.series, rb.series, "a boundary equal to the rectangle");
+    doc["area"]["boundary"] = json!({"units": "metres", "geometry": {"type": "Polygon",
+        "coordinates": [rect(0.0, 0.0, 1700.0, 1000.0), rect(1000.0, 350.0, 1200.0, 550.0)]}});
+    let m = Mission::from_json(&doc.to_string()).unwrap();
+    let outline = m.outline().unwrap();
+    let grid = uavsearch::engine::grid::Grid::new(2000.0, 1000.0, m.area.cell);
+    let mut sim = m.simulation(5).unwrap();
+    for _ in 0..m.steps() {
+        sim.step();
+        for t in &sim.world().targets {
+            assert!(outline.searches(&grid, t.x, t.y), "the person at {t:?}");
+        }
+    }
+    let g = sim.global();
+    let model = *sim.sensor_model();
+    for i in 0..g.len() {
+        // (A predicting map keeps its probabilities above the smallest
+        // positive float.)
+        if !sim.searched(i) {
+            assert!(g.probability(&model, i) < 1e-300, "cell {i}");
+        }
+    }
+    assert_eq!(sim.summary().constraint_violations, 0);
+}

@@ -126,6 +126,24 @@ impl Drift {
         k: usize,
         step: u64,
     ) -> (f64, f64) {
+        self.move_target_within((x, y), dt, (w, h), seed, k, step, &|_, _| true)
+    }
+
+    /// [`Drift::move_target`] on an area of any shape: a move that would
+    /// end where nothing is searched (`searched(x, y)` false: outside the
+    /// outline, in a hole) is not made; the target waits for the next
+    /// step's draw (the same draws are taken either way).
+    #[allow(clippy::too_many_arguments)]
+    pub fn move_target_within(
+        &self,
+        (x, y): (f64, f64),
+        dt: f64,
+        (w, h): (f64, f64),
+        seed: u64,
+        k: usize,
+        step: u64,
+        searched: &dyn Fn(f64, f64) -> bool,
+    ) -> (f64, f64) {
         let (u, v) = self.velocity(x, y);
         let (mut nx, mut ny) = (x + u * dt, y + v * dt);
         if self.diffusion > 0.0 {
@@ -134,7 +152,8 @@ impl Drift {
             nx += s * normal(&mut rng);
             ny += s * normal(&mut rng);
         }
-        (reflect(nx, w), reflect(ny, h))
+        let to = (reflect(nx, w), reflect(ny, h));
+        if searched(to.0, to.1) { to } else { (x, y) }
     }
 }
 
@@ -283,6 +302,59 @@ impl Transport {
         t
     }
 
+    /// The transport on an area of any shape: faces between a searched
+    /// cell and one that is not (outside the outline, in a hole) are
+    /// closed, as are open edges of cells that are not searched, so mass
+    /// stays on the searched cells (it reflects off the outline's edges
+    /// and holes as off a closed rectangle's) and none reaches the others.
+    /// Faces between searched cells are untouched: an outline equal to the
+    /// rectangle transports exactly as the rectangle does.
+    pub fn with_mask(mut self, searched: impl Fn(usize) -> bool) -> Transport {
+        let (nx, ny) = (self.nx, self.ny);
+        let close = |f: &mut Faces, k: usize| {
+            f.a[k] = 0.0;
+            f.b[k] = 0.0;
+        };
+        for cy in 0..ny {
+            for cx in 1..nx {
+                if !(searched(cy * nx + cx - 1) && searched(cy * nx + cx)) {
+                    close(&mut self.east, cy * (nx - 1) + cx - 1);
+                }
+            }
+        }
+        for cy in 1..ny {
+            for cx in 0..nx {
+                if !(searched((cy - 1) * nx + cx) && searched(cy * nx + cx)) {
+                    close(&mut self.north, (cy - 1) * nx + cx);
+                }
+            }
+        }
+        if self.outside.is_some() {
+            let [west, east, south, north] = &mut self.edges;
+            for cy in 0..ny {
+                if !searched(cy * nx) {
+                    close(west, cy);
+                }
+                if !searched(cy * nx + nx - 1) {
+                    close(east, cy);
+                }
+            }
+            for cx in 0..nx {
+                if !searched(cx) {
+                    close(south, cx);
+                }
+                if !searched((ny - 1) * nx + cx) {
+                    close(north, cx);
+                }
+            }
+        }
+        let mut ones = vec![1.0; nx * ny];
+        let mut scratch = Vec::new();
+        self.substep(&mut ones, &mut scratch, 1.0);
+        self.norm = ones.iter().map(|w| 1.0 / w).collect();
+        self
+    }
+
     /// Substeps per step.
     pub fn substeps(&self) -> u32 {
         self.substeps
@@ -406,6 +478,52 @@ mod tests {
             vy += v * (c.1 - y).powi(2);
         }
         (x, y, vx / m, vy / m)
+    }
+
+    /// A hole (a square island) and an outline: the mass stays on the
+    /// searched cells to 1e-12, none reaches the island or the outside,
+    /// and the uncertainty there is left as it was; with every cell
+    /// searched the mask changes nothing, bit for bit.
+    #[test]
+    fn a_masked_transport_keeps_mass_on_the_searched_cells() {
+        let g = Grid::new(600.0, 300.0, 10.0);
+        let searched = |i: usize| {
+            let (x, y) = g.centre_of_index(i);
+            x < 550.0 && !((250.0..350.0).contains(&x) && (100.0..200.0).contains(&y))
+        };
+        let d = drift((0.8, 0.3), 6.0);
+        let t = Transport::new(&g, &d, 2.0, None).with_mask(searched);
+        let mut p = blob(&g, (150.0, 150.0), 40.0);
+        p.iter_mut().enumerate().for_each(|(i, v)| {
+            if !searched(i) {
+                *v = 0.0
+            }
+        });
+        let total: f64 = p.iter().sum();
+        let mut c: Vec<f64> = (0..g.len())
+            .map(|i| if searched(i) { 0.3 } else { 0.0 })
+            .collect();
+        let mut scratch = Vec::new();
+        for _ in 0..200 {
+            t.mass(&mut p, &mut scratch);
+            t.concentration(&mut c, &mut scratch);
+        }
+        assert!((p.iter().sum::<f64>() - total).abs() < 1e-12);
+        for i in 0..g.len() {
+            if !searched(i) {
+                assert_eq!((p[i], c[i]), (0.0, 0.0), "cell {i}");
+            }
+        }
+        // The flow carried mass east, against the island and the edge.
+        assert!(p.iter().all(|&v| v >= -1e-15));
+        let open = Transport::new(&g, &d, 2.0, Some(0.01));
+        let all = open.clone().with_mask(|_| true);
+        let (mut a, mut b) = (blob(&g, (300.0, 50.0), 30.0), blob(&g, (300.0, 50.0), 30.0));
+        for _ in 0..20 {
+            open.mass(&mut a, &mut scratch);
+            all.mass(&mut b, &mut scratch);
+        }
+        assert_eq!(a, b);
     }
 
     #[test]

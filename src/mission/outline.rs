@@ -328,12 +328,6 @@ impl Mission {
             return Ok(None);
         };
         b.check_positions()?;
-        if self.drift.is_some() {
-            return Err(MissionError::new(
-                "drift",
-                "targets do not drift on an area with a boundary yet",
-            ));
-        }
         let rings = self.local_rings(b)?;
         let (w, h) = (self.area.width, self.area.height);
         let tol = 1.0 + 1e-6 * w.max(h);

@@ -29,10 +29,20 @@ pub(super) struct Drifting {
 }
 
 impl Drifting {
-    pub fn new(drift: &Drift, grid: &Grid, dt: f64, background: f64) -> Drifting {
+    pub fn new(
+        drift: &Drift,
+        grid: &Grid,
+        dt: f64,
+        background: f64,
+        area: Option<&crate::engine::area::AreaMask>,
+    ) -> Drifting {
+        let shaped = |t: Transport| match area {
+            Some(a) => t.with_mask(|i| a.searched(i)),
+            None => t,
+        };
         Drifting {
-            maps: Transport::new(grid, drift, dt, Some(background)),
-            truth: Transport::new(grid, drift, dt, None),
+            maps: shaped(Transport::new(grid, drift, dt, Some(background))),
+            truth: shaped(Transport::new(grid, drift, dt, None)),
             drift: drift.clone(),
             scratch: Vec::new(),
         }
@@ -68,14 +78,21 @@ pub fn aged_world(config: &Config, grid: &Grid, seed: u64) -> World {
         let steps = (d.prior_age / config.dt).round() as u64;
         for (k, t) in world.targets.iter_mut().enumerate() {
             let mut p = (t.x, t.y);
+            let searched = |x: f64, y: f64| {
+                config
+                    .outline
+                    .as_ref()
+                    .is_none_or(|o| o.searches(grid, x, y))
+            };
             for s in 0..steps {
-                p = d.move_target(
+                p = d.move_target_within(
                     p,
                     config.dt,
                     (config.width, config.height),
                     seed,
                     k,
                     (1 << 32) + s,
+                    &searched,
                 );
             }
             *t = TrueTarget::at(grid, p);
@@ -98,14 +115,22 @@ impl Simulation {
             for t in &self.world.targets {
                 truth.target_cell[t.cell] = false;
             }
+            let (grid, area) = (&self.grid, self.area.as_deref());
+            let searched = |x: f64, y: f64| {
+                area.is_none_or(|a| {
+                    let (cx, cy) = grid.cell_of(x, y);
+                    grid.contains(cx, cy) && a.searched(grid.index(cx, cy))
+                })
+            };
             for (k, t) in self.world.targets.iter_mut().enumerate() {
-                let p = d.drift.move_target(
+                let p = d.drift.move_target_within(
                     (t.x, t.y),
                     self.config.dt,
                     (w, h),
                     self.seed,
                     k,
                     step as u64,
+                    &searched,
                 );
                 *t = TrueTarget::at(&self.grid, p);
             }

@@ -326,11 +326,16 @@ impl Simulation {
         let s = &config.sensing;
         let model = SensorModel::new(s.p_d, s.p_f, s.delta_p, s.confirm_detections)
             .with_tentative_weight(s.tentative_weight);
-        let mut drifting = config
-            .drift
-            .as_ref()
-            .map(|d| Box::new(Drifting::new(d, &grid, config.dt, config.p_floor)));
         let (area, segments, mut prior) = initial_prior(config, &grid);
+        let mut drifting = config.drift.as_ref().map(|d| {
+            Box::new(Drifting::new(
+                d,
+                &grid,
+                config.dt,
+                config.p_floor,
+                area.as_deref(),
+            ))
+        });
         let pos = match &mut drifting {
             None => Pos::new(&prior, s.p_d),
             Some(d) => {
