@@ -8,7 +8,10 @@
 //! when exports moved from an equirectangular sphere to the area's
 //! transverse Mercator (`mission::geo`); every field but the coordinates
 //! was checked equal, and the coordinates moved by at most 5.9e-5 degrees
-//! (the sphere's scale error, 0.3-0.6 %, over the areas' 1.6 km).
+//! (the sphere's scale error, 0.3-0.6 %, over the areas' 1.6 km). And one
+//! addition: hello frames of geographic missions now also carry the
+//! projection's `lon_lat` lattice (for the dashboard's cursor); it is
+//! left out of the comparison, every other field compared as before.
 
 mod common;
 
@@ -80,7 +83,12 @@ async fn a_database_of_the_previous_version_answers_as_it_did() {
     for (path, want) in &streams {
         let mut ws = connect(&app, path, None).await;
         let mut got = Vec::new();
-        while let Some(f) = next_json(&mut ws).await {
+        while let Some(mut f) = next_json(&mut ws).await {
+            if f["type"] == "hello"
+                && let Some(o) = f.as_object_mut()
+            {
+                o.remove("lon_lat");
+            }
             let done = f["type"] == "done";
             got.push(f);
             if done {
