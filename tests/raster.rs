@@ -329,7 +329,7 @@ fn bad_rasters_are_refused_naming_what_is_wrong() {
 }
 
 #[test]
-fn rasters_import_from_the_command_and_the_server() {
+fn rasters_import_from_the_command_line() {
     let dir = scratch("x").parent().unwrap().to_path_buf();
     let base = dir.join("lake.json");
     std::fs::write(&base, serde_json::to_string(&lake()).unwrap()).unwrap();

@@ -116,25 +116,13 @@ impl Drift {
     }
 
     /// Target `k`'s position one step of `dt` after `(x, y)`, drawing from
-    /// the stream (seed, drift, `k`, `step`); reflected into `[0, w] x [0, h]`.
-    pub fn move_target(
-        &self,
-        (x, y): (f64, f64),
-        dt: f64,
-        (w, h): (f64, f64),
-        seed: u64,
-        k: usize,
-        step: u64,
-    ) -> (f64, f64) {
-        self.move_target_within((x, y), dt, (w, h), seed, k, step, &|_, _| true)
-    }
-
-    /// [`Drift::move_target`] on an area of any shape: a move that would
-    /// end where nothing is searched (`searched(x, y)` false: outside the
-    /// outline, in a hole) is not made; the target waits for the next
-    /// step's draw (the same draws are taken either way).
+    /// the stream (seed, drift, `k`, `step`); reflected into `[0, w] x [0,
+    /// h]`. A move that would end where nothing is searched (`searched(x,
+    /// y)` false: outside an outline, in a hole) is not made; the target
+    /// waits for the next step's draw (the same draws are taken either
+    /// way).
     #[allow(clippy::too_many_arguments)]
-    pub fn move_target_within(
+    pub fn move_target(
         &self,
         (x, y): (f64, f64),
         dt: f64,
@@ -626,7 +614,7 @@ mod tests {
         for k in 0..n {
             let mut p = (5e5, 5e5);
             for s in 0..steps {
-                p = d.move_target(p, 2.0, (w, h), 11, k, s);
+                p = d.move_target(p, 2.0, (w, h), 11, k, s, &|_, _| true);
             }
             sum += p.0 - 5e5;
             sum2 += (p.0 - 5e5).powi(2);
@@ -637,7 +625,7 @@ mod tests {
         // Reflection keeps a target inside a small area.
         let mut p = (5.0, 5.0);
         for s in 0..500 {
-            p = d.move_target(p, 2.0, (40.0, 30.0), 3, 0, s);
+            p = d.move_target(p, 2.0, (40.0, 30.0), 3, 0, s, &|_, _| true);
             assert!(
                 (0.0..40.0).contains(&p.0) && (0.0..30.0).contains(&p.1),
                 "{p:?}"

@@ -392,22 +392,26 @@ fn parse_feature(
 }
 
 fn geojson_mission(text: &str, base: &Mission) -> Result<Mission, MissionError> {
-    collection_mission(text, base, "GeoJSON")
+    collection_mission(GeoJson::from_str(text), base, "GeoJSON")
 }
 
 /// A KML document: its placemarks as features (`kml`), errors naming the
 /// placemark.
 fn kml_mission(text: &str, base: &Mission) -> Result<Mission, MissionError> {
     let (fc, names) = super::kml::collection(text)?;
-    collection_mission(&fc.to_string(), base, "KML")
+    collection_mission(serde_json::from_value(fc), base, "KML")
         .map_err(|e| super::kml::placemark_error(e, &names))
 }
 
-fn collection_mission(text: &str, base: &Mission, source: &str) -> Result<Mission, MissionError> {
-    let collection = match GeoJson::from_str(text) {
+fn collection_mission<E: std::fmt::Display>(
+    parsed: Result<GeoJson, E>,
+    base: &Mission,
+    source: &str,
+) -> Result<Mission, MissionError> {
+    let collection = match parsed {
         Ok(GeoJson::FeatureCollection(c)) => c,
         Ok(_) => return Err(MissionError::new("type", "expected a FeatureCollection")),
-        Err(e) => return Err(MissionError::new("", format!("not GeoJSON: {e}"))),
+        Err(e) => return Err(MissionError::new("", format!("not {source}: {e}"))),
     };
     if collection.features.len() > MAX_FEATURES {
         return Err(MissionError::new(

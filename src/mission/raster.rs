@@ -574,11 +574,15 @@ impl Mission {
     /// The raster prior's mass on this mission's grid (validated
     /// missions; `None` without a raster).
     pub fn raster_mass(&self) -> Option<Vec<f64>> {
-        let spec = self.raster.as_ref()?;
-        let raster = spec.parse().ok()?;
+        let raster = self.raster.as_ref()?.parse().ok()?;
+        Some(self.resampled(&raster))
+    }
+
+    /// `raster`'s mass on this mission's grid.
+    fn resampled(&self, raster: &Raster) -> Vec<f64> {
         let grid = Grid::new(self.area.width, self.area.height, self.area.cell);
         let frame = (raster.units == BoundaryUnits::Lonlat).then(|| self.frame());
-        Some(resample(&raster, &grid, frame.as_ref()))
+        resample(raster, &grid, frame.as_ref())
     }
 
     /// Validates the raster prior: a readable file, lon/lat only with an
@@ -597,7 +601,7 @@ impl Mission {
                 "a lon/lat raster needs the area's origin (or a lon/lat boundary)",
             ));
         }
-        let mass = self.raster_mass().unwrap_or_default();
+        let mass = self.resampled(&raster);
         let grid = Grid::new(self.area.width, self.area.height, self.area.cell);
         let searched = |i: usize| {
             outline.is_none_or(|o| {

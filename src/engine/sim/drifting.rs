@@ -69,10 +69,24 @@ impl Drifting {
 /// time, then drifted): what a run starts from. Pre-start steps draw from
 /// streams no running step uses (step numbers from 2^32).
 pub fn aged_world(config: &Config, grid: &Grid, seed: u64) -> World {
-    // Drawn targets come from the prior map (computed here once more:
-    // only for such missions).
-    let prior = matches!(config.targets, crate::engine::config::Targets::Drawn(_))
-        .then(|| super::prior_probabilities(config, grid));
+    let drawn = matches!(config.targets, crate::engine::config::Targets::Drawn(_));
+    let prior = drawn.then(|| super::initial_prior(config, grid).2);
+    aged_world_from(
+        config,
+        grid,
+        seed,
+        prior.and_then(|p| super::drawn_from(config, &p)),
+    )
+}
+
+/// [`aged_world`] with drawn targets drawn from `prior` (the prior
+/// probability by cell, for `targets: drawn`).
+pub(super) fn aged_world_from(
+    config: &Config,
+    grid: &Grid,
+    seed: u64,
+    prior: Option<Vec<f64>>,
+) -> World {
     let mut world = World::with_prior(config, grid, seed, prior.as_deref());
     if let Some(d) = &config.drift {
         let steps = (d.prior_age / config.dt).round() as u64;
@@ -85,7 +99,7 @@ pub fn aged_world(config: &Config, grid: &Grid, seed: u64) -> World {
                     .is_none_or(|o| o.searches(grid, x, y))
             };
             for s in 0..steps {
-                p = d.move_target_within(
+                p = d.move_target(
                     p,
                     config.dt,
                     (config.width, config.height),
@@ -123,7 +137,7 @@ impl Simulation {
                 })
             };
             for (k, t) in self.world.targets.iter_mut().enumerate() {
-                let p = d.drift.move_target_within(
+                let p = d.drift.move_target(
                     (t.x, t.y),
                     self.config.dt,
                     (w, h),

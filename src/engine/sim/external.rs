@@ -86,6 +86,7 @@ impl Simulation {
         let grid = Grid::new(config.width, config.height, config.cell);
         let mut world = World::new(config, &grid, seed);
         world.targets.clear();
+        let init = super::initial_prior(config, &grid);
         let n = config.fleet.len();
         let external = External {
             reports: vec![None; n],
@@ -98,6 +99,7 @@ impl Simulation {
             grid,
             world,
             Source::External(Box::new(external)),
+            init,
         )
     }
 

@@ -234,7 +234,7 @@ fn prior_map(
 /// log-odds by cell (at the priors' time) of `config`.
 type InitialPrior = (Option<Arc<AreaMask>>, Option<Arc<Vec<f64>>>, Arc<Vec<f64>>);
 
-fn initial_prior(config: &Config, grid: &Grid) -> InitialPrior {
+pub(super) fn initial_prior(config: &Config, grid: &Grid) -> InitialPrior {
     let area = config
         .outline
         .as_ref()
@@ -253,11 +253,12 @@ fn initial_prior(config: &Config, grid: &Grid) -> InitialPrior {
     (area, added, prior)
 }
 
-/// The prior probability by cell (0 off the area): what
-/// `targets: drawn` draws from.
-pub(super) fn prior_probabilities(config: &Config, grid: &Grid) -> Vec<f64> {
-    let (_, _, prior) = initial_prior(config, grid);
-    prior.iter().map(|&l| 1.0 / (1.0 + (-l).exp())).collect()
+/// The prior probability by cell (0 off the area) of an
+/// [`InitialPrior`]'s log-odds: what `targets: drawn` draws from, when
+/// the mission draws so (`None` otherwise).
+pub(super) fn drawn_from(config: &Config, prior: &[f64]) -> Option<Vec<f64>> {
+    matches!(config.targets, super::config::Targets::Drawn(_))
+        .then(|| prior.iter().map(|&l| 1.0 / (1.0 + (-l).exp())).collect())
 }
 
 /// Each vehicle type's clearance on an outlined area (one map per
@@ -304,7 +305,8 @@ impl Simulation {
     /// simulated truth.
     pub fn new(config: &Config, seed: u64) -> Result<Simulation, ConfigError> {
         let grid = Grid::new(config.width, config.height, config.cell);
-        let world = aged_world(config, &grid, seed);
+        let init = initial_prior(config, &grid);
+        let world = drifting::aged_world_from(config, &grid, seed, drawn_from(config, &init.2));
         let mut target_cell = vec![false; grid.len()];
         for t in &world.targets {
             target_cell[t.cell] = true;
@@ -313,7 +315,7 @@ impl Simulation {
             target_cell,
             found: vec![None; world.targets.len()],
         };
-        Simulation::with_source(config, seed, grid, world, Source::Truth(truth))
+        Simulation::with_source(config, seed, grid, world, Source::Truth(truth), init)
     }
 
     fn with_source(
@@ -322,11 +324,11 @@ impl Simulation {
         grid: Grid,
         world: World,
         source: Source,
+        (area, segments, mut prior): InitialPrior,
     ) -> Result<Simulation, ConfigError> {
         let s = &config.sensing;
         let model = SensorModel::new(s.p_d, s.p_f, s.delta_p, s.confirm_detections)
             .with_tentative_weight(s.tentative_weight);
-        let (area, segments, mut prior) = initial_prior(config, &grid);
         let mut drifting = config.drift.as_ref().map(|d| {
             Box::new(Drifting::new(
                 d,

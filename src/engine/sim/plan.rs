@@ -612,21 +612,13 @@ impl Simulation {
                 .iter()
                 .any(|p| (p.0 - me.0).hypot(p.1 - me.1) <= radius);
             // Right of way (`Problem::yields`): a lower-numbered peer last
-            // seen in this vehicle's cell (its cell now, or its own cell at
-            // the peer's latest record when that is its own latest) keeps
-            // its course and this one keeps off it.
+            // seen in this vehicle's cell keeps its course and this one
+            // keeps off it.
             let together = c < i
-                && u.know.peers[c].records.last().is_some_and(|r| {
-                    let mine = u.know.peers[i]
-                        .records
-                        .iter()
-                        .rev()
-                        .find(|m| m.step <= r.step)
-                        .map_or((pose.cx, pose.cy), |m| (m.pose.cx, m.pose.cy));
-                    r.step == u.know.peers[i].latest_step().unwrap_or(r.step)
-                        && (r.pose.cx, r.pose.cy) == mine
-                        || (r.pose.cx, r.pose.cy) == (pose.cx, pose.cy)
-                });
+                && u.know.peers[c]
+                    .records
+                    .last()
+                    .is_some_and(|r| (r.pose.cx, r.pose.cy) == (pose.cx, pose.cy));
             if repels && near {
                 for (q, p) in path.into_iter().enumerate() {
                     if together {

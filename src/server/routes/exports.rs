@@ -176,7 +176,7 @@ pub async fn map(
     let _turn = MAP_REPLAYS
         .acquire()
         .await
-        .map_err(|_| ApiError::new(axum::http::StatusCode::SERVICE_UNAVAILABLE, "shutting down"))?;
+        .expect("the map replays' semaphore is never closed");
     let (seed, world) = (row.seed as u64, row.world);
     let id = row.id;
     let bytes = off_thread(move || -> ApiResult<Vec<u8>> {
