@@ -249,6 +249,9 @@ paths:
                 properties:
                   status: {type: string}
                   version: {type: string}
+                  tiles:
+                    type: [string, 'null']
+                    description: The base map's tile URL template (`serve --tiles`), null without one.
         '401': {$ref: '#/components/responses/Unauthorized'}
   /api/scenarios:
     get:
@@ -281,6 +284,34 @@ paths:
           content:
             application/json:
               schema: {$ref: '#/components/schemas/Mission'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
+  /api/scenarios/{name}/features.geojson:
+    get:
+      operationId: getScenarioFeatures
+      summary: A built-in scenario as the map editor's features.
+      parameters:
+        - name: name
+          in: path
+          required: true
+          schema: {type: string}
+      responses:
+        '200':
+          description: >-
+            A FeatureCollection in lon/lat by the area's projection, the roles
+            the import reads (`area`, `hole`, `denied`, `prior`, `start`,
+            `target`); `name`, and `targets` when they are drawn from the
+            prior map. Imported back onto the mission it gives the mission.
+          content:
+            application/geo+json:
+              schema:
+                type: object
+                required: [type, features]
+                properties:
+                  type: {type: string, enum: [FeatureCollection]}
+                  name: {type: string}
+                  targets: {type: object}
+                  features: {type: array, items: {type: object}}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
   /api/missions:
@@ -388,6 +419,33 @@ paths:
         '400': {$ref: '#/components/responses/BadRequest'}
         '401': {$ref: '#/components/responses/Unauthorized'}
         '413': {$ref: '#/components/responses/TooLarge'}
+        '422': {$ref: '#/components/responses/Unprocessable'}
+  /api/missions/{id}/features.geojson:
+    get:
+      operationId: getMissionFeatures
+      summary: A stored mission as the map editor's features.
+      parameters:
+        - $ref: '#/components/parameters/Id'
+      responses:
+        '200':
+          description: >-
+            A FeatureCollection in lon/lat by the area's projection, the roles
+            the import reads (`area`, `hole`, `denied`, `prior`, `start`,
+            `target`); `name`, and `targets` when they are drawn from the
+            prior map. Imported back onto the mission it gives the mission.
+          content:
+            application/geo+json:
+              schema:
+                type: object
+                required: [type, features]
+                properties:
+                  type: {type: string, enum: [FeatureCollection]}
+                  name: {type: string}
+                  targets: {type: object}
+                  features: {type: array, items: {type: object}}
+        '400': {$ref: '#/components/responses/BadRequest'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '404': {$ref: '#/components/responses/NotFound'}
         '422': {$ref: '#/components/responses/Unprocessable'}
   /api/missions/{id}:
     get:

@@ -606,3 +606,98 @@ proptest! {
         let _ = import(&text, Format::Kml, &base());
     }
 }
+
+/// The map editor's round trip through the server: a scenario's and a
+/// stored mission's features (`.../features.geojson`), imported back
+/// onto the mission, give the same features; an unknown scenario or
+/// mission is a 404; the health tells the editor the base map.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn features_go_to_the_editor_and_come_back() {
+    let app = spawn_app(None).await;
+    let (s, head, b) = request(
+        &app,
+        "GET",
+        "/api/scenarios/lake-search/features.geojson",
+        &[],
+        b"",
+    )
+    .await;
+    assert_eq!(s, 200);
+    assert!(
+        head.to_ascii_lowercase()
+            .contains("content-type: application/geo+json"),
+        "{head}"
+    );
+    let fc: Value = serde_json::from_slice(&b).unwrap();
+    assert_eq!(fc["type"], "FeatureCollection");
+    assert_eq!(fc["targets"], json!({"kind": "drawn", "count": 3}));
+    let (s, _, b) = request(
+        &app,
+        "POST",
+        "/api/missions/import?base=lake-search",
+        &[("Content-Type", "application/geo+json")],
+        fc.to_string().as_bytes(),
+    )
+    .await;
+    let created: Value = serde_json::from_slice(&b).unwrap();
+    assert_eq!(s, 201, "{created}");
+    let id = created["id"].as_i64().unwrap();
+    let (s, back) = get_json(&app, &format!("/api/missions/{id}/features.geojson")).await;
+    assert_eq!(s, 200);
+    let (a, b) = (
+        fc["features"].as_array().unwrap(),
+        back["features"].as_array().unwrap(),
+    );
+    assert_eq!(a.len(), b.len());
+    for (f, g) in a.iter().zip(b) {
+        assert_eq!(f["properties"], g["properties"]);
+        let flat = |v: &Value| -> Vec<f64> {
+            let mut out = Vec::new();
+            fn walk(v: &Value, out: &mut Vec<f64>) {
+                match v {
+                    Value::Array(a) => a.iter().for_each(|x| walk(x, out)),
+                    Value::Number(n) => out.push(n.as_f64().unwrap()),
+                    _ => {}
+                }
+            }
+            walk(&v["geometry"]["coordinates"], &mut out);
+            out
+        };
+        let (p, q) = (flat(f), flat(g));
+        assert_eq!(p.len(), q.len());
+        assert!(
+            p.iter().zip(&q).all(|(x, y)| (x - y).abs() < 1e-9),
+            "{f} {g}"
+        );
+    }
+    // The stored mission keeps what the features do not carry (the
+    // vehicle types and comms of its base).
+    let (_, m) = get_json(&app, &format!("/api/missions/{id}")).await;
+    assert_eq!(m["mission"]["comms"]["mode"], "range");
+    assert_eq!(
+        m["mission"]["targets"],
+        json!({"kind": "drawn", "count": 3})
+    );
+    for path in [
+        "/api/scenarios/nowhere/features.geojson",
+        "/api/missions/999/features.geojson",
+    ] {
+        let (s, _) = get_json(&app, path).await;
+        assert_eq!(s, 404, "{path}");
+    }
+    let (s, v) = get_json(&app, "/api/health").await;
+    assert_eq!((s, &v["tiles"]), (200, &Value::Null));
+    // A collection's targets member is checked.
+    let mut bad = fc.clone();
+    bad["targets"] = json!({"kind": "drawn", "count": 0});
+    let (s, _, b) = request(
+        &app,
+        "POST",
+        "/api/missions/import?base=lake-search",
+        &[],
+        bad.to_string().as_bytes(),
+    )
+    .await;
+    let e: Value = serde_json::from_slice(&b).unwrap();
+    assert_eq!((s, e["field"].as_str()), (422, Some("targets")), "{e}");
+}

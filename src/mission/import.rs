@@ -17,6 +17,12 @@
 //! | `start` | Point | `type` (a vehicle type of the base), `heading` (degrees, default 0) |
 //! | `target` | Point | (true positions, for simulation) |
 //!
+//! The collection may give `name` (the mission's) and `targets`
+//! (`{"kind": "drawn", "count": n}`: n targets drawn by the run's seed
+//! from the prior map, when no `target` feature places them; without
+//! either, targets are drawn from the blobs, or there are none).
+//! `features::collection` writes a mission back as such a collection.
+//!
 //! A hole belongs to the area polygon whose outer ring holds its first
 //! vertex. Positions are projected into the area's frame
 //! (`geo::Frame`). Every refusal names the feature
@@ -240,6 +246,9 @@ struct Parsed {
     segments: Vec<(Vec<[f64; 2]>, f64, usize)>,
     starts: Vec<([f64; 2], String, f64, usize)>,
     targets: Vec<([f64; 2], usize)>,
+    /// The collection's `targets`: how many to draw from the prior map
+    /// when no feature places one.
+    drawn: Option<usize>,
     /// By source item (the `usize` above): the field an error names.
     labels: Vec<String>,
 }
@@ -440,7 +449,31 @@ fn collection_mission<E: std::fmt::Display>(
         .and_then(Value::as_str)
         .unwrap_or("imported")
         .to_string();
+    p.drawn = drawn_targets(collection.foreign_members.as_ref())?;
     assemble(p, &name, source, base)
+}
+
+/// The collection's `targets` member: `{"kind": "drawn", "count": n}`
+/// (the only kind a collection gives this way; explicit targets are
+/// features, and blobs' targets follow from the blobs).
+fn drawn_targets(members: Option<&JsonObject>) -> Result<Option<usize>, MissionError> {
+    let Some(t) = members.and_then(|m| m.get("targets")) else {
+        return Ok(None);
+    };
+    let count = t
+        .get("count")
+        .and_then(Value::as_u64)
+        .filter(|_| t.get("kind").and_then(Value::as_str) == Some("drawn"));
+    match count {
+        Some(n) if (1..=limits::MAX_TARGETS as u64).contains(&n) => Ok(Some(n as usize)),
+        _ => Err(MissionError::new(
+            "targets",
+            format!(
+                "a collection's targets is {{\"kind\": \"drawn\", \"count\": n}} with n in 1..={}",
+                limits::MAX_TARGETS
+            ),
+        )),
+    }
 }
 
 /// The mission of what a file said, on `base`.
@@ -586,7 +619,9 @@ fn assemble(
         });
     }
     doc["fleet"] = json!(fleet);
-    if p.targets.is_empty() && !p.blobs.is_empty() {
+    if let (true, Some(count)) = (p.targets.is_empty(), p.drawn) {
+        doc["targets"] = json!({"kind": "drawn", "count": count});
+    } else if p.targets.is_empty() && !p.blobs.is_empty() {
         doc["targets"] = json!({"kind": "from_priors"});
     } else if p.targets.is_empty() {
         // Nothing to draw targets from: a search with no true target (its

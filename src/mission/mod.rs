@@ -14,6 +14,7 @@ mod command;
 mod compile;
 pub mod defaults;
 mod drift;
+pub mod features;
 mod fleet;
 pub mod geo;
 pub mod import;

@@ -230,6 +230,9 @@ pub struct StoredInput {
 pub struct Health {
     pub status: String,
     pub version: String,
+    /// The base map's tile URL template (`serve --tiles`), for the
+    /// dashboard's mission editor; null without one.
+    pub tiles: Option<String>,
 }
 
 /// An entry of `GET /api/scenarios`.

@@ -7,16 +7,17 @@ use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 
 use super::{Page, deleted, page};
-use crate::mission::{Mission, scenarios};
+use crate::mission::{Mission, features, scenarios};
 use crate::protocol::rest::{Health, MissionBrief, MissionCreated, MissionRow, ScenarioEntry};
 use crate::server::error::{ApiError, Body, RawBody};
 use crate::server::lookup::{ApiResult, id, off_thread, well_formed};
 use crate::server::state::AppState;
 
-pub async fn health() -> Json<Health> {
+pub async fn health(State(s): State<AppState>) -> Json<Health> {
     Json(Health {
         status: "ok".into(),
         version: env!("CARGO_PKG_VERSION").into(),
+        tiles: s.tiles.as_deref().map(str::to_string),
     })
 }
 
@@ -39,6 +40,41 @@ pub async fn get_scenario(Path(name): Path<String>) -> ApiResult<Json<serde_json
     scenarios::document(&name)
         .map(Json)
         .ok_or_else(|| ApiError::not_found(format!("scenario {name:?}")))
+}
+
+/// `GET /api/scenarios/{name}/features.geojson`: the scenario as the
+/// map's features (`mission::features`), which the import reads back.
+pub async fn scenario_features(Path(name): Path<String>) -> ApiResult<Response> {
+    let m = scenarios::scenario(&name)
+        .map_err(|_| ApiError::not_found(format!("scenario {name:?}")))?;
+    Ok(geojson(features::collection(&m).to_string()))
+}
+
+/// `GET /api/missions/{id}/features.geojson`: a stored mission as the
+/// map's features.
+pub async fn mission_features(
+    State(s): State<AppState>,
+    Path(raw): Path<String>,
+) -> ApiResult<Response> {
+    let id = id(&raw, "mission")?;
+    let row = s
+        .store
+        .mission(id)
+        .await?
+        .ok_or_else(|| ApiError::not_found(format!("mission {id}")))?;
+    let doc = row.mission.to_string();
+    let body =
+        off_thread(move || Mission::from_json(&doc).map(|m| features::collection(&m).to_string()))
+            .await??;
+    Ok(geojson(body))
+}
+
+fn geojson(body: String) -> Response {
+    (
+        [(axum::http::header::CONTENT_TYPE, "application/geo+json")],
+        body,
+    )
+        .into_response()
 }
 
 /// `POST /api/missions`: malformed JSON is a 400; a well-formed document

@@ -29,11 +29,19 @@ pub fn routes() -> Router<AppState> {
         .route("/health", get(missions::health))
         .route("/scenarios", get(missions::list_scenarios))
         .route("/scenarios/{name}", get(missions::get_scenario))
+        .route(
+            "/scenarios/{name}/features.geojson",
+            get(missions::scenario_features),
+        )
         .route("/missions", get(missions::list).post(missions::create))
         .route("/missions/import", post(missions::import))
         .route(
             "/missions/{id}",
             get(missions::get_one).delete(missions::delete),
+        )
+        .route(
+            "/missions/{id}/features.geojson",
+            get(missions::mission_features),
         )
         .route("/runs", get(runs::list).post(runs::create))
         .route("/runs/{id}", get(runs::get_one).delete(runs::delete))
