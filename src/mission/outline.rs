@@ -397,7 +397,7 @@ impl Mission {
                     return Err(MissionError::new(
                         f,
                         format!(
-                            "({x}, {y}) is outside the area's boundary or in a hole it may not fly over"
+                            "({x:.1}, {y:.1}) m is outside the area's boundary or in a hole it may not fly over"
                         ),
                     ));
                 }
@@ -409,7 +409,7 @@ impl Mission {
                     return Err(MissionError::new(
                         format!("targets.positions[{i}]"),
                         format!(
-                            "({}, {}) is outside the area's boundary or in a hole",
+                            "({:.1}, {:.1}) m is outside the area's boundary or in a hole",
                             p.x, p.y
                         ),
                     ));

@@ -1,7 +1,7 @@
 //! The dashboard (service spec "Dashboard"): the files of `web/`, embedded
 //! in the binary so that it serves them from any working directory. The
 //! app routes in the browser; the server answers its page URLs
-//! (`/`, `/runs/{id}`, `/experiments/{id}`) with the same page, which loads
+//! (`/`, `/runs/{id}`, `/experiments/{id}`, `/editor`) with the same page, which loads
 //! the app as ES modules from `/js/` (no build step: each module is served
 //! as it is in `web/js/`). Any other path, `/js/` ones included, falls
 //! through to the router's 404.
@@ -25,10 +25,19 @@ pub const MODULES: &[(&str, &str)] = &[
     ("/js/colors.js", include_str!("../../web/js/colors.js")),
     ("/js/dom.js", include_str!("../../web/js/dom.js")),
     ("/js/map.js", include_str!("../../web/js/map.js")),
+    ("/js/tiles.js", include_str!("../../web/js/tiles.js")),
+    (
+        "/js/editor-map.js",
+        include_str!("../../web/js/editor-map.js"),
+    ),
     ("/js/stream.js", include_str!("../../web/js/stream.js")),
     (
         "/js/views/delete.js",
         include_str!("../../web/js/views/delete.js"),
+    ),
+    (
+        "/js/views/editor.js",
+        include_str!("../../web/js/views/editor.js"),
     ),
     (
         "/js/views/experiment.js",
@@ -80,6 +89,7 @@ pub fn routes<S: Clone + Send + Sync + 'static>() -> Router<S> {
         .route("/", get(index))
         .route("/runs/{id}", get(index))
         .route("/experiments/{id}", get(index))
+        .route("/editor", get(index))
         .route("/style.css", get(style));
     for &(path, body) in MODULES {
         router = router.route(path, get(move || async move { asset(JAVASCRIPT, body) }));
@@ -174,7 +184,7 @@ mod tests {
             assert_eq!(cache.as_deref(), Some("no-cache"), "{path}");
             assert_eq!(&text, body);
         }
-        for page in ["/", "/runs/5", "/experiments/2"] {
+        for page in ["/", "/runs/5", "/experiments/2", "/editor"] {
             let (status, ty, _, text) = get_path(page).await;
             assert_eq!(status, StatusCode::OK, "{page}");
             assert_eq!(ty.as_deref(), Some("text/html; charset=utf-8"));

@@ -23,15 +23,17 @@ export class ApiError extends Error {
   }
 }
 
-// `body`: an object (sent as JSON) or a string (sent as it is).
-export async function api(method, path, body) {
+// `body`: an object (sent as JSON), or a string or bytes (an ArrayBuffer
+// or a Blob) sent as they are, as `contentType` (default JSON).
+export async function api(method, path, body, contentType = 'application/json') {
   const headers = {};
   if (token()) headers.Authorization = `Bearer ${token()}`;
-  if (body !== undefined) headers['Content-Type'] = 'application/json';
+  if (body !== undefined) headers['Content-Type'] = contentType;
+  const raw = typeof body === 'string' || body instanceof ArrayBuffer || body instanceof Blob;
   const r = await fetch(path, {
     method,
     headers,
-    body: body === undefined ? undefined : (typeof body === 'string' ? body : JSON.stringify(body)),
+    body: body === undefined ? undefined : (raw ? body : JSON.stringify(body)),
   });
   const text = await r.text();
   let data = null;

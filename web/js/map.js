@@ -4,6 +4,34 @@
 // session's plans, links and the UAVs — and pan and zoom.
 import { OKABE_ITO } from './colors.js';
 import { h } from './dom.js';
+import { Tiles } from './tiles.js';
+
+// A scale bar of a round length (1, 2 or 5 x 10^k m) near 100 px, at
+// the bottom left; its length in metres.
+export function scaleBar(x, hgt, pxPerMetre) {
+  const want = 100 / pxPerMetre;
+  const p = 10 ** Math.floor(Math.log10(want));
+  const metres = [1, 2, 5, 10].map((m) => m * p).filter((m) => m <= want * 1.5).pop() || p;
+  x.fillStyle = '#1d232b'; x.fillRect(10, hgt - 14, metres * pxPerMetre, 3);
+  x.font = '11px system-ui'; x.textAlign = 'start';
+  x.fillText(metres >= 1000 ? `${metres / 1000} km` : `${metres} m`, 10, hgt - 18);
+  return metres;
+}
+
+// Where the cursor is, at the bottom right: lon/lat when known, and the
+// local metres when given; the text drawn.
+export function cursorLabel(x, w, hgt, { lon, lat, mx, my }) {
+  const deg = (v, pos, neg) => `${Math.abs(v).toFixed(5)}° ${v >= 0 ? pos : neg}`;
+  const metres = mx === undefined ? '' : `${mx.toFixed(0)} m, ${my.toFixed(0)} m`;
+  const text = lat === null || lat === undefined ? metres
+    : `${deg(lat, 'N', 'S')}, ${deg(lon, 'E', 'W')}${metres ? `  (${metres})` : ''}`;
+  x.font = '11px system-ui'; x.textAlign = 'right';
+  const tw = x.measureText(text).width;
+  x.fillStyle = 'rgba(255,255,255,0.85)'; x.fillRect(w - tw - 14, hgt - 20, tw + 10, 16);
+  x.fillStyle = '#1d232b'; x.fillText(text, w - 9, hgt - 8);
+  x.textAlign = 'start';
+  return text;
+}
 
 // A colour ramp of a lookup table, for the legend.
 export function ramp(lut) {
@@ -74,8 +102,7 @@ export class MapView {
   // A base map from XYZ tiles (`serve --tiles`), drawn on geographic
   // missions under the heat map.
   setTiles(template) {
-    this.tiles = template || null;
-    this.tileImages = new Map();
+    this.tiles = template ? new Tiles(template, () => this.hooks.changed()) : null;
   }
 
   // The local point of [lon, lat]: the lattice's map inverted by Newton's
@@ -94,57 +121,18 @@ export class MapView {
     return p;
   }
 
-  // Draws the tiles over the area at the zoom nearest the view's scale
-  // (each tile placed by its corners, as an affine image); true when any
-  // was drawn. Tiles load once and redraw the map when they arrive.
+  // Draws the tiles over the area (clipped to it); true when any was
+  // drawn.
   drawTiles(x) {
     if (!this.tiles || !this.lonLat) return false;
     const g = this.grid;
     const corners = [[0, 0], [g.width, 0], [0, g.height], [g.width, g.height]].map(([a, b]) => this.lonLatOf(a, b));
     const lons = corners.map((c) => c[0]); const lats = corners.map((c) => c[1]);
-    const lat0 = (Math.min(...lats) + Math.max(...lats)) / 2;
-    const merc = (lat) => (1 - Math.log(Math.tan(Math.PI / 4 + (lat * Math.PI) / 360)) / Math.PI) / 2;
-    let z = Math.round(Math.log2(156543.03392 * Math.cos((lat0 * Math.PI) / 180) * this.view.s));
-    z = Math.min(19, Math.max(0, z));
-    let range;
-    for (;; z--) {
-      const n = 2 ** z;
-      range = [Math.floor(((Math.min(...lons) + 180) / 360) * n), Math.floor(((Math.max(...lons) + 180) / 360) * n),
-        Math.floor(merc(Math.max(...lats)) * n), Math.floor(merc(Math.min(...lats)) * n)];
-      if (z === 0 || (range[1] - range[0] + 1) * (range[3] - range[2] + 1) <= 64) break;
-    }
-    const n = 2 ** z;
-    const lonOf = (tx) => (tx / n) * 360 - 180;
-    const latOf = (ty) => (Math.atan(Math.sinh(Math.PI * (1 - (2 * ty) / n))) * 180) / Math.PI;
-    const dpr = window.devicePixelRatio || 1;
+    const box = [Math.min(...lons), Math.min(...lats), Math.max(...lons), Math.max(...lats)];
     const [ax, ay] = this.toScreen(0, g.height);
     x.save();
     x.beginPath(); x.rect(ax, ay, g.width * this.view.s, g.height * this.view.s); x.clip();
-    let drawn = false;
-    for (let tx = range[0]; tx <= range[1]; tx++) {
-      for (let ty = range[2]; ty <= range[3]; ty++) {
-        const url = this.tiles.replace('{z}', z).replace('{x}', tx).replace('{y}', ty);
-        let img = this.tileImages.get(url);
-        if (!img) {
-          img = new Image();
-          // CORS (OpenStreetMap's and most tile servers allow it): the
-          // map canvas stays readable (no cross-origin taint).
-          img.crossOrigin = 'anonymous';
-          img.onload = () => this.hooks.changed();
-          img.src = url;
-          this.tileImages.set(url, img);
-        }
-        if (!img.complete || !img.naturalWidth) continue;
-        const [nw, ne, sw] = [[lonOf(tx), latOf(ty)], [lonOf(tx + 1), latOf(ty)], [lonOf(tx), latOf(ty + 1)]]
-          .map(([lo, la]) => this.toScreen(...this.localOf(lo, la)));
-        const k = img.naturalWidth;
-        x.setTransform(dpr * (ne[0] - nw[0]) / k, dpr * (ne[1] - nw[1]) / k, dpr * (sw[0] - nw[0]) / k,
-          dpr * (sw[1] - nw[1]) / k, dpr * nw[0], dpr * nw[1]);
-        x.drawImage(img, 0, 0);
-        x.setTransform(dpr, 0, 0, dpr, 0, 0);
-        drawn = true;
-      }
-    }
+    const drawn = this.tiles.draw(x, box, this.view.s, (lo, la) => this.toScreen(...this.localOf(lo, la)));
     x.restore();
     this.tilesDrawn = drawn;
     return drawn;
@@ -320,16 +308,7 @@ export class MapView {
   drawCursor(x, w, hgt) {
     const k = this.cursor;
     if (!k) return;
-    const deg = (v, pos, neg) => `${Math.abs(v).toFixed(5)}° ${v >= 0 ? pos : neg}`;
-    const text = k.lat === null
-      ? `${k.x.toFixed(0)} m, ${k.y.toFixed(0)} m`
-      : `${deg(k.lat, 'N', 'S')}, ${deg(k.lon, 'E', 'W')}  (${k.x.toFixed(0)} m, ${k.y.toFixed(0)} m)`;
-    this.cursorText = text;
-    x.font = '11px system-ui'; x.textAlign = 'right';
-    const tw = x.measureText(text).width;
-    x.fillStyle = 'rgba(255,255,255,0.85)'; x.fillRect(w - tw - 14, hgt - 20, tw + 10, 16);
-    x.fillStyle = '#1d232b'; x.fillText(text, w - 9, hgt - 8);
-    x.textAlign = 'start';
+    this.cursorText = cursorLabel(x, w, hgt, { lon: k.lon, lat: k.lat, mx: k.x, my: k.y });
   }
 
   drawHeat(x, w, hgt) {
@@ -570,15 +549,7 @@ export class MapView {
     for (const { u, px, py, state } of flying) x.fillText(state === 'returning' ? `${u.id} home` : String(u.id), px, py - 13);
   }
 
-  // A scale bar of a round length (1, 2 or 5 x 10^k m) near 100 px.
   drawScale(x, hgt) {
-    const want = 100 / this.view.s;
-    const p = 10 ** Math.floor(Math.log10(want));
-    const metres = [1, 2, 5, 10].map((m) => m * p).filter((m) => m <= want * 1.5).pop() || p;
-    const bar = metres * this.view.s;
-    this.scaleMetres = metres;
-    x.fillStyle = '#1d232b'; x.fillRect(10, hgt - 14, bar, 3);
-    x.font = '11px system-ui';
-    x.fillText(metres >= 1000 ? `${metres / 1000} km` : `${metres} m`, 10, hgt - 18);
+    this.scaleMetres = scaleBar(x, hgt, this.view.s);
   }
 }

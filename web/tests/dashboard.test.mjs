@@ -6,6 +6,7 @@
 // Screenshots go to target/screenshots/.
 import { chromium } from 'playwright-core';
 import { client } from './client.mjs';
+import { checks } from './serve.mjs';
 import assert from 'node:assert/strict';
 import { spawn } from 'node:child_process';
 import fs from 'node:fs';
@@ -39,19 +40,7 @@ const errors = [];
 page.on('console', (m) => { if (m.type() === 'error') errors.push(`${m.text()} (${m.location().url})`); });
 page.on('pageerror', (e) => errors.push(String(e)));
 
-let failed = 0;
-async function check(name, fn) {
-  process.stdout.write(`- ${name} ... `);
-  try {
-    await fn();
-    console.log('ok');
-  } catch (e) {
-    failed++;
-    console.log('FAILED');
-    console.log(e);
-    await page.screenshot({ path: path.join(shots, `failed-${name.replace(/\W+/g, '-')}.png`) }).catch(() => {});
-  }
-}
+const { check, failed } = checks(page, shots, '');
 
 // A digest of the map canvas's pixels.
 const mapDigest = () => page.evaluate(() => {
@@ -430,8 +419,8 @@ await check('no console errors', async () => {
 });
 
 await browser.close();
-if (failed) {
-  console.log(`${failed} browser check(s) failed`);
+if (failed()) {
+  console.log(`${failed()} browser check(s) failed`);
   process.exit(1);
 }
 console.log('all browser checks passed');

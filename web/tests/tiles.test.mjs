@@ -6,70 +6,17 @@
 //
 //   UAVSEARCH_BIN=./target/debug/uavsearch node web/tests/tiles.test.mjs
 import { chromium } from 'playwright-core';
-import { client } from './client.mjs';
+import { serve, tileServer } from './serve.mjs';
 import assert from 'node:assert/strict';
-import { spawn } from 'node:child_process';
 import fs from 'node:fs';
-import http from 'node:http';
-import os from 'node:os';
 import path from 'node:path';
-import zlib from 'node:zlib';
 import { fileURLToPath } from 'node:url';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const bin = process.env.UAVSEARCH_BIN || path.join(here, '../../target/debug/uavsearch');
 
-// A solid-colour RGB PNG (signature, IHDR, IDAT, IEND with CRCs).
-function png(size, [r, g, b]) {
-  const crcTable = Array.from({ length: 256 }, (_, n) => {
-    let c = n;
-    for (let k = 0; k < 8; k++) c = c & 1 ? 0xedb88320 ^ (c >>> 1) : c >>> 1;
-    return c >>> 0;
-  });
-  const crc = (buf) => {
-    let c = 0xffffffff;
-    for (const x of buf) c = crcTable[(c ^ x) & 0xff] ^ (c >>> 8);
-    return (c ^ 0xffffffff) >>> 0;
-  };
-  const chunk = (type, data) => {
-    const t = Buffer.from(type, 'ascii');
-    const len = Buffer.alloc(4); len.writeUInt32BE(data.length);
-    const c = Buffer.alloc(4); c.writeUInt32BE(crc(Buffer.concat([t, data])));
-    return Buffer.concat([len, t, data, c]);
-  };
-  const ihdr = Buffer.alloc(13);
-  ihdr.writeUInt32BE(size, 0); ihdr.writeUInt32BE(size, 4);
-  ihdr[8] = 8; ihdr[9] = 2; // 8-bit RGB
-  const row = Buffer.concat([Buffer.from([0]), Buffer.from(Array(size).fill([r, g, b]).flat())]);
-  const raw = Buffer.concat(Array(size).fill(row));
-  return Buffer.concat([Buffer.from([137, 80, 78, 71, 13, 10, 26, 10]), chunk('IHDR', ihdr),
-    chunk('IDAT', zlib.deflateSync(raw)), chunk('IEND', Buffer.alloc(0))]);
-}
-
-const tile = png(256, [255, 0, 0]);
-const requests = [];
-const tiles = http.createServer((req, res) => {
-  const m = req.url.match(/^\/(\d+)\/(\d+)\/(\d+)\.png$/);
-  if (!m) { res.writeHead(404); res.end(); return; }
-  requests.push(m.slice(1).map(Number));
-  res.writeHead(200, { 'Content-Type': 'image/png', 'Access-Control-Allow-Origin': '*' });
-  res.end(tile);
-});
-await new Promise((r) => tiles.listen(0, '127.0.0.1', r));
-const tport = tiles.address().port;
-
-const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'uavsearch-tiles-'));
-const port = 18000 + Math.floor(Math.random() * 1000);
-const server = spawn(bin, ['serve', '--addr', `127.0.0.1:${port}`, '--db', path.join(dir, 't.db'),
-  '--tiles', `http://127.0.0.1:${tport}/{z}/{x}/{y}.png`], { stdio: ['ignore', 'ignore', 'pipe'] });
-const base = `http://127.0.0.1:${port}`;
-const api = client(base);
-for (let k = 0; ; k++) {
-  try { await api('GET', '/api/health'); break; } catch (e) {
-    if (k > 300) throw e;
-    await new Promise((r) => setTimeout(r, 100));
-  }
-}
+const { port: tport, requests } = await tileServer([255, 0, 0]);
+const { base, api, server } = await serve(bin, ['--tiles', `http://127.0.0.1:${tport}/{z}/{x}/{y}.png`]);
 
 let failed = 0;
 const browser = await chromium.launch({
@@ -115,6 +62,5 @@ try {
 } finally {
   await browser.close();
   server.kill('SIGTERM');
-  tiles.close();
 }
 process.exit(failed ? 1 : 0);

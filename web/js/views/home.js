@@ -74,7 +74,8 @@ export class Home {
         h('div', { class: 'row' },
           h('label', {}, 'From scenario', this.editorScenario),
           h('button', { type: 'button', class: 'secondary', onclick: () => this.loadScenario() }, 'Load into editor'),
-          h('button', { type: 'button', id: 'save-mission', onclick: () => this.saveMission() }, 'Validate and save')),
+          h('button', { type: 'button', id: 'save-mission', onclick: () => this.saveMission() }, 'Validate and save'),
+          h('a', { href: '/editor', 'data-link': true, id: 'open-editor' }, 'Draw it on the map instead (mission editor)')),
         this.editorMsg, this.editor));
   }
 
@@ -164,7 +165,7 @@ export class Home {
     try { this.missions = await api('GET', '/api/missions?limit=1000'); } catch (_) { this.missions = []; }
     this.missionsBody.replaceChildren(...this.missions.slice().reverse().slice(0, 15).map((m) =>
       h('tr', {}, h('td', {}, `#${m.id}`), h('td', {}, m.name), h('td', {}, m.created_at.replace('T', ' ').slice(0, 19)),
-        h('td', {}, deleteButton({
+        h('td', {}, h('a', { href: `/editor?from=mission:${m.id}`, 'data-link': true, class: 'small' }, 'map'), ' ', deleteButton({
           what: `mission #${m.id}`, path: `/api/missions/${m.id}`, msg: this.missionsMsg, small: true, cascade: true,
           onDeleted: async () => { await this.loadMissions(); this.fillSources(); this.loadRuns(); },
         })))));
