@@ -138,7 +138,19 @@ fn u_shaped() -> Value {
 
 #[test]
 fn on_a_concave_area_with_holes_no_vehicle_is_ever_where_it_may_not_fly() {
-    let doc = u_shaped();
+    stays_where_it_may_fly(u_shaped());
+}
+
+/// HEDAC on the same area: its potential has zero flux at the edges and
+/// the holes (`engine::potential`), and its vehicles keep out as well.
+#[test]
+fn hedac_on_a_concave_area_with_holes_stays_where_it_may_fly() {
+    let mut doc = u_shaped();
+    doc["planner"] = json!("hedac");
+    stays_where_it_may_fly(doc);
+}
+
+fn stays_where_it_may_fly(doc: Value) {
     let m = Mission::from_json(&doc.to_string()).unwrap();
     let outline: Outline = m.outline().unwrap();
     let grid = Grid::new(1600.0, 800.0, 4.0);

@@ -24,11 +24,36 @@
 //! cosine tables, `O(nx ny (nx + ny))`: on the paper's areas at 16 m
 //! blocks (100 x 50) about 1.5 million multiply-adds, a millisecond.
 //!
+//! **Outlined areas** ([`Potential::with_area`]). A block is open when it
+//! holds a searched cell; zero flux holds across every face between an
+//! open and a closed block too, so the potential flows around a hole (a
+//! lake, a town) and never across it, and does not leak out of a concave
+//! boundary. The operator `beta u - alpha laplacian(u)` on the open
+//! blocks (the five-point Laplacian with only open neighbours) is no
+//! longer diagonalised by the cosine transform: it is solved by conjugate
+//! gradients with a Jacobi (diagonal) preconditioner. The operator is
+//! symmetric positive definite and its condition number is at most
+//! `1 + 8 alpha / (beta h^2)` (the screening keeps it bounded whatever
+//! the area's size: 177 with HEDAC's defaults, 75 m over 16 m blocks), so
+//! about `sqrt` of it times `ln(1 / tolerance) / 2` iterations suffice,
+//! each `O(nx ny)`. It stops at a relative residual of
+//! [`RELATIVE_RESIDUAL`], and starts from the vehicle's previous potential
+//! ([`Potential::solve_from`]: its source changed only where the map has
+//! looked since). Closed blocks hold 0, and a rectangle without an
+//! outline takes the cosine path unchanged, bit for bit. On lake-search
+//! (225 x 162 blocks of 20 m) a 3600 s HEDAC run takes about 35 s
+//! against 28 s with the rectangle's cosine solve, which leaked across
+//! the lake.
+//!
 //! **Reading it.** [`Field::at`] interpolates bilinearly between block
 //! centres (clamped at the edges), so the potential is continuous across
-//! the fine cells a plan visits.
+//! the fine cells a plan visits; on an outlined area the weights are
+//! those of the open blocks among the four, renormalised (a closed block's
+//! 0 would otherwise pull the potential down towards a hole's edge, a
+//! gradient the zero-flux solution does not have).
 
 use std::f64::consts::PI;
+use std::sync::Arc;
 
 use super::grid::Grid;
 
@@ -62,8 +87,28 @@ pub struct Potential {
     cos_y: Vec<f64>,
     /// `1 / (beta + alpha (lambda_x + lambda_y))` by mode, row-major.
     inverse: Vec<f64>,
+    /// An outlined area's open blocks and their operator (`None`: every
+    /// block is open).
+    mask: Option<Mask>,
     pub params: PotentialParams,
 }
+
+/// The open blocks of an outlined area and the masked operator's parts.
+#[derive(Clone, Debug)]
+struct Mask {
+    /// Per block, whether it holds a searched cell.
+    open: Arc<Vec<bool>>,
+    /// Per block, its open neighbours: bit 0 west, 1 east, 2 south, 3
+    /// north (none for a closed block).
+    faces: Vec<u8>,
+    /// Per block, the operator's diagonal `beta + (alpha / h^2) faces`
+    /// (`beta + 4 alpha / h^2` on a closed block, which is decoupled).
+    diagonal: Vec<f64>,
+}
+
+/// Where conjugate gradients stop on an outlined area: the residual's
+/// norm relative to the source's.
+pub const RELATIVE_RESIDUAL: f64 = 1e-8;
 
 /// A solved potential, per block, row-major.
 #[derive(Clone, Debug, PartialEq)]
@@ -72,8 +117,12 @@ pub struct Field {
     ny: usize,
     h: f64,
     values: Vec<f64>,
+    /// The open blocks of an outlined area (`None`: all).
+    open: Option<Arc<Vec<bool>>>,
     /// Largest value (0 for an empty source).
     pub max: f64,
+    /// Conjugate-gradient iterations of the solve (0 on the cosine path).
+    pub iterations: u32,
 }
 
 /// The orthonormal DCT-II matrix of size `n`: `C[k][i] = s_k cos(pi k (i +
@@ -126,8 +175,52 @@ impl Potential {
             cos_x: dct_matrix(nx),
             cos_y: dct_matrix(ny),
             inverse,
+            mask: None,
             params,
         }
+    }
+
+    /// The potential of an outlined area: `searched(cell)` for each fine
+    /// cell; a block is open when it holds a searched cell. Zero flux
+    /// across the faces of closed blocks (the module's doc).
+    pub fn with_area(mut self, searched: impl Fn(usize) -> bool) -> Potential {
+        let f = self.factor;
+        let mut open = vec![false; self.nx * self.ny];
+        for cy in 0..self.fine_ny {
+            for cx in 0..self.fine_nx {
+                if searched(cy * self.fine_nx + cx) {
+                    open[(cy / f) * self.nx + cx / f] = true;
+                }
+            }
+        }
+        if open.iter().all(|&o| o) {
+            self.mask = None;
+            return self;
+        }
+        let (nx, ny) = (self.nx, self.ny);
+        let k = self.params.alpha / (self.h * self.h);
+        let mut faces = vec![0u8; nx * ny];
+        let mut diagonal = vec![self.params.beta + 4.0 * k; nx * ny];
+        for y in 0..ny {
+            for x in 0..nx {
+                let i = y * nx + x;
+                if !open[i] {
+                    continue;
+                }
+                let f = (x > 0 && open[i - 1]) as u8
+                    | ((x + 1 < nx && open[i + 1]) as u8) << 1
+                    | ((y > 0 && open[i - nx]) as u8) << 2
+                    | ((y + 1 < ny && open[i + nx]) as u8) << 3;
+                faces[i] = f;
+                diagonal[i] = self.params.beta + k * f.count_ones() as f64;
+            }
+        }
+        self.mask = Some(Mask {
+            open: Arc::new(open),
+            faces,
+            diagonal,
+        });
+        self
     }
 
     /// The block grid's size `(nx, ny)` and block side in metres.
@@ -161,7 +254,18 @@ impl Potential {
 
     /// Solves for a source given per block (row-major, `nx * ny`).
     pub fn solve(&self, source: &[f64]) -> Field {
+        self.solve_from(source, None)
+    }
+
+    /// As [`Potential::solve`], an outlined area's iteration starting from
+    /// `previous` (the last potential of the same map: its source changed
+    /// only where the map has looked since). The cosine path ignores it.
+    pub fn solve_from(&self, source: &[f64], previous: Option<&Field>) -> Field {
         assert_eq!(source.len(), self.nx * self.ny, "source per block");
+        if let Some(mask) = &self.mask {
+            let start = previous.filter(|f| f.values.len() == source.len());
+            return self.solve_open(source, mask, start.map(|f| f.values.as_slice()));
+        }
         // Forward: S_hat = C_y S C_x^T, then divide, then back:
         // U = C_y^T U_hat C_x.
         let mut modes = self.rows(source, &self.cos_x, false);
@@ -177,7 +281,104 @@ impl Potential {
             ny: self.ny,
             h: self.h,
             values,
+            open: None,
             max,
+            iterations: 0,
+        }
+    }
+
+    /// `out = A u`, `A = beta - alpha laplacian` on the open blocks, the
+    /// Laplacian over open neighbours only (zero flux elsewhere); a closed
+    /// block's row is its diagonal alone. Returns `u . A u`.
+    fn apply_open(&self, u: &[f64], mask: &Mask, out: &mut [f64]) -> f64 {
+        let nx = self.nx;
+        let k = self.params.alpha / (self.h * self.h);
+        let mut uau = 0.0;
+        for (i, ((o, &f), &d)) in out
+            .iter_mut()
+            .zip(&mask.faces)
+            .zip(&mask.diagonal)
+            .enumerate()
+        {
+            let mut near = 0.0;
+            if f & 1 != 0 {
+                near += u[i - 1];
+            }
+            if f & 2 != 0 {
+                near += u[i + 1];
+            }
+            if f & 4 != 0 {
+                near += u[i - nx];
+            }
+            if f & 8 != 0 {
+                near += u[i + nx];
+            }
+            *o = d * u[i] - k * near;
+            uau += u[i] * *o;
+        }
+        uau
+    }
+
+    /// Conjugate gradients with a Jacobi preconditioner on the open blocks
+    /// (the module's doc), from `start` or zero; three passes over the
+    /// blocks an iteration.
+    fn solve_open(&self, source: &[f64], mask: &Mask, start: Option<&[f64]>) -> Field {
+        let n = source.len();
+        let open = &mask.open;
+        let b: Vec<f64> = source
+            .iter()
+            .zip(open.iter())
+            .map(|(&s, &o)| if o { s } else { 0.0 })
+            .collect();
+        let mut u = start.map_or_else(|| vec![0.0; n], <[f64]>::to_vec);
+        let mut r = b.clone();
+        let mut ap = vec![0.0; n];
+        if start.is_some() {
+            self.apply_open(&u, mask, &mut ap);
+            for (r, a) in r.iter_mut().zip(&ap) {
+                *r -= a;
+            }
+        }
+        let mut z: Vec<f64> = r.iter().zip(&mask.diagonal).map(|(r, d)| r / d).collect();
+        let mut p = z.clone();
+        let mut rz: f64 = r.iter().zip(&z).map(|(r, z)| r * z).sum();
+        let mut rr: f64 = r.iter().map(|r| r * r).sum();
+        let goal = (RELATIVE_RESIDUAL * RELATIVE_RESIDUAL) * b.iter().map(|b| b * b).sum::<f64>();
+        let mut iterations = 0;
+        // The condition number bounds the iterations; the cap only guards
+        // against a parameter set far outside the stated ranges.
+        while rr > goal && iterations < 10_000 {
+            let pap = self.apply_open(&p, mask, &mut ap);
+            let step = rz / pap;
+            let (mut next, mut sq) = (0.0, 0.0);
+            for k in 0..n {
+                u[k] += step * p[k];
+                r[k] -= step * ap[k];
+                z[k] = r[k] / mask.diagonal[k];
+                next += r[k] * z[k];
+                sq += r[k] * r[k];
+            }
+            let keep = next / rz;
+            (rz, rr) = (next, sq);
+            for (p, z) in p.iter_mut().zip(&z) {
+                *p = z + keep * *p;
+            }
+            iterations += 1;
+        }
+        for (v, &o) in u.iter_mut().zip(open.iter()) {
+            if !o {
+                *v = 0.0;
+            }
+        }
+        let max = u.iter().copied().fold(0.0, f64::max);
+        Field {
+            nx: self.nx,
+            ny: self.ny,
+            h: self.h,
+            values: u,
+            open: Some(open.clone()),
+            max,
+            iterations,
         }
     }
 
@@ -233,9 +434,24 @@ impl Field {
         let (x1, y1) = ((x0 + 1).min(self.nx - 1), (y0 + 1).min(self.ny - 1));
         let (tx, ty) = (fx - x0 as f64, fy - y0 as f64);
         let v = |x: usize, y: usize| self.values[y * self.nx + x];
-        let bottom = v(x0, y0) * (1.0 - tx) + v(x1, y0) * tx;
-        let top = v(x0, y1) * (1.0 - tx) + v(x1, y1) * tx;
-        bottom * (1.0 - ty) + top * ty
+        let Some(open) = &self.open else {
+            let bottom = v(x0, y0) * (1.0 - tx) + v(x1, y0) * tx;
+            let top = v(x0, y1) * (1.0 - tx) + v(x1, y1) * tx;
+            return bottom * (1.0 - ty) + top * ty;
+        };
+        let (mut sum, mut weight) = (0.0, 0.0);
+        for (x, y, w) in [
+            (x0, y0, (1.0 - tx) * (1.0 - ty)),
+            (x1, y0, tx * (1.0 - ty)),
+            (x0, y1, (1.0 - tx) * ty),
+            (x1, y1, tx * ty),
+        ] {
+            if open[y * self.nx + x] {
+                sum += w * v(x, y);
+                weight += w;
+            }
+        }
+        if weight > 0.0 { sum / weight } else { 0.0 }
     }
 
     /// The gradient at a point by central differences of [`Field::at`]
@@ -382,5 +598,99 @@ mod tests {
         assert_eq!(p.shape(), (3, 1, 16.0));
         let cells: Vec<f64> = (0..30).map(|i| (i % 10) as f64).collect();
         assert_eq!(p.coarsen(|i| cells[i]), vec![1.5, 5.5, 8.5]);
+    }
+
+    #[test]
+    fn zero_flux_at_a_closed_block_by_hand() {
+        // Three 10 m blocks in a row, the third closed; alpha / h^2 = 1,
+        // beta = 1, a unit source on the first. Zero flux at the closed
+        // block's face: 2 u0 - u1 = 1 and 2 u1 - u0 = 0, so u0 = 2/3,
+        // u1 = 1/3. The rectangle's solve leaks into the third block:
+        // 2 u0 - u1 = 1, 3 u1 - u0 - u2 = 0, 2 u2 - u1 = 0, so u0 = 0.625,
+        // u1 = 0.25, u2 = 0.125.
+        let grid = Grid::new(30.0, 10.0, 10.0);
+        let p = Potential::new(&grid, params(100.0, 1.0, 10.0)).with_area(|i| i != 2);
+        let f = p.solve(&[1.0, 0.0, 0.0]);
+        assert!((f.values[0] - 2.0 / 3.0).abs() < 1e-9, "{:?}", f.values);
+        assert!((f.values[1] - 1.0 / 3.0).abs() < 1e-9, "{:?}", f.values);
+        assert_eq!(f.values[2], 0.0);
+        assert!(f.iterations > 0);
+        let rect = Potential::new(&grid, params(100.0, 1.0, 10.0)).solve(&[1.0, 0.0, 0.0]);
+        for (u, want) in rect.values.iter().zip([0.625, 0.25, 0.125]) {
+            assert!((u - want).abs() < 1e-12, "{:?}", rect.values);
+        }
+        // Read between the last two blocks' centres, the closed one does
+        // not count.
+        assert!((f.at(17.5, 5.0) - 1.0 / 3.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn an_area_with_every_block_open_is_the_rectangle_bit_for_bit() {
+        let grid = Grid::new(120.0, 50.0, 10.0);
+        let source: Vec<f64> = (0..60).map(|i| ((i * 37) % 11) as f64 / 7.0).collect();
+        let p = Potential::new(&grid, params(900.0, 0.5, 10.0));
+        let open = p.clone().with_area(|_| true);
+        assert_eq!(open.solve(&source), p.solve(&source));
+    }
+
+    /// A 40 x 20 block grid whose column 20 is closed but for rows at or
+    /// above `gap` (none when `gap` is 20).
+    fn walled(gap: usize) -> Potential {
+        let grid = Grid::new(400.0, 200.0, 10.0);
+        Potential::new(&grid, params(75.0 * 75.0, 1.0, 10.0))
+            .with_area(move |i| !(i % 40 == 20 && i / 40 < gap))
+    }
+
+    #[test]
+    fn the_masked_solution_satisfies_the_masked_equation() {
+        let p = walled(12);
+        let mask = p.mask.clone().unwrap();
+        let source: Vec<f64> = (0..800).map(|i| ((i * 53) % 17) as f64 / 9.0).collect();
+        let f = p.solve(&source);
+        let mut back = vec![0.0; 800];
+        p.apply_open(&f.values, &mask, &mut back);
+        let norm = source.iter().map(|s| s * s).sum::<f64>().sqrt();
+        let mut residual = 0.0;
+        for (k, (a, s)) in back.iter().zip(&source).enumerate() {
+            let want = if mask.open[k] { *s } else { 0.0 };
+            residual += (a - want) * (a - want);
+        }
+        assert!(residual.sqrt() <= RELATIVE_RESIDUAL * norm, "{residual}");
+        // The operator by hand at an open block beside the wall (20 is
+        // closed, so (19, 0) has its west and north neighbours only):
+        // (beta + 2 k) u - k (u_west + u_north), k = alpha / h^2.
+        let (i, k) = (19, 5625.0 / 100.0);
+        let by_hand = (1.0 + 2.0 * k) * f.values[i] - k * (f.values[i - 1] + f.values[i + 40]);
+        assert!((back[i] - by_hand).abs() < 1e-9);
+        assert_eq!(mask.faces[i], 0b1001);
+        // The condition number bounds the work: 1 + 8 alpha / (beta h^2)
+        // = 451 here, some 21 x ln(1e8) / 2 = 195 iterations at most.
+        assert!(f.iterations > 10 && f.iterations < 195, "{}", f.iterations);
+        // From the solution itself, nothing is left to do.
+        assert_eq!(p.solve_from(&source, Some(&f)).iterations, 0);
+    }
+
+    #[test]
+    fn the_potential_does_not_cross_a_wall_and_flows_around_one() {
+        // Mass at the bottom left; a wall down the middle.
+        let source: Vec<f64> = (0..800)
+            .map(|i| ((i % 40) < 5 && (i / 40) < 5) as u8 as f64)
+            .collect();
+        // A whole wall: nothing reaches the right half.
+        let f = walled(20).solve(&source);
+        assert!((21..40).all(|x| (0..20).all(|y| f.values[y * 40 + x] == 0.0)));
+        // The rectangle's potential goes through (the cosine solve).
+        let grid = Grid::new(400.0, 200.0, 10.0);
+        let rect = Potential::new(&grid, params(75.0 * 75.0, 1.0, 10.0)).solve(&source);
+        assert!(rect.values[2 * 40 + 25] > 0.0);
+        // A gap at the top: right of the wall near the bottom, the
+        // gradient leads up towards the gap, not through the wall to the
+        // mass; without the wall it points left, at the mass.
+        let f = walled(16).solve(&source);
+        let (gx, gy) = f.gradient(235.0, 25.0);
+        assert!(gy > 0.0 && gy > gx.abs(), "({gx}, {gy})");
+        let (rx, ry) = rect.gradient(235.0, 25.0);
+        assert!(rx < 0.0 && rx.abs() > ry.abs(), "({rx}, {ry})");
+        assert!(f.values[2 * 40 + 25] > 0.0);
     }
 }

@@ -387,7 +387,12 @@ impl Simulation {
             Planner::Hedac => Some(Potential::new(&grid, g.hedac)),
             Planner::GuidedMpc if g.weight > 0.0 => Some(Potential::new(&grid, g.guided)),
             _ => None,
-        };
+        }
+        // On an outlined area, zero flux at its edges and holes.
+        .map(|p| match &area {
+            Some(a) => p.with_area(|i| a.searched(i)),
+            None => p,
+        });
         let mut sim = Simulation {
             early: Vec::new(),
             drifting,

@@ -81,7 +81,9 @@ impl Simulation {
         }
         let revenue = self.uavs[i].belief.revenue();
         let source = p.coarsen(|k| revenue.p(k));
-        self.fields[i] = Some((self.step, Arc::new(p.solve(&source))));
+        let previous = self.fields[i].as_ref().map(|(_, f)| f.as_ref());
+        let field = p.solve_from(&source, previous);
+        self.fields[i] = Some((self.step, Arc::new(field)));
     }
 
     /// HEDAC's speed and horizon: the surveys' speed rule
