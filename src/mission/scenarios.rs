@@ -54,7 +54,8 @@
 //!   prior map. Four rotors (60 x 60 m footprints, 15 m/s, 800 m radios)
 //!   and a fixed-wing relay start along the road at the trail's foot;
 //!   an hour of search, decisions every 2 s. Variants: `lawnmower`,
-//!   `expanding-square`, and `raster`, the same knowledge as a probability
+//!   `expanding-square`, `hedac` (its potential flows around the lake),
+//!   and `raster`, the same knowledge as a probability
 //!   raster from another tool (`data/lake-search-prior.tif`, EPSG:4326)
 //!   instead of the segments.
 
@@ -351,6 +352,7 @@ fn lake_search() -> Value {
         "variants": {
             "lawnmower": {"planner": "lawnmower"},
             "expanding-square": {"planner": "expanding_square"},
+            "hedac": {"planner": "hedac"},
             "raster": {"segments": [], "raster": {"format": "geotiff", "data": raster}}
         }
     })

@@ -276,18 +276,29 @@ export class EditorMap {
       if (!this.view) return;
       e.preventDefault();
       const [px, py] = pos(e);
-      const k = Math.exp(-e.deltaY * 0.0015);
-      this.view.ox = px - (px - this.view.ox) * k;
-      this.view.oy = py - (py - this.view.oy) * k;
-      this.view.s *= k;
-      this.redraw();
+      this.zoom(Math.exp(-e.deltaY * 0.0015), px, py);
     }, { passive: false });
     c.addEventListener('keydown', (e) => this.key(e));
   }
 
+  // Zooms by `k` about a screen point (from 1 px per 10 km to 50 px per m).
+  zoom(k, px, py) {
+    const s = Math.min(50, Math.max(1e-4, this.view.s * k));
+    const f = s / this.view.s;
+    this.view.ox = px - (px - this.view.ox) * f;
+    this.view.oy = py - (py - this.view.oy) * f;
+    this.view.s = s;
+    this.redraw();
+  }
+
+  // Escape ends a drawing, Enter closes it, Delete removes the selected
+  // feature; arrows pan, + and - zoom.
   key(e) {
+    const pan = { ArrowLeft: [40, 0], ArrowRight: [-40, 0], ArrowUp: [0, 40], ArrowDown: [0, -40] }[e.key];
     if (e.key === 'Escape' && this.drawing) { this.drawing = null; this.hooks.done(); this.redraw(); } else if (e.key === 'Enter' && this.drawing) this.finish();
     else if ((e.key === 'Delete' || e.key === 'Backspace') && this.selected >= 0) this.remove(this.selected);
+    else if (pan && this.view) { this.view.ox += pan[0]; this.view.oy += pan[1]; this.redraw(); } else if ((e.key === '+' || e.key === '=') && this.view) this.zoom(1.2, this.canvas.clientWidth / 2, this.canvas.clientHeight / 2);
+    else if (e.key === '-' && this.view) this.zoom(1 / 1.2, this.canvas.clientWidth / 2, this.canvas.clientHeight / 2);
     else return;
     e.preventDefault();
   }
