@@ -163,7 +163,7 @@ await check('the drawn mission saves, and its run keeps every vehicle in the are
       return c;
     };
     const [shell, hole] = v.hello.outline[0];
-    let positions = 0; const bad = [];
+    let positions = 0; const bad = []; const strict = [];
     for (const r of v.records) {
       if (!r) continue;
       for (const u of r.uavs) {
@@ -173,11 +173,14 @@ await check('the drawn mission saves, and its run keeps every vehicle in the are
         // the shell and in no hole.
         const c = [(Math.floor(u.x / cell) + 0.5) * cell, (Math.floor(u.y / cell) + 0.5) * cell];
         if (!inside(shell, c) || inside(hole, c)) bad.push([r.t, u.id, u.x, u.y]);
+        if (!inside(shell, [u.x, u.y]) || inside(hole, [u.x, u.y])) strict.push([r.t, u.id, u.x, u.y]);
       }
     }
-    return { positions, bad: bad.slice(0, 5), parts: v.hello.outline.length, rings: v.hello.outline[0].length, shell: shell.length };
+    return { positions, bad: bad.slice(0, 5), strictFirst: strict.slice(0, 3), parts: v.hello.outline.length, rings: v.hello.outline[0].length, shell: shell.length };
   });
   assert.deepEqual(result.bad, []);
+  // And the positions themselves (after the start, cell centres).
+  assert.deepEqual(result.strictFirst, []);
   assert.ok(result.positions > 300, JSON.stringify(result));
   assert.equal(result.parts, 1);
   assert.equal(result.rings, 2);
