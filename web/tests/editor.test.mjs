@@ -199,8 +199,17 @@ async function drop(name, text) {
 await check('a KML file dropped onto the page is imported and its features loaded', async () => {
   await page.goto(`${base}/editor?from=scenario:paper-homogeneous`);
   await page.waitForFunction(() => window.uavsearch.view.features && window.uavsearch.view.features.length > 0);
+  // Away and back in the app: the earlier view's page handlers are gone,
+  // so one drop is one import.
+  await page.click('nav a[href="/"]');
+  await page.waitForSelector('#start-run');
+  await page.click('nav a[href="/editor"]');
+  await page.waitForFunction(() => window.uavsearch.view.features && window.uavsearch.view.features.length > 0);
+  const before = (await api('GET', '/api/missions?limit=1000')).length;
   await drop('lake.kml', fs.readFileSync(path.join(here, '../../tests/fixtures/lake.kml'), 'utf8'));
   await page.waitForFunction(() => document.getElementById('editor-map-msg').textContent.startsWith('Imported lake.kml'));
+  await page.waitForTimeout(300);
+  assert.equal((await api('GET', '/api/missions?limit=1000')).length, before + 1);
   const roles = (await features()).map((f) => f.role);
   assert.ok(roles.includes('area') && roles.includes('hole') && roles.includes('start'), roles.join());
   const id = await view(() => window.uavsearch.view.savedId);

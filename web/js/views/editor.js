@@ -85,6 +85,7 @@ const FORMATS = { geojson: 'geojson', json: 'geojson', plan: 'plan', kml: 'kml',
 export class EditorView {
   constructor() {
     this.tool = 'select';
+    this.features = [];
     this.types = [];
     this.savedId = null;
     this.errorIndex = -1;
@@ -94,6 +95,7 @@ export class EditorView {
 
   dispose() {
     window.removeEventListener('resize', this.onResize);
+    for (const [kind, f] of Object.entries(this.pageHandlers)) main.removeEventListener(kind, f);
   }
 
   build() {
@@ -141,9 +143,13 @@ export class EditorView {
           h('section', { class: 'card' }, h('h2', {}, 'Selected feature'), this.props),
           h('section', { class: 'card' }, h('h2', {}, 'Features'),
             h('table', {}, h('thead', {}, h('tr', {}, ...['#', 'Feature', ''].map((t) => h('th', {}, t)))), this.list)))));
-    main.addEventListener('dragover', (e) => { e.preventDefault(); drop.classList.add('over'); });
-    main.addEventListener('dragleave', () => drop.classList.remove('over'));
-    main.addEventListener('drop', (e) => { e.preventDefault(); drop.classList.remove('over'); this.dropped(e.dataTransfer.files[0]); });
+    // On the page's <main>, which outlives the view: removed by dispose().
+    this.pageHandlers = {
+      dragover: (e) => { e.preventDefault(); drop.classList.add('over'); },
+      dragleave: () => drop.classList.remove('over'),
+      drop: (e) => { e.preventDefault(); drop.classList.remove('over'); this.dropped(e.dataTransfer.files[0]); },
+    };
+    for (const [kind, f] of Object.entries(this.pageHandlers)) main.addEventListener(kind, f);
     this.onResize = () => this.map.redraw();
     window.addEventListener('resize', this.onResize);
     this.setTool('select');
