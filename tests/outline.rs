@@ -699,3 +699,28 @@ fn two_rotors_in_one_cell_part_company() {
         records.len()
     );
 }
+
+/// The published expert table's border rule (a longer horizon and no
+/// `kw3` term near the area's edge) holds at a hole's edge too: a rotor
+/// 50 m from a hole, far from the rectangle's edges, is near a border;
+/// one in the open is not.
+#[test]
+fn a_hole_is_a_border_for_the_expert_system() {
+    let mut doc = u_shaped();
+    doc["duration"] = json!(4.0);
+    doc["vehicle_types"]["rotor"]["expert"] = json!({"kind": "published"});
+    let rotor = doc["fleet"][0].clone();
+    let at = |x: f64, y: f64| {
+        let mut r = rotor.clone();
+        r["x"] = json!(x);
+        r["y"] = json!(y);
+        r["heading"] = json!(90.0);
+        r.as_object_mut().unwrap().remove("lost_at");
+        r
+    };
+    doc["fleet"] = json!([at(1200.0, 175.0), at(300.0, 200.0)]);
+    let records = run(&doc, 3);
+    let first = &records[1].uavs;
+    assert_eq!((first[0].m, first[0].kw[2]), (10, 0.0), "{:?}", first[0]);
+    assert_ne!((first[1].m, first[1].kw[2]), (10, 0.0), "{:?}", first[1]);
+}

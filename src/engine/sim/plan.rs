@@ -251,10 +251,19 @@ impl Simulation {
         };
         let near_border = table.border.is_some_and(|r| {
             let (w, h) = (self.config.width, self.config.height);
-            p.0 < r.x_share * w
+            let rectangle = p.0 < r.x_share * w
                 || p.0 > (1.0 - r.x_share) * w
                 || p.1 < r.y_share * h
-                || p.1 > (1.0 - r.y_share) * h
+                || p.1 > (1.0 - r.y_share) * h;
+            // On an outlined area its edges and holes are borders too:
+            // within the rule's narrower band of a cell this vehicle may
+            // not be in (its clearance, in cells).
+            rectangle
+                || t.clearance.as_ref().is_some_and(|c| {
+                    let (cx, cy) = self.grid.cell_of(p.0, p.1);
+                    let band = (r.x_share * w).min(r.y_share * h);
+                    f64::from(c.at(&self.grid, cx, cy)) * self.grid.cell <= band
+                })
         });
         table.evaluate(e1, e2, near_border)
     }
