@@ -219,13 +219,19 @@ await check('a KML file dropped onto the page is imported and its features loade
 
 await check('a GeoJSON file refused at a feature is shown with that feature marked', async () => {
   const doc = JSON.parse(fs.readFileSync(path.join(here, '../../tests/fixtures/lake.geojson'), 'utf8'));
+  // The lake as the area's inner ring: the file's feature k is the
+  // editor's k + 1 (the inner ring becomes a hole feature of its own).
+  const hole = doc.features.findIndex((f) => f.properties.role === 'hole');
+  doc.features[0].geometry.coordinates.push(doc.features[hole].geometry.coordinates[0]);
+  doc.features.splice(hole, 1);
   const k = doc.features.findIndex((f) => f.properties.role === 'start');
   doc.features[k].properties.type = 'submarine';
   await drop('bad.geojson', JSON.stringify(doc));
   await page.waitForSelector('#editor-map-msg.error');
   const msg = await page.textContent('#editor-map-msg');
   assert.ok(msg.includes('bad.geojson') && msg.includes('submarine'), msg);
-  assert.equal(await view(() => window.uavsearch.view.errorIndex), k);
+  assert.equal(await view(() => window.uavsearch.view.errorIndex), k + 1);
+  assert.deepEqual(await view(() => window.uavsearch.view.features.slice(0, 2).map((f) => f.role)), ['area', 'hole']);
   assert.equal(await page.evaluate(() => document.activeElement.id), 'prop-type');
 });
 

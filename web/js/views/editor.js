@@ -50,15 +50,16 @@ export function fromCollection(fc) {
     if (r.length > 1 && r[0][0] === r[r.length - 1][0] && r[0][1] === r[r.length - 1][1]) r.pop();
     return r;
   };
-  for (const g of fc.features || []) {
+  // `src`: the index of the file's feature each came from.
+  for (const [src, g] of (fc.features || []).entries()) {
     const { role, ...props } = g.properties || {};
     const geo = g.geometry || {};
-    if (geo.type === 'Point') out.push({ role, kind: 'point', at: [geo.coordinates[0], geo.coordinates[1]], props });
+    if (geo.type === 'Point') out.push({ role, kind: 'point', at: [geo.coordinates[0], geo.coordinates[1]], props, src });
     else if (geo.type === 'Polygon' || geo.type === 'MultiPolygon') {
       const polys = geo.type === 'Polygon' ? [geo.coordinates] : geo.coordinates;
       for (const rings of polys) {
-        out.push({ role, kind: 'polygon', ring: open(rings[0]), props });
-        if (role === 'area') for (const inner of rings.slice(1)) out.push({ role: 'hole', kind: 'polygon', ring: open(inner), props: {} });
+        out.push({ role, kind: 'polygon', ring: open(rings[0]), props: { ...props }, src });
+        if (role === 'area') for (const inner of rings.slice(1)) out.push({ role: 'hole', kind: 'polygon', ring: open(inner), props: {}, src });
       }
     }
   }
@@ -279,11 +280,12 @@ export class EditorView {
     this.msg.className = `msg ${kind}`;
   }
 
-  // Shows a refusal: at its feature when it names one.
-  refused(e) {
+  // Shows a refusal: at its feature when it names one. `at` maps the
+  // named index to the editor's feature (-1: none), for a dropped file's.
+  refused(e, at = (k) => k) {
     const m = /^features\[(\d+)\](?:\.properties\.(\w+))?/.exec(e.field || '');
-    this.errorIndex = m ? Number(m[1]) : -1;
-    this.map.error = m ? { index: this.errorIndex, message: e.message } : null;
+    this.errorIndex = m ? at(Number(m[1])) : -1;
+    this.map.error = m && this.errorIndex >= 0 ? { index: this.errorIndex, message: e.message } : null;
     if (m && this.features[this.errorIndex]) {
       const f = this.features[this.errorIndex];
       this.say(`Feature #${this.errorIndex} (${label(f)}): ${e.message}`, 'error');
@@ -348,10 +350,16 @@ export class EditorView {
       this.savedId = r.id;
       this.runButton.disabled = false;
     } catch (e) {
+      // The file's features are shown when they parse; the refused one is
+      // the first made of the feature the server names.
+      let at = () => -1;
       if (format === 'geojson' && /^features\[\d+\]/.test(e.field || '')) {
-        try { this.setFeatures(fromCollection(JSON.parse(new TextDecoder().decode(body)))); } catch (_) { /* shown as text below */ }
+        try {
+          this.setFeatures(fromCollection(JSON.parse(new TextDecoder().decode(body))));
+          at = (k) => this.features.findIndex((f) => f.src === k);
+        } catch (_) { /* the message says what is wrong */ }
       }
-      this.refused({ field: e.field, message: `${file.name}: ${e.message}` });
+      this.refused({ field: e.field, message: `${file.name}: ${e.message}` }, at);
     }
   }
 }
