@@ -39,6 +39,9 @@ function area2(ring) {
   return a;
 }
 
+// A feature's vertices ([lon, lat] each; a point's one).
+const vertices = (f) => (f.kind === 'polygon' ? f.ring : [f.at]);
+
 // Even-odd point in ring.
 export function inRing(ring, [x, y]) {
   let inside = false;
@@ -105,7 +108,7 @@ export class EditorMap {
 
   // Every vertex of the features (for fitting the view).
   points() {
-    return this.features.flatMap((f) => (f.kind === 'polygon' ? f.ring : [f.at]));
+    return this.features.flatMap(vertices);
   }
 
   // Fits the view to the features (to `bounds` [lonMin, latMin, lonMax,
@@ -131,11 +134,11 @@ export class EditorMap {
     const f = this.features[i];
     if (!f || !this.view) return;
     const w = this.canvas.clientWidth; const hgt = this.canvas.clientHeight;
-    const pts = (f.kind === 'polygon' ? f.ring : [f.at]).map((p) => this.screen(p));
+    const pts = vertices(f).map((p) => this.screen(p));
     const off = pts.some(([x, y]) => x < 0 || y < 0 || x > w || y > hgt);
     if (off) {
-      const lons = (f.kind === 'polygon' ? f.ring : [f.at]).map((p) => p[0]);
-      const lats = (f.kind === 'polygon' ? f.ring : [f.at]).map((p) => p[1]);
+      const lons = vertices(f).map((p) => p[0]);
+      const lats = vertices(f).map((p) => p[1]);
       const pad = 0.002;
       this.fit([Math.min(...lons) - pad, Math.min(...lats) - pad, Math.max(...lons) + pad, Math.max(...lats) + pad]);
     }

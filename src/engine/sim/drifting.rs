@@ -90,14 +90,14 @@ pub(super) fn aged_world_from(
     let mut world = World::with_prior(config, grid, seed, prior.as_deref());
     if let Some(d) = &config.drift {
         let steps = (d.prior_age / config.dt).round() as u64;
+        let searched = |x: f64, y: f64| {
+            config
+                .outline
+                .as_ref()
+                .is_none_or(|o| o.searches(grid, x, y))
+        };
         for (k, t) in world.targets.iter_mut().enumerate() {
             let mut p = (t.x, t.y);
-            let searched = |x: f64, y: f64| {
-                config
-                    .outline
-                    .as_ref()
-                    .is_none_or(|o| o.searches(grid, x, y))
-            };
             for s in 0..steps {
                 p = d.move_target(
                     p,

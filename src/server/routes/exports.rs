@@ -114,14 +114,14 @@ pub async fn tracks(
     let series = s.store.series(row.id).await?;
     let body =
         off_thread(move || export::tracks(&mission, &series, q.footprints).to_string()).await?;
-    Ok(([(header::CONTENT_TYPE, "application/geo+json")], body).into_response())
+    Ok(super::geojson(body))
 }
 
 /// `GET /api/runs/{id}/area.geojson`: the area as flown (GeoJSON).
 pub async fn area(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<Response> {
     let (_, mission) = run_and_mission(&s, &raw).await?;
     let body = off_thread(move || export::area(&mission).to_string()).await?;
-    Ok(([(header::CONTENT_TYPE, "application/geo+json")], body).into_response())
+    Ok(super::geojson(body))
 }
 
 #[derive(Debug, Deserialize)]

@@ -6,7 +6,7 @@ use axum::extract::{Path, Query, State};
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 
-use super::{Page, deleted, page};
+use super::{Page, deleted, geojson, page};
 use crate::mission::{Mission, features, scenarios};
 use crate::protocol::rest::{Health, MissionBrief, MissionCreated, MissionRow, ScenarioEntry};
 use crate::server::error::{ApiError, Body, RawBody};
@@ -56,25 +56,11 @@ pub async fn mission_features(
     State(s): State<AppState>,
     Path(raw): Path<String>,
 ) -> ApiResult<Response> {
-    let id = id(&raw, "mission")?;
-    let row = s
-        .store
-        .mission(id)
-        .await?
-        .ok_or_else(|| ApiError::not_found(format!("mission {id}")))?;
-    let doc = row.mission.to_string();
+    let doc = stored_row(&s, &raw).await?.mission.to_string();
     let body =
         off_thread(move || Mission::from_json(&doc).map(|m| features::collection(&m).to_string()))
             .await??;
     Ok(geojson(body))
-}
-
-fn geojson(body: String) -> Response {
-    (
-        [(axum::http::header::CONTENT_TYPE, "application/geo+json")],
-        body,
-    )
-        .into_response()
 }
 
 /// `POST /api/missions`: malformed JSON is a 400; a well-formed document
@@ -185,13 +171,17 @@ pub async fn get_one(
     State(s): State<AppState>,
     Path(raw): Path<String>,
 ) -> ApiResult<Json<MissionRow>> {
-    let id = id(&raw, "mission")?;
-    let m = s
-        .store
+    Ok(Json(stored_row(&s, &raw).await?))
+}
+
+/// The stored mission of a path's `{id}` (400 when it is not an id, 404
+/// when there is none).
+async fn stored_row(s: &AppState, raw: &str) -> ApiResult<MissionRow> {
+    let id = id(raw, "mission")?;
+    s.store
         .mission(id)
         .await?
-        .ok_or_else(|| ApiError::not_found(format!("mission {id}")))?;
-    Ok(Json(m))
+        .ok_or_else(|| ApiError::not_found(format!("mission {id}")))
 }
 
 /// `?cascade=` of `DELETE /api/missions/{id}`.

@@ -93,6 +93,11 @@ pub struct Page {
     offset: i64,
 }
 
+/// A GeoJSON body (RFC 7946's media type).
+fn geojson(body: String) -> axum::response::Response {
+    ([(header::CONTENT_TYPE, "application/geo+json")], body).into_response()
+}
+
 fn default_limit() -> i64 {
     100
 }
