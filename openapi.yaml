@@ -249,6 +249,10 @@ paths:
                 properties:
                   status: {type: string}
                   version: {type: string}
+                  backend:
+                    type: string
+                    enum: [sqlite, postgres]
+                    description: The database the service keeps its runs in (`serve --db`).
                   tiles:
                     type: [string, 'null']
                     description: The base map's tile URL template (`serve --tiles`), null without one.

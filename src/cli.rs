@@ -187,9 +187,10 @@ fn serve(a: ServeArgs) -> Result<(), CliError> {
         .build()
         .map_err(|e| CliError::Runtime(format!("cannot start the runtime: {e}")))?;
     rt.block_on(async move {
-        let store = crate::store::Store::open(&a.db)
+        let db = crate::store::redacted(&a.db);
+        let store = crate::store::Store::connect(&a.db, a.db_pool)
             .await
-            .map_err(|e| CliError::Runtime(format!("{}: {e}", a.db.display())))?;
+            .map_err(|e| CliError::Runtime(format!("--db {db}: {e}")))?;
         let listener = crate::server::bind(&a.addr).await.map_err(|e| {
             let message = format!("--addr {}: {e}", a.addr);
             // Not an address at all, rather than one that cannot be bound.
@@ -202,10 +203,10 @@ fn serve(a: ServeArgs) -> Result<(), CliError> {
         let local = listener
             .local_addr()
             .map_err(|e| CliError::Runtime(e.to_string()))?;
-        tracing::info!(%local, db = %a.db.display(), workers, live_sessions = a.live_sessions, "serving");
+        tracing::info!(%local, %db, workers, live_sessions = a.live_sessions, "serving");
         eprintln!(
-            "uavsearch serving on http://{local} (database {})",
-            a.db.display()
+            "uavsearch serving on http://{local} (database {db}, {})",
+            store.backend()
         );
         let state = crate::server::AppState::new(store, workers, a.token)
             .with_cors(cors)

@@ -20,7 +20,8 @@
 //!   embedded from `web/`.
 //! - [`protocol`]: the typed frames and payloads the server, its clients
 //!   and the store share.
-//! - [`store`]: SQLite storage (sqlx); the only place that writes SQL.
+//! - [`store`]: SQLite or PostgreSQL storage (sqlx); the only place that
+//!   writes SQL.
 //! - [`cli`]: the `uavsearch` commands.
 //! - [`emulator`]: `uavsearch emulate`, simulated vehicles for an
 //!   external-world session (a client of the service).

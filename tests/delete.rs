@@ -1,7 +1,9 @@
 //! Deleting runs, experiments and missions (`DELETE /api/...`), the
 //! retention sweep of `serve --retain-days`, and the space given back:
 //! against the real server on a real port with a real SQLite file, which
-//! the tests also read with a connection of their own.
+//! the tests that count rows and pages also read with a connection of
+//! their own (those run on SQLite whatever the suite's backend; the
+//! others run on it, and tests/backends.rs sets the two side by side).
 
 mod common;
 
@@ -29,13 +31,24 @@ async fn delete(app: &App, path: &str) -> (u16, Value) {
     (s, serde_json::from_slice(&b).unwrap_or(Value::Null))
 }
 
+/// A server on a fresh SQLite file, for the tests that read the file.
+async fn sqlite_app() -> App {
+    let dir = std::env::temp_dir().join(format!(
+        "uavsearch-delete-{}-{}",
+        std::process::id(),
+        common::rand_suffix()
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    spawn_app_on(None, Some(dir.join("test.db").display().to_string())).await
+}
+
 /// A connection of the test's own to the server's database file.
-async fn open(db: &Path) -> SqlitePool {
+async fn open(db: impl AsRef<Path>) -> SqlitePool {
     SqlitePoolOptions::new()
         .max_connections(1)
         .connect_with(
             SqliteConnectOptions::new()
-                .filename(db)
+                .filename(db.as_ref())
                 .busy_timeout(Duration::from_secs(10)),
         )
         .await
@@ -77,7 +90,7 @@ async fn rows_of(db: &SqlitePool, id: i64) -> Vec<(String, i64)> {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_deleted_run_leaves_no_row_and_answers_404() {
-    let app = spawn_app(None).await;
+    let app = sqlite_app().await;
     let id = start(
         &app,
         json!({"scenario": "paper-dynamic", "seed": 3, "duration": 60}),
@@ -242,7 +255,7 @@ async fn queued_and_running_work_is_not_deleted() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_used_mission_goes_only_with_its_runs_and_never_with_running_ones() {
-    let app = spawn_app(None).await;
+    let app = sqlite_app().await;
     let (_, doc) = get_json(&app, "/api/scenarios/paper-dynamic").await;
     let (s, m) = post_json(&app, "/api/missions", &doc.to_string()).await;
     assert_eq!(s, 201, "{m}");
@@ -311,7 +324,7 @@ async fn a_used_mission_goes_only_with_its_runs_and_never_with_running_ones() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn deleting_most_runs_shrinks_the_file() {
-    let mut app = spawn_app(None).await;
+    let mut app = sqlite_app().await;
     let mut ids = Vec::new();
     for seed in 0..5 {
         ids.push(
@@ -393,7 +406,7 @@ async fn a_database_of_the_previous_version_is_converted_once() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn retention_deletes_only_old_finished_batch_runs() {
-    let app = spawn_app(None).await;
+    let app = sqlite_app().await;
     let run = |body: Value| start(&app, body);
     let old_done = run(json!({"scenario": "paper-dynamic", "duration": 30})).await;
     let old_cancelled = run(json!({"scenario": "paper-dynamic", "mode": "live", "speed": 1})).await;

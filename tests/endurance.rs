@@ -9,48 +9,6 @@ use uavsearch::engine::metrics::{EventKind, FlightState};
 use uavsearch::engine::sim::RunOutput;
 use uavsearch::mission::Mission;
 
-/// A 1600 x 800 m area whose priors lie east of a wall of denied area
-/// (x 600-700, y 120-680) between them and the launch point in the west:
-/// every way home goes round the wall's end. Rotors of `endurance` s
-/// (reserve 20 s) relaunch after 30 s; a fixed-wing relay of 400 s
-/// (reserve 40 s) lands too.
-fn walled(endurance: f64, duration: f64) -> Mission {
-    Mission::from_json(
-        &json!({
-            "name": "walled",
-            "area": {"width": 1600, "height": 800, "cell": 8},
-            "duration": duration,
-            "priors": [{"x": 1300, "y": 250, "c": 0.5, "v": 80}, {"x": 1250, "y": 600, "c": 0.5, "v": 80}],
-            "targets": {"kind": "explicit", "positions": [{"x": 1320, "y": 240}, {"x": 1230, "y": 610}]},
-            "denied_areas": [
-                {"shape": {"kind": "polygon", "points": [[600, 120], [700, 120], [700, 680], [600, 680]]}}
-            ],
-            "vehicle_types": {
-                "rotor": {
-                    "role": "rotor", "altitude": 40, "speed_min": 0, "speed_max": 20, "accel_max": 10,
-                    "sensor": {"width": 40, "length": 40, "forward": 0},
-                    "comm_range": 300, "perception_range": 300,
-                    "endurance": endurance, "reserve": 20
-                },
-                "relay": {
-                    "role": "fixed_wing", "altitude": 40, "speed_min": 16, "speed_max": 32, "accel_max": 6,
-                    "comm_range": 400, "perception_range": 400,
-                    "endurance": 400, "reserve": 40
-                }
-            },
-            "fleet": [
-                {"type": "rotor", "x": 100, "y": 350, "relaunch": true, "turnaround": 30},
-                {"type": "rotor", "x": 100, "y": 450, "relaunch": true, "turnaround": 30},
-                {"type": "rotor", "x": 120, "y": 400, "launch": {"x": 100, "y": 400}},
-                {"type": "relay", "x": 150, "y": 300, "relaunch": true, "turnaround": 30}
-            ],
-            "comms": {"mode": "range", "history": 50}
-        })
-        .to_string(),
-    )
-    .expect("the walled mission is valid")
-}
-
 /// Every battery rule on one run: no violation, never less than nothing
 /// in the air, returns and landings alternate and match the totals, a
 /// landed vehicle stays put within its landing radius of home and takes
@@ -181,7 +139,7 @@ fn check_batteries(m: &Mission, out: &RunOutput, label: &str) {
 
 #[test]
 fn rotors_come_home_round_the_wall_swap_and_fly_again() {
-    let m = walled(220.0, 700.0);
+    let m = common::walled(220.0, 700.0);
     for seed in [1, 2, 3] {
         let out = m.simulation(seed).unwrap().run();
         let label = format!("walled seed {seed}");
@@ -216,7 +174,7 @@ fn rotors_come_home_round_the_wall_swap_and_fly_again() {
 #[test]
 fn the_time_home_estimate_covers_the_flight_home() {
     // Each return's estimate against the time the flight home took.
-    let m = walled(220.0, 700.0);
+    let m = common::walled(220.0, 700.0);
     let mut worst = f64::INFINITY;
     for seed in [4, 5] {
         let out = m.simulation(seed).unwrap().run();
@@ -291,7 +249,7 @@ fn check_batteries_rotors(m: &Mission, out: &RunOutput) {
 
 #[test]
 fn bad_batteries_are_refused_with_the_field_named() {
-    let base = walled(220.0, 100.0);
+    let base = common::walled(220.0, 100.0);
     let doc = serde_json::to_value(&base).unwrap();
     let cases = [
         (
@@ -373,7 +331,7 @@ fn merge(v: &mut serde_json::Value, patch: &serde_json::Value) {
 #[test]
 fn an_external_session_plans_the_return_from_the_reported_battery() {
     use uavsearch::engine::sim::{Observation, StepInput};
-    let m = walled(220.0, 100.0);
+    let m = common::walled(220.0, 100.0);
     let step_with = |battery: Option<f64>| {
         let mut session = m.external_session(1).unwrap();
         let grid = session.grid().clone();
@@ -425,7 +383,7 @@ fn an_external_session_plans_the_return_from_the_reported_battery() {
 fn an_operators_command_leaves_a_landed_vehicle_on_the_ground() {
     // UAV 3 lands for good; a prior added while it is down re-plans the
     // others, not it: no plan, the same place, still landed.
-    let m = walled(220.0, 400.0);
+    let m = common::walled(220.0, 400.0);
     let mut sim = m.simulation(1).unwrap();
     let landed = |sim: &uavsearch::engine::sim::Simulation| {
         sim.last_record().uavs[2].flight.unwrap().state == FlightState::Landed

@@ -52,7 +52,7 @@ async fn a_database_of_the_previous_version_answers_as_it_did() {
     std::fs::create_dir_all(&dir).unwrap();
     let db = dir.join("v0.db");
     std::fs::copy(fixture("v0.db"), &db).unwrap();
-    let mut app = spawn_app_on(None, Some(db)).await;
+    let mut app = spawn_app_on(None, Some(db.display().to_string())).await;
 
     let answers: BTreeMap<String, Answer> =
         serde_json::from_str(&std::fs::read_to_string(fixture("v0/answers.json")).unwrap())

@@ -160,8 +160,15 @@ async fn a_run_stores_the_same_series_as_the_engine() {
     );
     let (s, runs) = get_json(&app, "/api/runs?status=done").await;
     assert_eq!((s, runs.as_array().unwrap().len()), (200, 1));
-    // The database file is a real SQLite file with the rows.
-    assert!(std::fs::metadata(&app.db).unwrap().len() > 0);
+    // The database is a real SQLite file with the rows, or a PostgreSQL
+    // database that says which backend it is.
+    let (_, health) = get_json(&app, "/api/health").await;
+    if uavsearch::store::is_postgres(&app.db) {
+        assert_eq!(health["backend"], "postgres");
+    } else {
+        assert_eq!(health["backend"], "sqlite");
+        assert!(std::fs::metadata(&app.db).unwrap().len() > 0);
+    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -73,9 +73,16 @@ pub struct ServeArgs {
     /// Address to listen on.
     #[arg(long, default_value = "127.0.0.1:8080")]
     pub addr: String,
-    /// SQLite database file (created and migrated at start).
-    #[arg(long, default_value = "uavsearch.db")]
-    pub db: PathBuf,
+    /// The database: a SQLite file (created and migrated at start) or a
+    /// PostgreSQL URL, postgres://USER[:PASSWORD]@HOST[:PORT]/DATABASE
+    /// (migrated at start; the database must exist).
+    #[arg(long, default_value = "uavsearch.db", value_name = "PATH|URL")]
+    pub db: String,
+    /// Connections kept to PostgreSQL (SQLite keeps one writer and four
+    /// readers whatever this says).
+    #[arg(long, default_value_t = crate::store::DEFAULT_POOL, value_name = "N",
+          value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub db_pool: u32,
     /// Runs that simulate at once (default: the number of cores).
     #[arg(long)]
     pub workers: Option<usize>,

@@ -230,6 +230,8 @@ pub struct StoredInput {
 pub struct Health {
     pub status: String,
     pub version: String,
+    /// `"sqlite"` or `"postgres"`.
+    pub backend: String,
     /// The base map's tile URL template (`serve --tiles`), for the
     /// dashboard's mission editor; null without one.
     pub tiles: Option<String>,

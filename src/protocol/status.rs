@@ -7,9 +7,8 @@
 use serde::{Deserialize, Serialize};
 
 /// Where a run is in its life (column `runs.status`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, sqlx::Type)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-#[sqlx(rename_all = "snake_case")]
 pub enum RunStatus {
     Queued,
     Running,
@@ -46,27 +45,9 @@ impl RunStatus {
     }
 }
 
-impl std::fmt::Display for RunStatus {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl std::str::FromStr for RunStatus {
-    type Err = ();
-
-    fn from_str(s: &str) -> Result<Self, ()> {
-        RunStatus::ALL
-            .into_iter()
-            .find(|v| v.as_str() == s)
-            .ok_or(())
-    }
-}
-
 /// How a run is paced (column `runs.mode`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, sqlx::Type)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-#[sqlx(rename_all = "snake_case")]
 pub enum Mode {
     /// As fast as it can.
     #[default]
@@ -75,31 +56,20 @@ pub enum Mode {
     Live,
 }
 
-impl std::fmt::Display for Mode {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
+impl Mode {
+    pub const ALL: [Mode; 2] = [Mode::Batch, Mode::Live];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
             Mode::Batch => "batch",
             Mode::Live => "live",
-        })
-    }
-}
-
-impl std::str::FromStr for Mode {
-    type Err = ();
-
-    fn from_str(s: &str) -> Result<Self, ()> {
-        match s {
-            "batch" => Ok(Mode::Batch),
-            "live" => Ok(Mode::Live),
-            _ => Err(()),
         }
     }
 }
 
 /// What a run senses (column `runs.world`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, sqlx::Type)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-#[sqlx(rename_all = "snake_case")]
 pub enum World {
     /// The simulated truth drawn from the seed.
     #[default]
@@ -108,31 +78,20 @@ pub enum World {
     External,
 }
 
-impl std::fmt::Display for World {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
+impl World {
+    pub const ALL: [World; 2] = [World::Simulated, World::External];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
             World::Simulated => "simulated",
             World::External => "external",
-        })
-    }
-}
-
-impl std::str::FromStr for World {
-    type Err = ();
-
-    fn from_str(s: &str) -> Result<Self, ()> {
-        match s {
-            "simulated" => Ok(World::Simulated),
-            "external" => Ok(World::External),
-            _ => Err(()),
         }
     }
 }
 
 /// Where an experiment is in its life (column `experiments.status`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, sqlx::Type)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-#[sqlx(rename_all = "snake_case")]
 pub enum ExperimentStatus {
     Queued,
     Running,
@@ -141,17 +100,84 @@ pub enum ExperimentStatus {
     Interrupted,
 }
 
-impl std::fmt::Display for ExperimentStatus {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
+impl ExperimentStatus {
+    pub const ALL: [ExperimentStatus; 5] = [
+        ExperimentStatus::Queued,
+        ExperimentStatus::Running,
+        ExperimentStatus::Done,
+        ExperimentStatus::Failed,
+        ExperimentStatus::Interrupted,
+    ];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
             ExperimentStatus::Queued => "queued",
             ExperimentStatus::Running => "running",
             ExperimentStatus::Done => "done",
             ExperimentStatus::Failed => "failed",
             ExperimentStatus::Interrupted => "interrupted",
-        })
+        }
     }
 }
+
+/// Display, parsing and the database column of each word type: its
+/// word, as TEXT on every backend (a stored word this version does not
+/// know is a decoding error that names it).
+macro_rules! words {
+    ($($t:ident),*) => {$(
+        impl std::fmt::Display for $t {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(self.as_str())
+            }
+        }
+
+        impl std::str::FromStr for $t {
+            type Err = ();
+
+            fn from_str(s: &str) -> Result<Self, ()> {
+                $t::ALL.into_iter().find(|v| v.as_str() == s).ok_or(())
+            }
+        }
+
+        impl<DB: sqlx::Database> sqlx::Type<DB> for $t
+        where
+            str: sqlx::Type<DB>,
+        {
+            fn type_info() -> DB::TypeInfo {
+                <str as sqlx::Type<DB>>::type_info()
+            }
+
+            fn compatible(ty: &DB::TypeInfo) -> bool {
+                <str as sqlx::Type<DB>>::compatible(ty)
+            }
+        }
+
+        impl<'q, DB: sqlx::Database> sqlx::Encode<'q, DB> for $t
+        where
+            String: sqlx::Encode<'q, DB>,
+        {
+            fn encode_by_ref(
+                &self,
+                buf: &mut DB::ArgumentBuffer<'q>,
+            ) -> Result<sqlx::encode::IsNull, sqlx::error::BoxDynError> {
+                self.as_str().to_owned().encode_by_ref(buf)
+            }
+        }
+
+        impl<'r, DB: sqlx::Database> sqlx::Decode<'r, DB> for $t
+        where
+            &'r str: sqlx::Decode<'r, DB>,
+        {
+            fn decode(value: DB::ValueRef<'r>) -> Result<Self, sqlx::error::BoxDynError> {
+                let word = <&'r str as sqlx::Decode<'r, DB>>::decode(value)?;
+                word.parse()
+                    .map_err(|()| format!("unknown {} {word:?}", stringify!($t)).into())
+            }
+        }
+    )*};
+}
+
+words!(RunStatus, Mode, World, ExperimentStatus);
 
 #[cfg(test)]
 mod tests {

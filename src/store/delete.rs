@@ -3,12 +3,12 @@
 //! and the finished batch runs past the retention age. Each deletion is
 //! one transaction; a queued or running run is never deleted (its thread
 //! and writer still use it). The freed pages then go back to the file
-//! system ([`Store::reclaim`]).
+//! system ([`super::Store::reclaim`]).
 
-use sqlx::SqliteConnection;
+use sqlx::{ColumnIndex, Encode, Executor, IntoArguments, Type};
 
-use super::{Result, Store};
-use crate::protocol::{ExperimentStatus, Mode, RunStatus};
+use super::{Backend, Column, Result, Sql};
+use crate::protocol::{ExperimentStatus, Mode, RunStatus, World};
 
 /// The tables that hold a run's rows besides `runs` itself, children of
 /// `runs(id)` by `run_id` (every table of `migrations/` but `missions`,
@@ -31,27 +31,47 @@ pub enum Deletion {
     InUse(i64),
 }
 
-/// Deletes run `id`'s rows from every table, the run's own row last.
-async fn delete_run_rows(tx: &mut SqliteConnection, id: i64) -> Result<()> {
-    for table in RUN_TABLES {
-        sqlx::query(&format!("DELETE FROM {table} WHERE run_id = ?"))
+impl<D: Backend> Sql<D>
+where
+    for<'c> &'c mut D::Connection: Executor<'c, Database = D>,
+    for<'q> D::Arguments<'q>: IntoArguments<'q, D>,
+    usize: ColumnIndex<D::Row>,
+    for<'n> &'n str: ColumnIndex<D::Row>,
+    i64: Column<D>,
+    f64: Column<D>,
+    bool: Column<D>,
+    String: Column<D>,
+    Vec<u8>: Column<D>,
+    for<'q> &'q str: Encode<'q, D> + Type<D>,
+    Option<i64>: Column<D>,
+    Option<f64>: Column<D>,
+    Option<String>: Column<D>,
+    for<'q> Option<&'q str>: Encode<'q, D>,
+    RunStatus: Column<D>,
+    ExperimentStatus: Column<D>,
+    Mode: Column<D>,
+    World: Column<D>,
+{
+    /// Deletes run `id`'s rows from every table, the run's own row last.
+    async fn delete_run_rows(tx: &mut D::Connection, id: i64) -> Result<()> {
+        for table in RUN_TABLES {
+            sqlx::query(&format!("DELETE FROM {table} WHERE run_id = $1"))
+                .bind(id)
+                .execute(&mut *tx)
+                .await?;
+        }
+        sqlx::query("DELETE FROM runs WHERE id = $1")
             .bind(id)
             .execute(&mut *tx)
             .await?;
+        Ok(())
     }
-    sqlx::query("DELETE FROM runs WHERE id = ?")
-        .bind(id)
-        .execute(&mut *tx)
-        .await?;
-    Ok(())
-}
 
-impl Store {
     /// Deletes run `id` and every row that belongs to it, in one
     /// transaction, unless it is queued or running.
     pub async fn delete_run(&self, id: i64) -> Result<Deletion> {
-        let mut tx = self.writer.begin_with("BEGIN IMMEDIATE").await?;
-        let status: Option<RunStatus> = sqlx::query_scalar("SELECT status FROM runs WHERE id = ?")
+        let mut tx = self.writer.begin_with(D::BEGIN_WRITE).await?;
+        let status: Option<RunStatus> = sqlx::query_scalar("SELECT status FROM runs WHERE id = $1")
             .bind(id)
             .fetch_optional(&mut *tx)
             .await?;
@@ -59,7 +79,7 @@ impl Store {
             None => Deletion::NotFound,
             Some(s) if s.is_active() => Deletion::Active(s.to_string()),
             Some(_) => {
-                delete_run_rows(&mut tx, id).await?;
+                Self::delete_run_rows(&mut tx, id).await?;
                 Deletion::Deleted { runs: 1 }
             }
         };
@@ -72,9 +92,9 @@ impl Store {
 
     /// Deletes experiment `id` unless it is queued or running.
     pub async fn delete_experiment(&self, id: i64) -> Result<Deletion> {
-        let mut tx = self.writer.begin_with("BEGIN IMMEDIATE").await?;
+        let mut tx = self.writer.begin_with(D::BEGIN_WRITE).await?;
         let status: Option<ExperimentStatus> =
-            sqlx::query_scalar("SELECT status FROM experiments WHERE id = ?")
+            sqlx::query_scalar("SELECT status FROM experiments WHERE id = $1")
                 .bind(id)
                 .fetch_optional(&mut *tx)
                 .await?;
@@ -84,7 +104,7 @@ impl Store {
                 Deletion::Active(s.to_string())
             }
             Some(_) => {
-                sqlx::query("DELETE FROM experiments WHERE id = ?")
+                sqlx::query("DELETE FROM experiments WHERE id = $1")
                     .bind(id)
                     .execute(&mut *tx)
                     .await?;
@@ -102,13 +122,13 @@ impl Store {
     /// `cascade`, which deletes them with it, each with all its rows, in
     /// the same transaction; queued or running runs refuse it either way.
     pub async fn delete_mission(&self, id: i64, cascade: bool) -> Result<Deletion> {
-        let mut tx = self.writer.begin_with("BEGIN IMMEDIATE").await?;
-        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM missions WHERE id = ?")
+        let mut tx = self.writer.begin_with(D::BEGIN_WRITE).await?;
+        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM missions WHERE id = $1")
             .bind(id)
             .fetch_optional(&mut *tx)
             .await?;
         let runs: Vec<(i64, RunStatus)> =
-            sqlx::query_as("SELECT id, status FROM runs WHERE mission_id = ? ORDER BY id")
+            sqlx::query_as("SELECT id, status FROM runs WHERE mission_id = $1 ORDER BY id")
                 .bind(id)
                 .fetch_all(&mut *tx)
                 .await?;
@@ -125,9 +145,9 @@ impl Store {
             Deletion::InUse(runs.len() as i64)
         } else {
             for (run, _) in &runs {
-                delete_run_rows(&mut tx, *run).await?;
+                Self::delete_run_rows(&mut tx, *run).await?;
             }
-            sqlx::query("DELETE FROM missions WHERE id = ?")
+            sqlx::query("DELETE FROM missions WHERE id = $1")
                 .bind(id)
                 .execute(&mut *tx)
                 .await?;
@@ -142,36 +162,28 @@ impl Store {
         Ok(done)
     }
 
-    /// Finished batch runs (done, failed or cancelled) that finished more
-    /// than `days` days ago, in id order.
     pub async fn expired_runs(&self, days: u32) -> Result<Vec<i64>> {
         // Times are stored as NOW writes them: RFC 3339 text, which
         // compares in time order.
-        Ok(sqlx::query_scalar(
-            "SELECT id FROM runs WHERE mode = ? AND status IN (?, ?, ?) AND finished_at IS NOT NULL \
-             AND finished_at < strftime('%Y-%m-%dT%H:%M:%fZ', 'now', ?) ORDER BY id",
-        )
+        let q = format!(
+            "SELECT id FROM runs WHERE mode = $1 AND status IN ($2, $3, $4) AND finished_at IS NOT NULL \
+             AND finished_at < {} ORDER BY id",
+            D::days_ago("$5")
+        );
+        Ok(sqlx::query_scalar(&q)
             .bind(Mode::Batch)
             .bind(RunStatus::Done)
             .bind(RunStatus::Failed)
             .bind(RunStatus::Cancelled)
-            .bind(format!("-{days} days"))
+            .bind(i64::from(days))
             .fetch_all(&self.pool)
             .await?)
     }
 
-    /// Gives the database's free pages back to the file system
-    /// (`PRAGMA incremental_vacuum`, the file being in incremental
-    /// auto-vacuum mode since [`Store::open`]), then copies the
-    /// write-ahead log into the file without waiting for readers, so that
-    /// the file shrinks now rather than at the next automatic checkpoint.
     pub async fn reclaim(&self) -> Result<()> {
-        sqlx::query("PRAGMA incremental_vacuum")
-            .execute(&self.writer)
-            .await?;
-        sqlx::query("PRAGMA wal_checkpoint(PASSIVE)")
-            .execute(&self.writer)
-            .await?;
+        for statement in D::RECLAIM {
+            sqlx::query(statement).execute(&self.writer).await?;
+        }
         Ok(())
     }
 }

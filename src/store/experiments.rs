@@ -1,8 +1,10 @@
 //! Monte Carlo experiments run by the service (table `experiments`).
 
-use super::{NOW, Result, Store};
-use crate::protocol::ExperimentStatus;
+use sqlx::{ColumnIndex, Encode, Executor, IntoArguments, Type};
+
+use super::{Backend, Column, Result, Sql};
 use crate::protocol::rest::{Experiment, ExperimentRow};
+use crate::protocol::{ExperimentStatus, Mode, RunStatus, World};
 
 /// A row of `experiments` as SQLite holds it (documents are JSON text).
 #[derive(sqlx::FromRow)]
@@ -35,11 +37,32 @@ impl ExperimentRecord {
     }
 }
 
-impl Store {
+impl<D: Backend> Sql<D>
+where
+    for<'c> &'c mut D::Connection: Executor<'c, Database = D>,
+    for<'q> D::Arguments<'q>: IntoArguments<'q, D>,
+    usize: ColumnIndex<D::Row>,
+    for<'n> &'n str: ColumnIndex<D::Row>,
+    i64: Column<D>,
+    f64: Column<D>,
+    bool: Column<D>,
+    String: Column<D>,
+    Vec<u8>: Column<D>,
+    for<'q> &'q str: Encode<'q, D> + Type<D>,
+    Option<i64>: Column<D>,
+    Option<f64>: Column<D>,
+    Option<String>: Column<D>,
+    for<'q> Option<&'q str>: Encode<'q, D>,
+    RunStatus: Column<D>,
+    ExperimentStatus: Column<D>,
+    Mode: Column<D>,
+    World: Column<D>,
+{
     /// Stores an accepted experiment request.
     pub async fn insert_experiment(&self, request: &str, runs_total: i64) -> Result<i64> {
         let q = format!(
-            "INSERT INTO experiments (status, request, runs_total, created_at) VALUES (?, ?, ?, {NOW}) RETURNING id"
+            "INSERT INTO experiments (status, request, runs_total, created_at) VALUES ($1, $2, $3, {now}) RETURNING id",
+            now = D::NOW
         );
         Ok(sqlx::query_scalar(&q)
             .bind(ExperimentStatus::Queued)
@@ -50,7 +73,7 @@ impl Store {
     }
 
     pub async fn set_experiment_status(&self, id: i64, status: ExperimentStatus) -> Result<()> {
-        sqlx::query("UPDATE experiments SET status = ? WHERE id = ?")
+        sqlx::query("UPDATE experiments SET status = $1 WHERE id = $2")
             .bind(status)
             .bind(id)
             .execute(&self.writer)
@@ -67,7 +90,7 @@ impl Store {
         error: Option<&str>,
     ) -> Result<()> {
         sqlx::query(&format!(
-            "UPDATE experiments SET status = ?, result = ?, error = ?, finished_at = {NOW} WHERE id = ?"
+            "UPDATE experiments SET status = $1, result = $2, error = $3, finished_at = {now} WHERE id = $4", now = D::NOW
         ))
         .bind(status)
         .bind(result)
@@ -82,7 +105,7 @@ impl Store {
     pub async fn experiments(&self, limit: i64, offset: i64) -> Result<Vec<ExperimentRow>> {
         sqlx::query_as::<_, ExperimentRecord>(
             "SELECT id, status, request, runs_total, error, created_at, finished_at FROM experiments \
-             ORDER BY id DESC LIMIT ? OFFSET ?",
+             ORDER BY id DESC LIMIT $1 OFFSET $2",
         )
         .bind(limit)
         .bind(offset)
@@ -97,7 +120,7 @@ impl Store {
     /// fill: 0 here).
     pub async fn experiment(&self, id: i64) -> Result<Option<Experiment>> {
         let Some(r) = sqlx::query_as::<_, ExperimentRecord>(
-            "SELECT id, status, request, runs_total, result, error, created_at, finished_at FROM experiments WHERE id = ?",
+            "SELECT id, status, request, runs_total, result, error, created_at, finished_at FROM experiments WHERE id = $1",
         )
         .bind(id)
         .fetch_optional(&self.pool)

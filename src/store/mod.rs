@@ -1,42 +1,50 @@
-//! Storage: SQLite through sqlx, WAL mode, schema in `migrations/` applied
-//! at start. This module is the only place that writes SQL; everything
-//! else sees typed rows ([`crate::protocol::rest`]), and statuses, modes
-//! and worlds are bound and read as their enums
-//! ([`crate::protocol::status`]), stored as the same words as ever.
+//! Storage: the only place that writes SQL. Two backends behind one
+//! [`Store`]: SQLite (the embedded default: a file, WAL mode) and
+//! PostgreSQL (the shared engine behind several processes), both through
+//! sqlx, each with its own migrations (`migrations/sqlite`,
+//! `migrations/postgres`) applied at open. Everything else sees typed
+//! rows ([`crate::protocol::rest`]); statuses, modes and worlds are bound
+//! and read as their enums ([`crate::protocol::status`]), stored as the
+//! same words on both.
+//!
+//! The SQL is written once, generic over the backend ([`Sql`]): the
+//! statements use `$n` placeholders, which both drivers bind by number,
+//! and what differs between the two engines (the clock, how a write
+//! transaction begins, giving freed space back, the integrity check) is
+//! the backend's [`Backend`] constants. [`Store`] holds one of the two and
+//! forwards each call to it.
 //!
 //! Per-step records are written as a run goes, a transaction per batch of
 //! steps ([`steps`]), so a crash loses at most the batch in flight. At
 //! start, runs left `running` by a crash become `interrupted`.
 //!
-//! - this file: opening, missions and runs;
+//! - this file: the store's interface and the backend bounds;
+//! - [`sqlite`], [`postgres`]: opening each backend, and its dialect;
+//! - [`runs`]: missions and runs;
 //! - [`steps`]: the per-step tables (steps, UAV steps, frames, events,
 //!   session inputs);
 //! - [`experiments`]: Monte Carlo experiments;
 //! - [`delete`]: deleting runs, experiments and missions, the retention
-//!   sweep's finished batch runs, and giving the freed pages back.
-//!
-//! The file is in incremental auto-vacuum mode: a deletion frees pages,
-//! and [`Store::reclaim`] hands them back to the file system. A file made
-//! before that mode existed is converted once at open (a full `VACUUM`).
+//!   sweep's finished batch runs, and giving the freed space back.
 
 mod delete;
 mod experiments;
+mod postgres;
+mod runs;
+mod sqlite;
 mod steps;
 
 use std::path::Path;
-use std::str::FromStr;
-use std::time::Duration;
 
-use sqlx::sqlite::{
-    SqliteAutoVacuum, SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions,
-    SqliteSynchronous,
-};
-use sqlx::{QueryBuilder, Row, Sqlite};
+use sqlx::{Database, Decode, Encode, Pool, Type};
 
-use crate::protocol::rest::MissionBrief;
+use crate::engine::metrics::{Event, StepRecord};
+use crate::protocol::TimedRecord;
+use crate::protocol::rest::{Experiment, ExperimentRow, MissionBrief, StoredInput};
 pub use crate::protocol::rest::{MissionRow, RunRow};
 use crate::protocol::{ExperimentStatus, Mode, RunStatus, World};
 pub use delete::{Deletion, RUN_TABLES};
+pub use postgres::DEFAULT_POOL;
 pub use steps::{Batch, FrameRow, Lateness};
 
 /// What can go wrong in storage.
@@ -76,310 +84,273 @@ pub struct RunFilter {
     pub offset: i64,
 }
 
-const NOW: &str = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
+/// What differs between the two engines, as SQL text the shared
+/// statements are built with.
+pub trait Backend: Database {
+    /// `"sqlite"` or `"postgres"` (the health endpoint's `backend`).
+    const NAME: &'static str;
+    /// The current UTC time as RFC 3339 text with milliseconds
+    /// (`2026-12-17T19:41:53.123Z`): what every time column holds, so that
+    /// times compare in time order as text and read the same from either
+    /// backend.
+    const NOW: &'static str;
+    /// How a transaction that writes begins (SQLite takes the write lock
+    /// at once, so that two writers never deadlock on an upgrade).
+    const BEGIN_WRITE: &'static str;
+    /// Statements that give a deletion's freed space back (none where the
+    /// engine's own vacuum does it).
+    const RECLAIM: &'static [&'static str];
+    /// Statements run before the connections close at shutdown.
+    const CLOSE: &'static [&'static str];
+    /// A statement answering `"ok"` when the database is sound, if the
+    /// engine has one.
+    const INTEGRITY: Option<&'static str>;
 
-/// A row of `missions`.
-#[derive(sqlx::FromRow)]
-struct MissionRecord {
-    id: i64,
-    name: String,
-    created_at: String,
-    document: String,
+    /// The UTC time `param` (a placeholder holding whole days) days ago,
+    /// in [`Backend::NOW`]'s form.
+    fn days_ago(param: &str) -> String;
+
+    /// Rows a statement changed.
+    fn rows_affected(done: &Self::QueryResult) -> u64;
 }
 
-/// A row of `runs` as SQLite holds it (the summary is JSON text).
-#[derive(sqlx::FromRow)]
-struct RunRecord {
-    id: i64,
-    mission_id: Option<i64>,
-    scenario: Option<String>,
-    variant: Option<String>,
-    seed: i64,
-    mode: Mode,
-    speed: f64,
-    status: RunStatus,
-    steps_total: i64,
-    steps_done: i64,
-    summary: Option<String>,
-    error: Option<String>,
-    created_at: String,
-    started_at: Option<String>,
-    finished_at: Option<String>,
-    world: World,
-    heartbeat_timeout: Option<f64>,
+/// `rows` groups of `columns` numbered placeholders, `($1, $2), ($3, $4)`,
+/// for a statement that inserts several rows.
+fn placeholders(rows: usize, columns: usize) -> String {
+    let mut sql = String::with_capacity(rows * columns * 5);
+    for r in 0..rows {
+        sql.push_str(if r == 0 { "(" } else { ", (" });
+        for c in 0..columns {
+            if c > 0 {
+                sql.push_str(", ");
+            }
+            sql.push('$');
+            sql.push_str(&(r * columns + c + 1).to_string());
+        }
+        sql.push(')');
+    }
+    sql
 }
 
-impl RunRecord {
-    fn into_row(self) -> Result<RunRow> {
-        Ok(RunRow {
-            id: self.id,
-            mission_id: self.mission_id,
-            scenario: self.scenario,
-            variant: self.variant,
-            seed: self.seed,
-            mode: self.mode,
-            speed: self.speed,
-            status: self.status,
-            steps_total: self.steps_total,
-            steps_done: self.steps_done,
-            summary: self.summary.map(|s| serde_json::from_str(&s)).transpose()?,
-            error: self.error,
-            created_at: self.created_at,
-            started_at: self.started_at,
-            finished_at: self.finished_at,
-            world: self.world,
-            heartbeat_timeout: self.heartbeat_timeout,
-        })
+/// A Rust type the store writes to a column and reads back, on `D`.
+pub trait Column<D: Database>:
+    for<'q> Encode<'q, D> + for<'r> Decode<'r, D> + Type<D> + Send + Sync
+{
+}
+
+impl<D: Database, T> Column<D> for T where
+    T: for<'q> Encode<'q, D> + for<'r> Decode<'r, D> + Type<D> + Send + Sync
+{
+}
+
+/// One backend's database: a pool of readers and the pool that writes
+/// (on SQLite a single connection, so writers never contend and WAL lets
+/// the readers read while it writes; on PostgreSQL the same pool).
+#[derive(Debug)]
+pub struct Sql<D: Database> {
+    pool: Pool<D>,
+    writer: Pool<D>,
+}
+
+impl<D: Database> Clone for Sql<D> {
+    fn clone(&self) -> Self {
+        Sql {
+            pool: self.pool.clone(),
+            writer: self.writer.clone(),
+        }
     }
 }
 
-const RUN_COLUMNS: &str = "id, mission_id, scenario, variant, seed, mode, speed, status, steps_total, \
-    steps_done, summary, error, created_at, started_at, finished_at, world, heartbeat_timeout";
-
-/// Puts a file made without incremental auto-vacuum into that mode. On a
-/// file that holds tables the setting takes effect only through a full
-/// `VACUUM`, which rewrites the file (a one-time cost: time in proportion
-/// to its size, and as much free disk again while it runs); a file that
-/// is already in the mode, such as every file made by this version, is
-/// left alone.
-async fn make_incremental(writer: &SqlitePool) -> Result<()> {
-    const INCREMENTAL: i64 = 2;
-    let mode: i64 = sqlx::query_scalar("PRAGMA auto_vacuum")
-        .fetch_one(writer)
-        .await?;
-    if mode != INCREMENTAL {
-        tracing::info!("converting the database to incremental auto-vacuum (VACUUM, once)");
-        sqlx::query("PRAGMA auto_vacuum = INCREMENTAL")
-            .execute(writer)
-            .await?;
-        sqlx::query("VACUUM").execute(writer).await?;
-    }
-    Ok(())
+/// The two backends.
+#[derive(Clone, Debug)]
+enum Engine {
+    Sqlite(Sql<sqlx::Sqlite>),
+    Postgres(Sql<sqlx::Postgres>),
 }
 
-/// The database: one writer connection (so writers never contend, and
-/// every transaction starts `BEGIN IMMEDIATE`) and a pool of readers,
-/// which WAL lets read while it writes.
+/// The database the service keeps its missions, runs and experiments in.
 #[derive(Clone, Debug)]
 pub struct Store {
-    pool: SqlitePool,
-    writer: SqlitePool,
+    engine: Engine,
+}
+
+/// Whether `db` names a PostgreSQL database (a `postgres://` or
+/// `postgresql://` URL) rather than a SQLite file.
+pub fn is_postgres(db: &str) -> bool {
+    db.starts_with("postgres://") || db.starts_with("postgresql://")
+}
+
+/// `db` with the password of a URL's user replaced by `***`, for logs
+/// and error messages.
+pub fn redacted(db: &str) -> String {
+    let Some((scheme, rest)) = db.split_once("://") else {
+        return db.to_string();
+    };
+    let (authority, path) = rest.split_at(rest.find('/').unwrap_or(rest.len()));
+    match authority.rsplit_once('@') {
+        Some((user, host)) if user.contains(':') => {
+            let name = user.split(':').next().unwrap_or("");
+            format!("{scheme}://{name}:***@{host}{path}")
+        }
+        _ => db.to_string(),
+    }
 }
 
 impl Store {
-    /// Opens (creating if missing) and migrates the database at `path`;
-    /// runs that were `running` become `interrupted`.
+    /// Opens (creating if missing) and migrates the SQLite database file
+    /// at `path`; runs that were `running` become `interrupted`.
     pub async fn open(path: &Path) -> Result<Store> {
-        let options = SqliteConnectOptions::from_str("sqlite:")?
-            .filename(path)
-            .create_if_missing(true)
-            .journal_mode(SqliteJournalMode::Wal)
-            .synchronous(SqliteSynchronous::Normal)
-            .foreign_keys(true)
-            // Stream frames are rows of 1-3 KB: 16 KiB pages hold them with
-            // little waste (takes effect when the file is created).
-            .page_size(16384)
-            .busy_timeout(Duration::from_secs(10));
-        // Incremental auto-vacuum, so that deletions can give pages back
-        // (takes effect when the file is created; older files: below).
-        let writer = SqlitePoolOptions::new()
-            .max_connections(1)
-            .connect_with(options.clone().auto_vacuum(SqliteAutoVacuum::Incremental))
-            .await?;
-        make_incremental(&writer).await?;
-        sqlx::migrate!("./migrations").run(&writer).await?;
-        // Queued runs were only in this process's memory: they are
-        // interrupted too, and can be resumed.
-        sqlx::query("UPDATE runs SET status = ? WHERE status IN (?, ?)")
-            .bind(RunStatus::Interrupted)
-            .bind(RunStatus::Queued)
-            .bind(RunStatus::Running)
-            .execute(&writer)
-            .await?;
-        sqlx::query("UPDATE experiments SET status = ? WHERE status IN (?, ?)")
-            .bind(ExperimentStatus::Interrupted)
-            .bind(ExperimentStatus::Queued)
-            .bind(ExperimentStatus::Running)
-            .execute(&writer)
-            .await?;
-        let pool = SqlitePoolOptions::new()
-            .max_connections(4)
-            .connect_with(options.read_only(true))
-            .await?;
-        Ok(Store { pool, writer })
+        Ok(Store {
+            engine: Engine::Sqlite(sqlite::open(path).await?),
+        })
     }
 
-    /// Copies the write-ahead log into the database file and closes every
-    /// connection (at shutdown).
-    pub async fn close(&self) -> Result<()> {
-        sqlx::query("PRAGMA wal_checkpoint(TRUNCATE)")
-            .execute(&self.writer)
-            .await?;
-        self.writer.close().await;
-        self.pool.close().await;
-        Ok(())
+    /// Opens the database `db` names: a `postgres://` URL (with a pool of
+    /// `pool` connections), a `sqlite:` URL or a SQLite file's path.
+    pub async fn connect(db: &str, pool: u32) -> Result<Store> {
+        if is_postgres(db) {
+            Ok(Store {
+                engine: Engine::Postgres(postgres::open(db, pool).await?),
+            })
+        } else {
+            let path = db.strip_prefix("sqlite://").or(db.strip_prefix("sqlite:"));
+            Store::open(Path::new(path.unwrap_or(db))).await
+        }
     }
 
-    /// `PRAGMA integrity_check`: `"ok"` when the file is sound.
-    pub async fn integrity_check(&self) -> Result<String> {
-        Ok(sqlx::query("PRAGMA integrity_check")
-            .fetch_one(&self.writer)
-            .await?
-            .try_get(0)?)
+    /// `"sqlite"` or `"postgres"`.
+    pub fn backend(&self) -> &'static str {
+        match &self.engine {
+            Engine::Sqlite(_) => <sqlx::Sqlite as Backend>::NAME,
+            Engine::Postgres(_) => <sqlx::Postgres as Backend>::NAME,
+        }
     }
+}
+
+/// [`Store`]'s methods, each forwarded to the backend it holds.
+macro_rules! forward {
+    ($($(#[$doc:meta])* fn $name:ident(&self $(, $arg:ident: $ty:ty)*) -> $ret:ty;)*) => {
+        impl Store {
+            $(
+                $(#[$doc])*
+                pub async fn $name(&self $(, $arg: $ty)*) -> $ret {
+                    match &self.engine {
+                        Engine::Sqlite(db) => db.$name($($arg),*).await,
+                        Engine::Postgres(db) => db.$name($($arg),*).await,
+                    }
+                }
+            )*
+        }
+    };
+}
+
+forward! {
+    /// Finishes what the engine keeps aside (SQLite copies the
+    /// write-ahead log into the file) and closes every connection (at
+    /// shutdown).
+    fn close(&self) -> Result<()>;
+    /// `"ok"` when the database is sound: SQLite's `PRAGMA
+    /// integrity_check`; on PostgreSQL, which checks its own pages, `"ok"`
+    /// when the server answers.
+    fn integrity_check(&self) -> Result<String>;
 
     /// Stores a validated mission document.
-    pub async fn insert_mission(&self, name: &str, document: &str) -> Result<i64> {
-        let q = format!(
-            "INSERT INTO missions (name, created_at, document) VALUES (?, {NOW}, ?) RETURNING id"
-        );
-        Ok(sqlx::query(&q)
-            .bind(name)
-            .bind(document)
-            .fetch_one(&self.writer)
-            .await?
-            .try_get(0)?)
-    }
-
-    pub async fn mission(&self, id: i64) -> Result<Option<MissionRow>> {
-        let row: Option<MissionRecord> =
-            sqlx::query_as("SELECT id, name, created_at, document FROM missions WHERE id = ?")
-                .bind(id)
-                .fetch_optional(&self.pool)
-                .await?;
-        row.map(|m| {
-            Ok(MissionRow {
-                id: m.id,
-                name: m.name,
-                created_at: m.created_at,
-                mission: serde_json::from_str(&m.document)?,
-            })
-        })
-        .transpose()
-    }
-
+    fn insert_mission(&self, name: &str, document: &str) -> Result<i64>;
+    fn mission(&self, id: i64) -> Result<Option<MissionRow>>;
     /// Missions without their documents, in id order.
-    pub async fn missions(&self, limit: i64, offset: i64) -> Result<Vec<MissionBrief>> {
-        Ok(sqlx::query_as::<_, (i64, String, String)>(
-            "SELECT id, name, created_at FROM missions ORDER BY id LIMIT ? OFFSET ?",
-        )
-        .bind(limit)
-        .bind(offset)
-        .fetch_all(&self.pool)
-        .await?
-        .into_iter()
-        .map(|(id, name, created_at)| MissionBrief {
-            id,
-            name,
-            created_at,
-        })
-        .collect())
-    }
-
-    pub async fn insert_run(&self, r: &NewRun) -> Result<i64> {
-        let q = format!(
-            "INSERT INTO runs (mission_id, scenario, variant, seed, mode, speed, status, steps_total, mission, \
-             world, heartbeat_timeout, created_at) \
-             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, {NOW}) RETURNING id"
-        );
-        Ok(sqlx::query(&q)
-            .bind(r.mission_id)
-            .bind(&r.scenario)
-            .bind(&r.variant)
-            .bind(r.seed as i64)
-            .bind(r.mode)
-            .bind(r.speed)
-            .bind(RunStatus::Queued)
-            .bind(r.steps_total as i64)
-            .bind(&r.mission)
-            .bind(r.world)
-            .bind(r.heartbeat_timeout)
-            .fetch_one(&self.writer)
-            .await?
-            .try_get(0)?)
-    }
-
-    pub async fn run(&self, id: i64) -> Result<Option<RunRow>> {
-        let row: Option<RunRecord> =
-            sqlx::query_as(&format!("SELECT {RUN_COLUMNS} FROM runs WHERE id = ?"))
-                .bind(id)
-                .fetch_optional(&self.pool)
-                .await?;
-        row.map(RunRecord::into_row).transpose()
-    }
-
+    fn missions(&self, limit: i64, offset: i64) -> Result<Vec<MissionBrief>>;
+    fn insert_run(&self, r: &NewRun) -> Result<i64>;
+    fn run(&self, id: i64) -> Result<Option<RunRow>>;
     /// The mission document a run runs.
-    pub async fn run_mission(&self, id: i64) -> Result<Option<String>> {
-        Ok(sqlx::query_scalar("SELECT mission FROM runs WHERE id = ?")
-            .bind(id)
-            .fetch_optional(&self.pool)
-            .await?)
-    }
-
-    pub async fn runs(&self, f: &RunFilter) -> Result<Vec<RunRow>> {
-        let mut q: QueryBuilder<Sqlite> =
-            QueryBuilder::new(format!("SELECT {RUN_COLUMNS} FROM runs WHERE 1 = 1"));
-        if let Some(m) = f.mission_id {
-            q.push(" AND mission_id = ").push_bind(m);
-        }
-        if let Some(s) = f.status {
-            q.push(" AND status = ").push_bind(s);
-        }
-        q.push(" ORDER BY id LIMIT ")
-            .push_bind(f.limit)
-            .push(" OFFSET ")
-            .push_bind(f.offset);
-        q.build_query_as::<RunRecord>()
-            .fetch_all(&self.pool)
-            .await?
-            .into_iter()
-            .map(RunRecord::into_row)
-            .collect()
-    }
-
-    pub async fn mark_running(&self, id: i64) -> Result<()> {
-        sqlx::query(&format!(
-            "UPDATE runs SET status = ?, started_at = COALESCE(started_at, {NOW}) WHERE id = ?"
-        ))
-        .bind(RunStatus::Running)
-        .bind(id)
-        .execute(&self.writer)
-        .await?;
-        Ok(())
-    }
-
+    fn run_mission(&self, id: i64) -> Result<Option<String>>;
+    fn runs(&self, f: &RunFilter) -> Result<Vec<RunRow>>;
+    fn mark_running(&self, id: i64) -> Result<()>;
     /// Ends a run with `status` (and its summary or error).
-    pub async fn finish(
-        &self,
-        id: i64,
-        status: RunStatus,
-        summary: Option<&str>,
-        error: Option<&str>,
-    ) -> Result<()> {
-        sqlx::query(&format!(
-            "UPDATE runs SET status = ?, summary = ?, error = ?, finished_at = {NOW} WHERE id = ?"
-        ))
-        .bind(status)
-        .bind(summary)
-        .bind(error)
-        .bind(id)
-        .execute(&self.writer)
-        .await?;
-        Ok(())
-    }
-
+    fn finish(&self, id: i64, status: RunStatus, summary: Option<&str>, error: Option<&str>) -> Result<()>;
     /// Puts an interrupted run back in the queue; false when it is not
     /// interrupted.
-    pub async fn requeue(&self, id: i64) -> Result<bool> {
-        Ok(sqlx::query(
-            "UPDATE runs SET status = ?, finished_at = NULL WHERE id = ? AND status = ?",
-        )
-        .bind(RunStatus::Queued)
-        .bind(id)
-        .bind(RunStatus::Interrupted)
-        .execute(&self.writer)
-        .await?
-        .rows_affected()
-            == 1)
+    fn requeue(&self, id: i64) -> Result<bool>;
+
+    /// Writes a batch of steps, their UAV rows, stream frames and events,
+    /// and the run's progress, in one write transaction.
+    fn append(&self, run_id: i64, batch: &Batch) -> Result<()>;
+    /// The stored series of a run without its decision times.
+    fn series(&self, run_id: i64) -> Result<Vec<StepRecord>>;
+    /// The stored series of a run, with every UAV's rows, in step order.
+    fn metrics(&self, run_id: i64) -> Result<Vec<TimedRecord>>;
+    /// Stored steps `from..to` of a run, with every UAV's rows.
+    fn records(&self, run_id: i64, from: u32, to: u32) -> Result<Vec<TimedRecord>>;
+    /// Stored steps `from..to` of a run, with every UAV's rows when
+    /// `uavs` (else the global metrics alone: a hundred-vehicle run's
+    /// whole series without them is a thousandth of the rows).
+    fn records_with(&self, run_id: i64, from: u32, to: u32, uavs: bool) -> Result<Vec<TimedRecord>>;
+    /// How late a live run's stored steps were published: steps timed,
+    /// steps later than `tolerance_ms`, the largest lateness (ms).
+    fn lateness(&self, run_id: i64, tolerance_ms: f64) -> Result<Lateness>;
+    /// The last stored step of a run, if any.
+    fn last_step(&self, run_id: i64) -> Result<Option<u32>>;
+    /// Stored stream frames `from..to` of a run, in step order.
+    fn frames(&self, run_id: i64, from: u32, to: u32) -> Result<Vec<FrameRow>>;
+    /// Events of steps `from..to` of a run, in order.
+    fn events_between(&self, run_id: i64, from: u32, to: u32) -> Result<Vec<Event>>;
+    /// The operators' commands of a run, in the order they were applied.
+    fn commands(&self, run_id: i64) -> Result<Vec<Event>>;
+    /// The stored inputs of an external session, in step order.
+    fn inputs(&self, run_id: i64) -> Result<Vec<StoredInput>>;
+    /// Events of a run, in order, as stored (the documents are served as
+    /// they were written, whatever version wrote them).
+    fn events(&self, run_id: i64) -> Result<Vec<serde_json::Value>>;
+
+    /// Stores an accepted experiment request.
+    fn insert_experiment(&self, request: &str, runs_total: i64) -> Result<i64>;
+    fn set_experiment_status(&self, id: i64, status: ExperimentStatus) -> Result<()>;
+    /// Ends an experiment with its result or error.
+    fn finish_experiment(&self, id: i64, status: ExperimentStatus, result: Option<&str>, error: Option<&str>) -> Result<()>;
+    /// Experiments without their results, newest first.
+    fn experiments(&self, limit: i64, offset: i64) -> Result<Vec<ExperimentRow>>;
+    /// An experiment with its result (`runs_done` is the caller's to
+    /// fill: 0 here).
+    fn experiment(&self, id: i64) -> Result<Option<Experiment>>;
+
+    /// Deletes run `id` and every row that belongs to it, in one
+    /// transaction, unless it is queued or running.
+    fn delete_run(&self, id: i64) -> Result<Deletion>;
+    /// Deletes experiment `id` unless it is queued or running.
+    fn delete_experiment(&self, id: i64) -> Result<Deletion>;
+    /// Deletes mission `id`. Runs that use it refuse the deletion unless
+    /// `cascade`, which deletes them with it, each with all its rows, in
+    /// the same transaction; queued or running runs refuse it either way.
+    fn delete_mission(&self, id: i64, cascade: bool) -> Result<Deletion>;
+    /// Finished batch runs (done, failed or cancelled) that finished more
+    /// than `days` days ago, in id order.
+    fn expired_runs(&self, days: u32) -> Result<Vec<i64>>;
+    /// Gives the space deletions freed back (SQLite: the file's free
+    /// pages to the file system, now rather than at the next automatic
+    /// checkpoint; PostgreSQL's autovacuum does it on its own).
+    fn reclaim(&self) -> Result<()>;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn placeholders_are_numbered_row_by_row() {
+        assert_eq!(placeholders(1, 1), "($1)");
+        assert_eq!(placeholders(2, 3), "($1, $2, $3), ($4, $5, $6)");
+    }
+
+    #[test]
+    fn a_password_never_reaches_a_log() {
+        assert_eq!(
+            redacted("postgres://search:s3cret@db.example.org:5432/uav"),
+            "postgres://search:***@db.example.org:5432/uav"
+        );
+        assert_eq!(
+            redacted("postgres://search@db/uav"),
+            "postgres://search@db/uav"
+        );
+        assert_eq!(redacted("uavsearch.db"), "uavsearch.db");
+        assert!(is_postgres("postgresql://h/d") && !is_postgres("sqlite:x.db"));
     }
 }

@@ -2,13 +2,13 @@
 //! and `session_inputs`, written a batch per transaction and read back in
 //! step order.
 
-use sqlx::sqlite::SqliteRow;
-use sqlx::{QueryBuilder, Row, Sqlite};
+use sqlx::{ColumnIndex, Encode, Executor, IntoArguments, Row, Type};
 
-use super::{Result, Store};
+use super::{Backend, Column, Result, Sql, placeholders};
 use crate::engine::metrics::{Event, FlightState, FlightStep, StepRecord, UavStep};
 use crate::protocol::TimedRecord;
 use crate::protocol::rest::StoredInput;
+use crate::protocol::{ExperimentStatus, Mode, RunStatus, World};
 
 /// The stream's part of a step (table `frames`).
 #[derive(Clone, Debug, PartialEq, sqlx::FromRow)]
@@ -58,190 +58,216 @@ impl Batch {
     }
 }
 
-/// Each row's first column, JSON text, parsed.
-fn parse_data<T: serde::de::DeserializeOwned>(rows: Vec<SqliteRow>) -> Result<Vec<T>> {
-    rows.into_iter()
-        .map(|r| Ok(serde_json::from_str(r.try_get::<&str, _>(0)?)?))
-        .collect()
-}
-
-/// Column `i` of `r` as an unsigned count stored as INTEGER.
-fn count<T: TryFrom<i64>>(r: &SqliteRow, i: usize) -> Result<T> {
-    let v: i64 = r.try_get(i)?;
-    T::try_from(v).map_err(|_| {
-        sqlx::Error::ColumnDecode {
-            index: i.to_string(),
-            source: format!("{v} is out of range").into(),
-        }
-        .into()
-    })
-}
-
-/// A row of `steps`, columns by position (in the order selected): name
-/// lookups cost more than the decoding for thousands of rows.
-fn step_of(r: &SqliteRow) -> Result<TimedRecord> {
-    let mut timed = TimedRecord::new(
-        StepRecord {
-            step: count(r, 0)?,
-            t: r.try_get(1)?,
-            uncertainty: r.try_get(2)?,
-            residual_probability: r.try_get(3)?,
-            targets_found: count(r, 4)?,
-            false_confirmations: count(r, 5)?,
-            coverage: r.try_get(6)?,
-            repeated_looks: count(r, 7)?,
-            messages: count(r, 8)?,
-            bytes_sent: count(r, 9)?,
-            pos: r.try_get(10)?,
-            uavs: Vec::new(),
-        },
-        Vec::new(),
-    );
-    timed.late_ms = r.try_get(11)?;
-    Ok(timed)
-}
-
-/// A row of `uav_steps` (after its step, column 0), by position.
-fn uav_of(r: &SqliteRow) -> Result<UavStep> {
-    Ok(UavStep {
-        id: count(r, 1)?,
-        vehicle_type: r.try_get(2)?,
-        x: r.try_get(3)?,
-        y: r.try_get(4)?,
-        heading: r.try_get(5)?,
-        j: count(r, 6)?,
-        m: count(r, 7)?,
-        kw: [r.try_get(8)?, r.try_get(9)?, r.try_get(10)?],
-        active: r.try_get(11)?,
-        uncertainty: r.try_get(12)?,
-        residual_probability: r.try_get(13)?,
-        messages_sent: count(r, 14)?,
-        messages_received: count(r, 15)?,
-        bytes_sent: count(r, 16)?,
-        bytes_received: count(r, 17)?,
-        plan_value: r.try_get(19)?,
-        flight: flight_of(r, 20)?,
-    })
-}
-
-/// The battery columns of a `uav_steps` row from column `i` on (state,
-/// endurance, flight time, returns): all NULL for a vehicle without one.
-fn flight_of(r: &SqliteRow, i: usize) -> Result<Option<FlightStep>> {
-    let Some(state) = r.try_get::<Option<String>, _>(i)? else {
-        return Ok(None);
-    };
-    let state = FlightState::parse(&state).ok_or_else(|| sqlx::Error::ColumnDecode {
-        index: i.to_string(),
-        source: format!("unknown flight state {state:?}").into(),
-    })?;
-    Ok(Some(FlightStep {
-        state,
-        endurance: r.try_get(i + 1)?,
-        flight_time: r.try_get(i + 2)?,
-        returns: count(r, i + 3)?,
-    }))
-}
-
-/// The global rows of `steps` (64 to a statement).
-async fn insert_steps(
-    tx: &mut sqlx::SqliteConnection,
-    run_id: i64,
-    steps: &[TimedRecord],
-) -> Result<()> {
-    for chunk in steps.chunks(64) {
-        let mut q: QueryBuilder<Sqlite> = QueryBuilder::new(
-            "INSERT INTO steps (run_id, step, t, uncertainty, residual_probability, targets_found, \
-             false_confirmations, coverage, repeated_looks, messages, bytes_sent, pos, late_ms) ",
-        );
-        q.push_values(chunk, |mut b, timed| {
-            let s = &timed.record;
-            b.push_bind(run_id)
-                .push_bind(s.step as i64)
-                .push_bind(s.t)
-                .push_bind(s.uncertainty)
-                .push_bind(s.residual_probability)
-                .push_bind(s.targets_found as i64)
-                .push_bind(s.false_confirmations as i64)
-                .push_bind(s.coverage)
-                .push_bind(s.repeated_looks as i64)
-                .push_bind(s.messages as i64)
-                .push_bind(s.bytes_sent as i64)
-                .push_bind(s.pos)
-                .push_bind(timed.late_ms);
-        });
-        q.build().execute(&mut *tx).await?;
+impl<D: Backend> Sql<D>
+where
+    for<'c> &'c mut D::Connection: Executor<'c, Database = D>,
+    for<'q> D::Arguments<'q>: IntoArguments<'q, D>,
+    usize: ColumnIndex<D::Row>,
+    for<'n> &'n str: ColumnIndex<D::Row>,
+    i64: Column<D>,
+    f64: Column<D>,
+    bool: Column<D>,
+    String: Column<D>,
+    Vec<u8>: Column<D>,
+    for<'q> &'q str: Encode<'q, D> + Type<D>,
+    Option<i64>: Column<D>,
+    Option<f64>: Column<D>,
+    Option<String>: Column<D>,
+    for<'q> Option<&'q str>: Encode<'q, D>,
+    RunStatus: Column<D>,
+    ExperimentStatus: Column<D>,
+    Mode: Column<D>,
+    World: Column<D>,
+{
+    /// Each row's first column, JSON text, parsed.
+    fn parse_data<T: serde::de::DeserializeOwned>(rows: Vec<D::Row>) -> Result<Vec<T>> {
+        rows.into_iter()
+            .map(|r| Ok(serde_json::from_str(&r.try_get::<String, _>(0)?)?))
+            .collect()
     }
-    Ok(())
-}
 
-/// Every UAV's row of `steps`, with its decision time (40 to a statement).
-async fn insert_uav_steps(
-    tx: &mut sqlx::SqliteConnection,
-    run_id: i64,
-    steps: &[TimedRecord],
-) -> Result<()> {
-    let rows: Vec<(u32, &UavStep, f64)> = steps
-        .iter()
-        .flat_map(|s| {
-            s.record
-                .uavs
-                .iter()
-                .zip(s.decision_ms.iter().chain(std::iter::repeat(&0.0)))
-                .map(move |(u, ms)| (s.record.step, u, *ms))
+    /// Column `i` of `r` as an unsigned count stored as INTEGER.
+    fn count<T: TryFrom<i64>>(r: &D::Row, i: usize) -> Result<T> {
+        let v: i64 = r.try_get(i)?;
+        T::try_from(v).map_err(|_| {
+            sqlx::Error::ColumnDecode {
+                index: i.to_string(),
+                source: format!("{v} is out of range").into(),
+            }
+            .into()
         })
-        .collect();
-    for chunk in rows.chunks(40) {
-        let mut q: QueryBuilder<Sqlite> = QueryBuilder::new(
-            "INSERT INTO uav_steps (run_id, step, uav, type, x, y, heading, j, m, kw1, kw2, kw3, active, \
-             uncertainty, residual_probability, messages_sent, messages_received, bytes_sent, bytes_received, \
-             decision_ms, plan_value, flight, endurance, flight_time, returns) ",
-        );
-        q.push_values(chunk, |mut b, (step, u, ms)| {
-            let f = u.flight.as_ref();
-            b.push_bind(run_id)
-                .push_bind(*step as i64)
-                .push_bind(u.id as i64)
-                .push_bind(u.vehicle_type.clone())
-                .push_bind(u.x)
-                .push_bind(u.y)
-                .push_bind(u.heading)
-                .push_bind(u.j as i64)
-                .push_bind(u.m as i64)
-                .push_bind(u.kw[0])
-                .push_bind(u.kw[1])
-                .push_bind(u.kw[2])
-                .push_bind(u.active)
-                .push_bind(u.uncertainty)
-                .push_bind(u.residual_probability)
-                .push_bind(u.messages_sent as i64)
-                .push_bind(u.messages_received as i64)
-                .push_bind(u.bytes_sent as i64)
-                .push_bind(u.bytes_received as i64)
-                .push_bind(*ms)
-                .push_bind(u.plan_value)
-                .push_bind(f.map(|f| f.state.as_str()))
-                .push_bind(f.map(|f| f.endurance))
-                .push_bind(f.map(|f| f.flight_time))
-                .push_bind(f.map(|f| f.returns as i64));
-        });
-        q.build().execute(&mut *tx).await?;
     }
-    Ok(())
-}
 
-impl Store {
+    /// A row of `steps`, columns by position (in the order selected): name
+    /// lookups cost more than the decoding for thousands of rows.
+    fn step_of(r: &D::Row) -> Result<TimedRecord> {
+        let mut timed = TimedRecord::new(
+            StepRecord {
+                step: Self::count(r, 0)?,
+                t: r.try_get(1)?,
+                uncertainty: r.try_get(2)?,
+                residual_probability: r.try_get(3)?,
+                targets_found: Self::count(r, 4)?,
+                false_confirmations: Self::count(r, 5)?,
+                coverage: r.try_get(6)?,
+                repeated_looks: Self::count(r, 7)?,
+                messages: Self::count(r, 8)?,
+                bytes_sent: Self::count(r, 9)?,
+                pos: r.try_get(10)?,
+                uavs: Vec::new(),
+            },
+            Vec::new(),
+        );
+        timed.late_ms = r.try_get(11)?;
+        Ok(timed)
+    }
+
+    /// A row of `uav_steps` (after its step, column 0), by position.
+    fn uav_of(r: &D::Row) -> Result<UavStep> {
+        Ok(UavStep {
+            id: Self::count(r, 1)?,
+            vehicle_type: r.try_get(2)?,
+            x: r.try_get(3)?,
+            y: r.try_get(4)?,
+            heading: r.try_get(5)?,
+            j: Self::count(r, 6)?,
+            m: Self::count(r, 7)?,
+            kw: [r.try_get(8)?, r.try_get(9)?, r.try_get(10)?],
+            active: r.try_get(11)?,
+            uncertainty: r.try_get(12)?,
+            residual_probability: r.try_get(13)?,
+            messages_sent: Self::count(r, 14)?,
+            messages_received: Self::count(r, 15)?,
+            bytes_sent: Self::count(r, 16)?,
+            bytes_received: Self::count(r, 17)?,
+            plan_value: r.try_get(19)?,
+            flight: Self::flight_of(r, 20)?,
+        })
+    }
+
+    /// The battery columns of a `uav_steps` row from column `i` on (state,
+    /// endurance, flight time, returns): all NULL for a vehicle without one.
+    fn flight_of(r: &D::Row, i: usize) -> Result<Option<FlightStep>> {
+        let Some(state) = r.try_get::<Option<String>, _>(i)? else {
+            return Ok(None);
+        };
+        let state = FlightState::parse(&state).ok_or_else(|| sqlx::Error::ColumnDecode {
+            index: i.to_string(),
+            source: format!("unknown flight state {state:?}").into(),
+        })?;
+        Ok(Some(FlightStep {
+            state,
+            endurance: r.try_get(i + 1)?,
+            flight_time: r.try_get(i + 2)?,
+            returns: Self::count(r, i + 3)?,
+        }))
+    }
+
+    /// The global rows of `steps` (64 to a statement).
+    async fn insert_steps(
+        tx: &mut D::Connection,
+        run_id: i64,
+        steps: &[TimedRecord],
+    ) -> Result<()> {
+        for chunk in steps.chunks(64) {
+            let sql = format!(
+                "INSERT INTO steps (run_id, step, t, uncertainty, residual_probability, targets_found, \
+                 false_confirmations, coverage, repeated_looks, messages, bytes_sent, pos, late_ms) VALUES {}",
+                placeholders(chunk.len(), 13)
+            );
+            let mut q = sqlx::query(&sql);
+            for timed in chunk {
+                let s = &timed.record;
+                q = q
+                    .bind(run_id)
+                    .bind(s.step as i64)
+                    .bind(s.t)
+                    .bind(s.uncertainty)
+                    .bind(s.residual_probability)
+                    .bind(s.targets_found as i64)
+                    .bind(s.false_confirmations as i64)
+                    .bind(s.coverage)
+                    .bind(s.repeated_looks as i64)
+                    .bind(s.messages as i64)
+                    .bind(s.bytes_sent as i64)
+                    .bind(s.pos)
+                    .bind(timed.late_ms);
+            }
+            q.execute(&mut *tx).await?;
+        }
+        Ok(())
+    }
+
+    /// Every UAV's row of `steps`, with its decision time (40 to a statement).
+    async fn insert_uav_steps(
+        tx: &mut D::Connection,
+        run_id: i64,
+        steps: &[TimedRecord],
+    ) -> Result<()> {
+        let rows: Vec<(u32, &UavStep, f64)> = steps
+            .iter()
+            .flat_map(|s| {
+                s.record
+                    .uavs
+                    .iter()
+                    .zip(s.decision_ms.iter().chain(std::iter::repeat(&0.0)))
+                    .map(move |(u, ms)| (s.record.step, u, *ms))
+            })
+            .collect();
+        for chunk in rows.chunks(40) {
+            let sql = format!(
+                "INSERT INTO uav_steps (run_id, step, uav, type, x, y, heading, j, m, kw1, kw2, kw3, active, \
+                 uncertainty, residual_probability, messages_sent, messages_received, bytes_sent, bytes_received, \
+                 decision_ms, plan_value, flight, endurance, flight_time, returns) VALUES {}",
+                placeholders(chunk.len(), 25)
+            );
+            let mut q = sqlx::query(&sql);
+            for (step, u, ms) in chunk {
+                let f = u.flight.as_ref();
+                q = q
+                    .bind(run_id)
+                    .bind(*step as i64)
+                    .bind(u.id as i64)
+                    .bind(&u.vehicle_type)
+                    .bind(u.x)
+                    .bind(u.y)
+                    .bind(u.heading)
+                    .bind(u.j as i64)
+                    .bind(u.m as i64)
+                    .bind(u.kw[0])
+                    .bind(u.kw[1])
+                    .bind(u.kw[2])
+                    .bind(u.active)
+                    .bind(u.uncertainty)
+                    .bind(u.residual_probability)
+                    .bind(u.messages_sent as i64)
+                    .bind(u.messages_received as i64)
+                    .bind(u.bytes_sent as i64)
+                    .bind(u.bytes_received as i64)
+                    .bind(*ms)
+                    .bind(u.plan_value)
+                    .bind(f.map(|f| f.state.as_str()))
+                    .bind(f.map(|f| f.endurance))
+                    .bind(f.map(|f| f.flight_time))
+                    .bind(f.map(|f| f.returns as i64));
+            }
+            q.execute(&mut *tx).await?;
+        }
+        Ok(())
+    }
+
     /// Writes a batch of steps, their UAV rows, stream frames and events,
     /// and the run's progress, in one `BEGIN IMMEDIATE` transaction.
     pub async fn append(&self, run_id: i64, batch: &Batch) -> Result<()> {
         if batch.is_empty() {
             return Ok(());
         }
-        let mut tx = self.writer.begin_with("BEGIN IMMEDIATE").await?;
-        insert_steps(&mut tx, run_id, &batch.steps).await?;
-        insert_uav_steps(&mut tx, run_id, &batch.steps).await?;
+        let mut tx = self.writer.begin_with(D::BEGIN_WRITE).await?;
+        Self::insert_steps(&mut tx, run_id, &batch.steps).await?;
+        Self::insert_uav_steps(&mut tx, run_id, &batch.steps).await?;
         for f in &batch.frames {
             sqlx::query(
-                "INSERT INTO frames (run_id, step, links, areas, cells) VALUES (?, ?, ?, ?, ?)",
+                "INSERT INTO frames (run_id, step, links, areas, cells) VALUES ($1, $2, $3, $4, $5)",
             )
             .bind(run_id)
             .bind(f.step as i64)
@@ -252,7 +278,7 @@ impl Store {
             .await?;
         }
         for (step, input) in &batch.inputs {
-            sqlx::query("INSERT INTO session_inputs (run_id, step, input) VALUES (?, ?, ?)")
+            sqlx::query("INSERT INTO session_inputs (run_id, step, input) VALUES ($1, $2, $3)")
                 .bind(run_id)
                 .bind(*step as i64)
                 .bind(input)
@@ -265,17 +291,19 @@ impl Store {
                 .as_str()
                 .unwrap_or("")
                 .to_string();
-            sqlx::query("INSERT INTO events (run_id, step, t, kind, data) VALUES (?, ?, ?, ?, ?)")
-                .bind(run_id)
-                .bind(e.step as i64)
-                .bind(e.t)
-                .bind(kind)
-                .bind(data)
-                .execute(&mut *tx)
-                .await?;
+            sqlx::query(
+                "INSERT INTO events (run_id, step, t, kind, data) VALUES ($1, $2, $3, $4, $5)",
+            )
+            .bind(run_id)
+            .bind(e.step as i64)
+            .bind(e.t)
+            .bind(kind)
+            .bind(data)
+            .execute(&mut *tx)
+            .await?;
         }
         if let Some(last) = batch.steps.last() {
-            sqlx::query("UPDATE runs SET steps_done = ? WHERE id = ?")
+            sqlx::query("UPDATE runs SET steps_done = $1 WHERE id = $2")
                 .bind(last.record.step as i64)
                 .bind(run_id)
                 .execute(&mut *tx)
@@ -314,7 +342,7 @@ impl Store {
         let (from, to) = (from as i64, to as i64);
         let steps = sqlx::query(
             "SELECT step, t, uncertainty, residual_probability, targets_found, false_confirmations, coverage, \
-             repeated_looks, messages, bytes_sent, pos, late_ms FROM steps WHERE run_id = ? AND step >= ? AND step < ? ORDER BY step",
+             repeated_looks, messages, bytes_sent, pos, late_ms FROM steps WHERE run_id = $1 AND step >= $2 AND step < $3 ORDER BY step",
         )
         .bind(run_id)
         .bind(from)
@@ -322,23 +350,26 @@ impl Store {
         .fetch_all(&self.pool)
         .await?;
         if !uavs {
-            return steps.iter().map(step_of).collect();
+            return steps.iter().map(Self::step_of).collect();
         }
         let uavs = sqlx::query(
             "SELECT step, uav, type, x, y, heading, j, m, kw1, kw2, kw3, active, uncertainty, residual_probability, \
              messages_sent, messages_received, bytes_sent, bytes_received, decision_ms, plan_value, \
              flight, endurance, flight_time, returns \
-             FROM uav_steps WHERE run_id = ? AND step >= ? AND step < ? ORDER BY step, uav",
+             FROM uav_steps WHERE run_id = $1 AND step >= $2 AND step < $3 ORDER BY step, uav",
         )
         .bind(run_id)
         .bind(from)
         .bind(to)
         .fetch_all(&self.pool)
         .await?;
-        let mut out = steps.iter().map(step_of).collect::<Result<Vec<_>>>()?;
+        let mut out = steps
+            .iter()
+            .map(Self::step_of)
+            .collect::<Result<Vec<_>>>()?;
         let mut k = 0;
         for r in &uavs {
-            let step: u32 = count(r, 0)?;
+            let step: u32 = Self::count(r, 0)?;
             while k < out.len() && out[k].record.step < step {
                 k += 1;
             }
@@ -346,7 +377,7 @@ impl Store {
                 continue;
             };
             rec.decision_ms.push(r.try_get(18)?);
-            rec.record.uavs.push(uav_of(r)?);
+            rec.record.uavs.push(Self::uav_of(r)?);
         }
         Ok(out)
     }
@@ -355,22 +386,22 @@ impl Store {
     /// steps later than `tolerance_ms`, the largest lateness (ms).
     pub async fn lateness(&self, run_id: i64, tolerance_ms: f64) -> Result<Lateness> {
         let r = sqlx::query(
-            "SELECT COUNT(late_ms), COALESCE(SUM(late_ms > ?), 0), MAX(late_ms) FROM steps WHERE run_id = ?",
+            "SELECT COUNT(late_ms), COUNT(*) FILTER (WHERE late_ms > $1), MAX(late_ms) FROM steps WHERE run_id = $2",
         )
         .bind(tolerance_ms)
         .bind(run_id)
         .fetch_one(&self.pool)
         .await?;
         Ok(Lateness {
-            steps: count(&r, 0)?,
-            late: count(&r, 1)?,
+            steps: Self::count(&r, 0)?,
+            late: Self::count(&r, 1)?,
             max_ms: r.try_get(2)?,
         })
     }
 
     /// The last stored step of a run, if any.
     pub async fn last_step(&self, run_id: i64) -> Result<Option<u32>> {
-        let v: Option<i64> = sqlx::query_scalar("SELECT MAX(step) FROM steps WHERE run_id = ?")
+        let v: Option<i64> = sqlx::query_scalar("SELECT MAX(step) FROM steps WHERE run_id = $1")
             .bind(run_id)
             .fetch_one(&self.pool)
             .await?;
@@ -380,7 +411,7 @@ impl Store {
     /// Stored stream frames `from..to` of a run, in step order.
     pub async fn frames(&self, run_id: i64, from: u32, to: u32) -> Result<Vec<FrameRow>> {
         Ok(sqlx::query_as(
-            "SELECT step, links, areas, cells FROM frames WHERE run_id = ? AND step >= ? AND step < ? ORDER BY step",
+            "SELECT step, links, areas, cells FROM frames WHERE run_id = $1 AND step >= $2 AND step < $3 ORDER BY step",
         )
         .bind(run_id)
         .bind(from as i64)
@@ -392,31 +423,31 @@ impl Store {
     /// Events of steps `from..to` of a run, in order.
     pub async fn events_between(&self, run_id: i64, from: u32, to: u32) -> Result<Vec<Event>> {
         let rows = sqlx::query(
-            "SELECT data FROM events WHERE run_id = ? AND step >= ? AND step < ? ORDER BY id",
+            "SELECT data FROM events WHERE run_id = $1 AND step >= $2 AND step < $3 ORDER BY id",
         )
         .bind(run_id)
         .bind(from as i64)
         .bind(to as i64)
         .fetch_all(&self.pool)
         .await?;
-        parse_data(rows)
+        Self::parse_data(rows)
     }
 
     /// The operators' commands of a run, in the order they were applied.
     pub async fn commands(&self, run_id: i64) -> Result<Vec<Event>> {
         let rows = sqlx::query(
-            "SELECT data FROM events WHERE run_id = ? AND kind = 'command' ORDER BY id",
+            "SELECT data FROM events WHERE run_id = $1 AND kind = 'command' ORDER BY id",
         )
         .bind(run_id)
         .fetch_all(&self.pool)
         .await?;
-        parse_data(rows)
+        Self::parse_data(rows)
     }
 
     /// The stored inputs of an external session, in step order.
     pub async fn inputs(&self, run_id: i64) -> Result<Vec<StoredInput>> {
         sqlx::query_as::<_, (i64, String)>(
-            "SELECT step, input FROM session_inputs WHERE run_id = ? ORDER BY step",
+            "SELECT step, input FROM session_inputs WHERE run_id = $1 ORDER BY step",
         )
         .bind(run_id)
         .fetch_all(&self.pool)
@@ -434,10 +465,10 @@ impl Store {
     /// Events of a run, in order, as stored (the documents are served as
     /// they were written, whatever version wrote them).
     pub async fn events(&self, run_id: i64) -> Result<Vec<serde_json::Value>> {
-        let rows = sqlx::query("SELECT data FROM events WHERE run_id = ? ORDER BY id")
+        let rows = sqlx::query("SELECT data FROM events WHERE run_id = $1 ORDER BY id")
             .bind(run_id)
             .fetch_all(&self.pool)
             .await?;
-        parse_data(rows)
+        Self::parse_data(rows)
     }
 }

@@ -1,11 +1,11 @@
 //! Helpers of the service tests: a server on a real port with a real
-//! SQLite file, requests through the crate's own HTTP client
+//! database (a SQLite file; a fresh PostgreSQL database of the server
+//! `UAVSEARCH_TEST_POSTGRES` names, when it is set), requests through the crate's own HTTP client
 //! (`uavsearch::protocol::client`, what `uavsearch emulate` uses), a
 //! WebSocket client, and the mission fixtures the test files share.
 #![allow(dead_code)]
 
 use std::net::SocketAddr;
-use std::path::PathBuf;
 use std::time::Duration;
 
 use futures_util::StreamExt;
@@ -23,7 +23,8 @@ use uavsearch::store::Store;
 
 pub struct App {
     pub addr: SocketAddr,
-    pub db: PathBuf,
+    /// The database, as `serve --db` takes it: a file's path or a URL.
+    pub db: String,
     pub state: AppState,
     pub shutdown: Option<tokio::sync::oneshot::Sender<()>>,
     pub stopped: Option<tokio::task::JoinHandle<()>>,
@@ -33,21 +34,70 @@ pub async fn spawn_app(token: Option<&str>) -> App {
     spawn_app_on(token, None).await
 }
 
-/// A server on `db` (a fresh file when `None`).
-pub async fn spawn_app_on(token: Option<&str>, db: Option<PathBuf>) -> App {
+/// A server on `db` (a fresh database when `None`).
+pub async fn spawn_app_on(token: Option<&str>, db: Option<String>) -> App {
     spawn_app_with(token, db, &[]).await
 }
 
+/// The PostgreSQL server the tests run against instead of SQLite files,
+/// `postgres://USER@HOST:PORT` without a database (`.ci/run` starts one).
+pub fn postgres_server() -> Option<String> {
+    std::env::var("UAVSEARCH_TEST_POSTGRES")
+        .ok()
+        .filter(|s| !s.is_empty())
+        .map(|s| s.trim_end_matches('/').to_string())
+}
+
+/// A fresh, empty PostgreSQL database on `server`: its URL.
+pub async fn fresh_postgres(server: &str) -> String {
+    use sqlx::Connection;
+    let name = format!(
+        "uavsearch_test_{}_{}_{}",
+        std::process::id(),
+        rand_suffix(),
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .subsec_nanos()
+    );
+    let mut c = sqlx::PgConnection::connect(&format!("{server}/postgres"))
+        .await
+        .unwrap_or_else(|e| panic!("UAVSEARCH_TEST_POSTGRES={server}: {e}"));
+    // Two CREATE DATABASE at once may find the template busy: try again.
+    let mut tries = 0;
+    while let Err(e) = sqlx::query(&format!("CREATE DATABASE {name}"))
+        .execute(&mut c)
+        .await
+    {
+        tries += 1;
+        assert!(tries < 50, "CREATE DATABASE {name}: {e}");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    format!("{server}/{name}")
+}
+
+/// A fresh database for a test: a PostgreSQL database when
+/// `UAVSEARCH_TEST_POSTGRES` is set, else a SQLite file in `dir`.
+pub async fn fresh_db(dir: &std::path::Path) -> String {
+    match postgres_server() {
+        Some(server) => fresh_postgres(&server).await,
+        None => dir.join("test.db").display().to_string(),
+    }
+}
+
 /// A server allowing CORS from `cors`.
-pub async fn spawn_app_with(token: Option<&str>, db: Option<PathBuf>, cors: &[&str]) -> App {
+pub async fn spawn_app_with(token: Option<&str>, db: Option<String>, cors: &[&str]) -> App {
     let dir = std::env::temp_dir().join(format!(
         "uavsearch-server-{}-{}",
         std::process::id(),
         rand_suffix()
     ));
     std::fs::create_dir_all(&dir).unwrap();
-    let db = db.unwrap_or_else(|| dir.join("test.db"));
-    let store = Store::open(&db).await.unwrap();
+    let db = match db {
+        Some(db) => db,
+        None => fresh_db(&dir).await,
+    };
+    let store = Store::connect(&db, 8).await.unwrap();
     let listener = bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();
     let (tx, rx) = tokio::sync::oneshot::channel::<()>();
@@ -308,4 +358,46 @@ pub fn assert_maps_are_global(sim: &uavsearch::engine::sim::Simulation) {
             sim.step_index()
         );
     }
+}
+
+/// A 1600 x 800 m area whose priors lie east of a wall of denied area
+/// (x 600-700, y 120-680) between them and the launch point in the west:
+/// every way home goes round the wall's end. Rotors of `endurance` s
+/// (reserve 20 s) relaunch after 30 s; a fixed-wing relay of 400 s
+/// (reserve 40 s) lands too.
+pub fn walled(endurance: f64, duration: f64) -> Mission {
+    Mission::from_json(
+        &serde_json::json!({
+            "name": "walled",
+            "area": {"width": 1600, "height": 800, "cell": 8},
+            "duration": duration,
+            "priors": [{"x": 1300, "y": 250, "c": 0.5, "v": 80}, {"x": 1250, "y": 600, "c": 0.5, "v": 80}],
+            "targets": {"kind": "explicit", "positions": [{"x": 1320, "y": 240}, {"x": 1230, "y": 610}]},
+            "denied_areas": [
+                {"shape": {"kind": "polygon", "points": [[600, 120], [700, 120], [700, 680], [600, 680]]}}
+            ],
+            "vehicle_types": {
+                "rotor": {
+                    "role": "rotor", "altitude": 40, "speed_min": 0, "speed_max": 20, "accel_max": 10,
+                    "sensor": {"width": 40, "length": 40, "forward": 0},
+                    "comm_range": 300, "perception_range": 300,
+                    "endurance": endurance, "reserve": 20
+                },
+                "relay": {
+                    "role": "fixed_wing", "altitude": 40, "speed_min": 16, "speed_max": 32, "accel_max": 6,
+                    "comm_range": 400, "perception_range": 400,
+                    "endurance": 400, "reserve": 40
+                }
+            },
+            "fleet": [
+                {"type": "rotor", "x": 100, "y": 350, "relaunch": true, "turnaround": 30},
+                {"type": "rotor", "x": 100, "y": 450, "relaunch": true, "turnaround": 30},
+                {"type": "rotor", "x": 120, "y": 400, "launch": {"x": 100, "y": 400}},
+                {"type": "relay", "x": 150, "y": 300, "relaunch": true, "turnaround": 30}
+            ],
+            "comms": {"mode": "range", "history": 50}
+        })
+        .to_string(),
+    )
+    .expect("the walled mission is valid")
 }

@@ -17,6 +17,7 @@ pub async fn health(State(s): State<AppState>) -> Json<Health> {
     Json(Health {
         status: "ok".into(),
         version: env!("CARGO_PKG_VERSION").into(),
+        backend: s.store.backend().into(),
         tiles: s.tiles.as_deref().map(str::to_string),
     })
 }
