@@ -253,9 +253,46 @@ paths:
                     type: string
                     enum: [sqlite, postgres]
                     description: The database the service keeps its runs in (`serve --db`).
+                  role:
+                    type: string
+                    enum: [all, api, worker]
+                    description: What this process does (`serve --role`).
+                  member:
+                    type: [string, 'null']
+                    description: This process's id among the database's members (PostgreSQL), null on SQLite.
+                  runs_held:
+                    type: array
+                    items: {type: integer}
+                    description: The runs this process holds by a claim (a worker's), in id order.
                   tiles:
                     type: [string, 'null']
                     description: The base map's tile URL template (`serve --tiles`), null without one.
+        '401': {$ref: '#/components/responses/Unauthorized'}
+  /api/cluster:
+    get:
+      summary: The processes attached to the database.
+      description: API servers, workers and an `all` process heard from within a minute, with their last heartbeat and the runs each holds by a claim (PostgreSQL). A SQLite database has one process, and the list is empty.
+      responses:
+        '200':
+          description: The members, newest heartbeat first.
+          content:
+            application/json:
+              schema:
+                type: array
+                items:
+                  type: object
+                  required: [id, role, host, pid, started_at, heartbeat_at, silent_s, claims]
+                  properties:
+                    id: {type: string}
+                    role: {type: string, enum: [all, api, worker]}
+                    host: {type: string}
+                    pid: {type: integer}
+                    started_at: {type: string}
+                    heartbeat_at: {type: string}
+                    silent_s: {type: number, description: Seconds since its last heartbeat.}
+                    claims:
+                      type: array
+                      items: {type: integer}
         '401': {$ref: '#/components/responses/Unauthorized'}
   /api/scenarios:
     get:

@@ -187,45 +187,96 @@ fn serve(a: ServeArgs) -> Result<(), CliError> {
         .build()
         .map_err(|e| CliError::Runtime(format!("cannot start the runtime: {e}")))?;
     rt.block_on(async move {
+        use crate::server::cluster::{self, Role};
         let db = crate::store::redacted(&a.db);
-        let store = crate::store::Store::connect(&a.db, a.db_pool)
+        let store = crate::store::Store::attach(&a.db, a.db_pool)
             .await
             .map_err(|e| CliError::Runtime(format!("--db {db}: {e}")))?;
-        let listener = crate::server::bind(&a.addr).await.map_err(|e| {
-            let message = format!("--addr {}: {e}", a.addr);
-            // Not an address at all, rather than one that cannot be bound.
-            if e.kind() == std::io::ErrorKind::InvalidInput {
-                CliError::Input(message)
-            } else {
-                CliError::Runtime(message)
-            }
-        })?;
-        let local = listener
-            .local_addr()
-            .map_err(|e| CliError::Runtime(e.to_string()))?;
-        tracing::info!(%local, %db, workers, live_sessions = a.live_sessions, "serving");
-        eprintln!(
-            "uavsearch serving on http://{local} (database {db}, {})",
-            store.backend()
-        );
-        let state = crate::server::AppState::new(store, workers, a.token)
+        let timing = cluster::Timing {
+            lease: std::time::Duration::from_secs_f64(a.lease),
+            heartbeat: std::time::Duration::from_secs_f64(a.heartbeat),
+            ..cluster::DEFAULT_TIMING
+        };
+        if a.heartbeat * 3.0 > a.lease {
+            return Err(CliError::Input(format!(
+                "--heartbeat {} s: give less than a third of --lease ({} s), so that a lease outlives a late heartbeat",
+                a.heartbeat, a.lease
+            )));
+        }
+        cluster::check_role(&store, a.role, timing.lease)
+            .await
+            .map_err(|e| CliError::Input(format!("--role {}: {e}", a.role.as_str())))?;
+        if a.role == Role::All {
+            store
+                .interrupt_unfinished()
+                .await
+                .map_err(|e| CliError::Runtime(format!("--db {db}: {e}")))?;
+        }
+        // A worker listens only on its health port, if it has one.
+        let addr = match a.role {
+            Role::Worker => a.health_addr.clone(),
+            _ => Some(a.addr.clone()),
+        };
+        let listener = match &addr {
+            Some(addr) => Some(crate::server::bind(addr).await.map_err(|e| {
+                let flag = if a.role == Role::Worker { "--health-addr" } else { "--addr" };
+                let message = format!("{flag} {addr}: {e}");
+                // Not an address at all, rather than one that cannot be bound.
+                if e.kind() == std::io::ErrorKind::InvalidInput {
+                    CliError::Input(message)
+                } else {
+                    CliError::Runtime(message)
+                }
+            })?),
+            None => None,
+        };
+        let mut state = crate::server::AppState::new(store, workers, a.token)
             .with_cors(cors)
             .with_tiles(a.tiles.clone())
-            .with_live_sessions(a.live_sessions as usize);
-        if !a.no_auto_resume {
+            .with_live_sessions(a.live_sessions as usize)
+            .with_role(a.role);
+        if state.store.is_shared() {
+            let id = cluster::join(&state, a.role, timing)
+                .await
+                .map_err(|e| CliError::Runtime(format!("--db {db}: {e}")))?;
+            state.member = Some(id);
+        }
+        let local = match &listener {
+            Some(l) => Some(l.local_addr().map_err(|e| CliError::Runtime(e.to_string()))?),
+            None => None,
+        };
+        let at = local.map_or("no HTTP".to_string(), |l| format!("http://{l}"));
+        tracing::info!(%at, %db, role = a.role.as_str(), workers, live_sessions = a.live_sessions, "serving");
+        eprintln!(
+            "uavsearch {} on {at} (database {db}, {}{})",
+            if a.role == Role::Worker { "working" } else { "serving" },
+            state.store.backend(),
+            state.member.as_deref().map_or(String::new(), |m| format!(", member {m}"))
+        );
+        if a.role == Role::All && !a.no_auto_resume {
             let resumed = crate::server::routes::resume_interrupted(&state).await;
             if !resumed.is_empty() {
                 eprintln!("resumed interrupted live sessions {resumed:?}");
             }
         }
-        if let Some(days) = a.retain_days {
+        if let (Some(days), true) = (a.retain_days, a.role != Role::Worker) {
             use crate::server::retention;
             let closing = state.closing.subscribe();
             retention::spawn(state.store.clone(), days, retention::INTERVAL, closing);
         }
-        crate::server::serve(listener, state, crate::server::shutdown_signal())
-            .await
-            .map_err(|e| CliError::Runtime(format!("server: {e}")))
+        let signal = crate::server::shutdown_signal();
+        let served = match (listener, a.role) {
+            (Some(l), Role::Worker) => {
+                let router = crate::server::health_app(state.clone());
+                crate::server::serve_router(l, state, router, signal).await
+            }
+            (Some(l), _) => crate::server::serve(l, state, signal).await,
+            (None, _) => {
+                crate::server::work(state, signal).await;
+                Ok(())
+            }
+        };
+        served.map_err(|e| CliError::Runtime(format!("server: {e}")))
     })
 }
 

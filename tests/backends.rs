@@ -247,7 +247,10 @@ async fn finished_run(store: &uavsearch::store::Store) -> i64 {
         .await
         .unwrap();
     store.mark_running(id).await.unwrap();
-    store.finish(id, RunStatus::Done, None, None).await.unwrap();
+    store
+        .finish(id, RunStatus::Done, None, None, None)
+        .await
+        .unwrap();
     id
 }
 

@@ -109,7 +109,7 @@ async fn a_deleted_run_leaves_no_row_and_answers_404() {
         inputs: vec![(0, r#"{"lost": [], "reports": []}"#.into())],
         ..Batch::default()
     };
-    app.state.store.append(id, &batch).await.unwrap();
+    app.state.store.append(id, &batch, None).await.unwrap();
     let db = open(&app.db).await;
     let before = rows_of(&db, id).await;
     let tables: Vec<&str> = before.iter().map(|(t, _)| t.as_str()).collect();

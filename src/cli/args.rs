@@ -83,6 +83,23 @@ pub struct ServeArgs {
     #[arg(long, default_value_t = crate::store::DEFAULT_POOL, value_name = "N",
           value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub db_pool: u32,
+    /// What this process does: all (accept and simulate; the one process
+    /// of its database), api (REST, WebSocket and dashboard; never
+    /// simulates) or worker (claims and simulates runs; no HTTP besides
+    /// --health-addr). api and worker need PostgreSQL.
+    #[arg(long, value_enum, default_value_t = crate::server::cluster::Role::All)]
+    pub role: crate::server::cluster::Role,
+    /// Seconds a worker's claim holds without a heartbeat; past it another
+    /// worker takes the run over and resumes it.
+    #[arg(long, default_value_t = 10.0, value_name = "SECONDS", value_parser = parse_lease)]
+    pub lease: f64,
+    /// Seconds between a process's heartbeats (a worker renews its leases
+    /// with them); less than a third of --lease.
+    #[arg(long, default_value_t = 2.0, value_name = "SECONDS", value_parser = parse_lease)]
+    pub heartbeat: f64,
+    /// A worker's health port: GET /api/health there, nothing else.
+    #[arg(long, value_name = "ADDR")]
+    pub health_addr: Option<String>,
     /// Runs that simulate at once (default: the number of cores).
     #[arg(long)]
     pub workers: Option<usize>,
@@ -112,6 +129,14 @@ pub struct ServeArgs {
     /// more than DAYS days ago: at start, then hourly. Off unless given.
     #[arg(long, value_name = "DAYS", value_parser = parse_retain_days)]
     pub retain_days: Option<u32>,
+}
+
+/// `--lease`, `--heartbeat`: seconds, from 0.1 to 3600.
+fn parse_lease(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if (0.1..=3600.0).contains(&v) => Ok(v),
+        _ => Err("give seconds from 0.1 to 3600".into()),
+    }
 }
 
 /// `--retain-days`: a whole number of days, at least 1.

@@ -266,27 +266,63 @@ pub fn run(
     run_plan(spec, &plan(spec, &Limits::LOCAL)?, progress)
 }
 
-/// Runs a checked plan of `spec`.
+/// Runs a checked plan of `spec`: every job ([`jobs`]) on the rayon pool
+/// ([`run_job`]), then the figures ([`assemble`]).
 pub fn run_plan(
     spec: &ExperimentSpec,
     plan: &Plan,
     progress: &(dyn Fn() + Sync),
 ) -> Result<ExperimentOutput, MissionError> {
-    let (names, missions) = (&plan.names, &plan.missions);
-    let jobs: Vec<(usize, u64)> = (0..missions.len())
-        .flat_map(|v| (0..spec.runs as u64).map(move |k| (v, spec.seed_base + k)))
-        .collect();
+    let jobs = jobs(spec, plan);
     let outputs: Vec<RunOutput> = jobs
         .par_iter()
-        .map(|&(v, seed)| {
-            let out = missions[v].simulation(seed)?.run();
+        .map(|&job| {
+            let out = run_job(plan, job)?;
             progress();
             Ok(out)
         })
         .collect::<Result<_, MissionError>>()?;
+    Ok(assemble(spec, plan, &outputs))
+}
+
+/// The runs of an experiment, in the order [`assemble`] takes their
+/// outputs: (variant index, seed), variant by variant, seeds in order.
+pub fn jobs(spec: &ExperimentSpec, plan: &Plan) -> Vec<(usize, u64)> {
+    (0..plan.missions.len())
+        .flat_map(|v| (0..spec.runs as u64).map(move |k| (v, spec.seed_base + k)))
+        .collect()
+}
+
+/// One run of an experiment: variant `job.0` with seed `job.1`.
+pub fn run_job(plan: &Plan, job: (usize, u64)) -> Result<RunOutput, MissionError> {
+    let (v, seed) = job;
+    let mission = plan
+        .missions
+        .get(v)
+        .ok_or_else(|| MissionError::new("variants", format!("no variant {v}")))?;
+    Ok(mission.simulation(seed)?.run())
+}
+
+/// What [`assemble`] reads of a run's output, and nothing else: the
+/// summary and the global metrics of each step (no UAV rows, events or
+/// timings). An experiment's runs are stored this way while it is
+/// distributed over workers; assembling them gives the same figures.
+pub fn trimmed(mut out: RunOutput) -> RunOutput {
+    for s in &mut out.series {
+        s.uavs = Vec::new();
+    }
+    out.events = Vec::new();
+    out.timing = Default::default();
+    out
+}
+
+/// The experiment's figures from its runs' outputs, in [`jobs`] order.
+pub fn assemble(spec: &ExperimentSpec, plan: &Plan, outputs: &[RunOutput]) -> ExperimentOutput {
+    let (names, missions) = (&plan.names, &plan.missions);
+    let jobs = jobs(spec, plan);
     let runs_of = |v: usize| -> Vec<(u64, &RunOutput)> {
         jobs.iter()
-            .zip(&outputs)
+            .zip(outputs)
             .filter(|((vi, _), _)| *vi == v)
             .map(|((_, s), o)| (*s, o))
             .collect()
@@ -314,14 +350,14 @@ pub fn run_plan(
             })
         })
         .collect();
-    Ok(ExperimentOutput {
+    ExperimentOutput {
         mission: spec.mission.name.clone(),
         runs: spec.runs,
         seed_base: spec.seed_base,
         duration: missions[0].duration,
         variants,
         paired,
-    })
+    }
 }
 
 /// Variant `a` against `b` on the same seeds, each given as its name, its
@@ -429,5 +465,40 @@ fn aggregate(name: &str, runs: &[(u64, &RunOutput)], duration: f64, stream: u64)
                 constraint_violations: r.summary.constraint_violations,
             })
             .collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Runs stored trimmed, as JSON, and assembled elsewhere (a cluster's
+    /// workers) give the experiment one process computes, bit for bit.
+    #[test]
+    fn trimmed_runs_assemble_into_the_same_experiment() {
+        let spec = ExperimentSpec {
+            mission: crate::mission::scenarios::scenario("paper-homogeneous").unwrap(),
+            variants: vec!["S1".into(), "S2".into()],
+            runs: 3,
+            seed_base: 7,
+            duration: Some(30.0),
+            paired: vec![("S1".into(), "S2".into())],
+        };
+        let plan = plan(&spec, &Limits::LOCAL).unwrap();
+        let whole = run_plan(&spec, &plan, &|| {}).unwrap();
+        let outputs: Vec<RunOutput> = jobs(&spec, &plan)
+            .into_iter()
+            .rev()
+            .map(|job| {
+                let text = serde_json::to_string(&trimmed(run_job(&plan, job).unwrap())).unwrap();
+                serde_json::from_str(&text).unwrap()
+            })
+            .rev()
+            .collect();
+        assert_eq!(
+            serde_json::to_string(&assemble(&spec, &plan, &outputs)).unwrap(),
+            serde_json::to_string(&whole).unwrap()
+        );
+        assert_eq!(jobs(&spec, &plan)[3], (1, 7));
     }
 }

@@ -232,6 +232,12 @@ pub struct Health {
     pub version: String,
     /// `"sqlite"` or `"postgres"`.
     pub backend: String,
+    /// `"all"`, `"api"` or `"worker"` (`serve --role`).
+    pub role: String,
+    /// This process's id among the database's (PostgreSQL), else null.
+    pub member: Option<String>,
+    /// The runs this process holds by a claim (a worker's), in id order.
+    pub runs_held: Vec<i64>,
     /// The base map's tile URL template (`serve --tiles`), for the
     /// dashboard's mission editor; null without one.
     pub tiles: Option<String>,

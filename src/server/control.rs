@@ -96,6 +96,8 @@ pub struct RunControl {
     pub hub: Hub,
     /// External-world sessions: telemetry in, plans out.
     pub session: Option<Arc<Session>>,
+    /// The claim's generation of a run a worker claimed.
+    pub claim: Option<i64>,
 }
 
 impl RunControl {
@@ -114,7 +116,14 @@ impl RunControl {
             }),
             wake: Condvar::new(),
             hub: Hub::default(),
+            claim: None,
         }
+    }
+
+    /// The same control for a run claimed with generation `claim`.
+    pub fn claimed(mut self, claim: Option<i64>) -> Self {
+        self.claim = claim;
+        self
     }
 
     /// Refuses further orders and drops those not taken (their senders

@@ -10,6 +10,7 @@
 //! it has and ends `interrupted`), then checkpoint the database.
 
 mod auth;
+pub mod cluster;
 pub mod control;
 pub mod error;
 pub mod export;
@@ -112,6 +113,34 @@ pub async fn serve(
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
     let router = app(state.clone());
+    serve_router(listener, state, router, shutdown).await
+}
+
+/// The router of a worker's health port: `GET /api/health` alone.
+pub fn health_app(state: AppState) -> Router {
+    Router::new()
+        .route("/api/health", axum::routing::get(routes::health))
+        .fallback(routes::not_found)
+        .with_state(state)
+}
+
+/// A worker without a health port: simulates what it claims until
+/// `shutdown`, then stops as [`serve`] does.
+pub async fn work(state: AppState, shutdown: impl Future<Output = ()> + Send + 'static) {
+    shutdown.await;
+    tracing::info!("shutting down");
+    state.closing.send_replace(true);
+    state.runner.interrupt_all();
+    wind_down(&state).await;
+}
+
+/// Serves `router` on `listener` until `shutdown`, then stops in order.
+pub async fn serve_router(
+    listener: tokio::net::TcpListener,
+    state: AppState,
+    router: Router,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> std::io::Result<()> {
     // Every connection task holds a sender: when all are gone, every
     // connection has ended.
     let (open_tx, mut open_rx) = tokio::sync::mpsc::channel::<()>(1);
@@ -170,13 +199,25 @@ pub async fn serve(
     {
         tracing::warn!("connections still open after 10 s; closing them");
     }
+    wind_down(&state).await;
+    Ok(())
+}
+
+/// The end of a shutdown: the runs write what they have (a worker's go
+/// back to the queue), the process leaves the database's members, the
+/// database is checkpointed and closed.
+async fn wind_down(state: &AppState) {
     if !state.runner.idle(Duration::from_secs(30)).await {
         tracing::warn!("runs still active after 30 s");
+    }
+    if let Some(id) = &state.member
+        && let Err(e) = state.store.deregister(id).await
+    {
+        tracing::warn!(error = %e, "could not leave the database's members");
     }
     if let Err(e) = state.store.close().await {
         tracing::error!(error = %e, "could not checkpoint the database");
     }
-    Ok(())
 }
 
 /// Completes on SIGINT or SIGTERM.

@@ -36,7 +36,7 @@ use crate::engine::metrics::Event;
 use crate::experiment::{ExperimentSpec, Plan};
 use crate::protocol::frames::{Done, Telemetry, TelemetryAck};
 use crate::protocol::{ExperimentStatus, Outgoing, Reason, RunStatus};
-use crate::store::Store;
+use crate::store::{Claim, JobClaim, Store, StoreError};
 
 pub use super::simulate::Job;
 
@@ -48,6 +48,8 @@ pub struct Runner {
     /// Batch runs and experiments admitted (running or queued).
     pending: Arc<AtomicUsize>,
     capacity: usize,
+    /// Of `capacity`, the places that wait for a worker.
+    queue: usize,
     /// Live runs admitted.
     live: Arc<AtomicUsize>,
     live_capacity: usize,
@@ -57,6 +59,8 @@ pub struct Runner {
     active: Arc<Mutex<HashMap<i64, Arc<RunControl>>>>,
     /// Runs finished so far by each experiment this process is running.
     experiments: Arc<Mutex<HashMap<i64, Arc<AtomicUsize>>>>,
+    /// Experiment runs this worker simulates by a claim.
+    jobs: Arc<Mutex<Vec<JobClaim>>>,
 }
 
 /// Why a run could not be accepted.
@@ -79,11 +83,13 @@ impl Runner {
             permits: Arc::new(Semaphore::new(workers)),
             pending: Arc::new(AtomicUsize::new(0)),
             capacity: workers + queue,
+            queue,
             live: Arc::new(AtomicUsize::new(0)),
             live_capacity: live,
             pool: Arc::new(pool),
             active: Arc::default(),
             experiments: Arc::default(),
+            jobs: Arc::default(),
         }
     }
 
@@ -219,7 +225,7 @@ impl Runner {
         self.live.load(Ordering::SeqCst)
     }
 
-    async fn permit(&self) -> tokio::sync::OwnedSemaphorePermit {
+    pub(crate) async fn permit(&self) -> tokio::sync::OwnedSemaphorePermit {
         self.permits
             .clone()
             .acquire_owned()
@@ -238,7 +244,7 @@ impl Runner {
         let session = job
             .external
             .map(|x| Arc::new(Session::new(&job.mission, x)));
-        let control = Arc::new(RunControl::new(job.live, job.speed, session));
+        let control = Arc::new(RunControl::new(job.live, job.speed, session).claimed(job.claim));
         self.active().insert(job.id, control.clone());
         tokio::spawn(async move {
             // Live runs never wait for a worker: they take CPU only while
@@ -250,39 +256,122 @@ impl Runner {
                 Some(this.permit().await)
             };
             let id = job.id;
+            let fence = job.claim;
             let end = this.execute(job, &control).await;
             // However it ended (stopped before it started, failed to build,
             // panicked, done), it takes no more orders.
             control.close_inbox();
-            let (status, summary) = match end {
-                Ok(end) => end,
-                Err(e) => {
-                    tracing::error!(run = id, error = %e, "run failed");
-                    (RunStatus::Failed, None)
-                }
-            };
-            let error = (status == RunStatus::Failed).then_some("internal error");
-            if let Err(e) = this
-                .store
-                .finish(id, status, summary.as_deref(), error)
-                .await
-            {
-                tracing::error!(run = id, error = %e, "could not record the run's end");
+            if let Some(done) = this.record_end(id, fence, end).await {
+                control.hub.publish(Message::Done(done.to_text().into()));
             }
-            let summary = summary
-                .as_deref()
-                .and_then(|s| serde_json::from_str(s).ok())
-                .unwrap_or(serde_json::Value::Null);
-            let done = Done {
-                run: id,
-                status,
-                summary,
-            };
-            control.hub.publish(Message::Done(done.to_text().into()));
             this.active().remove(&id);
             drop(permit);
             this.release(live);
         });
+    }
+
+    /// Records how run `id` ended; the stream's `done` frame, unless the
+    /// run is not over: a claimed run that was interrupted goes back to
+    /// the queue for another worker to resume, and one whose claim was
+    /// taken over writes nothing more.
+    async fn record_end(
+        &self,
+        id: i64,
+        fence: Option<i64>,
+        end: Result<End, RunError>,
+    ) -> Option<Done> {
+        let (status, summary) = match (end, fence) {
+            (Err(RunError::Store(StoreError::Fenced { .. })), Some(_)) => {
+                tracing::warn!(
+                    run = id,
+                    "another worker took the run over; this one stopped"
+                );
+                return None;
+            }
+            (Ok((RunStatus::Interrupted, _)), Some(generation)) => {
+                match self.store.release(id, generation).await {
+                    Ok(true) => tracing::info!(run = id, "given back to the queue"),
+                    Ok(false) => tracing::warn!(run = id, "the claim had already gone"),
+                    Err(e) => tracing::error!(run = id, error = %e, "could not give the run back"),
+                }
+                return None;
+            }
+            (Ok(end), _) => end,
+            (Err(e), _) => {
+                tracing::error!(run = id, error = %e, "run failed");
+                (RunStatus::Failed, None)
+            }
+        };
+        let error = (status == RunStatus::Failed).then_some("internal error");
+        match self
+            .store
+            .finish(id, status, summary.as_deref(), error, fence)
+            .await
+        {
+            Ok(()) => {}
+            Err(StoreError::Fenced { .. }) => {
+                tracing::warn!(run = id, "another worker took the run over before its end");
+                return None;
+            }
+            Err(e) => tracing::error!(run = id, error = %e, "could not record the run's end"),
+        }
+        let summary = summary
+            .as_deref()
+            .and_then(|s| serde_json::from_str(s).ok())
+            .unwrap_or(serde_json::Value::Null);
+        Some(Done {
+            run: id,
+            status,
+            summary,
+        })
+    }
+
+    /// The runs this process holds by a claim, with their generations.
+    pub fn held(&self) -> Vec<Claim> {
+        self.active()
+            .iter()
+            .filter_map(|(&run, c)| c.claim.map(|generation| Claim { run, generation }))
+            .collect()
+    }
+
+    /// The experiment runs this process holds by a claim.
+    pub fn held_jobs(&self) -> Vec<JobClaim> {
+        self.jobs
+            .lock()
+            .expect("no thread panics holding the lock")
+            .clone()
+    }
+
+    /// Records that this process holds `job` (`true`) or no longer does.
+    pub fn hold_job(&self, job: JobClaim, held: bool) {
+        let mut jobs = self.jobs.lock().expect("no thread panics holding the lock");
+        jobs.retain(|j| j != &job);
+        if held {
+            jobs.push(job);
+        }
+    }
+
+    /// Stops run `id` as `why` says, if this process runs it.
+    pub fn halt(&self, id: i64, why: Stop) {
+        if let Some(c) = self.control(id) {
+            c.halt(why);
+        }
+    }
+
+    /// Batch runs and experiments admitted now (running or waiting for a
+    /// worker).
+    pub fn batch_pending(&self) -> usize {
+        self.pending.load(Ordering::SeqCst)
+    }
+
+    /// Batch runs that simulate at once.
+    pub fn workers(&self) -> usize {
+        self.capacity - self.queue
+    }
+
+    /// Live runs admitted at most.
+    pub fn live_capacity(&self) -> usize {
+        self.live_capacity
     }
 
     /// What a resumed run replays, from storage.
@@ -312,8 +401,11 @@ impl Runner {
             None
         };
         // The thread applies the orders that came before its first step.
-        self.store.mark_running(job.id).await?;
-        let (sender, written) = writer::start(self.store.clone(), job.id);
+        // (A claim marked the run running.)
+        if job.claim.is_none() {
+            self.store.mark_running(job.id).await?;
+        }
+        let (sender, written) = writer::start(self.store.clone(), job.id, job.claim);
         let thread = control.clone();
         let lane = match (job.live, job.external.is_some()) {
             (true, true) => Lane::External,
@@ -362,17 +454,12 @@ impl Runner {
                         store
                             .finish_experiment(id, ExperimentStatus::Done, Some(&text), None)
                             .await
+                            .map(drop)
                     }
-                    Err(e) => {
-                        store
-                            .finish_experiment(
-                                id,
-                                ExperimentStatus::Failed,
-                                None,
-                                Some(&e.to_string()),
-                            )
-                            .await
-                    }
+                    Err(e) => store
+                        .finish_experiment(id, ExperimentStatus::Failed, None, Some(&e.to_string()))
+                        .await
+                        .map(drop),
                 }
             }
             .await;

@@ -12,12 +12,13 @@ use super::hub::{LiveFrame, Message};
 use super::limits::{BATCH, LIVE_FLUSH};
 use super::plan::plan_frame;
 use super::replay::{Stored, replay};
-use super::session::{ExternalSpec, Session};
+use super::session::{DEFAULT_HEARTBEAT_INTERVALS, ExternalSpec, Session};
 use super::writer::Sender;
 use crate::engine::metrics::{Event, EventKind, StepRecord};
 use crate::engine::sim::Simulation;
 use crate::mission::Mission;
-use crate::protocol::{Outgoing, RunStatus, TimedSummary, World};
+use crate::protocol::rest::RunRow;
+use crate::protocol::{Mode, Outgoing, RunStatus, TimedSummary, World};
 use crate::store::Batch;
 
 /// A run to execute.
@@ -33,9 +34,32 @@ pub struct Job {
     pub resume: bool,
     /// Set for a live session whose world is outside the service.
     pub external: Option<ExternalSpec>,
+    /// A run this worker claimed (PostgreSQL, `serve --role worker`): the
+    /// claim's generation, which every write of the run carries.
+    pub claim: Option<i64>,
 }
 
 impl Job {
+    /// The job of stored run `row`, which runs `mission`: from its start,
+    /// or resuming from its last stored step; `claim` for a worker's claim.
+    pub fn of_row(row: &RunRow, mission: Mission, resume: bool, claim: Option<i64>) -> Job {
+        let dt = mission.dt;
+        Job {
+            id: row.id,
+            seed: row.seed as u64,
+            live: row.mode == Mode::Live,
+            speed: row.speed,
+            resume,
+            external: (row.world == World::External).then(|| ExternalSpec {
+                heartbeat_timeout: row
+                    .heartbeat_timeout
+                    .unwrap_or(dt * DEFAULT_HEARTBEAT_INTERVALS),
+            }),
+            claim,
+            mission,
+        }
+    }
+
     pub fn world(&self) -> World {
         match self.external {
             Some(_) => World::External,

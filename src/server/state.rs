@@ -4,6 +4,7 @@ use std::sync::Arc;
 
 use axum::http::HeaderValue;
 
+use super::cluster::Role;
 use super::limits::{LIVE_SESSIONS, QUEUE};
 use super::runner::Runner;
 use crate::store::Store;
@@ -22,6 +23,10 @@ pub struct AppState {
     /// A base map's tile URL template (`{z}`, `{x}`, `{y}`) the dashboard
     /// draws under the map (`serve --tiles`; none: no base map).
     pub tiles: Option<Arc<str>>,
+    /// What this process does (`serve --role`).
+    pub role: Role,
+    /// This process's id among the database's members (PostgreSQL).
+    pub member: Option<Arc<str>>,
 }
 
 impl AppState {
@@ -33,7 +38,15 @@ impl AppState {
             cors: Arc::from(Vec::new()),
             closing: Arc::new(tokio::sync::watch::channel(false).0),
             tiles: None,
+            role: Role::All,
+            member: None,
         }
+    }
+
+    /// The same state for a process of `role`.
+    pub fn with_role(mut self, role: Role) -> Self {
+        self.role = role;
+        self
     }
 
     /// A base map from tiles at `template` (`https://.../{z}/{x}/{y}.png`).

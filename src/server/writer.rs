@@ -19,13 +19,14 @@ use crate::store::{Batch, Store, StoreError};
 #[derive(Debug)]
 pub struct Stopped;
 
-/// Starts the writer of run `run` on the current runtime: the thread's
-/// half, and the task to finish.
-pub fn start(store: Store, run: i64) -> (Sender, Finish) {
+/// Starts the writer of run `run` on the current runtime (with its
+/// claim's `fence`, for a run a worker claimed): the thread's half, and
+/// the task to finish.
+pub fn start(store: Store, run: i64, fence: Option<i64>) -> (Sender, Finish) {
     let (tx, mut rx) = mpsc::channel::<Batch>(WRITE_QUEUE);
     let task = tokio::spawn(async move {
         while let Some(batch) = rx.recv().await {
-            store.append(run, &batch).await?;
+            store.append(run, &batch, fence).await?;
         }
         Ok(())
     });

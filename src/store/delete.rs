@@ -104,6 +104,10 @@ where
                 Deletion::Active(s.to_string())
             }
             Some(_) => {
+                sqlx::query("DELETE FROM experiment_runs WHERE experiment_id = $1")
+                    .bind(id)
+                    .execute(&mut *tx)
+                    .await?;
                 sqlx::query("DELETE FROM experiments WHERE id = $1")
                     .bind(id)
                     .execute(&mut *tx)

@@ -2,7 +2,7 @@
 
 use sqlx::{ColumnIndex, Encode, Executor, IntoArguments, Type};
 
-use super::{Backend, Column, Result, Sql};
+use super::{Backend, Column, Result, Sql, placeholders};
 use crate::protocol::rest::{Experiment, ExperimentRow};
 use crate::protocol::{ExperimentStatus, Mode, RunStatus, World};
 
@@ -58,18 +58,63 @@ where
     Mode: Column<D>,
     World: Column<D>,
 {
-    /// Stores an accepted experiment request.
-    pub async fn insert_experiment(&self, request: &str, runs_total: i64) -> Result<i64> {
+    pub async fn insert_experiment(
+        &self,
+        request: &str,
+        runs_total: i64,
+        jobs: &[(usize, u64)],
+    ) -> Result<i64> {
         let q = format!(
             "INSERT INTO experiments (status, request, runs_total, created_at) VALUES ($1, $2, $3, {now}) RETURNING id",
             now = D::NOW
         );
-        Ok(sqlx::query_scalar(&q)
+        let mut tx = self.writer.begin_with(D::BEGIN_WRITE).await?;
+        let id: i64 = sqlx::query_scalar(&q)
             .bind(ExperimentStatus::Queued)
             .bind(request)
             .bind(runs_total)
-            .fetch_one(&self.writer)
-            .await?)
+            .fetch_one(&mut *tx)
+            .await?;
+        for (k, chunk) in jobs.chunks(200).enumerate() {
+            let sql = format!(
+                "INSERT INTO experiment_runs (experiment_id, job, variant, seed, status) VALUES {}",
+                placeholders(chunk.len(), 5)
+            );
+            let mut q = sqlx::query(&sql);
+            for (i, &(variant, seed)) in chunk.iter().enumerate() {
+                q = q
+                    .bind(id)
+                    .bind((k * 200 + i) as i64)
+                    .bind(variant as i64)
+                    .bind(seed as i64)
+                    .bind("queued".to_string());
+            }
+            q.execute(&mut *tx).await?;
+        }
+        tx.commit().await?;
+        Ok(id)
+    }
+
+    pub async fn jobs_done(&self, id: i64) -> Result<i64> {
+        Ok(sqlx::query_scalar(
+            "SELECT COUNT(*) FROM experiment_runs WHERE experiment_id = $1 AND status = 'done'",
+        )
+        .bind(id)
+        .fetch_one(&self.pool)
+        .await?)
+    }
+
+    pub async fn job_outputs(&self, id: i64) -> Result<Option<Vec<String>>> {
+        let rows: Vec<(String, Option<String>)> = sqlx::query_as(
+            "SELECT status, output FROM experiment_runs WHERE experiment_id = $1 ORDER BY job",
+        )
+        .bind(id)
+        .fetch_all(&self.pool)
+        .await?;
+        Ok(rows
+            .into_iter()
+            .map(|(status, output)| output.filter(|_| status == "done"))
+            .collect())
     }
 
     pub async fn set_experiment_status(&self, id: i64, status: ExperimentStatus) -> Result<()> {
@@ -88,17 +133,21 @@ where
         status: ExperimentStatus,
         result: Option<&str>,
         error: Option<&str>,
-    ) -> Result<()> {
-        sqlx::query(&format!(
-            "UPDATE experiments SET status = $1, result = $2, error = $3, finished_at = {now} WHERE id = $4", now = D::NOW
+    ) -> Result<bool> {
+        let done = sqlx::query(&format!(
+            "UPDATE experiments SET status = $1, result = $2, error = $3, finished_at = {now} \
+             WHERE id = $4 AND status IN ($5, $6)",
+            now = D::NOW
         ))
         .bind(status)
         .bind(result)
         .bind(error)
         .bind(id)
+        .bind(ExperimentStatus::Queued)
+        .bind(ExperimentStatus::Running)
         .execute(&self.writer)
         .await?;
-        Ok(())
+        Ok(D::rows_affected(&done) == 1)
     }
 
     /// Experiments without their results, newest first.

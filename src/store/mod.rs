@@ -44,7 +44,7 @@ use crate::protocol::rest::{Experiment, ExperimentRow, MissionBrief, StoredInput
 pub use crate::protocol::rest::{MissionRow, RunRow};
 use crate::protocol::{ExperimentStatus, Mode, RunStatus, World};
 pub use delete::{Deletion, RUN_TABLES};
-pub use postgres::DEFAULT_POOL;
+pub use postgres::{Beat, Claim, DEFAULT_POOL, JobClaim, QUEUE_CHANNEL, WorkerRow};
 pub use steps::{Batch, FrameRow, Lateness};
 
 /// What can go wrong in storage.
@@ -56,6 +56,12 @@ pub enum StoreError {
     Migrate(#[from] sqlx::migrate::MigrateError),
     #[error("stored JSON does not parse: {0}")]
     Json(#[from] serde_json::Error),
+    /// A write of a claimed run (or experiment run) whose claim no longer
+    /// holds: another worker took it over, and this one must stop writing.
+    #[error("{what}: this process's claim no longer holds")]
+    Fenced { what: String },
+    #[error("{0} needs PostgreSQL (serve --db postgres://...)")]
+    NeedsPostgres(&'static str),
 }
 
 pub type Result<T> = std::result::Result<T, StoreError>;
@@ -100,6 +106,9 @@ pub trait Backend: Database {
     /// Statements that give a deletion's freed space back (none where the
     /// engine's own vacuum does it).
     const RECLAIM: &'static [&'static str];
+    /// What makes a `SELECT` lock the rows it reads until the transaction
+    /// ends (nothing on SQLite, whose write transaction locks the file).
+    const LOCK_ROW: &'static str;
     /// Statements run before the connections close at shutdown.
     const CLOSE: &'static [&'static str];
     /// A statement answering `"ok"` when the database is sound, if the
@@ -200,22 +209,113 @@ impl Store {
     /// Opens (creating if missing) and migrates the SQLite database file
     /// at `path`; runs that were `running` become `interrupted`.
     pub async fn open(path: &Path) -> Result<Store> {
-        Ok(Store {
+        let store = Store {
             engine: Engine::Sqlite(sqlite::open(path).await?),
-        })
+        };
+        store.interrupt_unfinished().await?;
+        Ok(store)
     }
 
-    /// Opens the database `db` names: a `postgres://` URL (with a pool of
-    /// `pool` connections), a `sqlite:` URL or a SQLite file's path.
+    /// Opens the database `db` names for its one process: [`Store::attach`],
+    /// then the runs and experiments a stopped process left unfinished
+    /// become `interrupted` ([`Store::interrupt_unfinished`]).
     pub async fn connect(db: &str, pool: u32) -> Result<Store> {
-        if is_postgres(db) {
-            Ok(Store {
-                engine: Engine::Postgres(postgres::open(db, pool).await?),
-            })
+        let store = Store::attach(db, pool).await?;
+        store.interrupt_unfinished().await?;
+        Ok(store)
+    }
+
+    /// Opens and migrates the database `db` names, touching no run: a
+    /// `postgres://` URL (with a pool of `pool` connections), a `sqlite:`
+    /// URL or a SQLite file's path.
+    pub async fn attach(db: &str, pool: u32) -> Result<Store> {
+        let engine = if is_postgres(db) {
+            Engine::Postgres(postgres::open(db, pool).await?)
         } else {
             let path = db.strip_prefix("sqlite://").or(db.strip_prefix("sqlite:"));
-            Store::open(Path::new(path.unwrap_or(db))).await
+            Engine::Sqlite(sqlite::open(Path::new(path.unwrap_or(db))).await?)
+        };
+        Ok(Store { engine })
+    }
+
+    /// The PostgreSQL backend, for what only it does (`what`, for the
+    /// error on SQLite).
+    fn postgres(&self, what: &'static str) -> Result<&Sql<sqlx::Postgres>> {
+        match &self.engine {
+            Engine::Postgres(db) => Ok(db),
+            Engine::Sqlite(_) => Err(StoreError::NeedsPostgres(what)),
         }
+    }
+
+    /// Whether several processes may share this database (PostgreSQL).
+    pub fn is_shared(&self) -> bool {
+        matches!(self.engine, Engine::Postgres(_))
+    }
+
+    /// Claims the oldest run `worker` may take (PostgreSQL):
+    /// [`Sql::claim`].
+    pub async fn claim(
+        &self,
+        worker: &str,
+        lease_s: f64,
+        batch: bool,
+        live: bool,
+    ) -> Result<Option<Claim>> {
+        let db = self.postgres("claiming runs")?;
+        db.claim(worker, lease_s, batch, live).await
+    }
+
+    /// A worker's heartbeat (PostgreSQL): [`Sql::beat`].
+    pub async fn beat(
+        &self,
+        worker: &str,
+        lease_s: f64,
+        held: &[Claim],
+        jobs: &[JobClaim],
+    ) -> Result<Beat> {
+        let db = self.postgres("heartbeats")?;
+        db.beat(worker, lease_s, held, jobs).await
+    }
+
+    /// Claims the oldest experiment run nobody holds (PostgreSQL).
+    pub async fn claim_job(&self, worker: &str, lease_s: f64) -> Result<Option<JobClaim>> {
+        self.postgres("claiming runs")?
+            .claim_job(worker, lease_s)
+            .await
+    }
+
+    /// Stores claimed job `claim`'s output (PostgreSQL); the jobs of its
+    /// experiment not done yet.
+    pub async fn finish_job(&self, claim: &JobClaim, output: &str) -> Result<i64> {
+        self.postgres("claiming runs")?
+            .finish_job(claim, output)
+            .await
+    }
+
+    /// Records this process among the database's (PostgreSQL).
+    pub async fn register(&self, id: &str, role: &str, host: &str, pid: i64) -> Result<()> {
+        let db = self.postgres("registering a process")?;
+        db.register(id, role, host, pid).await
+    }
+
+    /// Marks this process stopped (PostgreSQL).
+    pub async fn deregister(&self, id: &str) -> Result<()> {
+        self.postgres("registering a process")?.deregister(id).await
+    }
+
+    /// The processes heard from within `within_s` seconds (PostgreSQL).
+    pub async fn workers(&self, within_s: f64) -> Result<Vec<WorkerRow>> {
+        self.postgres("listing processes")?.workers(within_s).await
+    }
+
+    /// Tells the workers that work was queued (PostgreSQL).
+    pub async fn notify_queue(&self) -> Result<()> {
+        self.postgres("notifying workers")?.notify_queue().await
+    }
+
+    /// A listener of the queue's notifications (PostgreSQL).
+    pub async fn listen_queue(&self) -> Result<sqlx::postgres::PgListener> {
+        self.postgres("listening for work")?.listen_queue().await
     }
 
     /// `"sqlite"` or `"postgres"`.
@@ -245,6 +345,10 @@ macro_rules! forward {
 }
 
 forward! {
+    /// Marks the runs and experiments a stopped process left queued or
+    /// running `interrupted` (they can be resumed); runs a worker holds by
+    /// a claim are left to their leases.
+    fn interrupt_unfinished(&self) -> Result<()>;
     /// Finishes what the engine keeps aside (SQLite copies the
     /// write-ahead log into the file) and closes every connection (at
     /// shutdown).
@@ -265,15 +369,25 @@ forward! {
     fn run_mission(&self, id: i64) -> Result<Option<String>>;
     fn runs(&self, f: &RunFilter) -> Result<Vec<RunRow>>;
     fn mark_running(&self, id: i64) -> Result<()>;
-    /// Ends a run with `status` (and its summary or error).
-    fn finish(&self, id: i64, status: RunStatus, summary: Option<&str>, error: Option<&str>) -> Result<()>;
+    /// Ends a run with `status` (and its summary or error). A claimed run
+    /// gives its claim's `fence` (generation): refused with
+    /// [`StoreError::Fenced`] once another claim took the run.
+    fn finish(&self, id: i64, status: RunStatus, summary: Option<&str>, error: Option<&str>, fence: Option<i64>) -> Result<()>;
+    /// Gives claimed run `id` back to the queue for another worker to
+    /// resume; false when the claim of `generation` no longer holds.
+    fn release(&self, id: i64, generation: i64) -> Result<bool>;
+    /// Cancels run `id` from a process that does not run it: a queued run
+    /// nobody claimed at once, a claimed one at its worker's next
+    /// heartbeat; false when it is neither.
+    fn request_cancel(&self, id: i64) -> Result<bool>;
     /// Puts an interrupted run back in the queue; false when it is not
     /// interrupted.
     fn requeue(&self, id: i64) -> Result<bool>;
 
     /// Writes a batch of steps, their UAV rows, stream frames and events,
-    /// and the run's progress, in one write transaction.
-    fn append(&self, run_id: i64, batch: &Batch) -> Result<()>;
+    /// and the run's progress, in one write transaction; with a claim's
+    /// `fence`, only while that claim holds ([`StoreError::Fenced`]).
+    fn append(&self, run_id: i64, batch: &Batch, fence: Option<i64>) -> Result<()>;
     /// The stored series of a run without its decision times.
     fn series(&self, run_id: i64) -> Result<Vec<StepRecord>>;
     /// The stored series of a run, with every UAV's rows, in step order.
@@ -301,11 +415,19 @@ forward! {
     /// they were written, whatever version wrote them).
     fn events(&self, run_id: i64) -> Result<Vec<serde_json::Value>>;
 
-    /// Stores an accepted experiment request.
-    fn insert_experiment(&self, request: &str, runs_total: i64) -> Result<i64>;
+    /// Stores an accepted experiment request, with its runs as jobs for
+    /// the workers (`jobs`: (variant, seed) in order; none when this
+    /// process runs the experiment itself).
+    fn insert_experiment(&self, request: &str, runs_total: i64, jobs: &[(usize, u64)]) -> Result<i64>;
+    /// Of experiment `id`'s jobs, those done.
+    fn jobs_done(&self, id: i64) -> Result<i64>;
+    /// The stored outputs of experiment `id`'s jobs (JSON), in job order,
+    /// once every job is done; `None` before.
+    fn job_outputs(&self, id: i64) -> Result<Option<Vec<String>>>;
     fn set_experiment_status(&self, id: i64, status: ExperimentStatus) -> Result<()>;
-    /// Ends an experiment with its result or error.
-    fn finish_experiment(&self, id: i64, status: ExperimentStatus, result: Option<&str>, error: Option<&str>) -> Result<()>;
+    /// Ends an experiment with its result or error, unless it has ended:
+    /// true when this call ended it.
+    fn finish_experiment(&self, id: i64, status: ExperimentStatus, result: Option<&str>, error: Option<&str>) -> Result<bool>;
     /// Experiments without their results, newest first.
     fn experiments(&self, limit: i64, offset: i64) -> Result<Vec<ExperimentRow>>;
     /// An experiment with its result (`runs_done` is the caller's to

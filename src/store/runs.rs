@@ -3,7 +3,7 @@
 
 use sqlx::{ColumnIndex, Encode, Executor, IntoArguments, Row, Type};
 
-use super::{Backend, Column, NewRun, Result, RunFilter, Sql};
+use super::{Backend, Column, NewRun, Result, RunFilter, Sql, StoreError};
 use crate::protocol::rest::{MissionBrief, MissionRow, RunRow};
 use crate::protocol::{ExperimentStatus, Mode, RunStatus, World};
 
@@ -86,17 +86,18 @@ where
     Mode: Column<D>,
     World: Column<D>,
 {
-    /// Marks the runs and experiments a stopped process left queued or
-    /// running `interrupted` (queued runs were only in that process's
-    /// memory): they can be resumed.
     pub(super) async fn interrupt_unfinished(&self) -> Result<()> {
-        sqlx::query("UPDATE runs SET status = $1 WHERE status IN ($2, $3)")
+        sqlx::query("UPDATE runs SET status = $1 WHERE status IN ($2, $3) AND claimed_by IS NULL")
             .bind(RunStatus::Interrupted)
             .bind(RunStatus::Queued)
             .bind(RunStatus::Running)
             .execute(&self.writer)
             .await?;
-        sqlx::query("UPDATE experiments SET status = $1 WHERE status IN ($2, $3)")
+        // An experiment of workers' jobs carries on with them.
+        sqlx::query(
+            "UPDATE experiments SET status = $1 WHERE status IN ($2, $3) \
+             AND NOT EXISTS (SELECT 1 FROM experiment_runs j WHERE j.experiment_id = experiments.id)",
+        )
             .bind(ExperimentStatus::Interrupted)
             .bind(ExperimentStatus::Queued)
             .bind(ExperimentStatus::Running)
@@ -262,21 +263,74 @@ where
         status: RunStatus,
         summary: Option<&str>,
         error: Option<&str>,
+        fence: Option<i64>,
     ) -> Result<()> {
-        sqlx::query(&format!(
-            "UPDATE runs SET status = $1, summary = $2, error = $3, finished_at = {now} WHERE id = $4", now = D::NOW
+        let done = sqlx::query(&format!(
+            "UPDATE runs SET status = $1, summary = $2, error = $3, finished_at = {now}, \
+             claimed_by = NULL, lease_until = NULL WHERE id = $4 AND ($5 IS NULL OR generation = $5)",
+            now = D::NOW
         ))
         .bind(status)
         .bind(summary)
         .bind(error)
         .bind(id)
+        .bind(fence)
         .execute(&self.writer)
         .await?;
+        if fence.is_some() && D::rows_affected(&done) == 0 {
+            return Err(StoreError::Fenced {
+                what: format!("run {id}"),
+            });
+        }
         Ok(())
     }
 
-    /// Puts an interrupted run back in the queue; false when it is not
-    /// interrupted.
+    /// Gives claimed run `id` back to the queue (its holder stops without
+    /// finishing it: another worker resumes it from its stored steps);
+    /// false when the claim of `generation` no longer holds.
+    pub async fn release(&self, id: i64, generation: i64) -> Result<bool> {
+        let done = sqlx::query(
+            "UPDATE runs SET status = $1, claimed_by = NULL, lease_until = NULL \
+             WHERE id = $2 AND generation = $3 AND status = $4",
+        )
+        .bind(RunStatus::Queued)
+        .bind(id)
+        .bind(generation)
+        .bind(RunStatus::Running)
+        .execute(&self.writer)
+        .await?;
+        Ok(D::rows_affected(&done) == 1)
+    }
+
+    /// Cancels run `id` from a process that does not hold it: a queued run
+    /// nobody claimed ends `cancelled` at once; a claimed one is flagged,
+    /// and its worker stops it at its next heartbeat. False when the run
+    /// is neither.
+    pub async fn request_cancel(&self, id: i64) -> Result<bool> {
+        let done = sqlx::query(&format!(
+            "UPDATE runs SET status = $1, finished_at = {now} \
+             WHERE id = $2 AND status = $3 AND claimed_by IS NULL",
+            now = D::NOW
+        ))
+        .bind(RunStatus::Cancelled)
+        .bind(id)
+        .bind(RunStatus::Queued)
+        .execute(&self.writer)
+        .await?;
+        if D::rows_affected(&done) == 1 {
+            return Ok(true);
+        }
+        let done = sqlx::query(
+            "UPDATE runs SET cancel_requested = $1 WHERE id = $2 AND status = $3 AND claimed_by IS NOT NULL",
+        )
+        .bind(true)
+        .bind(id)
+        .bind(RunStatus::Running)
+        .execute(&self.writer)
+        .await?;
+        Ok(D::rows_affected(&done) == 1)
+    }
+
     pub async fn requeue(&self, id: i64) -> Result<bool> {
         let done = sqlx::query(
             "UPDATE runs SET status = $1, finished_at = NULL WHERE id = $2 AND status = $3",

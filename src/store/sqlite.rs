@@ -30,6 +30,7 @@ impl Backend for Sqlite {
         "PRAGMA incremental_vacuum",
         "PRAGMA wal_checkpoint(PASSIVE)",
     ];
+    const LOCK_ROW: &'static str = "";
     const CLOSE: &'static [&'static str] = &["PRAGMA wal_checkpoint(TRUNCATE)"];
     const INTEGRITY: Option<&'static str> = Some("PRAGMA integrity_check");
 
@@ -63,8 +64,7 @@ async fn make_incremental(writer: &SqlitePool) -> Result<()> {
     Ok(())
 }
 
-/// Opens (creating if missing) and migrates the database at `path`; runs
-/// that were `running` become `interrupted`.
+/// Opens (creating if missing) and migrates the database at `path`.
 pub(super) async fn open(path: &Path) -> Result<Sql<Sqlite>> {
     let options = SqliteConnectOptions::from_str("sqlite:")?
         .filename(path)
@@ -88,7 +88,5 @@ pub(super) async fn open(path: &Path) -> Result<Sql<Sqlite>> {
         .max_connections(4)
         .connect_with(options.read_only(true))
         .await?;
-    let db = Sql { pool, writer };
-    db.interrupt_unfinished().await?;
-    Ok(db)
+    Ok(Sql { pool, writer })
 }

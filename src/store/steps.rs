@@ -4,7 +4,7 @@
 
 use sqlx::{ColumnIndex, Encode, Executor, IntoArguments, Row, Type};
 
-use super::{Backend, Column, Result, Sql, placeholders};
+use super::{Backend, Column, Result, Sql, StoreError, placeholders};
 use crate::engine::metrics::{Event, FlightState, FlightStep, StepRecord, UavStep};
 use crate::protocol::TimedRecord;
 use crate::protocol::rest::StoredInput;
@@ -258,11 +258,30 @@ where
 
     /// Writes a batch of steps, their UAV rows, stream frames and events,
     /// and the run's progress, in one `BEGIN IMMEDIATE` transaction.
-    pub async fn append(&self, run_id: i64, batch: &Batch) -> Result<()> {
+    pub async fn append(&self, run_id: i64, batch: &Batch, fence: Option<i64>) -> Result<()> {
         if batch.is_empty() {
             return Ok(());
         }
         let mut tx = self.writer.begin_with(D::BEGIN_WRITE).await?;
+        if let Some(generation) = fence {
+            // The claim still holds, and holds until the commit: the row
+            // stays locked, so a new claim waits for this batch or finds
+            // it written.
+            let held: Option<i64> = sqlx::query_scalar(&format!(
+                "SELECT id FROM runs WHERE id = $1 AND generation = $2 AND status = $3{}",
+                D::LOCK_ROW
+            ))
+            .bind(run_id)
+            .bind(generation)
+            .bind(RunStatus::Running)
+            .fetch_optional(&mut *tx)
+            .await?;
+            if held.is_none() {
+                return Err(StoreError::Fenced {
+                    what: format!("run {run_id}"),
+                });
+            }
+        }
         Self::insert_steps(&mut tx, run_id, &batch.steps).await?;
         Self::insert_uav_steps(&mut tx, run_id, &batch.steps).await?;
         for f in &batch.frames {

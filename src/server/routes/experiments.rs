@@ -19,11 +19,21 @@ use crate::server::state::AppState;
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ExperimentRequest {
-    #[serde(default, deserialize_with = "present")]
+    // Absent, not null, when not given: the stored request reads back
+    // (a worker rebuilds the experiment from it), and null is refused.
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
     mission_id: Option<i64>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     mission: Option<serde_json::Value>,
-    #[serde(default, deserialize_with = "present")]
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
     scenario: Option<String>,
     /// Default: every variant of the mission (or the mission itself).
     #[serde(default)]
@@ -32,7 +42,11 @@ pub struct ExperimentRequest {
     runs: usize,
     #[serde(default)]
     seed_base: u64,
-    #[serde(default, deserialize_with = "present")]
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
     duration: Option<f64>,
     /// Variant pairs to compare seed by seed.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -52,7 +66,10 @@ fn default_runs() -> usize {
 
 /// The experiment a request asks for, checked by the experiment module
 /// against the service's limits ([`Limits::SERVICE`]).
-async fn spec(s: &AppState, req: &ExperimentRequest) -> ApiResult<(ExperimentSpec, Plan)> {
+pub(crate) async fn spec(
+    s: &AppState,
+    req: &ExperimentRequest,
+) -> ApiResult<(ExperimentSpec, Plan)> {
     let mission = source(s, req.mission_id, &req.mission, &req.scenario).await?;
     let variants = if req.variants.is_empty() {
         mission.variant_names()
@@ -87,11 +104,20 @@ pub async fn create(State(s): State<AppState>, Body(body): Body) -> ApiResult<Re
     let (spec, plan) = spec(&s, &req).await?;
     let total = plan.runs_total(&spec) as i64;
     let request = serde_json::to_string(&req).expect("requests serialise");
-    let id = reserved(&s, false, async {
-        Ok(s.store.insert_experiment(&request, total).await?)
-    })
-    .await?;
-    s.runner.start_experiment(id, spec, plan);
+    let id = if s.role.simulates() {
+        let id = reserved(&s, false, async {
+            Ok(s.store.insert_experiment(&request, total, &[]).await?)
+        })
+        .await?;
+        s.runner.start_experiment(id, spec, plan);
+        id
+    } else {
+        // An API server: each run is a job for the workers.
+        let jobs = crate::experiment::jobs(&spec, &plan);
+        let id = s.store.insert_experiment(&request, total, &jobs).await?;
+        crate::server::cluster::queued(&s).await;
+        id
+    };
     Ok((
         StatusCode::ACCEPTED,
         Json(ExperimentQueued {
@@ -128,6 +154,8 @@ pub async fn get_one(
     x.runs_done = match (s.runner.experiment_progress(x.row.id), x.row.status) {
         (Some(n), _) => n as i64,
         (None, ExperimentStatus::Done) => x.row.runs_total,
+        // Run by workers, one job per run.
+        (None, _) if s.store.is_shared() => s.store.jobs_done(x.row.id).await?,
         _ => 0,
     };
     Ok(Json(x))

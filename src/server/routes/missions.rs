@@ -12,14 +12,31 @@ use crate::protocol::rest::{Health, MissionBrief, MissionCreated, MissionRow, Sc
 use crate::server::error::{ApiError, Body, RawBody};
 use crate::server::lookup::{ApiResult, id, off_thread, well_formed};
 use crate::server::state::AppState;
+use crate::store::WorkerRow;
 
 pub async fn health(State(s): State<AppState>) -> Json<Health> {
+    let mut runs_held: Vec<i64> = s.runner.held().iter().map(|c| c.run).collect();
+    runs_held.sort_unstable();
     Json(Health {
         status: "ok".into(),
         version: env!("CARGO_PKG_VERSION").into(),
         backend: s.store.backend().into(),
+        role: s.role.as_str().into(),
+        member: s.member.as_deref().map(str::to_string),
+        runs_held,
         tiles: s.tiles.as_deref().map(str::to_string),
     })
+}
+
+/// `GET /api/cluster`: the processes attached to the database and heard
+/// from within a minute, with their last heartbeat and the runs each
+/// holds (PostgreSQL; a SQLite database has one process, which is not
+/// listed).
+pub async fn cluster(State(s): State<AppState>) -> ApiResult<Json<Vec<WorkerRow>>> {
+    if !s.store.is_shared() {
+        return Ok(Json(Vec::new()));
+    }
+    Ok(Json(s.store.workers(60.0).await?))
 }
 
 pub async fn list_scenarios() -> ApiResult<Json<Vec<ScenarioEntry>>> {

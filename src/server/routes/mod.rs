@@ -22,11 +22,14 @@ use super::lookup::ApiResult;
 use super::state::AppState;
 use crate::store::Deletion;
 
+pub(crate) use experiments::spec as experiment_spec;
+pub use missions::health;
 pub use runs::resume_interrupted;
 
 pub fn routes() -> Router<AppState> {
     Router::new()
         .route("/health", get(missions::health))
+        .route("/cluster", get(missions::cluster))
         .route("/scenarios", get(missions::list_scenarios))
         .route("/scenarios/{name}", get(missions::get_scenario))
         .route(

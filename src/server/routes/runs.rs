@@ -11,6 +11,7 @@ use super::{default_limit, deleted, page, present, reserved, source, unprocessab
 use crate::mission::Mission;
 use crate::protocol::rest::{PacingStatus, RunQueued, RunView};
 use crate::protocol::{Mode, RunStatus, World};
+use crate::server::cluster;
 use crate::server::error::{ApiError, Body};
 use crate::server::limits::LATE_TOLERANCE;
 use crate::server::limits::{MAX_SPEED, MIN_SPEED};
@@ -135,6 +136,12 @@ pub async fn create(State(s): State<AppState>, Body(body): Body) -> ApiResult<Re
         heartbeat_timeout: heartbeat,
     };
     let live = mode == Mode::Live;
+    if !s.role.simulates() {
+        // An API server: the run waits in the table for a worker.
+        let id = s.store.insert_run(&new).await?;
+        cluster::queued(&s).await;
+        return Ok(queued(id, None));
+    }
     let id = reserved(&s, live, async { Ok(s.store.insert_run(&new).await?) }).await?;
     s.runner.start(Job {
         id,
@@ -146,16 +153,19 @@ pub async fn create(State(s): State<AppState>, Body(body): Body) -> ApiResult<Re
         external: heartbeat.map(|h| ExternalSpec {
             heartbeat_timeout: h,
         }),
+        claim: None,
     });
-    Ok((
-        StatusCode::ACCEPTED,
-        Json(RunQueued {
-            id,
-            status: RunStatus::Queued,
-            from_step: None,
-        }),
-    )
-        .into_response())
+    Ok(queued(id, None))
+}
+
+/// The 202 of a run accepted (resuming from `from_step`).
+fn queued(id: i64, from_step: Option<i64>) -> Response {
+    let body = RunQueued {
+        id,
+        status: RunStatus::Queued,
+        from_step,
+    };
+    (StatusCode::ACCEPTED, Json(body)).into_response()
 }
 
 #[derive(Debug, Deserialize)]
@@ -241,7 +251,11 @@ pub async fn get_one(
 pub async fn cancel(State(s): State<AppState>, Path(raw): Path<String>) -> ApiResult<Response> {
     let row = stored_run(&s, &raw).await?;
     let id = row.id;
-    if !row.status.is_active() || !s.runner.cancel(id) {
+    // A run of another process (a worker's) is cancelled through the
+    // database: at once while queued, at its worker's next heartbeat.
+    let cancelling = row.status.is_active()
+        && (s.runner.cancel(id) || (s.store.is_shared() && s.store.request_cancel(id).await?));
+    if !cancelling {
         return Err(ApiError::new(
             StatusCode::CONFLICT,
             format!(
@@ -278,6 +292,20 @@ pub async fn resume_row(s: &AppState, row: RunRow, mission: Mission) -> ApiResul
             ),
         ));
     }
+    if !s.role.simulates() {
+        if !s.store.requeue(row.id).await? {
+            return Err(ApiError::new(
+                StatusCode::CONFLICT,
+                format!("run {} is no longer interrupted", row.id),
+            ));
+        }
+        cluster::queued(s).await;
+        return Ok(RunQueued {
+            id: row.id,
+            status: RunStatus::Queued,
+            from_step: Some(row.steps_done),
+        });
+    }
     reserved(s, row.mode == Mode::Live, async {
         match s.store.requeue(row.id).await? {
             true => Ok(()),
@@ -288,20 +316,7 @@ pub async fn resume_row(s: &AppState, row: RunRow, mission: Mission) -> ApiResul
         }
     })
     .await?;
-    let dt = mission.dt;
-    s.runner.start(Job {
-        id: row.id,
-        mission,
-        seed: row.seed as u64,
-        live: row.mode == Mode::Live,
-        speed: row.speed,
-        resume: true,
-        external: (row.world == World::External).then(|| ExternalSpec {
-            heartbeat_timeout: row
-                .heartbeat_timeout
-                .unwrap_or(dt * DEFAULT_HEARTBEAT_INTERVALS),
-        }),
-    });
+    s.runner.start(Job::of_row(&row, mission, true, None));
     Ok(RunQueued {
         id: row.id,
         status: RunStatus::Queued,
