@@ -240,6 +240,12 @@ fn serve(a: ServeArgs) -> Result<(), CliError> {
                 .await
                 .map_err(|e| CliError::Runtime(format!("--db {db}: {e}")))?;
             state.member = Some(id);
+            if a.role == Role::Api {
+                let news = cluster::follow(&state)
+                    .await
+                    .map_err(|e| CliError::Runtime(format!("--db {db}: {e}")))?;
+                state.news = Some(news);
+            }
         }
         let local = match &listener {
             Some(l) => Some(l.local_addr().map_err(|e| CliError::Runtime(e.to_string()))?),

@@ -191,6 +191,30 @@ async fn workers_that_die_stall_or_stop_lose_no_run_and_write_nothing_twice() {
         ));
     }
 
+    // A client of the API server follows the first live run, whichever
+    // worker simulates it, across the kill below.
+    let (ws, _) =
+        tokio_tungstenite::connect_async(format!("ws://{api_addr}/api/runs/{}/stream", runs[0].0))
+            .await
+            .unwrap();
+    let follower = tokio::spawn(async move {
+        use futures_util::StreamExt;
+        let mut ws = ws;
+        let mut frames: Vec<Value> = Vec::new();
+        while let Ok(Some(Ok(m))) = tokio::time::timeout(Duration::from_secs(120), ws.next()).await
+        {
+            if let tokio_tungstenite::tungstenite::Message::Text(t) = m {
+                let v: Value = serde_json::from_str(&t).unwrap();
+                let done = v["type"] == "done";
+                frames.push(v);
+                if done {
+                    break;
+                }
+            }
+        }
+        frames
+    });
+
     // An experiment: each of its runs a job of its own.
     let experiment_body = r#"{"scenario": "paper-homogeneous", "variants": ["S1", "S2"], "runs": 6, "seed_base": 5, "duration": 60, "paired": [{"a": "S1", "b": "S2"}]}"#;
     let (s, v) = post_json(&api_addr, "/api/experiments", experiment_body).await;
@@ -245,6 +269,25 @@ async fn workers_that_die_stall_or_stop_lose_no_run_and_write_nothing_twice() {
             "run {id}"
         );
     }
+    // The follower got every step once, in order, then `done`.
+    let frames = follower.await.unwrap();
+    let steps: Vec<u64> = frames
+        .iter()
+        .filter(|f| f["type"] == "step")
+        .map(|f| f["step"].as_u64().unwrap())
+        .collect();
+    assert_eq!(
+        steps,
+        (0..=300).collect::<Vec<u64>>(),
+        "the stream from the API server"
+    );
+    let last = frames.last().unwrap();
+    assert_eq!(
+        (last["type"].as_str(), last["status"].as_str()),
+        (Some("done"), Some("done")),
+        "{last}"
+    );
+
     // The experiment, assembled from its jobs, equals the one a single
     // process computes on SQLite.
     let distributed = wait_experiment(api_addr, experiment).await;

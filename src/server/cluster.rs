@@ -151,6 +151,42 @@ pub async fn join(state: &AppState, role: Role, timing: Timing) -> Result<Arc<st
     Ok(id)
 }
 
+/// Completes once the server shuts down.
+async fn closed(closing: &mut tokio::sync::watch::Receiver<bool>) {
+    let _ = closing.wait_for(|c| *c).await;
+}
+
+/// Follows the runs other processes write (an API server): every new
+/// step or end they commit, as the run's id, until `state.closing`.
+pub async fn follow(state: &AppState) -> Result<tokio::sync::broadcast::Sender<i64>, StoreError> {
+    let mut listener = state.store.listen_steps().await?;
+    let (tx, _) = tokio::sync::broadcast::channel(4096);
+    let news = tx.clone();
+    let mut closing = state.closing.subscribe();
+    tokio::spawn(async move {
+        loop {
+            tokio::select! {
+                n = listener.recv() => match n {
+                    Ok(n) => {
+                        let run = n.payload().split(':').next().and_then(|r| r.parse().ok());
+                        if let Some(run) = run {
+                            let _ = news.send(run);
+                        }
+                    }
+                    // The listener reconnects by itself on its next recv;
+                    // the streams poll meanwhile.
+                    Err(e) => {
+                        tracing::warn!(error = %e, "lost the step notifications; reconnecting");
+                        tokio::time::sleep(Duration::from_millis(200)).await;
+                    }
+                },
+                _ = closed(&mut closing) => return,
+            }
+        }
+    });
+    Ok(tx)
+}
+
 /// Renews this process's heartbeat and its runs' leases; stops the runs it
 /// lost and cancels those an API server flagged.
 async fn heartbeat(state: AppState, id: Arc<str>, timing: Timing) {
@@ -180,7 +216,7 @@ async fn heartbeat(state: AppState, id: Arc<str>, timing: Timing) {
         }
         tokio::select! {
             _ = tokio::time::sleep(timing.heartbeat) => {}
-            _ = closing.wait_for(|c| *c) => return,
+            _ = closed(&mut closing) => return,
         }
     }
 }
@@ -249,7 +285,7 @@ async fn claim_loop(state: AppState, id: Arc<str>, timing: Timing) {
         tokio::select! {
             _ = notified => {}
             _ = tokio::time::sleep(timing.poll) => {}
-            _ = closing.wait_for(|c| *c) => return,
+            _ = closed(&mut closing) => return,
         }
     }
 }

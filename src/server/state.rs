@@ -27,6 +27,9 @@ pub struct AppState {
     pub role: Role,
     /// This process's id among the database's members (PostgreSQL).
     pub member: Option<Arc<str>>,
+    /// Runs other processes wrote new steps of, or ended (an API server on
+    /// PostgreSQL: the streams of runs a worker simulates follow them).
+    pub news: Option<tokio::sync::broadcast::Sender<i64>>,
 }
 
 impl AppState {
@@ -40,6 +43,7 @@ impl AppState {
             tiles: None,
             role: Role::All,
             member: None,
+            news: None,
         }
     }
 

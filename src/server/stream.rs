@@ -34,6 +34,7 @@ use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::Response;
 use tokio::sync::broadcast::error::RecvError;
 
+use super::cluster::Role;
 use super::error::{ApiError, refusal_status};
 use super::frame::{Maps, StepFrame};
 use super::hub::Message;
@@ -80,6 +81,8 @@ struct Feed {
     finished: bool,
     /// The run was deleted: the stream ends without `done`.
     deleted: bool,
+    /// Runs other processes wrote steps of (an API server on PostgreSQL).
+    news: Option<tokio::sync::broadcast::Receiver<i64>>,
 }
 
 impl Feed {
@@ -162,6 +165,35 @@ impl Feed {
                         self.finished = true;
                         continue;
                     };
+                    if row.status.is_active() && self.state.role == Role::Api {
+                        // A worker runs it: its next commit says so (poll
+                        // meanwhile, and without the notifications).
+                        let run = self.run;
+                        let closed = match &mut self.news {
+                            Some(news) => {
+                                let wait = async {
+                                    loop {
+                                        match news.recv().await {
+                                            Ok(r) if r != run => {}
+                                            Err(RecvError::Closed) => return true,
+                                            _ => return false,
+                                        }
+                                    }
+                                };
+                                tokio::time::timeout(Duration::from_secs(1), wait)
+                                    .await
+                                    .unwrap_or(false)
+                            }
+                            None => {
+                                tokio::time::sleep(Duration::from_millis(200)).await;
+                                false
+                            }
+                        };
+                        if closed {
+                            self.news = None;
+                        }
+                        continue;
+                    }
                     let (status, summary) = (row.status, row.summary.unwrap_or_default());
                     let done = Done {
                         run: self.run,
@@ -340,6 +372,7 @@ pub async fn session(
     let mut closing = state.closing.subscribe();
     let cells = Grid::new(mission.area.width, mission.area.height, mission.area.cell).len();
     let first = hello(&row, &mission, from_step, state.tiles.as_deref());
+    let state_news = state.news.as_ref().map(|n| n.subscribe());
     let mut feed = Feed {
         state,
         run,
@@ -350,6 +383,7 @@ pub async fn session(
         out: VecDeque::from([first]),
         finished: false,
         deleted: false,
+        news: state_news,
     };
     let mut ping = tokio::time::interval(PING);
     ping.tick().await;

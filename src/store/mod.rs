@@ -44,7 +44,7 @@ use crate::protocol::rest::{Experiment, ExperimentRow, MissionBrief, StoredInput
 pub use crate::protocol::rest::{MissionRow, RunRow};
 use crate::protocol::{ExperimentStatus, Mode, RunStatus, World};
 pub use delete::{Deletion, RUN_TABLES};
-pub use postgres::{Beat, Claim, DEFAULT_POOL, JobClaim, QUEUE_CHANNEL, WorkerRow};
+pub use postgres::{Beat, Claim, DEFAULT_POOL, JobClaim, QUEUE_CHANNEL, STEPS_CHANNEL, WorkerRow};
 pub use steps::{Batch, FrameRow, Lateness};
 
 /// What can go wrong in storage.
@@ -109,6 +109,10 @@ pub trait Backend: Database {
     /// What makes a `SELECT` lock the rows it reads until the transaction
     /// ends (nothing on SQLite, whose write transaction locks the file).
     const LOCK_ROW: &'static str;
+    /// A statement that tells the other processes, when the transaction
+    /// commits, that a run has new steps or ended (its one parameter:
+    /// `"RUN:STEP"`, or `"RUN:end"`); none where one process serves.
+    const NOTIFY_STEPS: Option<&'static str>;
     /// Statements run before the connections close at shutdown.
     const CLOSE: &'static [&'static str];
     /// A statement answering `"ok"` when the database is sound, if the
@@ -311,6 +315,12 @@ impl Store {
     /// Tells the workers that work was queued (PostgreSQL).
     pub async fn notify_queue(&self) -> Result<()> {
         self.postgres("notifying workers")?.notify_queue().await
+    }
+
+    /// A listener of the runs' new steps (PostgreSQL): payloads
+    /// `"RUN:STEP"` and `"RUN:end"`.
+    pub async fn listen_steps(&self) -> Result<sqlx::postgres::PgListener> {
+        self.postgres("following runs")?.listen(STEPS_CHANNEL).await
     }
 
     /// A listener of the queue's notifications (PostgreSQL).

@@ -19,6 +19,7 @@ impl Backend for Postgres {
     // Autovacuum gives dead rows' space back on its own.
     const RECLAIM: &'static [&'static str] = &[];
     const LOCK_ROW: &'static str = " FOR UPDATE";
+    const NOTIFY_STEPS: Option<&'static str> = Some("SELECT pg_notify('uavsearch_steps', $1)");
     const CLOSE: &'static [&'static str] = &[];
     const INTEGRITY: Option<&'static str> = None;
 
@@ -98,6 +99,9 @@ pub struct WorkerRow {
 
 /// The notification channel of new work: a run or experiment job queued.
 pub const QUEUE_CHANNEL: &str = "uavsearch_queue";
+/// The notification channel of runs' new steps and ends (payload
+/// `"RUN:STEP"`, `"RUN:end"`), sent as the writing transaction commits.
+pub const STEPS_CHANNEL: &str = "uavsearch_steps";
 
 impl Sql<Postgres> {
     /// Claims the oldest run this worker may take: a queued run nobody
@@ -316,8 +320,13 @@ impl Sql<Postgres> {
 
     /// A listener of [`QUEUE_CHANNEL`] on a connection of its own.
     pub async fn listen_queue(&self) -> Result<sqlx::postgres::PgListener> {
+        self.listen(QUEUE_CHANNEL).await
+    }
+
+    /// A listener of `channel` on a connection of its own.
+    pub async fn listen(&self, channel: &str) -> Result<sqlx::postgres::PgListener> {
         let mut l = sqlx::postgres::PgListener::connect_with(&self.writer).await?;
-        l.listen(QUEUE_CHANNEL).await?;
+        l.listen(channel).await?;
         Ok(l)
     }
 }

@@ -282,6 +282,12 @@ where
                 what: format!("run {id}"),
             });
         }
+        if let Some(notify) = D::NOTIFY_STEPS {
+            sqlx::query(notify)
+                .bind(format!("{id}:end"))
+                .execute(&self.writer)
+                .await?;
+        }
         Ok(())
     }
 
@@ -318,6 +324,12 @@ where
         .execute(&self.writer)
         .await?;
         if D::rows_affected(&done) == 1 {
+            if let Some(notify) = D::NOTIFY_STEPS {
+                sqlx::query(notify)
+                    .bind(format!("{id}:end"))
+                    .execute(&self.writer)
+                    .await?;
+            }
             return Ok(true);
         }
         let done = sqlx::query(

@@ -31,6 +31,7 @@ impl Backend for Sqlite {
         "PRAGMA wal_checkpoint(PASSIVE)",
     ];
     const LOCK_ROW: &'static str = "";
+    const NOTIFY_STEPS: Option<&'static str> = None;
     const CLOSE: &'static [&'static str] = &["PRAGMA wal_checkpoint(TRUNCATE)"];
     const INTEGRITY: Option<&'static str> = Some("PRAGMA integrity_check");
 

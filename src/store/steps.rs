@@ -327,6 +327,12 @@ where
                 .bind(run_id)
                 .execute(&mut *tx)
                 .await?;
+            if let Some(notify) = D::NOTIFY_STEPS {
+                sqlx::query(notify)
+                    .bind(format!("{run_id}:{}", last.record.step))
+                    .execute(&mut *tx)
+                    .await?;
+            }
         }
         tx.commit().await?;
         Ok(())
