@@ -783,6 +783,11 @@ paths:
         '409': {$ref: '#/components/responses/Conflict'}
         '413': {$ref: '#/components/responses/TooLarge'}
         '422': {$ref: '#/components/responses/Unprocessable'}
+        '504':
+          description: An API server (`serve --role api`) waited 10 s for the worker that runs the run to answer.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Error'}
   /api/runs/{id}/stream:
     get:
       summary: The run's frames over a WebSocket (upgrade required).

@@ -241,10 +241,11 @@ fn serve(a: ServeArgs) -> Result<(), CliError> {
                 .map_err(|e| CliError::Runtime(format!("--db {db}: {e}")))?;
             state.member = Some(id);
             if a.role == Role::Api {
-                let news = cluster::follow(&state)
+                let heard = cluster::follow(&state)
                     .await
                     .map_err(|e| CliError::Runtime(format!("--db {db}: {e}")))?;
-                state.news = Some(news);
+                state.news = Some(heard.news);
+                state.replies = Some(heard.replies);
             }
         }
         let local = match &listener {

@@ -215,6 +215,28 @@ async fn workers_that_die_stall_or_stop_lose_no_run_and_write_nothing_twice() {
         frames
     });
 
+    // Orders through the API server reach the worker that runs the live
+    // run and come back as the command event (pacing: the series stays
+    // the uninterrupted one); a bad one is refused by the API server.
+    let commands = format!("/api/runs/{}/commands", runs[1].0);
+    let (s, v) = post_json(
+        &api_addr,
+        &commands,
+        r#"{"kind": "set_speed", "speed": 120}"#,
+    )
+    .await;
+    assert_eq!((s, v["kind"].as_str()), (200, Some("command")), "{v}");
+    let (s, v) = post_json(
+        &api_addr,
+        &commands,
+        r#"{"kind": "set_speed", "speed": -1}"#,
+    )
+    .await;
+    assert_eq!(s, 422, "{v}");
+    let batch = format!("/api/runs/{}/commands", runs[3].0);
+    let (s, v) = post_json(&api_addr, &batch, r#"{"kind": "pause"}"#).await;
+    assert_eq!(s, 409, "{v}");
+
     // An experiment: each of its runs a job of its own.
     let experiment_body = r#"{"scenario": "paper-homogeneous", "variants": ["S1", "S2"], "runs": 6, "seed_base": 5, "duration": 60, "paired": [{"a": "S1", "b": "S2"}]}"#;
     let (s, v) = post_json(&api_addr, "/api/experiments", experiment_body).await;

@@ -111,6 +111,15 @@ async fn a_deleted_run_leaves_no_row_and_answers_404() {
     };
     app.state.store.append(id, &batch, None).await.unwrap();
     let db = open(&app.db).await;
+    // Nor an order a worker answered (a PostgreSQL cluster's table).
+    sqlx::query(
+        "INSERT INTO commands (run_id, body, status, reply, created_at) \
+         VALUES (?, '{\"kind\": \"pause\"}', 'answered', '{\"ended\": true}', 'then')",
+    )
+    .bind(id)
+    .execute(&db)
+    .await
+    .unwrap();
     let before = rows_of(&db, id).await;
     let tables: Vec<&str> = before.iter().map(|(t, _)| t.as_str()).collect();
     let mut expected: Vec<&str> = RUN_TABLES.iter().copied().chain(["runs"]).collect();

@@ -30,11 +30,16 @@ use std::time::Duration;
 use crate::engine::sim::RunOutput;
 use crate::experiment::{ExperimentSpec, Plan};
 use crate::protocol::ExperimentStatus;
+use crate::protocol::rest::Order;
+use crate::server::control::Refusal;
 use crate::server::lanes::{self, Lane};
 use crate::server::routes;
 use crate::server::simulate::Job;
 use crate::server::state::AppState;
-use crate::store::{Claim, JobClaim, Store, StoreError};
+use crate::store::{
+    COMMANDS_CHANNEL, Claim, JobClaim, QUEUE_CHANNEL, REPLIES_CHANNEL, STEPS_CHANNEL, Store,
+    StoreError,
+};
 
 /// What a process of the service does.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
@@ -156,27 +161,43 @@ async fn closed(closing: &mut tokio::sync::watch::Receiver<bool>) {
     let _ = closing.wait_for(|c| *c).await;
 }
 
-/// Follows the runs other processes write (an API server): every new
-/// step or end they commit, as the run's id, until `state.closing`.
-pub async fn follow(state: &AppState) -> Result<tokio::sync::broadcast::Sender<i64>, StoreError> {
-    let mut listener = state.store.listen_steps().await?;
-    let (tx, _) = tokio::sync::broadcast::channel(4096);
-    let news = tx.clone();
+/// What an API server hears from the workers: runs with new steps or an
+/// end, and orders answered.
+pub struct Heard {
+    pub news: tokio::sync::broadcast::Sender<i64>,
+    pub replies: tokio::sync::broadcast::Sender<i64>,
+}
+
+/// Follows what other processes write (an API server): every new step or
+/// end of a run they commit, as the run's id, and every order they answer,
+/// as the command's id; until `state.closing`.
+pub async fn follow(state: &AppState) -> Result<Heard, StoreError> {
+    let mut listener = state
+        .store
+        .listen_all(&[STEPS_CHANNEL, REPLIES_CHANNEL])
+        .await?;
+    let (news, _) = tokio::sync::broadcast::channel(4096);
+    let (replies, _) = tokio::sync::broadcast::channel(1024);
+    let heard = Heard {
+        news: news.clone(),
+        replies: replies.clone(),
+    };
     let mut closing = state.closing.subscribe();
     tokio::spawn(async move {
         loop {
             tokio::select! {
                 n = listener.recv() => match n {
                     Ok(n) => {
-                        let run = n.payload().split(':').next().and_then(|r| r.parse().ok());
-                        if let Some(run) = run {
-                            let _ = news.send(run);
+                        let id = n.payload().split(':').next().and_then(|r| r.parse().ok());
+                        let to = if n.channel() == REPLIES_CHANNEL { &replies } else { &news };
+                        if let Some(id) = id {
+                            let _ = to.send(id);
                         }
                     }
                     // The listener reconnects by itself on its next recv;
-                    // the streams poll meanwhile.
+                    // the streams and orders poll meanwhile.
                     Err(e) => {
-                        tracing::warn!(error = %e, "lost the step notifications; reconnecting");
+                        tracing::warn!(error = %e, "lost the notifications; reconnecting");
                         tokio::time::sleep(Duration::from_millis(200)).await;
                     }
                 },
@@ -184,7 +205,56 @@ pub async fn follow(state: &AppState) -> Result<tokio::sync::broadcast::Sender<i
             }
         }
     });
-    Ok(tx)
+    Ok(heard)
+}
+
+/// Runs whose orders this process is applying now.
+static APPLYING: std::sync::Mutex<Vec<i64>> = std::sync::Mutex::new(Vec::new());
+
+/// Applies the pending orders of live run `run`, if this worker runs it,
+/// in the order they came, and writes each reply.
+async fn apply_commands(state: AppState, run: i64) {
+    if state.runner.control(run).is_none() {
+        return;
+    }
+    {
+        let mut busy = APPLYING.lock().expect("no thread panics holding the lock");
+        if busy.contains(&run) {
+            return;
+        }
+        busy.push(run);
+    }
+    loop {
+        let taken = match state.store.take_commands(run).await {
+            Ok(t) if !t.is_empty() => t,
+            Ok(_) => break,
+            Err(e) => {
+                tracing::warn!(run, error = %e, "could not take the run's orders");
+                break;
+            }
+        };
+        for (id, body) in taken {
+            let reply = match Order::parse(&body) {
+                Ok(order) => match state.runner.order(run, order).await {
+                    Ok(event) => serde_json::json!({ "ok": event }),
+                    Err(Refusal::Invalid(e)) => {
+                        serde_json::json!({ "invalid": { "message": e.message, "field": e.field } })
+                    }
+                    Err(Refusal::NotLive | Refusal::Ended) => serde_json::json!({ "ended": true }),
+                },
+                Err(_) => {
+                    serde_json::json!({ "invalid": { "message": "not an order", "field": "" } })
+                }
+            };
+            if let Err(e) = state.store.answer_command(id, &reply.to_string()).await {
+                tracing::warn!(run, command = id, error = %e, "could not answer an order");
+            }
+        }
+    }
+    APPLYING
+        .lock()
+        .expect("no thread panics holding the lock")
+        .retain(|r| *r != run);
 }
 
 /// Renews this process's heartbeat and its runs' leases; stops the runs it
@@ -211,6 +281,13 @@ async fn heartbeat(state: AppState, id: Arc<str>, timing: Timing) {
                 for run in beat.cancel {
                     state.runner.halt(run, crate::server::control::Stop::Cancel);
                 }
+                // Orders that came before the claim, or whose notification
+                // came while others were being applied.
+                for c in &held {
+                    if state.runner.control(c.run).is_some_and(|r| r.live) {
+                        tokio::spawn(apply_commands(state.clone(), c.run));
+                    }
+                }
             }
             Err(e) => tracing::warn!(error = %e, "heartbeat failed"),
         }
@@ -225,7 +302,11 @@ async fn heartbeat(state: AppState, id: Arc<str>, timing: Timing) {
 /// every `poll`.
 async fn claim_loop(state: AppState, id: Arc<str>, timing: Timing) {
     let mut closing = state.closing.subscribe();
-    let mut listener = match state.store.listen_queue().await {
+    let mut listener = match state
+        .store
+        .listen_all(&[QUEUE_CHANNEL, COMMANDS_CHANNEL])
+        .await
+    {
         Ok(l) => Some(l),
         Err(e) => {
             tracing::warn!(error = %e, "no notifications: polling only");
@@ -276,14 +357,20 @@ async fn claim_loop(state: AppState, id: Arc<str>, timing: Timing) {
         }
         let notified = async {
             match listener.as_mut() {
-                Some(l) => {
-                    let _ = l.recv().await;
-                }
+                Some(l) => l.recv().await.ok(),
                 None => std::future::pending().await,
             }
         };
         tokio::select! {
-            _ = notified => {}
+            n = notified => {
+                // An order for a run: apply it, then look for work too.
+                if let Some(n) = n.filter(|n| n.channel() == COMMANDS_CHANNEL) {
+                    let run = n.payload().split(':').next().and_then(|r| r.parse().ok());
+                    if let Some(run) = run {
+                        tokio::spawn(apply_commands(state.clone(), run));
+                    }
+                }
+            }
             _ = tokio::time::sleep(timing.poll) => {}
             _ = closed(&mut closing) => return,
         }

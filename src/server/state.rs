@@ -30,6 +30,9 @@ pub struct AppState {
     /// Runs other processes wrote new steps of, or ended (an API server on
     /// PostgreSQL: the streams of runs a worker simulates follow them).
     pub news: Option<tokio::sync::broadcast::Sender<i64>>,
+    /// Orders a worker answered, by command id (an API server on
+    /// PostgreSQL).
+    pub replies: Option<tokio::sync::broadcast::Sender<i64>>,
 }
 
 impl AppState {
@@ -44,6 +47,7 @@ impl AppState {
             role: Role::All,
             member: None,
             news: None,
+            replies: None,
         }
     }
 

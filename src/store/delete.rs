@@ -13,7 +13,14 @@ use crate::protocol::{ExperimentStatus, Mode, RunStatus, World};
 /// The tables that hold a run's rows besides `runs` itself, children of
 /// `runs(id)` by `run_id` (every table of `migrations/` but `missions`,
 /// `runs` and `experiments`).
-pub const RUN_TABLES: [&str; 5] = ["steps", "uav_steps", "frames", "events", "session_inputs"];
+pub const RUN_TABLES: [&str; 6] = [
+    "steps",
+    "uav_steps",
+    "frames",
+    "events",
+    "session_inputs",
+    "commands",
+];
 
 /// What a deletion did, or why it did not.
 #[derive(Clone, Debug, PartialEq, Eq)]

@@ -44,7 +44,10 @@ use crate::protocol::rest::{Experiment, ExperimentRow, MissionBrief, StoredInput
 pub use crate::protocol::rest::{MissionRow, RunRow};
 use crate::protocol::{ExperimentStatus, Mode, RunStatus, World};
 pub use delete::{Deletion, RUN_TABLES};
-pub use postgres::{Beat, Claim, DEFAULT_POOL, JobClaim, QUEUE_CHANNEL, STEPS_CHANNEL, WorkerRow};
+pub use postgres::{
+    Beat, COMMANDS_CHANNEL, Claim, DEFAULT_POOL, JobClaim, QUEUE_CHANNEL, REPLIES_CHANNEL,
+    STEPS_CHANNEL, WorkerRow,
+};
 pub use steps::{Batch, FrameRow, Lateness};
 
 /// What can go wrong in storage.
@@ -321,6 +324,39 @@ impl Store {
     /// `"RUN:STEP"` and `"RUN:end"`.
     pub async fn listen_steps(&self) -> Result<sqlx::postgres::PgListener> {
         self.postgres("following runs")?.listen(STEPS_CHANNEL).await
+    }
+
+    /// Stores an order for a worker's live run and tells it (PostgreSQL).
+    pub async fn submit_command(&self, run: i64, body: &str) -> Result<i64> {
+        self.postgres("orders across processes")?
+            .submit_command(run, body)
+            .await
+    }
+
+    /// Takes a run's pending orders, in order (PostgreSQL).
+    pub async fn take_commands(&self, run: i64) -> Result<Vec<(i64, String)>> {
+        self.postgres("orders across processes")?
+            .take_commands(run)
+            .await
+    }
+
+    /// Writes the reply to an order and tells the API servers (PostgreSQL).
+    pub async fn answer_command(&self, id: i64, reply: &str) -> Result<()> {
+        self.postgres("orders across processes")?
+            .answer_command(id, reply)
+            .await
+    }
+
+    /// The reply to an order, once written (PostgreSQL).
+    pub async fn command_reply(&self, id: i64) -> Result<Option<String>> {
+        self.postgres("orders across processes")?
+            .command_reply(id)
+            .await
+    }
+
+    /// A listener of several notification channels (PostgreSQL).
+    pub async fn listen_all(&self, channels: &[&str]) -> Result<sqlx::postgres::PgListener> {
+        self.postgres("notifications")?.listen_all(channels).await
     }
 
     /// A listener of the queue's notifications (PostgreSQL).

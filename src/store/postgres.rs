@@ -99,6 +99,13 @@ pub struct WorkerRow {
 
 /// The notification channel of new work: a run or experiment job queued.
 pub const QUEUE_CHANNEL: &str = "uavsearch_queue";
+/// The notification channel of operators' orders for a worker's run
+/// (payload `"RUN:ID"`).
+pub const COMMANDS_CHANNEL: &str = "uavsearch_commands";
+/// The notification channel of the workers' replies to orders (payload
+/// the command's id).
+pub const REPLIES_CHANNEL: &str = "uavsearch_replies";
+
 /// The notification channel of runs' new steps and ends (payload
 /// `"RUN:STEP"`, `"RUN:end"`), sent as the writing transaction commits.
 pub const STEPS_CHANNEL: &str = "uavsearch_steps";
@@ -307,6 +314,77 @@ impl Sql<Postgres> {
             .bind(within_s)
             .fetch_all(&self.pool)
             .await?)
+    }
+
+    /// Stores an order for live run `run` and tells its worker; the
+    /// command's id.
+    pub async fn submit_command(&self, run: i64, body: &str) -> Result<i64> {
+        let q = format!(
+            "INSERT INTO commands (run_id, body, status, created_at) VALUES ($1, $2, 'pending', {now}) RETURNING id",
+            now = <Postgres as Backend>::NOW
+        );
+        let mut tx = self.writer.begin().await?;
+        let id: i64 = sqlx::query_scalar(&q)
+            .bind(run)
+            .bind(body)
+            .fetch_one(&mut *tx)
+            .await?;
+        sqlx::query("SELECT pg_notify($1, $2)")
+            .bind(COMMANDS_CHANNEL)
+            .bind(format!("{run}:{id}"))
+            .execute(&mut *tx)
+            .await?;
+        tx.commit().await?;
+        Ok(id)
+    }
+
+    /// Takes run `run`'s pending orders, in the order they came.
+    pub async fn take_commands(&self, run: i64) -> Result<Vec<(i64, String)>> {
+        let mut taken: Vec<(i64, String)> = sqlx::query_as(
+            "UPDATE commands SET status = 'taken' WHERE id IN (SELECT id FROM commands \
+             WHERE run_id = $1 AND status = 'pending' ORDER BY id FOR UPDATE SKIP LOCKED) \
+             RETURNING id, body",
+        )
+        .bind(run)
+        .fetch_all(&self.writer)
+        .await?;
+        taken.sort_by_key(|(id, _)| *id);
+        Ok(taken)
+    }
+
+    /// Writes the reply to command `id` and tells the API servers.
+    pub async fn answer_command(&self, id: i64, reply: &str) -> Result<()> {
+        let mut tx = self.writer.begin().await?;
+        sqlx::query("UPDATE commands SET status = 'answered', reply = $1 WHERE id = $2")
+            .bind(reply)
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+        sqlx::query("SELECT pg_notify($1, $2)")
+            .bind(REPLIES_CHANNEL)
+            .bind(id.to_string())
+            .execute(&mut *tx)
+            .await?;
+        tx.commit().await?;
+        Ok(())
+    }
+
+    /// The reply to command `id`, once written.
+    pub async fn command_reply(&self, id: i64) -> Result<Option<String>> {
+        Ok(
+            sqlx::query_scalar::<_, Option<String>>("SELECT reply FROM commands WHERE id = $1")
+                .bind(id)
+                .fetch_optional(&self.pool)
+                .await?
+                .flatten(),
+        )
+    }
+
+    /// A listener of `channels` on a connection of its own.
+    pub async fn listen_all(&self, channels: &[&str]) -> Result<sqlx::postgres::PgListener> {
+        let mut l = sqlx::postgres::PgListener::connect_with(&self.writer).await?;
+        l.listen_all(channels.iter().copied()).await?;
+        Ok(l)
     }
 
     /// Tells the workers that work was queued.
