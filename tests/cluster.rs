@@ -157,14 +157,19 @@ async fn workers_that_die_stall_or_stop_lose_no_run_and_write_nothing_twice() {
         (health["role"].as_str(), health["backend"].as_str()),
         (Some("api"), Some("postgres"))
     );
-    let worker = |name: &str| serve(&db, &dir, name, &["--role", "worker", "--workers", "1"]);
+    // One live place each, so that every worker holds a live run (paced:
+    // it lasts) when the test stops it.
+    let worker = |name: &str| {
+        let args = ["--role", "worker", "--workers", "1", "--live-sessions", "1"];
+        serve(&db, &dir, name, &args)
+    };
     let (a, b, c) = (worker("a"), worker("b"), worker("c"));
 
-    // Paced live runs (a few seconds each) and batch runs.
+    // Paced live runs (20 s each) and batch runs.
     let mut runs: Vec<(i64, &str, Option<&str>, u64, f64)> = Vec::new();
-    for seed in 0..3u64 {
+    for seed in 0..4u64 {
         let body = format!(
-            r#"{{"scenario": "paper-dynamic", "seed": {seed}, "duration": 300, "mode": "live", "speed": 60}}"#
+            r#"{{"scenario": "paper-dynamic", "seed": {seed}, "duration": 300, "mode": "live", "speed": 15}}"#
         );
         let (s, v) = post_json(&api_addr, "/api/runs", &body).await;
         assert_eq!(s, 202, "{v}");
@@ -233,7 +238,7 @@ async fn workers_that_die_stall_or_stop_lose_no_run_and_write_nothing_twice() {
     )
     .await;
     assert_eq!(s, 422, "{v}");
-    let batch = format!("/api/runs/{}/commands", runs[3].0);
+    let batch = format!("/api/runs/{}/commands", runs[4].0);
     let (s, v) = post_json(&api_addr, &batch, r#"{"kind": "pause"}"#).await;
     assert_eq!(s, 409, "{v}");
 

@@ -371,6 +371,7 @@ async fn claim_loop(state: AppState, id: Arc<str>, timing: Timing) {
                     }
                 }
             }
+            _ = state.runner.place_freed() => {}
             _ = tokio::time::sleep(timing.poll) => {}
             _ = closed(&mut closing) => return,
         }

@@ -61,6 +61,9 @@ pub struct Runner {
     experiments: Arc<Mutex<HashMap<i64, Arc<AtomicUsize>>>>,
     /// Experiment runs this worker simulates by a claim.
     jobs: Arc<Mutex<Vec<JobClaim>>>,
+    /// Woken when a place is given back (a worker's claim loop looks for
+    /// work at once, not at its next poll).
+    freed: Arc<tokio::sync::Notify>,
 }
 
 /// Why a run could not be accepted.
@@ -90,6 +93,7 @@ impl Runner {
             active: Arc::default(),
             experiments: Arc::default(),
             jobs: Arc::default(),
+            freed: Arc::default(),
         }
     }
 
@@ -236,6 +240,12 @@ impl Runner {
     /// Releases a reservation of kind `live`.
     pub fn release(&self, live: bool) {
         self.places(live).0.fetch_sub(1, Ordering::SeqCst);
+        self.freed.notify_one();
+    }
+
+    /// Completes when a place is given back (or was since the last call).
+    pub async fn place_freed(&self) {
+        self.freed.notified().await;
     }
 
     /// Starts `job` (a reservation must be held).
