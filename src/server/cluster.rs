@@ -108,10 +108,10 @@ pub async fn check_role(store: &Store, role: Role, lease: Duration) -> Result<()
     if !store.is_shared() {
         return match role {
             Role::All => Ok(()),
-            other => Err(format!(
-                "--role {} needs a PostgreSQL database (--db postgres://...); SQLite serves one process, --role all",
-                other.as_str()
-            )),
+            _ => Err(
+                "needs a PostgreSQL database (--db postgres://...); SQLite serves one process, --role all"
+                    .to_string(),
+            ),
         };
     }
     let others = store
