@@ -161,6 +161,12 @@ async fn closed(closing: &mut tokio::sync::watch::Receiver<bool>) {
     let _ = closing.wait_for(|c| *c).await;
 }
 
+/// The id a notification's payload starts with (`"RUN:STEP"`,
+/// `"RUN:ID"`, `"ID"`).
+fn first_id(n: &sqlx::postgres::PgNotification) -> Option<i64> {
+    n.payload().split(':').next()?.parse().ok()
+}
+
 /// What an API server hears from the workers: runs with new steps or an
 /// end, and orders answered.
 pub struct Heard {
@@ -188,9 +194,8 @@ pub async fn follow(state: &AppState) -> Result<Heard, StoreError> {
             tokio::select! {
                 n = listener.recv() => match n {
                     Ok(n) => {
-                        let id = n.payload().split(':').next().and_then(|r| r.parse().ok());
                         let to = if n.channel() == REPLIES_CHANNEL { &replies } else { &news };
-                        if let Some(id) = id {
+                        if let Some(id) = first_id(&n) {
                             let _ = to.send(id);
                         }
                     }
@@ -364,11 +369,11 @@ async fn claim_loop(state: AppState, id: Arc<str>, timing: Timing) {
         tokio::select! {
             n = notified => {
                 // An order for a run: apply it, then look for work too.
-                if let Some(n) = n.filter(|n| n.channel() == COMMANDS_CHANNEL) {
-                    let run = n.payload().split(':').next().and_then(|r| r.parse().ok());
-                    if let Some(run) = run {
-                        tokio::spawn(apply_commands(state.clone(), run));
-                    }
+                if let Some(run) = n
+                    .filter(|n| n.channel() == COMMANDS_CHANNEL)
+                    .and_then(|n| first_id(&n))
+                {
+                    tokio::spawn(apply_commands(state.clone(), run));
                 }
             }
             _ = state.runner.place_freed() => {}

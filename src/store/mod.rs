@@ -320,12 +320,6 @@ impl Store {
         self.postgres("notifying workers")?.notify_queue().await
     }
 
-    /// A listener of the runs' new steps (PostgreSQL): payloads
-    /// `"RUN:STEP"` and `"RUN:end"`.
-    pub async fn listen_steps(&self) -> Result<sqlx::postgres::PgListener> {
-        self.postgres("following runs")?.listen(STEPS_CHANNEL).await
-    }
-
     /// Stores an order for a worker's live run and tells it (PostgreSQL).
     pub async fn submit_command(&self, run: i64, body: &str) -> Result<i64> {
         self.postgres("orders across processes")?
@@ -357,11 +351,6 @@ impl Store {
     /// A listener of several notification channels (PostgreSQL).
     pub async fn listen_all(&self, channels: &[&str]) -> Result<sqlx::postgres::PgListener> {
         self.postgres("notifications")?.listen_all(channels).await
-    }
-
-    /// A listener of the queue's notifications (PostgreSQL).
-    pub async fn listen_queue(&self) -> Result<sqlx::postgres::PgListener> {
-        self.postgres("listening for work")?.listen_queue().await
     }
 
     /// `"sqlite"` or `"postgres"`.

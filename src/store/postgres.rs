@@ -395,16 +395,4 @@ impl Sql<Postgres> {
             .await?;
         Ok(())
     }
-
-    /// A listener of [`QUEUE_CHANNEL`] on a connection of its own.
-    pub async fn listen_queue(&self) -> Result<sqlx::postgres::PgListener> {
-        self.listen(QUEUE_CHANNEL).await
-    }
-
-    /// A listener of `channel` on a connection of its own.
-    pub async fn listen(&self, channel: &str) -> Result<sqlx::postgres::PgListener> {
-        let mut l = sqlx::postgres::PgListener::connect_with(&self.writer).await?;
-        l.listen(channel).await?;
-        Ok(l)
-    }
 }

@@ -292,21 +292,7 @@ pub async fn resume_row(s: &AppState, row: RunRow, mission: Mission) -> ApiResul
             ),
         ));
     }
-    if !s.role.simulates() {
-        if !s.store.requeue(row.id).await? {
-            return Err(ApiError::new(
-                StatusCode::CONFLICT,
-                format!("run {} is no longer interrupted", row.id),
-            ));
-        }
-        cluster::queued(s).await;
-        return Ok(RunQueued {
-            id: row.id,
-            status: RunStatus::Queued,
-            from_step: Some(row.steps_done),
-        });
-    }
-    reserved(s, row.mode == Mode::Live, async {
+    let requeue = async {
         match s.store.requeue(row.id).await? {
             true => Ok(()),
             false => Err(ApiError::new(
@@ -314,13 +300,20 @@ pub async fn resume_row(s: &AppState, row: RunRow, mission: Mission) -> ApiResul
                 format!("run {} is no longer interrupted", row.id),
             )),
         }
-    })
-    .await?;
-    s.runner.start(Job::of_row(&row, mission, true, None));
+    };
+    let from_step = Some(row.steps_done);
+    if s.role.simulates() {
+        reserved(s, row.mode == Mode::Live, requeue).await?;
+        s.runner.start(Job::of_row(&row, mission, true, None));
+    } else {
+        // An API server: a worker claims it and resumes it.
+        requeue.await?;
+        cluster::queued(s).await;
+    }
     Ok(RunQueued {
         id: row.id,
         status: RunStatus::Queued,
-        from_step: Some(row.steps_done),
+        from_step,
     })
 }
 
