@@ -951,6 +951,11 @@ paths:
           content:
             application/json:
               schema: {$ref: '#/components/schemas/Error'}
+        '504':
+          description: An API server (`serve --role api`) waited 10 s for the worker that runs the session to answer.
+          content:
+            application/json:
+              schema: {$ref: '#/components/schemas/Error'}
   /api/runs/{id}/next:
     get:
       operationId: getRunNext

@@ -103,10 +103,11 @@ async fn a_deleted_run_leaves_no_row_and_answers_404() {
     .await;
     assert_eq!(wait_run(&app, id).await["status"], "done");
     assert_eq!(wait_run(&app, keep).await["status"], "done");
-    // A simulated run has no session inputs: give it one through the store,
-    // so that every table holds rows of it.
+    // A simulated run has no session inputs or plan: give it them through
+    // the store, so that every table holds rows of it.
     let batch = Batch {
         inputs: vec![(0, r#"{"lost": [], "reports": []}"#.into())],
+        plan: Some((0, r#"{"type": "plan"}"#.into())),
         ..Batch::default()
     };
     app.state.store.append(id, &batch, None).await.unwrap();

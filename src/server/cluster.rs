@@ -31,14 +31,14 @@ use crate::engine::sim::RunOutput;
 use crate::experiment::{ExperimentSpec, Plan};
 use crate::protocol::ExperimentStatus;
 use crate::protocol::rest::Order;
-use crate::server::control::Refusal;
 use crate::server::lanes::{self, Lane};
+use crate::server::remote;
 use crate::server::routes;
 use crate::server::simulate::Job;
 use crate::server::state::AppState;
 use crate::store::{
-    COMMANDS_CHANNEL, Claim, JobClaim, QUEUE_CHANNEL, REPLIES_CHANNEL, STEPS_CHANNEL, Store,
-    StoreError,
+    COMMANDS_CHANNEL, Claim, Command, CommandKind, JobClaim, QUEUE_CHANNEL, REPLIES_CHANNEL,
+    STEPS_CHANNEL, Store, StoreError,
 };
 
 /// What a process of the service does.
@@ -238,18 +238,17 @@ async fn apply_commands(state: AppState, run: i64) {
                 break;
             }
         };
-        for (id, body) in taken {
-            let reply = match Order::parse(&body) {
-                Ok(order) => match state.runner.order(run, order).await {
-                    Ok(event) => serde_json::json!({ "ok": event }),
-                    Err(Refusal::Invalid(e)) => {
-                        serde_json::json!({ "invalid": { "message": e.message, "field": e.field } })
+        for Command { id, kind, body } in taken {
+            let reply = match kind {
+                CommandKind::Order => match Order::parse(&body) {
+                    Ok(order) => remote::order_reply(state.runner.order(run, order).await),
+                    Err(_) => {
+                        serde_json::json!({ "invalid": { "message": "not an order", "field": "" } })
                     }
-                    Err(Refusal::NotLive | Refusal::Ended) => serde_json::json!({ "ended": true }),
                 },
-                Err(_) => {
-                    serde_json::json!({ "invalid": { "message": "not an order", "field": "" } })
-                }
+                CommandKind::Telemetry => remote::report_reply(
+                    &state.runner.report(run, routes::telemetry::report(&body)),
+                ),
             };
             if let Err(e) = state.store.answer_command(id, &reply.to_string()).await {
                 tracing::warn!(run, command = id, error = %e, "could not answer an order");

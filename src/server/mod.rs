@@ -20,6 +20,7 @@ pub mod lanes;
 pub mod limits;
 pub mod lookup;
 pub mod plan;
+pub mod remote;
 pub mod replay;
 pub mod retention;
 pub mod routes;

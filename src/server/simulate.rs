@@ -112,6 +112,10 @@ pub fn simulate(
     if run.session.is_some() {
         // The vehicles have a whole interval to report the first step.
         run.due += run.interval(control.pacing().1);
+        // Its first plan stored at once: an API server of another process
+        // reads it there.
+        run.writer.send_blocking(&mut run.batch)?;
+        run.flushed = Instant::now();
     }
     loop {
         // Orders, then whether to stop, then pacing.
@@ -187,7 +191,7 @@ impl<'a> Stepper<'a> {
                 (sim, maps)
             }
         };
-        let run = Stepper {
+        let mut run = Stepper {
             job,
             control,
             session: control.session.as_deref(),
@@ -209,7 +213,7 @@ impl<'a> Stepper<'a> {
     }
 
     /// An external session learns the fleet's state and sends the plans.
-    fn sync_session(&self) {
+    fn sync_session(&mut self) {
         if let Some(x) = self.session {
             x.sync(&self.sim);
             let plan = Arc::new(plan_frame(
@@ -218,9 +222,13 @@ impl<'a> Stepper<'a> {
                 x.frame(),
                 &self.sim,
             ));
+            let text = plan.to_text();
+            // Stored with the step: an API server of another process
+            // reads it there.
+            self.batch.plan = Some((plan.step, text.clone()));
             self.control
                 .hub
-                .publish_transient(Message::Plan(plan.to_text().into()));
+                .publish_transient(Message::Plan(text.into()));
             x.set_plan(plan);
         }
     }
@@ -320,7 +328,10 @@ impl<'a> Stepper<'a> {
         publish(self.control, &mut self.batch, frame);
         self.sync_session();
         let full = self.batch.steps.len() >= BATCH;
-        if full || (self.job.live && self.flushed.elapsed() >= LIVE_FLUSH) {
+        // An external session's every step at once: its vehicles wait
+        // for the plan, which other processes read from the store.
+        let due = self.session.is_some() || self.flushed.elapsed() >= LIVE_FLUSH;
+        if full || (self.job.live && due) {
             self.writer.send_blocking(&mut self.batch)?;
             self.flushed = Instant::now();
         }

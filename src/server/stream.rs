@@ -39,6 +39,7 @@ use super::error::{ApiError, refusal_status};
 use super::frame::{Maps, StepFrame};
 use super::hub::Message;
 use super::lookup::run_and_mission;
+use super::remote;
 use super::session::Refused;
 use super::state::AppState;
 use crate::engine::grid::Grid;
@@ -83,6 +84,11 @@ struct Feed {
     deleted: bool,
     /// Runs other processes wrote steps of (an API server on PostgreSQL).
     news: Option<tokio::sync::broadcast::Receiver<i64>>,
+    /// The step of the last stored plan sent (an API server streaming an
+    /// external session a worker runs).
+    plan_sent: Option<u32>,
+    /// The run was seen ended (storage is read once more before `done`).
+    ended_seen: bool,
 }
 
 impl Feed {
@@ -166,6 +172,19 @@ impl Feed {
                         continue;
                     };
                     if row.status.is_active() && self.state.role == Role::Api {
+                        // An external session's plan of the step just
+                        // delivered, as its worker stored it.
+                        if row.world == World::External
+                            && self.shadow.is_none()
+                            && let Some(last) = self.next.checked_sub(1)
+                            && self.plan_sent != Some(last)
+                            && let Some((step, text)) = self.state.store.plan(self.run).await?
+                            && step == last
+                        {
+                            self.plan_sent = Some(step);
+                            self.out.push_back(text);
+                            continue;
+                        }
                         // A worker runs it: its next commit says so (poll
                         // meanwhile, and without the notifications).
                         let run = self.run;
@@ -192,6 +211,13 @@ impl Feed {
                         if closed {
                             self.news = None;
                         }
+                        continue;
+                    }
+                    if !self.ended_seen {
+                        // Its last steps may have been stored after
+                        // storage was read above: a run ends after its
+                        // last batch, so one more read finds them all.
+                        self.ended_seen = true;
                         continue;
                     }
                     let (status, summary) = (row.status, row.summary.unwrap_or_default());
@@ -384,6 +410,8 @@ pub async fn session(
         finished: false,
         deleted: false,
         news: state_news,
+        plan_sent: None,
+        ended_seen: false,
     };
     let mut ping = tokio::time::interval(PING);
     ping.tick().await;
@@ -405,7 +433,7 @@ pub async fn session(
                 Some(Ok(Ws::Pong(_))) => waiting = None,
                 Some(Ok(Ws::Close(_))) | None | Some(Err(_)) => break,
                 Some(Ok(Ws::Text(text))) => {
-                    let reply = incoming_text(&feed.state, run, &text);
+                    let reply = incoming_text(&feed.state, &row, &text).await;
                     feed.out.push_back(reply);
                 }
                 Some(Ok(_)) => {}
@@ -447,7 +475,9 @@ pub async fn session(
 
 /// A client's text frame: `telemetry` frames of an external session get a
 /// `telemetry_ack` or `telemetry_error`; anything else an `error` frame.
-fn incoming_text(state: &AppState, run: i64, text: &str) -> String {
+/// An API server hands the report to the run's worker and answers as it
+/// does.
+async fn incoming_text(state: &AppState, row: &RunRow, text: &str) -> String {
     let report = match ClientFrame::parse(text) {
         Ok(ClientFrame::Telemetry(t)) => Ok(t),
         Err(ClientFrameError::Malformed(error)) => {
@@ -467,7 +497,29 @@ fn incoming_text(state: &AppState, run: i64, text: &str) -> String {
         }
         .field(field)),
     };
-    match state.runner.report(run, report) {
+    let outcome = if state.role == Role::Api {
+        // The worker takes it (an invalid one too: its session counts
+        // those), parsing it again as a REST report's body.
+        let body = serde_json::from_str::<serde_json::Value>(text)
+            .ok()
+            .and_then(|mut v| {
+                v.as_object_mut()?.remove("type");
+                Some(v.to_string())
+            })
+            .unwrap_or_default();
+        let current = state.store.run(row.id).await.ok().flatten();
+        match remote::report(state, current.as_ref().unwrap_or(row), &body).await {
+            Ok(outcome) => outcome,
+            Err(e) => Err(Refused {
+                reason: Reason::NotRunning,
+                message: e.message,
+                field: None,
+            }),
+        }
+    } else {
+        state.runner.report(row.id, report)
+    };
+    match outcome {
         Ok(ack) => ack.to_text(),
         Err(r) => TelemetryError {
             status: refusal_status(r.reason).as_u16(),

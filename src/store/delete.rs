@@ -13,13 +13,14 @@ use crate::protocol::{ExperimentStatus, Mode, RunStatus, World};
 /// The tables that hold a run's rows besides `runs` itself, children of
 /// `runs(id)` by `run_id` (every table of `migrations/` but `missions`,
 /// `runs` and `experiments`).
-pub const RUN_TABLES: [&str; 6] = [
+pub const RUN_TABLES: [&str; 7] = [
     "steps",
     "uav_steps",
     "frames",
     "events",
     "session_inputs",
     "commands",
+    "plans",
 ];
 
 /// What a deletion did, or why it did not.

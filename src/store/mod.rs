@@ -45,8 +45,8 @@ pub use crate::protocol::rest::{MissionRow, RunRow};
 use crate::protocol::{ExperimentStatus, Mode, RunStatus, World};
 pub use delete::{Deletion, RUN_TABLES};
 pub use postgres::{
-    Beat, COMMANDS_CHANNEL, Claim, DEFAULT_POOL, JobClaim, QUEUE_CHANNEL, REPLIES_CHANNEL,
-    STEPS_CHANNEL, WorkerRow,
+    Beat, COMMANDS_CHANNEL, Claim, Command, CommandKind, DEFAULT_POOL, JobClaim, QUEUE_CHANNEL,
+    REPLIES_CHANNEL, STEPS_CHANNEL, WorkerRow,
 };
 pub use steps::{Batch, FrameRow, Lateness};
 
@@ -320,31 +320,31 @@ impl Store {
         self.postgres("notifying workers")?.notify_queue().await
     }
 
-    /// Stores an order for a worker's live run and tells it (PostgreSQL).
-    pub async fn submit_command(&self, run: i64, body: &str) -> Result<i64> {
+    /// Stores a message for a worker's live run and tells it (PostgreSQL).
+    pub async fn submit_command(&self, run: i64, kind: CommandKind, body: &str) -> Result<i64> {
         self.postgres("orders across processes")?
-            .submit_command(run, body)
+            .submit_command(run, kind, body)
             .await
     }
 
-    /// Takes a run's pending orders, in order (PostgreSQL).
-    pub async fn take_commands(&self, run: i64) -> Result<Vec<(i64, String)>> {
+    /// Takes a run's pending commands, in order (PostgreSQL).
+    pub async fn take_commands(&self, run: i64) -> Result<Vec<Command>> {
         self.postgres("orders across processes")?
             .take_commands(run)
             .await
     }
 
-    /// Writes the reply to an order and tells the API servers (PostgreSQL).
+    /// Writes the reply to a command and tells the API servers (PostgreSQL).
     pub async fn answer_command(&self, id: i64, reply: &str) -> Result<()> {
         self.postgres("orders across processes")?
             .answer_command(id, reply)
             .await
     }
 
-    /// The reply to an order, once written (PostgreSQL).
-    pub async fn command_reply(&self, id: i64) -> Result<Option<String>> {
+    /// The reply to a command once written, taken with it (PostgreSQL).
+    pub async fn take_reply(&self, id: i64) -> Result<Option<String>> {
         self.postgres("orders across processes")?
-            .command_reply(id)
+            .take_reply(id)
             .await
     }
 
@@ -446,6 +446,9 @@ forward! {
     fn commands(&self, run_id: i64) -> Result<Vec<Event>>;
     /// The stored inputs of an external session, in step order.
     fn inputs(&self, run_id: i64) -> Result<Vec<StoredInput>>;
+    /// The latest stored plan frame of an external session: its step and
+    /// its text.
+    fn plan(&self, run_id: i64) -> Result<Option<(u32, String)>>;
     /// Events of a run, in order, as stored (the documents are served as
     /// they were written, whatever version wrote them).
     fn events(&self, run_id: i64) -> Result<Vec<serde_json::Value>>;

@@ -102,6 +102,32 @@ pub const QUEUE_CHANNEL: &str = "uavsearch_queue";
 /// The notification channel of operators' orders for a worker's run
 /// (payload `"RUN:ID"`).
 pub const COMMANDS_CHANNEL: &str = "uavsearch_commands";
+
+/// What a command carries to the worker of a live run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CommandKind {
+    /// An operator's order (`POST /api/runs/{id}/commands`).
+    Order,
+    /// A vehicle's report of an external session (REST or WebSocket).
+    Telemetry,
+}
+
+impl CommandKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            CommandKind::Order => "order",
+            CommandKind::Telemetry => "telemetry",
+        }
+    }
+}
+
+/// A command a worker took.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Command {
+    pub id: i64,
+    pub kind: CommandKind,
+    pub body: String,
+}
 /// The notification channel of the workers' replies to orders (payload
 /// the command's id).
 pub const REPLIES_CHANNEL: &str = "uavsearch_replies";
@@ -316,16 +342,18 @@ impl Sql<Postgres> {
             .await?)
     }
 
-    /// Stores an order for live run `run` and tells its worker; the
-    /// command's id.
-    pub async fn submit_command(&self, run: i64, body: &str) -> Result<i64> {
+    /// Stores a message for live run `run` (an order, or a report of an
+    /// external session) and tells its worker; the command's id.
+    pub async fn submit_command(&self, run: i64, kind: CommandKind, body: &str) -> Result<i64> {
         let q = format!(
-            "INSERT INTO commands (run_id, body, status, created_at) VALUES ($1, $2, 'pending', {now}) RETURNING id",
+            "INSERT INTO commands (run_id, kind, body, status, created_at) \
+             VALUES ($1, $2, $3, 'pending', {now}) RETURNING id",
             now = <Postgres as Backend>::NOW
         );
         let mut tx = self.writer.begin().await?;
         let id: i64 = sqlx::query_scalar(&q)
             .bind(run)
+            .bind(kind.as_str())
             .bind(body)
             .fetch_one(&mut *tx)
             .await?;
@@ -338,18 +366,29 @@ impl Sql<Postgres> {
         Ok(id)
     }
 
-    /// Takes run `run`'s pending orders, in the order they came.
-    pub async fn take_commands(&self, run: i64) -> Result<Vec<(i64, String)>> {
-        let mut taken: Vec<(i64, String)> = sqlx::query_as(
+    /// Takes run `run`'s pending commands, in the order they came.
+    pub async fn take_commands(&self, run: i64) -> Result<Vec<Command>> {
+        let mut taken: Vec<(i64, String, String)> = sqlx::query_as(
             "UPDATE commands SET status = 'taken' WHERE id IN (SELECT id FROM commands \
              WHERE run_id = $1 AND status = 'pending' ORDER BY id FOR UPDATE SKIP LOCKED) \
-             RETURNING id, body",
+             RETURNING id, kind, body",
         )
         .bind(run)
         .fetch_all(&self.writer)
         .await?;
-        taken.sort_by_key(|(id, _)| *id);
-        Ok(taken)
+        taken.sort_by_key(|(id, _, _)| *id);
+        Ok(taken
+            .into_iter()
+            .map(|(id, kind, body)| Command {
+                id,
+                kind: if kind == CommandKind::Telemetry.as_str() {
+                    CommandKind::Telemetry
+                } else {
+                    CommandKind::Order
+                },
+                body,
+            })
+            .collect())
     }
 
     /// Writes the reply to command `id` and tells the API servers.
@@ -369,15 +408,15 @@ impl Sql<Postgres> {
         Ok(())
     }
 
-    /// The reply to command `id`, once written.
-    pub async fn command_reply(&self, id: i64) -> Result<Option<String>> {
-        Ok(
-            sqlx::query_scalar::<_, Option<String>>("SELECT reply FROM commands WHERE id = $1")
-                .bind(id)
-                .fetch_optional(&self.pool)
-                .await?
-                .flatten(),
+    /// The reply to command `id` once written, taken: the command is
+    /// deleted with it (the run's events keep what an order did).
+    pub async fn take_reply(&self, id: i64) -> Result<Option<String>> {
+        Ok(sqlx::query_scalar::<_, String>(
+            "DELETE FROM commands WHERE id = $1 AND status = 'answered' RETURNING reply",
         )
+        .bind(id)
+        .fetch_optional(&self.writer)
+        .await?)
     }
 
     /// A listener of `channels` on a connection of its own.

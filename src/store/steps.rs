@@ -1,6 +1,6 @@
 //! The per-step tables of a run: `steps`, `uav_steps`, `frames`, `events`
 //! and `session_inputs`, written a batch per transaction and read back in
-//! step order.
+//! step order, and an external session's latest plan (`plans`).
 
 use sqlx::{ColumnIndex, Encode, Executor, IntoArguments, Row, Type};
 
@@ -40,6 +40,9 @@ pub struct Batch {
     pub frames: Vec<FrameRow>,
     /// External sessions: each step's input, JSON text.
     pub inputs: Vec<(u32, String)>,
+    /// External sessions: the latest plan frame (its step, its text), for
+    /// the API servers of other processes.
+    pub plan: Option<(u32, String)>,
 }
 
 impl Batch {
@@ -48,6 +51,7 @@ impl Batch {
             && self.events.is_empty()
             && self.frames.is_empty()
             && self.inputs.is_empty()
+            && self.plan.is_none()
     }
 
     pub fn clear(&mut self) {
@@ -55,6 +59,7 @@ impl Batch {
         self.events.clear();
         self.frames.clear();
         self.inputs.clear();
+        self.plan = None;
     }
 }
 
@@ -321,18 +326,35 @@ where
             .execute(&mut *tx)
             .await?;
         }
+        if let Some((step, body)) = &batch.plan {
+            sqlx::query(
+                "INSERT INTO plans (run_id, step, body) VALUES ($1, $2, $3) \
+                 ON CONFLICT (run_id) DO UPDATE SET step = excluded.step, body = excluded.body",
+            )
+            .bind(run_id)
+            .bind(*step as i64)
+            .bind(body)
+            .execute(&mut *tx)
+            .await?;
+        }
         if let Some(last) = batch.steps.last() {
             sqlx::query("UPDATE runs SET steps_done = $1 WHERE id = $2")
                 .bind(last.record.step as i64)
                 .bind(run_id)
                 .execute(&mut *tx)
                 .await?;
-            if let Some(notify) = D::NOTIFY_STEPS {
-                sqlx::query(notify)
-                    .bind(format!("{run_id}:{}", last.record.step))
-                    .execute(&mut *tx)
-                    .await?;
-            }
+        }
+        // New steps, or a session's new plan, for other processes.
+        let step = batch
+            .steps
+            .last()
+            .map(|l| l.record.step)
+            .or(batch.plan.as_ref().map(|(step, _)| *step));
+        if let (Some(step), Some(notify)) = (step, D::NOTIFY_STEPS) {
+            sqlx::query(notify)
+                .bind(format!("{run_id}:{step}"))
+                .execute(&mut *tx)
+                .await?;
         }
         tx.commit().await?;
         Ok(())
@@ -485,6 +507,18 @@ where
             })
         })
         .collect()
+    }
+
+    /// The latest stored plan frame of an external session: its step and
+    /// its text.
+    pub async fn plan(&self, run_id: i64) -> Result<Option<(u32, String)>> {
+        Ok(
+            sqlx::query_as::<_, (i64, String)>("SELECT step, body FROM plans WHERE run_id = $1")
+                .bind(run_id)
+                .fetch_optional(&self.pool)
+                .await?
+                .map(|(step, body)| (step as u32, body)),
+        )
     }
 
     /// Events of a run, in order, as stored (the documents are served as

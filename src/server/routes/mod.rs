@@ -9,7 +9,7 @@ mod experiments;
 mod exports;
 mod missions;
 mod runs;
-mod telemetry;
+pub(crate) mod telemetry;
 
 use axum::Router;
 use axum::http::{StatusCode, header};
@@ -126,7 +126,7 @@ where
 }
 
 /// A 422 naming `field`.
-fn unprocessable(message: impl Into<String>, field: &str) -> ApiError {
+pub(crate) fn unprocessable(message: impl Into<String>, field: &str) -> ApiError {
     ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, message).field(field)
 }
 

@@ -13,9 +13,11 @@ use serde::Deserialize;
 use crate::protocol::frames::{Plan, Telemetry, UavNext};
 use crate::protocol::rest::{Reason, StoredInput, TelemetryAccepted};
 use crate::protocol::{UavStatus, World};
+use crate::server::cluster::Role;
 use crate::server::error::{ApiError, Body};
 use crate::server::limits::NEXT_WAIT;
 use crate::server::lookup::{ApiResult, parse, stored_run};
+use crate::server::remote;
 use crate::server::session::Refused;
 use crate::server::state::AppState;
 
@@ -52,7 +54,11 @@ pub async fn post(
 ) -> ApiResult<Response> {
     let row = stored_run(&s, &raw).await?;
     external(&row, "takes no telemetry")?;
-    let ack = s.runner.report(row.id, report(&body))?;
+    let ack = if s.role == Role::Api {
+        remote::report(&s, &row, &body).await??
+    } else {
+        s.runner.report(row.id, report(&body))?
+    };
     Ok((
         StatusCode::ACCEPTED,
         Json(TelemetryAccepted {
@@ -75,6 +81,29 @@ pub struct NextQuery {
 async fn latest_plan(s: &AppState, raw: &str, after: Option<u32>) -> ApiResult<Arc<Plan>> {
     let row = stored_run(s, raw).await?;
     external(&row, "has no plans to follow")?;
+    let no_plan = |row: &crate::store::RunRow| {
+        ApiError::new(
+            StatusCode::CONFLICT,
+            format!("run {} is {}: no plans yet", row.id, row.status),
+        )
+    };
+    if s.role == Role::Api {
+        // A worker runs it: the plan it stored with its latest step.
+        if !row.status.is_active() {
+            return Err(ApiError::new(
+                StatusCode::CONFLICT,
+                format!("run {} is {}: no plans to follow", row.id, row.status),
+            ));
+        }
+        let wait = if after.is_some() {
+            NEXT_WAIT
+        } else {
+            std::time::Duration::ZERO
+        };
+        return remote::plan(s, &row, after, wait)
+            .await?
+            .ok_or_else(|| no_plan(&row));
+    }
     let session = s.runner.control(row.id).and_then(|c| c.session.clone());
     let Some(session) = session else {
         return Err(ApiError::new(
@@ -89,12 +118,7 @@ async fn latest_plan(s: &AppState, raw: &str, after: Option<u32>) -> ApiResult<A
         },
         None => session.plan(),
     };
-    plan.ok_or_else(|| {
-        ApiError::new(
-            StatusCode::CONFLICT,
-            format!("run {} is queued: no plans yet", row.id),
-        )
-    })
+    plan.ok_or_else(|| no_plan(&row))
 }
 
 /// `GET /api/runs/{id}/next[?after=K]`: the latest `plan` frame.
