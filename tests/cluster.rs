@@ -522,3 +522,116 @@ async fn workers_that_die_stall_or_stop_lose_no_run_and_write_nothing_twice() {
     assert!(!members.contains(&c.pid()), "{members:?}");
     drop((a, b, c, d, api_a, api_b));
 }
+
+/// The figure issue 15 asks for, measured, not asserted: how long after a
+/// worker commits a batch its frames reach WebSocket clients of API
+/// servers. The commit time is when a listener of the test's own gets the
+/// batch's `uavsearch_steps` notification (PostgreSQL delivers it at
+/// commit). `cargo test --test cluster -- --ignored --nocapture
+/// frame_latency` with `UAVSEARCH_TEST_POSTGRES` set.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "a measurement: run it by name"]
+async fn frame_latency_across_api_servers() {
+    let Some(server) = postgres_server() else {
+        eprintln!("UAVSEARCH_TEST_POSTGRES is not set: skipped");
+        return;
+    };
+    let db = fresh_postgres(&server).await;
+    let dir = std::env::temp_dir().join(format!("uavsearch-latency-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (api_a, a_addr) = api_server(&db, &dir, "api-a").await;
+    let (api_b, b_addr) = api_server(&db, &dir, "api-b").await;
+    let worker = serve(&db, &dir, "w", &["--role", "worker"]);
+    let mut listener = sqlx::postgres::PgListener::connect(&db).await.unwrap();
+    listener.listen("uavsearch_steps").await.unwrap();
+
+    let runs = 4usize;
+    let steps = 600u32;
+    let mut ids = Vec::new();
+    for seed in 0..runs as u64 {
+        let body = serde_json::json!({"scenario": "paper-dynamic", "seed": seed,
+                                      "duration": steps, "mode": "live", "speed": 20});
+        let (s, v) = post_json(&a_addr, "/api/runs", &body.to_string()).await;
+        assert_eq!(s, 202, "{v}");
+        ids.push(v["id"].as_i64().unwrap());
+    }
+    // Two clients of each run, one on each API server.
+    let mut clients = Vec::new();
+    for &id in &ids {
+        for api in [a_addr, b_addr] {
+            let (ws, _) =
+                tokio_tungstenite::connect_async(format!("ws://{api}/api/runs/{id}/stream"))
+                    .await
+                    .unwrap();
+            clients.push(tokio::spawn(async move {
+                use futures_util::StreamExt;
+                let mut ws = ws;
+                let mut got: Vec<(u32, Instant)> = Vec::new();
+                while let Ok(Some(Ok(m))) =
+                    tokio::time::timeout(Duration::from_secs(120), ws.next()).await
+                {
+                    if let tokio_tungstenite::tungstenite::Message::Text(t) = m {
+                        let at = Instant::now();
+                        let v: Value = serde_json::from_str(&t).unwrap();
+                        match v["type"].as_str() {
+                            Some("step") => got.push((v["step"].as_u64().unwrap() as u32, at)),
+                            Some("done") => break,
+                            _ => {}
+                        }
+                    }
+                }
+                (id, got)
+            }));
+        }
+    }
+    // Commits: (run, last step of the batch, when).
+    let commits = tokio::spawn(async move {
+        let mut commits: Vec<(i64, u32, Instant)> = Vec::new();
+        let mut ended = 0;
+        while let Ok(Ok(n)) = tokio::time::timeout(Duration::from_secs(60), listener.recv()).await {
+            let at = Instant::now();
+            let (run, step) = n.payload().split_once(':').unwrap();
+            match step.parse::<u32>() {
+                Ok(step) => commits.push((run.parse().unwrap(), step, at)),
+                Err(_) => {
+                    ended += 1;
+                    if ended == runs {
+                        break;
+                    }
+                }
+            }
+        }
+        commits
+    });
+    let mut received = Vec::new();
+    for c in clients {
+        received.push(c.await.unwrap());
+    }
+    let commits = commits.await.unwrap();
+    // Each frame from its batch's commit (the clients joined before the
+    // runs started: every frame is live). A frame may beat the test's own
+    // listener to it: 0.
+    let mut latencies: Vec<f64> = Vec::new();
+    for (id, got) in &received {
+        for &(step, at) in got {
+            let commit = commits
+                .iter()
+                .filter(|(r, s, _)| r == id && *s >= step)
+                .map(|(_, _, t)| *t)
+                .min()
+                .expect("every frame's batch was announced");
+            latencies.push(at.saturating_duration_since(commit).as_secs_f64() * 1e3);
+        }
+    }
+    latencies.sort_by(f64::total_cmp);
+    let q = |p: f64| latencies[((latencies.len() - 1) as f64 * p).round() as usize];
+    eprintln!(
+        "frame latency from commit, {} frames of {runs} live runs x 2 clients (one on each API server): median {:.1} ms, p95 {:.1} ms, max {:.1} ms",
+        latencies.len(),
+        q(0.5),
+        q(0.95),
+        q(1.0)
+    );
+    drop((worker, api_a, api_b));
+}
