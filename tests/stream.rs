@@ -307,10 +307,10 @@ async fn live_commands_are_recorded_and_replay_to_the_same_series() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_client_that_stops_reading_lags_without_slowing_the_run() {
     let app = spawn_app(None).await;
-    // 900 steps at 30 x real time: 30 s of wall time.
+    // 900 steps at 90 x real time: 10 s of wall time.
     let id = start(
         &app,
-        json!({"scenario": "paper-homogeneous", "seed": 5, "mode": "live", "speed": 30}),
+        json!({"scenario": "paper-homogeneous", "seed": 5, "mode": "live", "speed": 90}),
     )
     .await;
     let mut ws = connect(&app, &format!("/api/runs/{id}/stream"), Some(8 << 10)).await;
@@ -321,11 +321,11 @@ async fn a_client_that_stops_reading_lags_without_slowing_the_run() {
             seen.push(f["step"].as_u64().unwrap());
         }
     }
-    // Stop reading for 30 s; the run goes on at its pace meanwhile.
+    // Stop reading for 10 s; the run goes on at its pace meanwhile.
     let control = app.state.runner.control(id).expect("the run is active");
     let mut held = 0;
     let (_, before) = get_json(&app, &format!("/api/runs/{id}")).await;
-    for _ in 0..30 {
+    for _ in 0..10 {
         tokio::time::sleep(Duration::from_secs(1)).await;
         held = held.max(control.hub.held());
     }
@@ -333,7 +333,7 @@ async fn a_client_that_stops_reading_lags_without_slowing_the_run() {
     let advanced = after["steps_done"].as_i64().unwrap() - before["steps_done"].as_i64().unwrap();
     assert!(
         advanced > 600 || after["status"] == "done",
-        "the run advanced only {advanced} steps in 30 s: {after}"
+        "the run advanced only {advanced} steps in 10 s: {after}"
     );
     assert!(held <= uavsearch::server::hub::RECENT + uavsearch::server::hub::CAPACITY);
     // Reading again: told it lagged, then every step once and in order.
