@@ -312,16 +312,22 @@ async fn workers_that_die_stall_or_stop_lose_no_run_and_write_nothing_twice() {
     // Orders through either API server reach the worker that runs the
     // live run and come back as the command event (pacing: the series
     // stays the uninterrupted one); a bad one is refused by the API server.
-    for (api, run, order) in [
-        (a_addr, 1, r#"{"kind": "set_speed", "speed": 120}"#),
-        (b_addr, 2, r#"{"kind": "pause"}"#),
-        (a_addr, 2, r#"{"kind": "resume"}"#),
+    // Either API server shows the pacing the worker applied.
+    for (api, run, order, paused) in [
+        (a_addr, 1, r#"{"kind": "set_speed", "speed": 120}"#, false),
+        (b_addr, 2, r#"{"kind": "pause"}"#, true),
+        (a_addr, 2, r#"{"kind": "resume"}"#, false),
     ] {
         let path = format!("/api/runs/{}/commands", runs[run].id);
         let (s, v) = post_json(&api, &path, order).await;
         assert_eq!((s, v["kind"].as_str()), (200, Some("command")), "{v}");
         runs[run].orders += 1;
+        let other = if api == a_addr { b_addr } else { a_addr };
+        let (_, view) = get_json(&other, &format!("/api/runs/{}", runs[run].id)).await;
+        assert_eq!(view["paused"], paused, "{view}");
     }
+    let (_, view) = get_json(&b_addr, &format!("/api/runs/{}", runs[1].id)).await;
+    assert_eq!(view["speed"], 120.0, "{view}");
     let commands = format!("/api/runs/{}/commands", runs[1].id);
     let (s, v) = post_json(&b_addr, &commands, r#"{"kind": "set_speed", "speed": -1}"#).await;
     assert_eq!(s, 422, "{v}");
@@ -405,6 +411,15 @@ async fn workers_that_die_stall_or_stop_lose_no_run_and_write_nothing_twice() {
             "{answer}"
         );
     }
+
+    // A shows the session's counts as its worker keeps them.
+    let (_, view) = get_json(&a_addr, &format!("/api/runs/{id}")).await;
+    let counts = &view["session"]["telemetry"];
+    assert_eq!(
+        (counts["unknown_uav"].as_u64(), counts["invalid"].as_u64()),
+        (Some(2), Some(1)),
+        "{view}"
+    );
 
     // Now the vehicles (the interval is 20 s: every step waits for them).
     let emulator = tokio::task::spawn_blocking(move || {

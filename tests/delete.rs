@@ -111,6 +111,11 @@ async fn a_deleted_run_leaves_no_row_and_answers_404() {
         ..Batch::default()
     };
     app.state.store.append(id, &batch, None).await.unwrap();
+    app.state
+        .store
+        .set_live_state(id, r#"{"paused": false, "speed": 1.0, "session": null}"#)
+        .await
+        .unwrap();
     let db = open(&app.db).await;
     // Nor an order a worker answered (a PostgreSQL cluster's table).
     sqlx::query(

@@ -10,3 +10,11 @@ CREATE TABLE plans (
     step    INTEGER NOT NULL,
     body    TEXT    NOT NULL
 );
+
+-- A live run's pacing and, for an external session, the session's state,
+-- as its worker last wrote them (JSON: paused, speed, session): what an
+-- API server shows in GET /api/runs/{id}.
+CREATE TABLE live_state (
+    run_id  INTEGER  PRIMARY KEY REFERENCES runs(id) ON DELETE CASCADE,
+    state   TEXT    NOT NULL
+);

@@ -250,6 +250,9 @@ async fn apply_commands(state: AppState, run: i64) {
                     &state.runner.report(run, routes::telemetry::report(&body)),
                 ),
             };
+            // What the order or report changed, stored before the answer:
+            // a client that reads the run after it sees it.
+            remote::store_live_state(&state, run).await;
             if let Err(e) = state.store.answer_command(id, &reply.to_string()).await {
                 tracing::warn!(run, command = id, error = %e, "could not answer an order");
             }
@@ -289,6 +292,7 @@ async fn heartbeat(state: AppState, id: Arc<str>, timing: Timing) {
                 // came while others were being applied.
                 for c in &held {
                     if state.runner.control(c.run).is_some_and(|r| r.live) {
+                        remote::store_live_state(&state, c.run).await;
                         tokio::spawn(apply_commands(state.clone(), c.run));
                     }
                 }

@@ -11,9 +11,10 @@ use std::time::{Duration, Instant};
 use axum::Json;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
+use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
-use super::control::Refusal;
+use super::control::{Refusal, RunControl};
 use super::error::{ApiError, refusal_status};
 use super::lookup::ApiResult;
 use super::routes::unprocessable;
@@ -21,6 +22,7 @@ use super::session::Refused;
 use super::state::AppState;
 use crate::engine::metrics::Event;
 use crate::protocol::frames::{Plan, TelemetryAck};
+use crate::protocol::rest::SessionStatus;
 use crate::protocol::{Reason, RunStatus};
 use crate::store::{CommandKind, RunRow};
 
@@ -201,5 +203,37 @@ pub async fn plan(
         };
         let left = until.saturating_duration_since(Instant::now());
         let _ = tokio::time::timeout(left.min(POLL * 4), wait).await;
+    }
+}
+
+/// What an API server shows of a live run a worker simulates, as the
+/// worker last stored it (table `live_state`): after every order and
+/// report it applies, and at every heartbeat.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LiveState {
+    pub paused: bool,
+    pub speed: f64,
+    pub session: Option<SessionStatus>,
+}
+
+impl LiveState {
+    pub fn of(control: &RunControl) -> LiveState {
+        let (paused, speed) = control.pacing();
+        LiveState {
+            paused,
+            speed,
+            session: control.session.as_ref().map(|x| x.status()),
+        }
+    }
+}
+
+/// Stores live run `run`'s state for the API servers (a worker).
+pub async fn store_live_state(s: &AppState, run: i64) {
+    let Some(control) = s.runner.control(run).filter(|c| c.live) else {
+        return;
+    };
+    let text = serde_json::to_string(&LiveState::of(&control)).expect("states serialise");
+    if let Err(e) = s.store.set_live_state(run, &text).await {
+        tracing::warn!(run, error = %e, "could not store the run's live state");
     }
 }

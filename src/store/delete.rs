@@ -13,7 +13,7 @@ use crate::protocol::{ExperimentStatus, Mode, RunStatus, World};
 /// The tables that hold a run's rows besides `runs` itself, children of
 /// `runs(id)` by `run_id` (every table of `migrations/` but `missions`,
 /// `runs` and `experiments`).
-pub const RUN_TABLES: [&str; 7] = [
+pub const RUN_TABLES: [&str; 8] = [
     "steps",
     "uav_steps",
     "frames",
@@ -21,6 +21,7 @@ pub const RUN_TABLES: [&str; 7] = [
     "session_inputs",
     "commands",
     "plans",
+    "live_state",
 ];
 
 /// What a deletion did, or why it did not.

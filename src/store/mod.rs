@@ -449,6 +449,10 @@ forward! {
     /// The latest stored plan frame of an external session: its step and
     /// its text.
     fn plan(&self, run_id: i64) -> Result<Option<(u32, String)>>;
+    /// Stores a live run's pacing and session state (JSON text).
+    fn set_live_state(&self, run_id: i64, state: &str) -> Result<()>;
+    /// A live run's pacing and session state as last stored.
+    fn live_state(&self, run_id: i64) -> Result<Option<String>>;
     /// Events of a run, in order, as stored (the documents are served as
     /// they were written, whatever version wrote them).
     fn events(&self, run_id: i64) -> Result<Vec<serde_json::Value>>;

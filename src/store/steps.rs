@@ -521,6 +521,29 @@ where
         )
     }
 
+    /// Stores live run `run_id`'s pacing and session state (JSON text).
+    pub async fn set_live_state(&self, run_id: i64, state: &str) -> Result<()> {
+        sqlx::query(
+            "INSERT INTO live_state (run_id, state) VALUES ($1, $2) \
+             ON CONFLICT (run_id) DO UPDATE SET state = excluded.state",
+        )
+        .bind(run_id)
+        .bind(state)
+        .execute(&self.writer)
+        .await?;
+        Ok(())
+    }
+
+    /// Live run `run_id`'s pacing and session state as last stored.
+    pub async fn live_state(&self, run_id: i64) -> Result<Option<String>> {
+        Ok(
+            sqlx::query_scalar::<_, String>("SELECT state FROM live_state WHERE run_id = $1")
+                .bind(run_id)
+                .fetch_optional(&self.pool)
+                .await?,
+        )
+    }
+
     /// Events of a run, in order, as stored (the documents are served as
     /// they were written, whatever version wrote them).
     pub async fn events(&self, run_id: i64) -> Result<Vec<serde_json::Value>> {

@@ -11,11 +11,12 @@ use super::{default_limit, deleted, page, present, reserved, source, unprocessab
 use crate::mission::Mission;
 use crate::protocol::rest::{PacingStatus, RunQueued, RunView};
 use crate::protocol::{Mode, RunStatus, World};
-use crate::server::cluster;
+use crate::server::cluster::{self, Role};
 use crate::server::error::{ApiError, Body};
 use crate::server::limits::LATE_TOLERANCE;
 use crate::server::limits::{MAX_SPEED, MIN_SPEED};
 use crate::server::lookup::{ApiResult, id, parse, run_and_mission, stored_run};
+use crate::server::remote::LiveState;
 use crate::server::runner::Job;
 use crate::server::session::{
     DEFAULT_HEARTBEAT_INTERVALS, ExternalSpec, MAX_HEARTBEAT, MIN_HEARTBEAT,
@@ -244,6 +245,15 @@ pub async fn get_one(
             view.row = row;
         }
         view.session = c.session.as_ref().map(|x| x.status());
+    } else if s.role == Role::Api && row.mode == Mode::Live && row.status.is_active() {
+        // A worker runs it: its state as the worker last stored it.
+        let stored = s.store.live_state(row.id).await?;
+        if let Some(state) = stored.and_then(|t| serde_json::from_str::<LiveState>(&t).ok()) {
+            view.paused = Some(state.paused);
+            row.speed = state.speed;
+            view.row = row;
+            view.session = state.session;
+        }
     }
     Ok(Json(view))
 }
