@@ -538,6 +538,51 @@ async fn workers_that_die_stall_or_stop_lose_no_run_and_write_nothing_twice() {
     drop((a, b, c, d, api_a, api_b));
 }
 
+/// An API server with no worker: a session stays queued, its reports and
+/// plans are refused as a single process refuses them before it starts,
+/// and an order waits for a worker's answer, then gets 504.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_api_server_without_workers_queues_refuses_and_times_out() {
+    let Some(server) = postgres_server() else {
+        eprintln!("UAVSEARCH_TEST_POSTGRES is not set: skipped");
+        return;
+    };
+    let db = fresh_postgres(&server).await;
+    let dir = std::env::temp_dir().join(format!("uavsearch-alone-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (api, addr) = api_server(&db, &dir, "api").await;
+    let m = common::scenario_mission("paper-homogeneous", 30.0);
+    let body = serde_json::json!({"mission": m, "seed": 1, "mode": "live",
+                                  "world": "external", "speed": 1, "heartbeat_timeout": 60});
+    let (s, v) = post_json(&addr, "/api/runs", &body.to_string()).await;
+    assert_eq!((s, v["status"].as_str()), (202, Some("queued")), "{v}");
+    let id = v["id"].as_i64().unwrap();
+    let (s, v) = get_json(&addr, &format!("/api/runs/{id}/next")).await;
+    assert_eq!(s, 409, "{v}");
+    assert!(
+        v["error"]
+            .as_str()
+            .unwrap()
+            .contains("queued: no plans yet"),
+        "{v}"
+    );
+    let report = r#"{"uav": 1, "step": 1, "t": 1.0, "x": 10.0, "y": 10.0, "heading": 0.0}"#;
+    let (s, v) = post_json(&addr, &format!("/api/runs/{id}/telemetry"), report).await;
+    assert_eq!((s, v["reason"].as_str()), (409, Some("not_running")), "{v}");
+    // An order for a queued live run waits for the worker that claims it.
+    let (s, v) = post_json(
+        &addr,
+        &format!("/api/runs/{id}/commands"),
+        r#"{"kind": "pause"}"#,
+    )
+    .await;
+    assert_eq!(s, 504, "{v}");
+    let (_, row) = get_json(&addr, &format!("/api/runs/{id}")).await;
+    assert_eq!(row["status"], "queued", "{row}");
+    drop(api);
+}
+
 /// The figure issue 15 asks for, measured, not asserted: how long after a
 /// worker commits a batch its frames reach WebSocket clients of API
 /// servers. The commit time is when a listener of the test's own gets the
