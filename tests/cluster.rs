@@ -126,6 +126,20 @@ async fn wait_experiment(api: SocketAddr, id: i64) -> Value {
     }
 }
 
+/// A fresh PostgreSQL database and a scratch directory for the processes'
+/// logs; `None` (the test skips) without `UAVSEARCH_TEST_POSTGRES`.
+async fn cluster_db(name: &str) -> Option<(String, std::path::PathBuf)> {
+    let Some(server) = postgres_server() else {
+        eprintln!("UAVSEARCH_TEST_POSTGRES is not set: skipped");
+        return None;
+    };
+    let db = fresh_postgres(&server).await;
+    let dir = std::env::temp_dir().join(format!("uavsearch-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    Some((db, dir))
+}
+
 /// Starts an API server; returns it once it answers, with its address.
 async fn api_server(db: &str, dir: &std::path::Path, name: &str) -> (Process, SocketAddr) {
     let port = std::net::TcpListener::bind("127.0.0.1:0")
@@ -248,14 +262,9 @@ async fn submit(api: SocketAddr, body: Value, mission: Mission, seed: u64) -> Su
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn workers_that_die_stall_or_stop_lose_no_run_and_write_nothing_twice() {
-    let Some(server) = postgres_server() else {
-        eprintln!("UAVSEARCH_TEST_POSTGRES is not set: skipped");
+    let Some((db, dir)) = cluster_db("cluster").await else {
         return;
     };
-    let db = fresh_postgres(&server).await;
-    let dir = std::env::temp_dir().join(format!("uavsearch-cluster-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
     let (api_a, a_addr) = api_server(&db, &dir, "api-a").await;
     let (api_b, b_addr) = api_server(&db, &dir, "api-b").await;
     // One live place each, so that every worker holds a live run (paced:
@@ -543,14 +552,9 @@ async fn workers_that_die_stall_or_stop_lose_no_run_and_write_nothing_twice() {
 /// and an order waits for a worker's answer, then gets 504.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_api_server_without_workers_queues_refuses_and_times_out() {
-    let Some(server) = postgres_server() else {
-        eprintln!("UAVSEARCH_TEST_POSTGRES is not set: skipped");
+    let Some((db, dir)) = cluster_db("alone").await else {
         return;
     };
-    let db = fresh_postgres(&server).await;
-    let dir = std::env::temp_dir().join(format!("uavsearch-alone-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
     let (api, addr) = api_server(&db, &dir, "api").await;
     let m = common::scenario_mission("paper-homogeneous", 30.0);
     let body = serde_json::json!({"mission": m, "seed": 1, "mode": "live",
@@ -592,14 +596,9 @@ async fn an_api_server_without_workers_queues_refuses_and_times_out() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "a measurement: run it by name"]
 async fn frame_latency_across_api_servers() {
-    let Some(server) = postgres_server() else {
-        eprintln!("UAVSEARCH_TEST_POSTGRES is not set: skipped");
+    let Some((db, dir)) = cluster_db("latency").await else {
         return;
     };
-    let db = fresh_postgres(&server).await;
-    let dir = std::env::temp_dir().join(format!("uavsearch-latency-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
     let (api_a, a_addr) = api_server(&db, &dir, "api-a").await;
     let (api_b, b_addr) = api_server(&db, &dir, "api-b").await;
     let worker = serve(&db, &dir, "w", &["--role", "worker"]);
