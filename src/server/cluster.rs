@@ -238,6 +238,7 @@ async fn apply_commands(state: AppState, run: i64) {
                 break;
             }
         };
+        let mut replies = Vec::with_capacity(taken.len());
         for Command { id, kind, body } in taken {
             let reply = match kind {
                 CommandKind::Order => match Order::parse(&body) {
@@ -250,9 +251,12 @@ async fn apply_commands(state: AppState, run: i64) {
                     &state.runner.report(run, routes::telemetry::report(&body)),
                 ),
             };
-            // What the order or report changed, stored before the answer:
-            // a client that reads the run after it sees it.
-            remote::store_live_state(&state, run).await;
+            replies.push((id, reply));
+        }
+        // What the orders and reports changed, stored once and before the
+        // answers: a client that reads the run after its answer sees it.
+        remote::store_live_state(&state, run).await;
+        for (id, reply) in replies {
             if let Err(e) = state.store.answer_command(id, &reply.to_string()).await {
                 tracing::warn!(run, command = id, error = %e, "could not answer an order");
             }

@@ -24,7 +24,8 @@ use crate::engine::metrics::Event;
 use crate::protocol::frames::{Plan, TelemetryAck};
 use crate::protocol::rest::SessionStatus;
 use crate::protocol::{Reason, RunStatus};
-use crate::store::{CommandKind, RunRow};
+use crate::store::{CommandKind, RunRow, StoreError};
+use tokio::sync::broadcast::{self, error::RecvError};
 
 /// How long an API server waits for a worker to answer.
 pub const REPLY_WAIT: Duration = Duration::from_secs(10);
@@ -40,8 +41,7 @@ async fn ask(s: &AppState, row: &RunRow, kind: CommandKind, body: &str) -> ApiRe
     let until = Instant::now() + REPLY_WAIT;
     loop {
         if let Some(reply) = s.store.take_reply(id).await? {
-            return serde_json::from_str(&reply)
-                .map_err(|_| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal error"));
+            return Ok(serde_json::from_str(&reply).map_err(StoreError::from)?);
         }
         if Instant::now() >= until {
             return Err(ApiError::new(
@@ -54,18 +54,29 @@ async fn ask(s: &AppState, row: &RunRow, kind: CommandKind, body: &str) -> ApiRe
             ));
         }
         // The reply's notification, or a poll.
-        let wait = async {
-            match replies.as_mut() {
-                Some(rx) => loop {
-                    match rx.recv().await {
-                        Ok(answered) if answered != id => {}
-                        _ => return,
-                    }
-                },
-                None => std::future::pending().await,
+        hear(&mut replies, id, POLL).await;
+    }
+}
+
+/// Waits up to `limit` for a notification naming `id` on `rx` (what this
+/// process hears from the others), or sleeps `limit` without one. A
+/// receiver whose sender is gone is dropped, so later waits sleep.
+pub async fn hear(rx: &mut Option<broadcast::Receiver<i64>>, id: i64, limit: Duration) {
+    let Some(r) = rx.as_mut() else {
+        tokio::time::sleep(limit).await;
+        return;
+    };
+    let named = async {
+        loop {
+            match r.recv().await {
+                Ok(heard) if heard != id => {}
+                Err(RecvError::Closed) => return false,
+                _ => return true,
             }
-        };
-        let _ = tokio::time::timeout(POLL, wait).await;
+        }
+    };
+    if let Ok(false) = tokio::time::timeout(limit, named).await {
+        *rx = None;
     }
 }
 
@@ -179,30 +190,13 @@ pub async fn plan(
                 .await?
                 .is_some_and(|r| r.status.is_active());
         if past || over {
-            return stored
-                .map(|(_, body)| {
-                    serde_json::from_str::<Plan>(&body)
-                        .map(Arc::new)
-                        .map_err(|_| {
-                            ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal error")
-                        })
-                })
-                .transpose();
+            return Ok(stored
+                .map(|(_, body)| serde_json::from_str::<Plan>(&body).map(Arc::new))
+                .transpose()
+                .map_err(StoreError::from)?);
         }
-        let run = row.id;
-        let wait = async {
-            match news.as_mut() {
-                Some(rx) => loop {
-                    match rx.recv().await {
-                        Ok(r) if r != run => {}
-                        _ => return,
-                    }
-                },
-                None => std::future::pending().await,
-            }
-        };
         let left = until.saturating_duration_since(Instant::now());
-        let _ = tokio::time::timeout(left.min(POLL * 4), wait).await;
+        hear(&mut news, row.id, left.min(POLL * 4)).await;
     }
 }
 

@@ -187,30 +187,12 @@ impl Feed {
                         }
                         // A worker runs it: its next commit says so (poll
                         // meanwhile, and without the notifications).
-                        let run = self.run;
-                        let closed = match &mut self.news {
-                            Some(news) => {
-                                let wait = async {
-                                    loop {
-                                        match news.recv().await {
-                                            Ok(r) if r != run => {}
-                                            Err(RecvError::Closed) => return true,
-                                            _ => return false,
-                                        }
-                                    }
-                                };
-                                tokio::time::timeout(Duration::from_secs(1), wait)
-                                    .await
-                                    .unwrap_or(false)
-                            }
-                            None => {
-                                tokio::time::sleep(Duration::from_millis(200)).await;
-                                false
-                            }
+                        let limit = if self.news.is_some() {
+                            Duration::from_secs(1)
+                        } else {
+                            Duration::from_millis(200)
                         };
-                        if closed {
-                            self.news = None;
-                        }
+                        remote::hear(&mut self.news, self.run, limit).await;
                         continue;
                     }
                     if !self.ended_seen {

@@ -81,19 +81,16 @@ pub struct NextQuery {
 async fn latest_plan(s: &AppState, raw: &str, after: Option<u32>) -> ApiResult<Arc<Plan>> {
     let row = stored_run(s, raw).await?;
     external(&row, "has no plans to follow")?;
-    let no_plan = |row: &crate::store::RunRow| {
+    let none = |what: &str| {
         ApiError::new(
             StatusCode::CONFLICT,
-            format!("run {} is {}: no plans yet", row.id, row.status),
+            format!("run {} is {}: {what}", row.id, row.status),
         )
     };
     if s.role == Role::Api {
         // A worker runs it: the plan it stored with its latest step.
         if !row.status.is_active() {
-            return Err(ApiError::new(
-                StatusCode::CONFLICT,
-                format!("run {} is {}: no plans to follow", row.id, row.status),
-            ));
+            return Err(none("no plans to follow"));
         }
         let wait = if after.is_some() {
             NEXT_WAIT
@@ -102,14 +99,11 @@ async fn latest_plan(s: &AppState, raw: &str, after: Option<u32>) -> ApiResult<A
         };
         return remote::plan(s, &row, after, wait)
             .await?
-            .ok_or_else(|| no_plan(&row));
+            .ok_or_else(|| none("no plans yet"));
     }
     let session = s.runner.control(row.id).and_then(|c| c.session.clone());
     let Some(session) = session else {
-        return Err(ApiError::new(
-            StatusCode::CONFLICT,
-            format!("run {} is {}: no plans to follow", row.id, row.status),
-        ));
+        return Err(none("no plans to follow"));
     };
     let plan = match after {
         Some(k) => match session.plan_after(k, NEXT_WAIT).await {
@@ -118,7 +112,7 @@ async fn latest_plan(s: &AppState, raw: &str, after: Option<u32>) -> ApiResult<A
         },
         None => session.plan(),
     };
-    plan.ok_or_else(|| no_plan(&row))
+    plan.ok_or_else(|| none("no plans yet"))
 }
 
 /// `GET /api/runs/{id}/next[?after=K]`: the latest `plan` frame.
