@@ -40,7 +40,14 @@
 //! neighbouring cells, so when targets drift a map (predicting or not,
 //! [`Belief::confirm_near`]) confirms a cell whose `p` is at `delta_P`
 //! on `confirm_detections` detections in the cell and its eight
-//! neighbours.
+//! neighbours. For the planner such a map holds tentative (weighted by
+//! `tentative_weight`, looked at again) not only a cell at `delta_P` but
+//! every cell with a detection in it or a neighbour whose neighbourhood
+//! (the cell and its eight neighbours) holds `delta_P` of probability: a
+//! predicting map spreads a detection's mass over the neighbours below
+//! `delta_P` within a step or two, and without this the planner would
+//! leave the target it has just seen. Looks that explain the detection
+//! drain that mass and end it.
 
 use std::sync::Arc;
 
@@ -702,7 +709,49 @@ impl Belief {
         let cell = &mut self.cells[index];
         (cell.looks, cell.hits) = (looks + 1, hits + z as u16);
         let (p, chi) = self.value(model, index);
-        self.refresh_with(model, index, p, chi, before)
+        if z && hits == 0 && self.near > 0 {
+            self.near_detection(model, index);
+        }
+        self.refresh_with(model, index, p, chi, before, None)
+    }
+
+    /// The first detection in a cell when targets drift makes its plain
+    /// neighbours tentative where their neighbourhood's mass is at
+    /// `delta_P` ([`Belief::refresh_with`]'s rule): the target may have
+    /// drifted into one of them. Their `p`, sums and confirmation are
+    /// unchanged.
+    fn near_detection(&mut self, model: &SensorModel, index: usize) {
+        let nx = self.near;
+        let ny = self.len() / nx;
+        let (cx, cy) = (index % nx, index / nx);
+        for y in cy.saturating_sub(1)..(cy + 2).min(ny) {
+            for x in cx.saturating_sub(1)..(cx + 2).min(nx) {
+                let j = y * nx + x;
+                if self.cells[j].state & CONFIRMATION == PLAIN
+                    && self.near_mass(model, j, None) >= model.delta_p
+                {
+                    let cell = &mut self.cells[j];
+                    cell.planned *= model.tentative_weight;
+                    cell.state = TENTATIVE | (cell.state & COMMON);
+                }
+            }
+        }
+    }
+
+    /// The probability in a cell and its eight neighbours (rows `near`
+    /// wide), from `values` or the cells.
+    fn near_mass(&self, model: &SensorModel, index: usize, values: Option<&[f64]>) -> f64 {
+        let nx = self.near;
+        let ny = self.len() / nx;
+        let (cx, cy) = (index % nx, index / nx);
+        let mut sum = 0.0;
+        for y in cy.saturating_sub(1)..(cy + 2).min(ny) {
+            for x in cx.saturating_sub(1)..(cx + 2).min(nx) {
+                let j = y * nx + x;
+                sum += values.map_or_else(|| self.value(model, j).0, |v| v[j]);
+            }
+        }
+        sum
     }
 
     /// A look's common case, a miss on a plain common-prior cell of a
@@ -778,6 +827,8 @@ impl Belief {
 
     /// Sets a cell's derived values from its `(p, chi)`; `before` is the
     /// cell's `((1 - zeta) p, chi)` before, for the sums.
+    /// `values` are the map's `p` per cell when the caller holds them (a
+    /// prediction), else they are read from the cells.
     fn refresh_with(
         &mut self,
         model: &SensorModel,
@@ -785,17 +836,20 @@ impl Belief {
         p: f64,
         chi: f64,
         before: (f64, f64),
+        values: Option<&[f64]>,
     ) -> Confirmation {
-        let now = if self.near > 0 && p >= model.delta_p {
-            model.confirmed(p, self.hits_near(index, self.near))
-        } else {
-            model.confirmed(p, self.cells[index].hits as u32)
+        let near = (self.near > 0).then(|| self.hits_near(index, self.near));
+        let now = match near {
+            Some(h) if p >= model.delta_p => model.confirmed(p, h),
+            _ => model.confirmed(p, self.cells[index].hits as u32),
         };
+        let hot =
+            near.is_some_and(|h| h > 0) && self.near_mass(model, index, values) >= model.delta_p;
         let was = self.cells[index].state & CONFIRMATION == CONFIRMED;
         let residual = if now { 0.0 } else { p };
         let (planned, state) = if now {
             (0.0, CONFIRMED)
-        } else if p >= model.delta_p {
+        } else if p >= model.delta_p || hot {
             (model.tentative_weight * p, TENTATIVE)
         } else {
             (p, PLAIN)
@@ -840,7 +894,7 @@ impl Belief {
         let mut changed = Vec::new();
         for i in 0..self.len() {
             let (p, chi) = self.value(model, i);
-            let c = self.refresh_with(model, i, p, chi, (0.0, 0.0));
+            let c = self.refresh_with(model, i, p, chi, (0.0, 0.0), None);
             if c != Confirmation::Unchanged {
                 changed.push((i, c));
             }
@@ -914,7 +968,7 @@ impl Belief {
         }
         let mut changed = Vec::new();
         for i in 0..self.len() {
-            let c = self.refresh_with(model, i, p[i], chi[i], (0.0, 0.0));
+            let c = self.refresh_with(model, i, p[i], chi[i], (0.0, 0.0), Some(&p));
             if c != Confirmation::Unchanged {
                 changed.push((i, c));
             }
@@ -974,6 +1028,15 @@ impl Belief {
     /// Detections per cell, row-major.
     pub fn hits(&self) -> impl ExactSizeIterator<Item = u32> + '_ {
         self.cells.iter().map(|c| c.hits as u32)
+    }
+
+    /// A detection to look at again: not confirmed, and at `delta_P` or,
+    /// when targets drift, with a detection in the cell or a neighbour
+    /// ([`Belief::confirm_near`]).
+    pub fn is_tentative(&self, model: &SensorModel, index: usize) -> bool {
+        !self.is_confirmed(index)
+            && (self.probability(model, index) >= model.delta_p
+                || (self.near > 0 && self.cells[index].state & CONFIRMATION == TENTATIVE))
     }
 
     /// `zeta` of a cell (eq. 3 with the detection-count rule).
@@ -1256,6 +1319,60 @@ mod tests {
         let chi: Vec<f64> = (0..a.len()).map(|i| a.chi(i)).collect();
         assert_eq!(chi[0], 1.0);
         assert!((chi[1] - (0.5 * 0.25 + 0.5 * 1.0)).abs() < 1e-12, "{chi:?}");
+    }
+
+    #[test]
+    fn a_detection_of_a_drifting_target_holds_its_neighbours_tentative() {
+        let m = model().with_tentative_weight(10.0);
+        let prior = Arc::new([0.01, 0.3, 0.01].map(log_odds).to_vec());
+        let hit = m.eq5(0.3, true);
+        // Drift-free: a detection leaves its neighbours plain.
+        let mut still = Belief::new(prior.clone(), &m);
+        still.observe(&m, 1, true);
+        assert_eq!(still.revenue().p(0), still.probability(&m, 0));
+        assert!(!still.is_tentative(&m, 0) && still.is_tentative(&m, 1));
+        // Drifting, not predicting: the neighbours (their neighbourhood
+        // holds 0.01 + 0.9997 + 0.01) are weighted; p and sums unchanged.
+        let mut frozen = Belief::new(prior.clone(), &m);
+        frozen.confirm_near(3);
+        frozen.observe(&m, 1, true);
+        for i in [0, 2] {
+            assert_eq!(frozen.probability(&m, i), still.probability(&m, i));
+            assert_eq!(frozen.revenue().p(i), 10.0 * frozen.probability(&m, i));
+            assert!(frozen.is_tentative(&m, i));
+        }
+        assert_eq!(frozen.residual_probability(), still.residual_probability());
+        // Predicting: half of each cell's mass moves east, so the detected
+        // cell keeps 0.5 * 0.9997 + 0.005 and cell 2 0.5 * 0.9997 + 0.01:
+        // neither is at delta_P, but cells 1 and 2 hold the detection's
+        // mass in their neighbourhoods; cell 0's holds 0.51.
+        let t = three_cells();
+        let mut scratch = Vec::new();
+        let mut a = Belief::new(prior, &m);
+        a.confirm_near(3);
+        a.observe(&m, 1, true);
+        a.predict(&m, &t, &mut scratch);
+        let p: Vec<f64> = (0..3).map(|i| a.probability(&m, i)).collect();
+        let want = [0.005, 0.5 * hit + 0.005, 0.5 * hit + 0.01];
+        for (x, y) in p.iter().zip(want) {
+            assert!((x - y).abs() < 1e-12, "{p:?}");
+        }
+        assert_eq!(a.revenue().p(0), p[0]);
+        assert!(!a.is_tentative(&m, 0));
+        for i in [1, 2] {
+            assert!(p[i] < m.delta_p && a.is_tentative(&m, i));
+            assert_eq!(a.revenue().p(i), 10.0 * p[i]);
+        }
+        // Misses that explain the detection drain the mass and end it.
+        for i in [1, 2] {
+            a.observe(&m, i, false);
+            a.observe(&m, i, false);
+        }
+        a.predict(&m, &t, &mut scratch);
+        for i in 0..3 {
+            assert!(!a.is_tentative(&m, i), "cell {i}");
+            assert_eq!(a.revenue().p(i), a.probability(&m, i));
+        }
     }
 
     #[test]

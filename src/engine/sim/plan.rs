@@ -178,10 +178,7 @@ impl Simulation {
         let blocked = |p: (f64, f64)| areas.iter().any(|g| g.distance(p) <= margin);
         let heading = u.pose.heading;
         let (belief, model, grid) = (&u.belief, &self.model, &self.grid);
-        let tentative = |c: u32| {
-            let c = c as usize;
-            !belief.is_confirmed(c) && belief.probability(model, c) >= model.delta_p
-        };
+        let tentative = |c: u32| belief.is_tentative(model, c as usize);
         let centre = |c: u32| grid.centre_of_index(c as usize);
         let route = self.routes[i].as_mut()?;
         let (goal, from) = match route.investigate(at, &tentative, &centre) {
