@@ -33,14 +33,16 @@
 //!   about 300 m (one prior, the truth drawn from it by the seed); since
 //!   then carried by a 0.5 m/s current to the north-east, a leeway of
 //!   0.12-0.18 m/s to the east-south-east growing eastwards (a gridded
-//!   field), and a random walk of 10 m^2/s. Four rotors (100 x 100 m
-//!   footprints, 15 m/s, 1 km radios) and a fixed-wing relay launch from a
-//!   ship 700 m west of the datum (the last known position carried by 30
-//!   minutes of the mean drift, about 1 km east-north-east of it, where
-//!   the prior's mass is at the start); 30 minutes of search,
-//!   decisions every 4 s. The base mission's maps predict the drift;
-//!   variants `static-belief` (the maps stay frozen at the start's while
-//!   the person drifts on) and `lawnmower`.
+//!   field), and a random walk of 10 m^2/s. Four rotors (60 x 60 m camera
+//!   footprints, 10 m/s, 1 km radios) planning by HEDAC (40 m potential
+//!   blocks) and a fixed-wing relay launch from a ship 700 m west of the
+//!   datum (the last known position carried by 30 minutes of the mean
+//!   drift, about 1 km east-north-east of it, where the prior's mass is at
+//!   the start); an hour of search, decisions every 4 s. The base
+//!   mission's maps predict the drift; variants `static-belief` (the maps
+//!   stay frozen at the start's while the person drifts on), `lawnmower`,
+//!   and `mpc` and `mpc-static-belief` (the paper's MPC instead of HEDAC,
+//!   predicting or frozen).
 //!
 //! - `lake-search`: three hikers overdue around a lake in the Julian Alps
 //!   (modelled on Lake Bled's size and place; the coordinates are drawn by
@@ -236,9 +238,11 @@ fn sea_drift() -> Value {
             velocities.push(json!([round(speed * c), round(speed * s)]));
         }
     }
+    // A person's head in the water is a few pixels wide: the camera sees
+    // 60 x 60 m from 60 m and the rotor flies it at 10 m/s (sharp frames).
     let rotor = json!({
-        "role": "rotor", "altitude": 60, "speed_min": 0, "speed_max": 16, "accel_max": 5,
-        "sensor": {"width": 100, "length": 100, "forward": 0},
+        "role": "rotor", "altitude": 60, "speed_min": 0, "speed_max": 10, "accel_max": 5,
+        "sensor": {"width": 60, "length": 60, "forward": 0},
         "comm_range": 1000, "perception_range": 600
     });
     let relay = json!({
@@ -254,10 +258,14 @@ fn sea_drift() -> Value {
     ];
     json!({
         "name": "sea-drift",
-        "description": "A person in the water, last seen 30 minutes before the search at a position known to about 300 m, drifting with a 0.5 m/s current, leeway and a random walk over 8 x 4 km of sea; 4 rotors and a fixed-wing relay from a ship near the datum.",
+        "description": "A person in the water, last seen 30 minutes before the search at a position known to about 300 m, drifting with a 0.5 m/s current, leeway and a random walk over 8 x 4 km of sea; 4 rotors (60 m camera footprints, 10 m/s, HEDAC) and a fixed-wing relay from a ship near the datum; an hour of search.",
         "area": {"width": 8000, "height": 4000, "cell": 20},
         "dt": 4,
-        "duration": 1800,
+        "duration": 3600,
+        // HEDAC, the strongest planner on areas of this size (issue 13's
+        // evidence); 40 m potential blocks (200 x 100 on this area).
+        "planner": "hedac",
+        "hedac": {"cell": 40},
         "priors": [{"x": 3500, "y": 1800, "c": 0.3, "v": 300}],
         "p_floor": 0.001,
         "targets": {"kind": "from_priors"},
@@ -272,7 +280,9 @@ fn sea_drift() -> Value {
         "comms": {"mode": "range", "history": 100},
         "variants": {
             "static-belief": {"drift": {"believed": false}},
-            "lawnmower": {"planner": "lawnmower"}
+            "lawnmower": {"planner": "lawnmower"},
+            "mpc": {"planner": "mpc"},
+            "mpc-static-belief": {"planner": "mpc", "drift": {"believed": false}}
         }
     })
 }
@@ -437,6 +447,19 @@ mod tests {
             1800.0
         );
         assert_eq!(m.fleet.len(), 5);
+        assert_eq!(m.planner, crate::engine::baseline::Planner::Hedac);
+        assert_eq!(m.duration, 3600.0);
+        for v in ["mpc", "mpc-static-belief"] {
+            let v = m.with_variant(v).unwrap();
+            assert_eq!(v.planner, crate::engine::baseline::Planner::Mpc);
+        }
+        assert!(
+            !m.with_variant("mpc-static-belief")
+                .unwrap()
+                .drift
+                .unwrap()
+                .believed
+        );
         // The truth starts 30 minutes of drift (about 0.6 m/s) from where
         // it was last seen, inside the area.
         let t = m.true_targets(1).unwrap();
