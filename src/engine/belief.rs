@@ -475,6 +475,15 @@ impl<'a> Revenue<'a> {
     }
 }
 
+/// Cell `index` and its (up to eight) neighbours on a grid of `len`
+/// cells in rows `nx` wide, row by row.
+fn around(index: usize, nx: usize, len: usize) -> impl Iterator<Item = usize> {
+    let ny = len / nx;
+    let (cx, cy) = (index % nx, index / nx);
+    (cy.saturating_sub(1)..(cy + 2).min(ny))
+        .flat_map(move |y| (cx.saturating_sub(1)..(cx + 2).min(nx)).map(move |x| y * nx + x))
+}
+
 /// One UAV's (or the global observer's) maps.
 ///
 /// Per cell it keeps 13 bytes (issue 14, compact maps, [`Cell`]): the two
@@ -721,19 +730,13 @@ impl Belief {
     /// drifted into one of them. Their `p`, sums and confirmation are
     /// unchanged.
     fn near_detection(&mut self, model: &SensorModel, index: usize) {
-        let nx = self.near;
-        let ny = self.len() / nx;
-        let (cx, cy) = (index % nx, index / nx);
-        for y in cy.saturating_sub(1)..(cy + 2).min(ny) {
-            for x in cx.saturating_sub(1)..(cx + 2).min(nx) {
-                let j = y * nx + x;
-                if self.cells[j].state & CONFIRMATION == PLAIN
-                    && self.near_mass(model, j, None) >= model.delta_p
-                {
-                    let cell = &mut self.cells[j];
-                    cell.planned *= model.tentative_weight;
-                    cell.state = TENTATIVE | (cell.state & COMMON);
-                }
+        for j in around(index, self.near, self.len()) {
+            if self.cells[j].state & CONFIRMATION == PLAIN
+                && self.near_mass(model, j, None) >= model.delta_p
+            {
+                let cell = &mut self.cells[j];
+                cell.planned *= model.tentative_weight;
+                cell.state = TENTATIVE | (cell.state & COMMON);
             }
         }
     }
@@ -741,17 +744,9 @@ impl Belief {
     /// The probability in a cell and its eight neighbours (rows `near`
     /// wide), from `values` or the cells.
     fn near_mass(&self, model: &SensorModel, index: usize, values: Option<&[f64]>) -> f64 {
-        let nx = self.near;
-        let ny = self.len() / nx;
-        let (cx, cy) = (index % nx, index / nx);
-        let mut sum = 0.0;
-        for y in cy.saturating_sub(1)..(cy + 2).min(ny) {
-            for x in cx.saturating_sub(1)..(cx + 2).min(nx) {
-                let j = y * nx + x;
-                sum += values.map_or_else(|| self.value(model, j).0, |v| v[j]);
-            }
-        }
-        sum
+        around(index, self.near, self.len())
+            .map(|j| values.map_or_else(|| self.value(model, j).0, |v| v[j]))
+            .sum()
     }
 
     /// A look's common case, a miss on a plain common-prior cell of a
@@ -814,15 +809,9 @@ impl Belief {
     /// Detections in the cell and its eight neighbours (rows `nx` wide): a
     /// drifting target's looks fall in neighbouring cells.
     fn hits_near(&self, index: usize, nx: usize) -> u32 {
-        let ny = self.len() / nx;
-        let (cx, cy) = (index % nx, index / nx);
-        let mut n = 0;
-        for y in cy.saturating_sub(1)..(cy + 2).min(ny) {
-            for x in cx.saturating_sub(1)..(cx + 2).min(nx) {
-                n += self.cells[y * nx + x].hits as u32;
-            }
-        }
-        n
+        around(index, nx, self.len())
+            .map(|j| self.cells[j].hits as u32)
+            .sum()
     }
 
     /// Sets a cell's derived values from its `(p, chi)`; `before` is the
