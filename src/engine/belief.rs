@@ -806,10 +806,10 @@ impl Belief {
         }
     }
 
-    /// Detections in the cell and its eight neighbours (rows `nx` wide): a
-    /// drifting target's looks fall in neighbouring cells.
-    fn hits_near(&self, index: usize, nx: usize) -> u32 {
-        around(index, nx, self.len())
+    /// Detections in the cell and its eight neighbours (rows `near`
+    /// wide): a drifting target's looks fall in neighbouring cells.
+    fn hits_near(&self, index: usize) -> u32 {
+        around(index, self.near, self.len())
             .map(|j| self.cells[j].hits as u32)
             .sum()
     }
@@ -827,7 +827,7 @@ impl Belief {
         before: (f64, f64),
         values: Option<&[f64]>,
     ) -> Confirmation {
-        let near = (self.near > 0).then(|| self.hits_near(index, self.near));
+        let near = (self.near > 0).then(|| self.hits_near(index));
         let now = match near {
             Some(h) if p >= model.delta_p => model.confirmed(p, h),
             _ => model.confirmed(p, self.cells[index].hits as u32),
