@@ -87,13 +87,50 @@ impl KnownArea {
 #[derive(Clone, Debug, Default)]
 pub struct PeerLog {
     /// Records in increasing step order.
-    pub records: Vec<Arc<StateRecord>>,
+    records: Vec<Arc<StateRecord>>,
+    /// `before[i]`: the bytes of every record appended before
+    /// `records[i]`, since the log began (a package's size is a
+    /// difference of two of them, not a sum over its window).
+    before: Vec<u64>,
+    /// The bytes of every record appended.
+    total: u64,
     pub plan: Option<Arc<Plan>>,
 }
 
 impl PeerLog {
     pub fn latest_step(&self) -> Option<u32> {
         self.records.last().map(|r| r.step)
+    }
+
+    /// The records, in increasing step order.
+    pub fn records(&self) -> &[Arc<StateRecord>] {
+        &self.records
+    }
+
+    /// Appends a record newer than every one held.
+    pub fn push(&mut self, record: Arc<StateRecord>) {
+        self.before.push(self.total);
+        self.total += record.bytes();
+        self.records.push(record);
+    }
+
+    /// Appends records in increasing step order.
+    pub fn extend(&mut self, records: impl IntoIterator<Item = Arc<StateRecord>>) {
+        for r in records {
+            self.push(r);
+        }
+    }
+
+    /// The bytes of `records[from..]`.
+    fn bytes_from(&self, from: usize) -> u64 {
+        self.before.get(from).map_or(0, |b| self.total - b)
+    }
+
+    /// Drops all but the last `keep` records.
+    fn keep_last(&mut self, keep: usize) {
+        let cut = self.records.len().saturating_sub(keep);
+        self.records.drain(..cut);
+        self.before.drain(..cut);
     }
 }
 
@@ -134,8 +171,7 @@ impl Knowledge {
     pub fn trim(&mut self, history: usize) {
         for p in &mut self.peers {
             if p.records.len() > 2 * history {
-                let cut = p.records.len() - history;
-                p.records.drain(..cut);
+                p.keep_last(history);
             }
         }
     }
@@ -175,9 +211,8 @@ pub fn package(
             continue;
         }
         let from = log.records.len().saturating_sub(history);
-        let window = &log.records[from..];
-        bytes += window.iter().map(|r| r.bytes()).sum::<u64>();
-        if !window.is_empty() {
+        bytes += log.bytes_from(from);
+        if from < log.records.len() {
             records.push((c, from..log.records.len()));
         }
         if let Some(p) = &log.plan {
@@ -222,7 +257,7 @@ pub fn receive(
             None => 0,
         };
         for r in &window[start..] {
-            log.records.push(r.clone());
+            log.push(r.clone());
             fresh.push((*c, r.clone()));
         }
     }
@@ -258,13 +293,13 @@ mod tests {
         // 5 UAVs x 100 records x 4 values + 10 targets x 3 values, 4 bytes each.
         let mut k = Knowledge::new(5, 0);
         for p in &mut k.peers {
-            p.records = (0..150).map(record).collect();
+            p.extend((0..150).map(record));
         }
         k.targets = (0..10).map(|i| KnownTarget { cell: i, step: 0 }).collect();
         let pkg = package(0, &k, 100, |_| true);
         assert_eq!(pkg.bytes, 8_120);
         // Detections are extra: 2 values each.
-        k.peers[0].records.push(Arc::new(StateRecord {
+        k.peers[0].push(Arc::new(StateRecord {
             step: 150,
             pose: Pose::new(0, 0, 0.0, 2),
             detections: Box::new([1, 2]),
@@ -273,12 +308,38 @@ mod tests {
     }
 
     #[test]
+    fn a_packages_size_is_its_windows_after_trimming() {
+        // Records of 4 + 2 d values, d = step % 3 detections.
+        let with = |step: u32| {
+            Arc::new(StateRecord {
+                step,
+                pose: Pose::new(0, 0, 0.0, 2),
+                detections: (0..step % 3).collect(),
+            })
+        };
+        let mut k = Knowledge::new(1, 0);
+        k.peers[0].extend((0..250).map(with));
+        k.trim(50);
+        assert_eq!(k.peers[0].records().len(), 50);
+        assert_eq!(k.peers[0].records()[0].step, 200);
+        for history in [0, 1, 30, 50, 80] {
+            let window = &k.peers[0].records()[50usize.saturating_sub(history)..];
+            let by_hand: u64 = window.iter().map(|r| 16 + 8 * (r.step % 3) as u64).sum();
+            assert_eq!(
+                package(0, &k, history, |_| true).bytes,
+                by_hand,
+                "{history}"
+            );
+        }
+    }
+
+    #[test]
     fn receivers_keep_only_newer_records_and_forward_them() {
         let mut a = Knowledge::new(3, 0);
-        a.peers[0].records = (1..=5).map(record).collect();
-        a.peers[2].records = (1..=3).map(record).collect();
+        a.peers[0].extend((1..=5).map(record));
+        a.peers[2].extend((1..=3).map(record));
         let mut b = Knowledge::new(3, 0);
-        b.peers[2].records = (1..=2).map(record).collect();
+        b.peers[2].extend((1..=2).map(record));
         let fresh = receive(&mut b, 1, &package(0, &a, 100, |_| true), &a);
         let steps: Vec<(usize, u32)> = fresh.iter().map(|(c, r)| (*c, r.step)).collect();
         assert_eq!(steps, vec![(0, 1), (0, 2), (0, 3), (0, 4), (0, 5), (2, 3)]);
@@ -299,10 +360,10 @@ mod tests {
         // 0 builds its package, then hears of newer records of 2 in the
         // same step: its package still carries only what it knew.
         let mut a = Knowledge::new(3, 0);
-        a.peers[2].records = (1..=3).map(record).collect();
+        a.peers[2].extend((1..=3).map(record));
         let pkg = package(0, &a, 100, |_| true);
         let mut newer = Knowledge::new(3, 0);
-        newer.peers[2].records = (1..=6).map(record).collect();
+        newer.peers[2].extend((1..=6).map(record));
         let fresh = receive(&mut a, 0, &package(1, &newer, 100, |_| true), &newer);
         assert_eq!(fresh.len(), 3);
         let mut b = Knowledge::new(3, 0);

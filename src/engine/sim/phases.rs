@@ -37,7 +37,7 @@ impl Simulation {
                     pose: self.uavs[i].pose,
                     detections: Box::new([]),
                 };
-                self.uavs[i].know.peers[i].records.push(Arc::new(record));
+                self.uavs[i].know.peers[i].push(Arc::new(record));
             }
         }
     }
@@ -187,7 +187,7 @@ impl Simulation {
             pose,
             detections: detections.into_boxed_slice(),
         };
-        self.uavs[i].know.peers[i].records.push(Arc::new(record));
+        self.uavs[i].know.peers[i].push(Arc::new(record));
     }
 
     /// The footprint cells of UAV `i` at `pose`, as offsets, in the order

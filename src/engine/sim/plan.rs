@@ -271,7 +271,7 @@ impl Simulation {
     /// at most `j` cells on each axis), with room to spare for rounding.
     fn surely_beyond(&self, i: usize, c: usize, m: usize, me: (f64, f64), radius: f64) -> bool {
         let log = &self.uavs[i].know.peers[c];
-        let Some(last) = log.records.last() else {
+        let Some(last) = log.records().last() else {
             return true;
         };
         let (from, actions) = match &log.plan {
@@ -290,7 +290,7 @@ impl Simulation {
     /// `step + 1 ..= step + m`.
     pub(super) fn predict_peer(&self, i: usize, c: usize, m: usize) -> Option<Vec<(f64, f64)>> {
         let log = &self.uavs[i].know.peers[c];
-        let last = log.records.last()?;
+        let last = log.records().last()?;
         let mut out = Vec::with_capacity(m);
         match &log.plan {
             // A plan is announced after the step's record (sense, talk,
@@ -624,7 +624,7 @@ impl Simulation {
             // keeps off it.
             let together = c < i
                 && u.know.peers[c]
-                    .records
+                    .records()
                     .last()
                     .is_some_and(|r| (r.pose.cx, r.pose.cy) == (pose.cx, pose.cy));
             if repels && near {
