@@ -89,11 +89,12 @@ pub struct PeerLog {
     /// Records in increasing step order.
     records: Vec<Arc<StateRecord>>,
     /// `before[i]`: the bytes of every record appended before
-    /// `records[i]`, since the log began (a package's size is a
-    /// difference of two of them, not a sum over its window).
-    before: Vec<u64>,
-    /// The bytes of every record appended.
-    total: u64,
+    /// `records[i]`, since the log began, modulo 2^32 (a package's size
+    /// is a difference of two of them, not a sum over its window; a
+    /// window is far below 4 GiB, so the wrapping difference is exact).
+    before: Vec<u32>,
+    /// The bytes of every record appended, modulo 2^32.
+    total: u32,
     pub plan: Option<Arc<Plan>>,
 }
 
@@ -110,7 +111,7 @@ impl PeerLog {
     /// Appends a record newer than every one held.
     pub fn push(&mut self, record: Arc<StateRecord>) {
         self.before.push(self.total);
-        self.total += record.bytes();
+        self.total = self.total.wrapping_add(record.bytes() as u32);
         self.records.push(record);
     }
 
@@ -123,7 +124,9 @@ impl PeerLog {
 
     /// The bytes of `records[from..]`.
     fn bytes_from(&self, from: usize) -> u64 {
-        self.before.get(from).map_or(0, |b| self.total - b)
+        self.before
+            .get(from)
+            .map_or(0, |&b| self.total.wrapping_sub(b) as u64)
     }
 
     /// Drops all but the last `keep` records.
@@ -318,7 +321,10 @@ mod tests {
             })
         };
         let mut k = Knowledge::new(1, 0);
+        // A long session's running sum wraps around 2^32 on the way.
+        k.peers[0].total = u32::MAX - 1_000;
         k.peers[0].extend((0..250).map(with));
+        assert!(k.peers[0].total < 10_000);
         k.trim(50);
         assert_eq!(k.peers[0].records().len(), 50);
         assert_eq!(k.peers[0].records()[0].step, 200);
