@@ -42,7 +42,9 @@
 //!   mission's maps predict the drift; variants `static-belief` (the maps
 //!   stay frozen at the start's while the person drifts on), `lawnmower`,
 //!   and `mpc` and `mpc-static-belief` (the paper's MPC instead of HEDAC,
-//!   predicting or frozen).
+//!   predicting or frozen). Eq. 13's environment term is off (`w2 = 0`):
+//!   there is nothing to learn of the sea, and a predicting map's
+//!   inflowing water would bring `chi` back for the MPC to chase.
 //!
 //! - `lake-search`: three hikers overdue around a lake in the Julian Alps
 //!   (modelled on Lake Bled's size and place; the coordinates are drawn by
@@ -266,6 +268,13 @@ fn sea_drift() -> Value {
         // evidence); 40 m potential blocks (200 x 100 on this area).
         "planner": "hedac",
         "hedac": {"cell": 40},
+        // Eq. 13's environment term off (HEDAC does not read it; the MPC
+        // variants do): at sea there is nothing of the environment to
+        // learn (no denied areas, no threats), and a predicting map's
+        // water flowing in across the upstream edge brings `chi = 1` back
+        // for the term to chase. On tuning seeds 1-20 the MPC found the
+        // person 19/20 in 746 s on average with `w2 = 0`.
+        "weights": {"w2": 0},
         "priors": [{"x": 3500, "y": 1800, "c": 0.3, "v": 300}],
         "p_floor": 0.001,
         "targets": {"kind": "from_priors"},
@@ -448,6 +457,7 @@ mod tests {
         );
         assert_eq!(m.fleet.len(), 5);
         assert_eq!(m.planner, crate::engine::baseline::Planner::Hedac);
+        assert_eq!((m.weights.w1, m.weights.w2), (0.8, 0.0));
         assert_eq!(m.duration, 3600.0);
         for v in ["mpc", "mpc-static-belief"] {
             let v = m.with_variant(v).unwrap();
