@@ -115,8 +115,9 @@ impl PeerLog {
         self.records.push(record);
     }
 
-    /// Appends records in increasing step order.
-    pub fn extend(&mut self, records: impl IntoIterator<Item = Arc<StateRecord>>) {
+    /// Appends records in increasing step order (the tests' logs).
+    #[cfg(test)]
+    fn extend(&mut self, records: impl IntoIterator<Item = Arc<StateRecord>>) {
         for r in records {
             self.push(r);
         }
