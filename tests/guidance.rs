@@ -60,10 +60,18 @@ fn every_planner_keeps_the_vehicle_limits_and_the_constraints() {
 /// shorter horizon planned for revenue left it for 2 on seed 3); a rotor now
 /// searches every sequence for the safest, a turn and then straight on,
 /// and stays in. Every step is still a legal move.
+///
+/// Seeds 503 and 559 cornered it harder: on 503 a wide polygon moving
+/// south at 4 m/s pressed a rotor against the south edge, and the
+/// fallback, trading the border cells against the denied margin, left the
+/// area for 8 steps; on 559 three denied areas closed on a rotor in the
+/// open and the 4-step horizon could not see a way out. The fallback now
+/// ranks a sequence without violation above any margin and looks 8 steps
+/// ahead, trying the fastest `j` first.
 #[test]
 fn a_cornered_rotor_finds_the_safest_way_out_and_stays_in_the_area() {
     let m = scenario("paper-dynamic").unwrap();
-    for seed in [3, 510] {
+    for seed in [3, 510, 503, 559] {
         let out = m
             .with_variant("hedac")
             .unwrap()

@@ -114,6 +114,18 @@ pub struct RelayPeer {
 /// Distance over which the relay reward fades beyond link range, metres.
 pub const RELAY_FADE: f64 = 300.0;
 
+/// How far a move keeps from the constraints, metres, negative when
+/// violated ([`Problem::clearance`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Room {
+    /// From a violation: leaving the area (a cell centre's distance to its
+    /// edge) or entering a denied area as it is.
+    pub hard: f64,
+    /// From what planning keeps clear: the border cells and the denied
+    /// areas grown by the safety margin.
+    pub soft: f64,
+}
+
 /// A node of the decision tree: where the UAV is after some steps.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Node {
@@ -332,31 +344,36 @@ impl<'a> Problem<'a> {
         })
     }
 
-    /// Smallest clearance of the move to the constraints, metres (negative
-    /// when violated): what the fallback maximises when nothing is feasible.
-    pub fn clearance(&self, q: usize, from: Node, to: Node) -> f64 {
+    /// How far the move keeps from the constraints, metres (negative when
+    /// violated): what the fallback maximises when nothing is feasible.
+    pub fn clearance(&self, q: usize, from: Node, to: Node) -> Room {
         let r = self.grid.cell;
         let b = self.border as f64;
+        // Cells to the rectangle's edge from the cell's centre.
         let edge = [
-            to.cx as f64 - b,
-            to.cy as f64 - b,
-            (self.grid.nx - 1) as f64 - b - to.cx as f64,
-            (self.grid.ny - 1) as f64 - b - to.cy as f64,
+            to.cx as f64 + 0.5,
+            to.cy as f64 + 0.5,
+            self.grid.nx as f64 - 0.5 - to.cx as f64,
+            self.grid.ny as f64 - 0.5 - to.cy as f64,
         ]
         .into_iter()
-        .fold(f64::INFINITY, f64::min)
-            * r;
-        // On an outlined area, the distance to where it may not fly.
+        .fold(f64::INFINITY, f64::min);
+        // On an outlined area, the distance to where it may not fly
+        // (`at` counts 1 on an allowed cell beside a forbidden one).
         let edge = match self.area {
-            Some(area) => edge.min((area.at(self.grid, to.cx, to.cy) as f64 - 1.0 - b) * r),
+            Some(area) => edge.min(area.at(self.grid, to.cx, to.cy) as f64 - 0.5),
             None => edge,
         };
         let a = self.grid.centre(from.cx, from.cy);
         let c = self.grid.centre(to.cx, to.cy);
-        self.threats[q - 1]
+        let threat = self.threats[q - 1]
             .iter()
-            .map(|t| t.shape.segment_distance(a, c) - self.margin)
-            .fold(edge, f64::min)
+            .map(|t| t.shape.segment_distance(a, c))
+            .fold(f64::INFINITY, f64::min);
+        Room {
+            hard: (edge * r).min(threat),
+            soft: ((edge - 0.5 - b) * r).min(threat - self.margin),
+        }
     }
 
     fn spans_for(&self, table: &'a JumpTable, q: usize, from: Node, u: i8, to: Node) -> &'a [Span] {

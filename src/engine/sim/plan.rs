@@ -5,6 +5,8 @@
 
 use std::time::Instant;
 
+use crate::engine::objective::Room;
+
 use super::*;
 
 impl Simulation {
@@ -359,24 +361,30 @@ impl Simulation {
             }
         }
         // Nothing feasible at any j: of the sequences at every j it may use
-        // now, the one whose smallest clearance (from the denied areas and
-        // the area's edge) over the horizon is largest (a moving denied
+        // now, the safest ([`Safety`]: no violation if it can, then the
+        // largest smallest clearance over the horizon; a moving denied
         // area can only be outrun, not waited out). A rotor searches every
         // sequence, since the way out of a corner is a turn and then
         // straight on; a fixed-wing, as in the paper, its steady turns and
         // straight flight.
         let every = t.spec.speed_min == 0.0;
-        let mut best: Option<(f64, Pose, Vec<i8>)> = None;
-        for j in lo..=(u.pose.j + 1).clamp(lo, hi) {
+        let mut best: Option<(Safety, Pose, Vec<i8>)> = None;
+        // It looks further ahead than the planner (a short horizon cannot
+        // see the way out of a closing corner) and tries the fastest j
+        // first (of equally safe sequences, the faster gets away); the plan
+        // it keeps is the planner's `m` actions.
+        let look = m.max(FALLBACK_HORIZON);
+        for j in (lo..=(u.pose.j + 1).clamp(lo, hi)).rev() {
             let pose = u.pose.at_jump(j);
-            let ctx = self.context(i, pose, m, expert);
+            let ctx = self.context(i, pose, look, expert);
             let problem = ctx.problem(t, &self.grid, pose, u);
-            let floor = best.as_ref().map_or(f64::NEG_INFINITY, |b| b.0);
-            if let Some((worst, actions)) = safest(&problem, m, every, floor) {
-                best = Some((worst, pose, actions));
+            let floor = best.as_ref().map(|b| b.0);
+            if let Some((safety, actions)) = safest(&problem, look, every, floor) {
+                best = Some((safety, pose, actions));
             }
         }
-        let (_, pose, actions) = best.expect("the j range is never empty");
+        let (_, pose, mut actions) = best.expect("the j range is never empty");
+        actions.truncate(m);
         Decision {
             pose,
             actions,
@@ -640,59 +648,116 @@ impl Simulation {
     }
 }
 
-/// The action sequence of length `m` whose smallest clearance over the
-/// horizon is largest, if it beats `floor`: every sequence by branch and
-/// bound (a branch is cut as soon as its clearance so far cannot beat the
-/// best), or with `every` false only the steady ones (one action held).
-fn safest(problem: &Problem, m: usize, every: bool, floor: f64) -> Option<(f64, Vec<i8>)> {
+/// The fallback looks at least this many steps ahead (the MPC's longest
+/// horizon in the paper's table).
+const FALLBACK_HORIZON: usize = 8;
+
+/// How safe a sequence is, compared lexicographically: first how deep
+/// its worst violation goes (0 when none: leaving the area or entering a
+/// denied area), then its smallest clearance from what planning keeps
+/// clear (the border cells, the denied margin), then that clearance summed
+/// over the horizon (among sequences equally close at their worst, the one
+/// that gets away). Without the first key the border and the margin would
+/// trade against the area's edge: a rotor pressed against the edge by a
+/// denied area moving as fast as it flew would leave the area to keep the
+/// margin.
+#[derive(Clone, Copy, Debug, PartialEq, PartialOrd)]
+struct Safety {
+    violation: f64,
+    worst: f64,
+    total: f64,
+}
+
+impl Safety {
+    const START: Safety = Safety {
+        violation: 0.0,
+        worst: f64::INFINITY,
+        total: 0.0,
+    };
+
+    fn then(self, room: Room) -> Safety {
+        Safety {
+            violation: self.violation.min(room.hard.min(0.0)),
+            worst: self.worst.min(room.soft),
+            total: self.total + room.soft,
+        }
+    }
+
+    /// True when no continuation of a prefix at `self` can beat `best`:
+    /// the first two keys only fall along a sequence.
+    fn cut(self, best: Option<Safety>) -> bool {
+        best.is_some_and(|b| (self.violation, self.worst) < (b.violation, b.worst))
+    }
+
+    fn beats(self, best: Option<Safety>) -> bool {
+        best.is_none_or(|b| self > b)
+    }
+}
+
+/// The action sequence of length `m` that is safest ([`Safety`]), if it
+/// beats `floor`: every sequence by branch and bound (a branch is cut as
+/// soon as it cannot beat the best), or with `every` false only the steady
+/// ones (one action held).
+fn safest(
+    problem: &Problem,
+    m: usize,
+    every: bool,
+    floor: Option<Safety>,
+) -> Option<(Safety, Vec<i8>)> {
+    type Best = (Option<Safety>, Option<Vec<i8>>);
     fn go(
         p: &Problem,
         m: usize,
         q: usize,
         node: Node,
-        worst: f64,
+        so_far: Safety,
         acts: &mut Vec<i8>,
-        best: &mut (f64, Option<Vec<i8>>),
+        best: &mut Best,
     ) {
         if q > m {
-            *best = (worst, Some(acts.clone()));
+            if so_far.beats(best.0) {
+                *best = (Some(so_far), Some(acts.clone()));
+            }
             return;
         }
         for a in [0i8, -1, 1] {
             let next = p.child(node, a);
-            let w = worst.min(p.clearance(q, node, next));
-            if w > best.0 {
+            let s = so_far.then(p.clearance(q, node, next));
+            if !s.cut(best.0) {
                 acts.push(a);
-                go(p, m, q + 1, next, w, acts, best);
+                go(p, m, q + 1, next, s, acts, best);
                 acts.pop();
             }
         }
     }
-    let mut best = (floor, None);
+    let mut best: Best = (floor, None);
     if every {
         go(
             problem,
             m,
             1,
             problem.root(),
-            f64::INFINITY,
+            Safety::START,
             &mut Vec::with_capacity(m),
             &mut best,
         );
     } else {
         for a in [0i8, -1, 1] {
-            let (mut node, mut worst) = (problem.root(), f64::INFINITY);
+            let (mut node, mut s) = (problem.root(), Safety::START);
             for q in 1..=m {
                 let next = problem.child(node, a);
-                worst = worst.min(problem.clearance(q, node, next));
+                s = s.then(problem.clearance(q, node, next));
                 node = next;
             }
-            if worst > best.0 {
-                best = (worst, Some(vec![a; m]));
+            if s.beats(best.0) {
+                best = (Some(s), Some(vec![a; m]));
             }
         }
     }
-    best.1.map(|a| (best.0, a))
+    match best {
+        (Some(s), Some(a)) => Some((s, a)),
+        _ => None,
+    }
 }
 
 /// Incumbents for the exact search: the previous plan shifted by a step,
@@ -822,5 +887,70 @@ impl DecisionContext {
                 }
             }),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn room(hard: f64, soft: f64) -> Room {
+        Room { hard, soft }
+    }
+
+    #[test]
+    fn safety_adds_up_a_sequence_by_hand() {
+        let s = Safety::START.then(room(3.0, -17.0));
+        assert_eq!(
+            s,
+            Safety {
+                violation: 0.0,
+                worst: -17.0,
+                total: -17.0
+            }
+        );
+        let s = s.then(room(-1.5, -21.5)).then(room(6.0, -14.0));
+        assert_eq!(
+            s,
+            Safety {
+                violation: -1.5,
+                worst: -21.5,
+                total: -52.5
+            }
+        );
+    }
+
+    #[test]
+    fn no_violation_outranks_any_margin_and_the_faster_escape_breaks_ties() {
+        // Pressed against the edge (border cells): staying in beats
+        // leaving the area to keep the denied margin.
+        let stay = Safety::START.then(room(2.0, -8.0)).then(room(0.6, -19.4));
+        let leave = Safety::START
+            .then(room(-2.0, -12.0))
+            .then(room(-2.0, -12.0));
+        assert!(stay > leave && stay.beats(Some(leave)) && !leave.beats(Some(stay)));
+        // Both in: the larger smallest clearance wins.
+        let near = Safety::START.then(room(5.0, -4.0));
+        let nearer = Safety::START.then(room(5.0, -8.0));
+        assert!(near.beats(Some(nearer)));
+        // Equally close at their worst: the one that gets away.
+        let away = Safety::START.then(room(5.0, -8.0)).then(room(9.0, 2.0));
+        let held = Safety::START.then(room(5.0, -8.0)).then(room(5.0, -8.0));
+        assert!(away.beats(Some(held)));
+        // A tie does not beat the incumbent (the faster j, tried first,
+        // keeps it).
+        assert!(!held.beats(Some(held)));
+        assert!(Safety::START.beats(None));
+    }
+
+    #[test]
+    fn a_prefix_is_cut_only_when_it_cannot_catch_up() {
+        let best = Some(Safety::START.then(room(2.0, -8.0)));
+        // Already worse on the first two keys: only falls further.
+        assert!(Safety::START.then(room(-1.0, 5.0)).cut(best));
+        assert!(Safety::START.then(room(2.0, -9.0)).cut(best));
+        // Equal so far: its total may still win.
+        assert!(!Safety::START.then(room(3.0, -8.0)).cut(best));
+        assert!(!Safety::START.cut(best) && !Safety::START.cut(None));
     }
 }
