@@ -18,12 +18,14 @@ fn patched(variant: &str, patch: Value, duration: f64) -> Mission {
     m
 }
 
+/// With the guided term off and the whole environment weight kept, the
+/// guided MPC is the paper's MPC bit for bit.
 #[test]
 fn the_guided_term_at_zero_weight_is_the_papers_mpc() {
     let mpc = patched("S2-offset", json!({}), 200.0);
     let zero = patched(
         "S2-offset",
-        json!({"planner": "guided_mpc", "guided": {"weight": 0.0}}),
+        json!({"planner": "guided_mpc", "guided": {"weight": 0.0, "environment": 1.0}}),
         200.0,
     );
     let guided = patched("S2-offset", json!({"planner": "guided_mpc"}), 200.0);
@@ -36,6 +38,21 @@ fn the_guided_term_at_zero_weight_is_the_papers_mpc() {
     assert_eq!(a.summary, b.summary);
     // The term does change the plans.
     assert_ne!(a.series, c.series);
+    // `environment` scales eq. 13's w2 for the searchers (all rotors
+    // here) and nothing else: at weight 0 an eighth of it is the MPC with
+    // w2 = 0.04 / 8.
+    let eighth = patched(
+        "S2-offset",
+        json!({"planner": "guided_mpc", "guided": {"weight": 0.0, "environment": 0.125}}),
+        200.0,
+    );
+    let low = patched("S2-offset", json!({"weights": {"w2": 0.005}}), 200.0);
+    let (d, e) = (
+        eighth.simulation(4).unwrap().run(),
+        low.simulation(4).unwrap().run(),
+    );
+    assert_eq!(d.series, e.series);
+    assert_ne!(d.series, a.series);
 }
 
 #[test]
@@ -139,6 +156,10 @@ fn potential_parameters_are_validated() {
         (json!({"hedac": {"alpha": -1.0}}), "hedac.alpha"),
         (json!({"hedac": {"cell": 1.0}}), "hedac.cell"),
         (json!({"guided": {"weight": -0.5}}), "guided.weight"),
+        (
+            json!({"guided": {"environment": 1.5}}),
+            "guided.environment",
+        ),
         (json!({"guided": {"every": 0.0}}), "guided.every"),
         // 1600 m in 4 m blocks: 400 a side, beyond the dense transform's
         // limit.

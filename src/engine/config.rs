@@ -92,6 +92,8 @@ pub struct Guidance {
     pub guided: PotentialParams,
     /// Steps of search each predicted state's potential stands for.
     pub weight: f64,
+    /// The share of `w2` the guided MPC's searchers keep.
+    pub environment: f64,
 }
 
 /// Detection model and confirmation (eqs. 3, 5).

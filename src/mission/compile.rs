@@ -92,6 +92,7 @@ impl Mission {
                 hedac: self.hedac.params(),
                 guided: self.guided.params(),
                 weight: self.guided.weight,
+                environment: self.guided.environment,
             },
             collision: config::Collision {
                 k: self.collision.k,

@@ -105,11 +105,24 @@ pub fn guided_alpha() -> f64 {
 pub fn guided_cell() -> f64 {
     32.0
 }
-/// Two steps of search at the potential per predicted state: within
-/// noise of 0.5 and 1 on time to find all, and the highest POS AUC on
-/// `S1-offset` and `paper-dynamic` of the weights tried.
+/// Eight steps of search at the potential per predicted state, with an
+/// eighth of eq. 13's environment weight (`guided_environment`). Tuned
+/// together (session 18) on seeds 500-539 of `paper-homogeneous` `S1`,
+/// `S2`, `S1-offset`, `S2-offset` and `paper-dynamic` `S1` and `S3`,
+/// never on the report's seeds: weights 2, 4, 8, 16 against `w2` of
+/// 0.04, 0.02, 0.01, 0.005, 0.0025 and 0. Either change alone stayed
+/// within noise of the MPC (why the first tuning, one at a time, kept
+/// weight 2 and the whole `w2`); together they find all targets in
+/// 0.38-0.75 of the MPC's time on every one of those six.
 pub fn guided_weight() -> f64 {
-    2.0
+    8.0
+}
+/// An eighth of `w2` (0.005 of the default 0.04): unexplored ground's
+/// uncertainty `chi` is nearly uniform and at the full weight pulls the
+/// rotors off the prior's peaks before their ground has been looked at
+/// again; the potential slopes towards what is left to find instead.
+pub fn guided_environment() -> f64 {
+    0.125
 }
 
 /// The `p` a segment prior gives its densest cell: the paper's blob peak.

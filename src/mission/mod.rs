@@ -421,10 +421,15 @@ pub struct Guided {
     pub cell: f64,
     #[serde(default = "defaults::potential_every")]
     pub every: f64,
-    /// Steps of search each predicted state's potential stands for; 0
-    /// gives the paper's MPC exactly.
+    /// Steps of search each predicted state's potential stands for.
     #[serde(default = "defaults::guided_weight")]
     pub weight: f64,
+    /// The share of eq. 13's environment weight `w2` the guided MPC's
+    /// searchers keep: the potential does their looking beyond the
+    /// horizon. `weight = 0` with `environment = 1` is the paper's MPC
+    /// exactly.
+    #[serde(default = "defaults::guided_environment")]
+    pub environment: f64,
 }
 
 impl Default for Guided {
@@ -435,6 +440,7 @@ impl Default for Guided {
             cell: defaults::guided_cell(),
             every: defaults::potential_every(),
             weight: defaults::guided_weight(),
+            environment: defaults::guided_environment(),
         }
     }
 }

@@ -500,6 +500,7 @@ impl Mission {
             self.check_potential("guided", self.guided.params())?;
         }
         within("guided.weight", self.guided.weight, 0.0, 1e3)?;
+        within("guided.environment", self.guided.environment, 0.0, 1.0)?;
         let k = &self.collision;
         within("collision.k", k.k, 0.0, 1e6)?;
         within("collision.mu", k.mu, 0.0, 10.0)?;

@@ -62,8 +62,14 @@ impl Simulation {
     /// True when UAV `i` reads a potential: a searcher under `hedac` or
     /// `guided_mpc` (the relay and the loiterer keep their objectives).
     fn reads_potential(&self, i: usize) -> bool {
+        self.potential.is_some() && self.searches(i)
+    }
+
+    /// True when UAV `i` searches with a footprint (not a relay, not a
+    /// loiterer).
+    fn searches(&self, i: usize) -> bool {
         let t = &self.types[self.uavs[i].kind];
-        self.potential.is_some() && t.objective == Objective::Search && t.scored.is_some()
+        t.objective == Objective::Search && t.scored.is_some()
     }
 
     /// Solves UAV `i`'s potential again from its own map when it is
@@ -474,7 +480,12 @@ impl Simulation {
         expert: ExpertOutput,
     ) -> DecisionContext {
         let t = &self.types[self.uavs[i].kind];
-        let w = self.config.weights;
+        let mut w = self.config.weights;
+        // The guided MPC's searchers keep a share of the environment term
+        // (at any weight of the guided term, 0 included).
+        if self.config.planner == Planner::GuidedMpc && self.searches(i) {
+            w[1] *= self.config.guidance.environment;
+        }
         let weights = [
             w[0] * expert.kw[0],
             w[1] * expert.kw[1],

@@ -93,6 +93,7 @@ fn config() -> Config {
                 every: 5.0,
             },
             weight: 8.0,
+            environment: 1.0,
         },
         collision: Collision {
             k: 1.0,
