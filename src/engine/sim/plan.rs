@@ -611,7 +611,10 @@ impl Simulation {
             // Only a relay values every rotor; a searcher skips the peers
             // that cannot repel it before predicting their paths.
             let relays = t.objective == Objective::Relay && ct.spec.role == Role::Rotor;
+            // A landed peer is on the ground, below every band (its radio,
+            // on, says so): it repels nothing that flies.
             let repels = (ct.spec.altitude - alt).abs() <= band
+                && !self.landed(c)
                 && self.step.saturating_sub(latest) <= stale
                 && !self.surely_beyond(i, c, m, me, radius);
             if !relays && !repels {
@@ -877,8 +880,10 @@ impl DecisionContext {
             margin: self.margin,
             border: self.border,
             area: t.clearance.as_deref(),
-            guide: match &self.long_range {
-                Some(LongRange::Guide { field, weight }) => Some(Guide {
+            // A goal (the way home) is the whole reward: the potential of
+            // what is left to find would pull a returning rotor off it.
+            guide: match (&self.long_range, self.goal) {
+                (Some(LongRange::Guide { field, weight }), None) => Some(Guide {
                     field,
                     weight: *weight,
                 }),
