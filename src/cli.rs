@@ -552,7 +552,7 @@ fn bench_scale(a: BenchScaleArgs) -> Result<(), CliError> {
 }
 
 fn bench_decision(a: BenchArgs) -> Result<(), CliError> {
-    let mut spec = bench::BenchSpec::paper()?;
+    let mut spec = bench::BenchSpec::paper_variant(&a.variant)?;
     spec.repeats = a.repeats.max(1);
     if a.horizons.iter().any(|m| !(1..=12).contains(m)) {
         return Err(CliError::Input("--horizons must lie in 1..=12".into()));
@@ -568,7 +568,10 @@ fn bench_decision(a: BenchArgs) -> Result<(), CliError> {
     let pb = bar((2 * spec.horizons.len() * spec.jumps.len()) as u64);
     let out = bench::run(&spec, &|done, _| pb.set_position(done as u64))?;
     pb.finish_and_clear();
-    println!("decision time (ms) on paper-homogeneous mid-mission states, expert systems off");
+    println!(
+        "decision time (ms) on paper-homogeneous {} mid-mission states, expert systems off",
+        a.variant
+    );
     println!(
         "{:<6} {:>3} {:>3} {:>11} {:>10} {:>9} {:>8} {:>8}",
         "solver", "m", "j", "median ms", "max ms", "gap", "reduced", "samples"

@@ -262,6 +262,11 @@ pub struct BenchArgs {
     /// Comma-separated jump values.
     #[arg(long, value_delimiter = ',', default_values_t = vec![2, 4, 8, 12])]
     pub jumps: Vec<i32>,
+    /// The variant of paper-homogeneous whose states and planner are
+    /// timed: `S1` (the paper's MPC) or `guided` (the guided MPC, its
+    /// potential read by every predicted state).
+    #[arg(long, default_value = "S1")]
+    pub variant: String,
 }
 
 #[derive(Args, Debug)]

@@ -50,8 +50,14 @@ impl BenchSpec {
     /// The paper's grid: m = 4, 6, 8 (Table 2) and 10, 12 (the published
     /// preset) by j = 2, 4, 8, 12, on `paper-homogeneous` S1.
     pub fn paper() -> Result<Self, MissionError> {
+        Self::paper_variant("S1")
+    }
+
+    /// The same grid on another variant of `paper-homogeneous` (`guided`:
+    /// the guided MPC's decisions on its own mid-mission states).
+    pub fn paper_variant(variant: &str) -> Result<Self, MissionError> {
         let mission =
-            crate::mission::scenarios::scenario("paper-homogeneous")?.with_variant("S1")?;
+            crate::mission::scenarios::scenario("paper-homogeneous")?.with_variant(variant)?;
         Ok(BenchSpec {
             mission,
             seed: 0,
