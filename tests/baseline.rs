@@ -201,7 +201,8 @@ fn scenario_baselines_are_s1_with_another_planner() {
             let b = m.with_variant(v).unwrap();
             let mut as_s1 = serde_json::to_value(&b).unwrap();
             assert_eq!(as_s1["planner"], json!(planner));
-            as_s1.as_object_mut().unwrap().remove("planner");
+            // S1 names the paper's MPC (documents always carry their planner).
+            as_s1["planner"] = json!("mpc");
             assert_eq!(as_s1, serde_json::to_value(&s1).unwrap(), "{name} {v}");
         }
     }

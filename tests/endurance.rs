@@ -5,6 +5,7 @@
 mod common;
 
 use serde_json::json;
+use uavsearch::engine::baseline::Planner;
 use uavsearch::engine::metrics::{EventKind, FlightState};
 use uavsearch::engine::sim::RunOutput;
 use uavsearch::mission::Mission;
@@ -139,11 +140,19 @@ fn check_batteries(m: &Mission, out: &RunOutput, label: &str) {
 
 #[test]
 fn rotors_come_home_round_the_wall_swap_and_fly_again() {
-    let m = common::walled(220.0, 700.0);
-    for seed in [1, 2, 3] {
+    // The default planner (the guided MPC, whose potential must not pull
+    // a returning rotor off its way home) and the paper's MPC.
+    let guided = common::walled(220.0, 700.0);
+    assert_eq!(guided.planner, Planner::GuidedMpc);
+    let mut mpc = guided.clone();
+    mpc.planner = Planner::Mpc;
+    for (m, seed) in [&guided, &mpc]
+        .into_iter()
+        .flat_map(|m| [1, 2, 3].map(|s| (m, s)))
+    {
         let out = m.simulation(seed).unwrap().run();
-        let label = format!("walled seed {seed}");
-        check_batteries(&m, &out, &label);
+        let label = format!("walled {:?} seed {seed}", m.planner);
+        check_batteries(m, &out, &label);
         let f = &out.summary.flights;
         assert_eq!(f.len(), 4);
         // 700 s on 220 s batteries: the relaunching rotors return at least

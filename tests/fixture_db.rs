@@ -12,6 +12,11 @@
 //! addition: hello frames of geographic missions now also carry the
 //! projection's `lon_lat` lattice (for the dashboard's cursor); it is
 //! left out of the comparison, every other field compared as before.
+//! And one migration: the mission documents the earlier version stored
+//! without `planner` (its default, the paper's MPC) now name it, `"planner":
+//! "mpc"`, since documents without it default to the guided MPC; the
+//! expected answers and frames get the field where they hold such a
+//! document, so that a missing or different planner fails the comparison.
 
 mod common;
 
@@ -33,11 +38,30 @@ fn fixture(name: &str) -> PathBuf {
         .join(name)
 }
 
-/// JSON bodies compare as values (key order aside); anything else (CSV,
-/// SVG) byte for byte.
+/// The earlier version's answer as this one gives it: every mission
+/// document in it (an object with `vehicle_types` and `fleet`) without a
+/// `planner` names the paper's MPC, as the migration wrote it.
+fn planner_named(v: &mut Value) {
+    match v {
+        Value::Object(o) => {
+            if o.contains_key("vehicle_types") && o.contains_key("fleet") {
+                o.entry("planner").or_insert_with(|| "mpc".into());
+            }
+            o.values_mut().for_each(planner_named);
+        }
+        Value::Array(a) => a.iter_mut().for_each(planner_named),
+        _ => {}
+    }
+}
+
+/// JSON bodies compare as values (key order aside, missions' planners
+/// named); anything else (CSV, SVG) byte for byte.
 fn same_body(want: &str, got: &[u8]) -> bool {
     match serde_json::from_str::<Value>(want) {
-        Ok(w) => serde_json::from_slice::<Value>(got).is_ok_and(|g| g == w),
+        Ok(mut w) => {
+            planner_named(&mut w);
+            serde_json::from_slice::<Value>(got).is_ok_and(|g| g == w)
+        }
         Err(_) => want.as_bytes() == got,
     }
 }
@@ -97,7 +121,11 @@ async fn a_database_of_the_previous_version_answers_as_it_did() {
         }
         let want: Vec<Value> = want
             .iter()
-            .map(|f| serde_json::from_str(f).unwrap())
+            .map(|f| {
+                let mut f = serde_json::from_str(f).unwrap();
+                planner_named(&mut f);
+                f
+            })
             .collect();
         assert_eq!(got.len(), want.len(), "{path}: frame count");
         for (k, (g, w)) in got.iter().zip(&want).enumerate() {

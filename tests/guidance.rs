@@ -176,9 +176,10 @@ fn potential_parameters_are_validated() {
 #[test]
 fn documents_without_the_new_fields_read_and_write_as_before() {
     // The potentials' blocks are left out when at their defaults, so the
-    // paper scenarios (and every stored document) serialise unchanged.
+    // paper scenarios serialise as before but for `planner`, which every
+    // document now names (the default became the guided MPC).
     let m = scenario("paper-homogeneous").unwrap();
     let v = serde_json::to_value(&m).unwrap();
     assert!(v.get("hedac").is_none() && v.get("guided").is_none());
-    assert!(v.get("planner").is_none());
+    assert_eq!(v["planner"], "mpc");
 }

@@ -61,7 +61,6 @@ pub const TRACK_HORIZON: usize = 6;
 #[serde(rename_all = "snake_case")]
 pub enum Planner {
     /// The distributed MPC of the paper.
-    #[default]
     Mpc,
     /// Parallel tracks, one strip per rotor.
     Lawnmower,
@@ -73,14 +72,15 @@ pub enum Planner {
     Hedac,
     /// The paper's MPC with a long-range term: every predicted state is
     /// also worth the potential of the map's undetected probability there.
+    /// The default of a document without `planner`: it found all targets
+    /// sooner than the MPC, HEDAC and the surveys on every scenario of
+    /// issue 13's evidence (README, "Results"); the paper's scenarios name
+    /// `mpc`.
+    #[default]
     GuidedMpc,
 }
 
 impl Planner {
-    pub fn is_mpc(&self) -> bool {
-        *self == Planner::Mpc
-    }
-
     /// True for the survey patterns, which fly routes of waypoints.
     pub fn is_survey(&self) -> bool {
         matches!(self, Planner::Lawnmower | Planner::ExpandingSquare)

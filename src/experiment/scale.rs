@@ -103,6 +103,9 @@ pub fn mission(size: Size, duration: f64, seed: u64) -> Result<Mission, MissionE
             size.uavs
         ),
         "duration": duration,
+        // The figures are the paper's MPC's (the guided MPC's potential
+        // would add a block average of every rotor's map each re-solve).
+        "planner": "mpc",
         "area": {"width": side, "height": side, "cell": CELL},
         "comms": {"mode": "range", "history": 100},
         "vehicle_types": {"rotor": {

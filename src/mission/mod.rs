@@ -117,9 +117,11 @@ pub struct Mission {
     pub comms: Comms,
     #[serde(default)]
     pub solver: Solver,
-    /// Who decides where the searching rotors fly: the MPC, or a survey
-    /// pattern to compare it against (`engine::baseline`).
-    #[serde(default, skip_serializing_if = "Planner::is_mpc")]
+    /// Who decides where the searching rotors fly: the guided MPC
+    /// (default), the paper's MPC, HEDAC or a survey pattern to compare
+    /// them against (`engine::baseline`). Always written, so that a stored
+    /// document means the same planner whatever a later default is.
+    #[serde(default)]
     pub planner: Planner,
     /// The lawnmower's track direction, degrees counter-clockwise from
     /// east (absent: across the area's narrowest width on an area with a

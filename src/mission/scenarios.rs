@@ -143,6 +143,9 @@ fn homogeneous() -> Value {
         "description": "Paper section VII A-C, published layout: 4 rotors, 5 targets, 6 denied circles; UAV 4 lost at 100 s.",
         "area": {"width": 1600, "height": 800, "cell": 4},
         "duration": 900,
+        // The reproduction keeps the paper's planner (new documents default
+        // to the guided MPC).
+        "planner": "mpc",
         "priors": targets.iter().map(|t| json!({"x": t.0, "y": t.1, "c": 0.3, "v": 50})).collect::<Vec<_>>(),
         "targets": {"kind": "explicit", "positions": targets.iter().map(|t| json!({"x": t.0, "y": t.1})).collect::<Vec<_>>()},
         "denied_areas": circles.iter().map(|c| json!({"shape": {"kind": "circle", "x": c.0, "y": c.1, "radius": c.2}, "ceiling": 100})).collect::<Vec<_>>(),
@@ -197,6 +200,11 @@ fn dynamic() -> Value {
         "description": "After paper section VII E: 5 rotors (40 x 60 m footprints 40 m ahead) and a fixed-wing relay, 7 targets, 8 denied areas moving at 4 m/s; UAV 4 lost at 100 s.",
         "area": {"width": 2000, "height": 800, "cell": 4},
         "duration": 900,
+        // The paper's planner, as for paper-homogeneous.
+        "planner": "mpc",
+        // The reproduction keeps the paper's planner (new documents default
+        // to the guided MPC).
+        "planner": "mpc",
         "priors": targets.iter().map(|t| json!({"x": t.0, "y": t.1, "c": 0.3, "v": 50})).collect::<Vec<_>>(),
         "targets": {"kind": "explicit", "positions": targets.iter().map(|t| json!({"x": t.0, "y": t.1})).collect::<Vec<_>>()},
         "denied_areas": [
@@ -353,6 +361,9 @@ fn lake_search() -> Value {
         },
         "dt": 2,
         "duration": 3600,
+        // The paper's MPC, as when the scenario was made (its golden runs
+        // and figures); `{"planner": "guided_mpc"}` patches it.
+        "planner": "mpc",
         "priors": [],
         "segments": [
             {"lon_lat": [[14.0700, 46.3490], [14.0730, 46.3485], [14.0790, 46.3700], [14.0760, 46.3705]], "poa": 0.4},
@@ -430,6 +441,44 @@ mod tests {
             crate::mission::CommsMode::Ideal
         );
         assert_eq!(m.denied_areas.len(), 6);
+    }
+
+    #[test]
+    fn new_documents_default_to_the_guided_mpc_and_the_scenarios_name_theirs() {
+        use crate::engine::baseline::Planner;
+        let mut doc = document("paper-homogeneous").unwrap();
+        assert_eq!(from_value(doc.clone()).unwrap().planner, Planner::Mpc);
+        doc.as_object_mut().unwrap().remove("planner");
+        let m = from_value(doc).unwrap();
+        assert_eq!(m.planner, Planner::GuidedMpc);
+        // Written back, the document names its planner, whichever it is.
+        for p in [Planner::GuidedMpc, Planner::Mpc] {
+            let mut m = m.clone();
+            m.planner = p;
+            let back = serde_json::to_value(&m).unwrap();
+            assert_eq!(back["planner"], serde_json::to_value(p).unwrap());
+        }
+        let planners = |name: &str| {
+            let m = scenario(name).unwrap();
+            let mut all = vec![("base".to_string(), m.planner)];
+            for v in m.variant_names() {
+                all.push((v.clone(), m.with_variant(&v).unwrap().planner));
+            }
+            all
+        };
+        for name in ["paper-homogeneous", "paper-dynamic"] {
+            for (v, p) in planners(name) {
+                let want = match v.as_str() {
+                    "lawnmower" => Planner::Lawnmower,
+                    "expanding-square" => Planner::ExpandingSquare,
+                    "guided" => Planner::GuidedMpc,
+                    "hedac" => Planner::Hedac,
+                    _ => Planner::Mpc,
+                };
+                assert_eq!(p, want, "{name}/{v}");
+            }
+        }
+        assert_eq!(scenario("lake-search").unwrap().planner, Planner::Mpc);
     }
 
     #[test]
