@@ -396,7 +396,31 @@ impl Potential {
                     }
                 }
             } else {
-                for (k, d) in dst.iter_mut().enumerate() {
+                // Four outputs at a time: four independent sums, each in
+                // the order `Iterator::sum` adds (from -0.0, i ascending),
+                // so the result is bit for bit the one-at-a-time dot
+                // product's, without its chain of dependent additions.
+                let mut quads = dst.chunks_exact_mut(4);
+                for (q, d4) in quads.by_ref().enumerate() {
+                    let k = 4 * q;
+                    let (c0, c1, c2, c3) = (
+                        &c[k * n..(k + 1) * n],
+                        &c[(k + 1) * n..(k + 2) * n],
+                        &c[(k + 2) * n..(k + 3) * n],
+                        &c[(k + 3) * n..(k + 4) * n],
+                    );
+                    let mut acc = [-0.0f64; 4];
+                    for (i, &v) in row.iter().enumerate() {
+                        acc[0] += c0[i] * v;
+                        acc[1] += c1[i] * v;
+                        acc[2] += c2[i] * v;
+                        acc[3] += c3[i] * v;
+                    }
+                    d4.copy_from_slice(&acc);
+                }
+                let done = n - n % 4;
+                for (k, d) in quads.into_remainder().iter_mut().enumerate() {
+                    let k = done + k;
                     let ck = &c[k * n..(k + 1) * n];
                     *d = ck.iter().zip(row).map(|(w, v)| w * v).sum();
                 }
@@ -475,6 +499,28 @@ mod tests {
             beta,
             cell,
             every: 1.0,
+        }
+    }
+
+    #[test]
+    fn the_forward_transform_is_the_plain_dot_product_bit_for_bit() {
+        // 13 blocks a row: three quads and a remainder of one.
+        let p = Potential::new(&Grid::new(130.0, 30.0, 10.0), params(900.0, 1.0, 10.0));
+        assert_eq!((p.nx, p.ny), (13, 3));
+        let a: Vec<f64> = (0..39)
+            .map(|k| ((k * 7919) % 101) as f64 / 7.0 - 5.0)
+            .collect();
+        let got = p.rows(&a, &p.cos_x, false);
+        for (y, row) in a.chunks_exact(13).enumerate() {
+            for k in 0..13 {
+                let ck = &p.cos_x[k * 13..(k + 1) * 13];
+                let want: f64 = ck.iter().zip(row).map(|(w, v)| w * v).sum();
+                assert_eq!(
+                    got[y * 13 + k].to_bits(),
+                    want.to_bits(),
+                    "row {y} mode {k}"
+                );
+            }
         }
     }
 
