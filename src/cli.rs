@@ -552,7 +552,7 @@ fn bench_scale(a: BenchScaleArgs) -> Result<(), CliError> {
 }
 
 fn bench_decision(a: BenchArgs) -> Result<(), CliError> {
-    let mut spec = bench::BenchSpec::paper_variant(&a.variant)?;
+    let mut spec = bench::BenchSpec::paper(&a.variant)?;
     spec.repeats = a.repeats.max(1);
     if a.horizons.iter().any(|m| !(1..=12).contains(m)) {
         return Err(CliError::Input("--horizons must lie in 1..=12".into()));

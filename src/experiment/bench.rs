@@ -48,14 +48,10 @@ pub struct BenchSpec {
 
 impl BenchSpec {
     /// The paper's grid: m = 4, 6, 8 (Table 2) and 10, 12 (the published
-    /// preset) by j = 2, 4, 8, 12, on `paper-homogeneous` S1.
-    pub fn paper() -> Result<Self, MissionError> {
-        Self::paper_variant("S1")
-    }
-
-    /// The same grid on another variant of `paper-homogeneous` (`guided`:
-    /// the guided MPC's decisions on its own mid-mission states).
-    pub fn paper_variant(variant: &str) -> Result<Self, MissionError> {
+    /// preset) by j = 2, 4, 8, 12, on a variant of `paper-homogeneous`
+    /// (`S1`, the paper's; `guided`: the guided MPC's decisions on its own
+    /// mid-mission states).
+    pub fn paper(variant: &str) -> Result<Self, MissionError> {
         let mission =
             crate::mission::scenarios::scenario("paper-homogeneous")?.with_variant(variant)?;
         Ok(BenchSpec {

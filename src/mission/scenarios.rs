@@ -200,8 +200,6 @@ fn dynamic() -> Value {
         "description": "After paper section VII E: 5 rotors (40 x 60 m footprints 40 m ahead) and a fixed-wing relay, 7 targets, 8 denied areas moving at 4 m/s; UAV 4 lost at 100 s.",
         "area": {"width": 2000, "height": 800, "cell": 4},
         "duration": 900,
-        // The paper's planner, as for paper-homogeneous.
-        "planner": "mpc",
         // The reproduction keeps the paper's planner (new documents default
         // to the guided MPC).
         "planner": "mpc",
