@@ -554,6 +554,7 @@ fn bench_scale(a: BenchScaleArgs) -> Result<(), CliError> {
 fn bench_decision(a: BenchArgs) -> Result<(), CliError> {
     let mut spec = bench::BenchSpec::paper(&a.variant)?;
     spec.repeats = a.repeats.max(1);
+    spec.as_paper_mpc = a.as_mpc;
     if a.horizons.iter().any(|m| !(1..=12).contains(m)) {
         return Err(CliError::Input("--horizons must lie in 1..=12".into()));
     }
@@ -569,8 +570,13 @@ fn bench_decision(a: BenchArgs) -> Result<(), CliError> {
     let out = bench::run(&spec, &|done, _| pb.set_position(done as u64))?;
     pb.finish_and_clear();
     println!(
-        "decision time (ms) on paper-homogeneous {} mid-mission states, expert systems off",
-        a.variant
+        "decision time (ms) on paper-homogeneous {} mid-mission states, expert systems off{}",
+        a.variant,
+        if a.as_mpc {
+            ", solved by the paper's MPC"
+        } else {
+            ""
+        }
     );
     println!(
         "{:<6} {:>3} {:>3} {:>11} {:>10} {:>9} {:>8} {:>8}",

@@ -55,6 +55,30 @@ fn the_guided_term_at_zero_weight_is_the_papers_mpc() {
     assert_ne!(d.series, a.series);
 }
 
+/// `bench-decision --as-mpc` times the paper's MPC on the guided MPC's
+/// states: a copy taken by `as_paper_mpc` decides as the MPC does on the
+/// same maps and positions (one rotor, so no other plan differs).
+#[test]
+fn a_guided_state_turned_into_the_papers_mpc_decides_as_the_mpc() {
+    let one = |planner: &str| {
+        let m = patched("S1-offset", json!({"planner": planner}), 150.0);
+        let mut v = serde_json::to_value(&m).unwrap();
+        v["fleet"] = json!([v["fleet"][0].clone()]);
+        from_value(v).expect("a mission")
+    };
+    let (mpc, guided) = (one("mpc"), one("guided_mpc"));
+    let (own, guided) = (mpc.simulation(2).unwrap(), guided.simulation(2).unwrap());
+    let turned = guided.as_paper_mpc();
+    let exact = uavsearch::engine::config::Solver::Exact;
+    for (j, m) in [(4, 6), (8, 8)] {
+        let value =
+            |s: &uavsearch::engine::sim::Simulation| s.study_decision(0, j, m, &exact).value;
+        assert_eq!(value(&turned), value(&own), "j {j}, m {m}");
+        assert!(value(&turned).is_some());
+        assert_ne!(value(&guided), value(&own), "j {j}, m {m}");
+    }
+}
+
 #[test]
 fn every_planner_keeps_the_vehicle_limits_and_the_constraints() {
     let m = scenario("paper-dynamic").unwrap();

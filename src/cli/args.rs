@@ -267,6 +267,10 @@ pub struct BenchArgs {
     /// potential read by every predicted state).
     #[arg(long, default_value = "S1")]
     pub variant: String,
+    /// Time the paper's MPC on the variant's states instead of its own
+    /// planner: with `--variant guided`, both planners on the same states.
+    #[arg(long)]
+    pub as_mpc: bool,
 }
 
 #[derive(Args, Debug)]

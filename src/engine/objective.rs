@@ -428,11 +428,12 @@ impl<'a> Problem<'a> {
         }
     }
 
-    /// Revenue of a step without applying it. `relaxed` ignores the
-    /// coverage of steps before the previous one (every added cell counts),
-    /// which can only overestimate: the search's upper bounds. Step 1 is
-    /// always exact (against the current footprint).
-    pub fn peek(
+    /// Revenue of a step already known to be [`Problem::feasible`], without
+    /// applying it. `relaxed` ignores the coverage of steps before the
+    /// previous one (every added cell counts), which can only overestimate:
+    /// the search's upper bounds. Step 1 is always exact (against the
+    /// current footprint).
+    pub fn peek_feasible(
         &self,
         cov: &Coverage,
         q: usize,
@@ -440,10 +441,7 @@ impl<'a> Problem<'a> {
         u: i8,
         to: Node,
         relaxed: bool,
-    ) -> Option<f64> {
-        if !self.feasible(q, from, to) {
-            return None;
-        }
+    ) -> f64 {
         let [a, b, c] = self.weights;
         let mut gain = 0.0;
         match &self.reward {
@@ -463,12 +461,12 @@ impl<'a> Problem<'a> {
                 });
             }
             // The other rewards do not read coverage.
-            _ => return self.advance_uncovered(q, from, to),
+            _ => return self.uncovered_gain(q, to),
         }
         if c != 0.0 {
             gain += c * self.repulsion_at(q, to);
         }
-        Some(self.guided(to, gain))
+        self.guided(to, gain)
     }
 
     /// A step's `gain` with the guided term: the potential at the
@@ -496,7 +494,7 @@ impl<'a> Problem<'a> {
     }
 
     /// Revenue of a step for rewards that do not read coverage.
-    fn advance_uncovered(&self, q: usize, _from: Node, to: Node) -> Option<f64> {
+    fn uncovered_gain(&self, q: usize, to: Node) -> f64 {
         let [a, _, c] = self.weights;
         let mut gain = 0.0;
         if let Reward::Track { goal, from } = &self.reward {
@@ -522,13 +520,11 @@ impl<'a> Problem<'a> {
             let (x, y) = self.grid.centre(to.cx, to.cy);
             gain += a * scale * field.at(x, y);
         }
-        Some(
-            gain + if c != 0.0 {
-                c * self.repulsion_at(q, to)
-            } else {
-                0.0
-            },
-        )
+        gain + if c != 0.0 {
+            c * self.repulsion_at(q, to)
+        } else {
+            0.0
+        }
     }
 
     /// Revenue of the step to `to` (step `q`, 1-based, by action `u` from
@@ -548,7 +544,7 @@ impl<'a> Problem<'a> {
         }
         let [a, b, c] = self.weights;
         let Reward::Search { revenue, table, .. } = &self.reward else {
-            return self.advance_uncovered(q, from, to);
+            return Some(self.uncovered_gain(q, to));
         };
         let mut gain = 0.0;
         let spans = self.spans_for(table, q, from, u, to);

@@ -44,6 +44,9 @@ pub struct BenchSpec {
     pub jumps: Vec<i32>,
     pub repeats: usize,
     pub ga: crate::engine::solver::ga::GaParams,
+    /// Time the paper's MPC on the mission's states instead of the
+    /// mission's own planner (the same states, the other planner).
+    pub as_paper_mpc: bool,
 }
 
 impl BenchSpec {
@@ -62,6 +65,7 @@ impl BenchSpec {
             jumps: vec![2, 4, 8, 12],
             repeats: 3,
             ga: Default::default(),
+            as_paper_mpc: false,
         })
     }
 }
@@ -89,7 +93,11 @@ pub fn run(spec: &BenchSpec, progress: &dyn Fn(usize, usize)) -> Result<BenchOut
         while sim.step_index() < at && !sim.is_finished() {
             sim.step();
         }
-        states.push(sim.clone());
+        states.push(if spec.as_paper_mpc {
+            sim.as_paper_mpc()
+        } else {
+            sim.clone()
+        });
     }
     let solvers = [("exact", Solver::Exact), ("ga", Solver::Ga(spec.ga))];
     let total = solvers.len() * spec.horizons.len() * spec.jumps.len();

@@ -209,6 +209,7 @@ pub(super) fn decision_time(s: &Study) -> Result<Section, ReportError> {
             jumps: vec![2, 4, 8, 12],
             repeats: 3,
             ga: Default::default(),
+            as_paper_mpc: false,
         },
         &|_, _| {},
     )?;

@@ -439,6 +439,17 @@ impl Simulation {
         Ok(sim)
     }
 
+    /// A copy that decides as the paper's MPC from this state on: the
+    /// decision-time study's paired comparison of planners on the same
+    /// maps, plans and positions.
+    pub fn as_paper_mpc(&self) -> Simulation {
+        let mut sim = self.clone();
+        sim.config.planner = Planner::Mpc;
+        sim.potential = None;
+        sim.fields.iter_mut().for_each(|f| *f = None);
+        sim
+    }
+
     /// The run's seed.
     pub fn seed(&self) -> u64 {
         self.seed

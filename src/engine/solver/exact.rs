@@ -59,13 +59,20 @@ struct Level {
     /// Child state at the next depth per action of `ORDER` (`NONE`:
     /// infeasible).
     child: Vec<[u32; 3]>,
-    /// Relaxed revenue of each transition.
+    /// Relaxed revenue of each transition (left 0 where the horizon cannot
+    /// be reached through it).
     gain: Vec<[f64; 3]>,
     /// Relaxed value-to-go from each state.
     to_go: Vec<f64>,
 }
 
-/// Builds the state graph forwards and the relaxed values backwards.
+/// Builds the state graph forwards from feasibility alone, then the relaxed
+/// values backwards, pricing only the transitions into states from which
+/// the horizon is reachable: a decision whose `j` turns out infeasible
+/// (threat avoidance then tries a smaller one) prices nothing, and dead
+/// ends near the border or a denied area are never priced. Every priced
+/// gain is the same pure function of the step as when all were priced, so
+/// the values, the search and its work are unchanged.
 fn relaxed_values(problem: &Problem, cov: &Coverage) -> Vec<Level> {
     let m = problem.m;
     let mut levels: Vec<Level> = (0..=m).map(|_| Level::default()).collect();
@@ -76,17 +83,15 @@ fn relaxed_values(problem: &Problem, cov: &Coverage) -> Vec<Level> {
         let (before, after) = levels.split_at_mut(q);
         let (here, next) = (&mut before[q - 1], &mut after[0]);
         here.child = vec![[NONE; 3]; here.nodes.len()];
-        here.gain = vec![[0.0; 3]; here.nodes.len()];
         for (i, &from) in here.nodes.iter().enumerate() {
             for (a, &u) in ORDER.iter().enumerate() {
                 let to = problem.child(from, u);
-                if let Some(g) = problem.peek(cov, q, from, u, to, true) {
+                if problem.feasible(q, from, to) {
                     let id = *index.entry(key(to)).or_insert_with(|| {
                         next.nodes.push(to);
                         (next.nodes.len() - 1) as u32
                     });
                     here.child[i][a] = id;
-                    here.gain[i][a] = g;
                 }
             }
         }
@@ -95,14 +100,21 @@ fn relaxed_values(problem: &Problem, cov: &Coverage) -> Vec<Level> {
     for q in (0..m).rev() {
         let (before, after) = levels.split_at_mut(q + 1);
         let (here, next) = (&mut before[q], &after[0]);
-        here.to_go = (0..here.nodes.len())
-            .map(|i| {
-                (0..3)
-                    .filter(|&a| here.child[i][a] != NONE)
-                    .map(|a| here.gain[i][a] + next.to_go[here.child[i][a] as usize])
-                    .fold(f64::NEG_INFINITY, f64::max)
-            })
-            .collect();
+        here.gain = vec![[0.0; 3]; here.nodes.len()];
+        here.to_go = vec![f64::NEG_INFINITY; here.nodes.len()];
+        for i in 0..here.nodes.len() {
+            let from = here.nodes[i];
+            for (a, &u) in ORDER.iter().enumerate() {
+                let c = here.child[i][a];
+                if c == NONE || next.to_go[c as usize] == f64::NEG_INFINITY {
+                    continue;
+                }
+                let to = next.nodes[c as usize];
+                let g = problem.peek_feasible(cov, q + 1, from, u, to, true);
+                here.gain[i][a] = g;
+                here.to_go[i] = here.to_go[i].max(g + next.to_go[c as usize]);
+            }
+        }
     }
     levels
 }
