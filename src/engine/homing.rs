@@ -259,6 +259,29 @@ pub fn way_home(
     }
 }
 
+/// [`way_home`], or, when the moving areas' reach leaves no way (a vehicle
+/// inside the reach of one moving its way, or two closing a gap), the way
+/// around the areas where they are now. Without it a returning vehicle
+/// would aim straight at home through the area and be pushed along its
+/// edge as it moves; the planner still keeps it clear of where the areas
+/// move at every predicted step. Blocked either way: the first answer.
+pub fn way_home_or_around_now(
+    from: Point,
+    home: Point,
+    areas: &[(Geometry, f64)],
+    margin: f64,
+    clearance: f64,
+    bounds: (Point, Point),
+) -> Way {
+    let reached = way_home(from, home, areas, margin, clearance, bounds);
+    if !reached.blocked || areas.iter().all(|(_, extra)| *extra == 0.0) {
+        return reached;
+    }
+    let now: Vec<(Geometry, f64)> = areas.iter().map(|(g, _)| (g.clone(), 0.0)).collect();
+    let around = way_home(from, home, &now, margin, clearance, bounds);
+    if around.blocked { reached } else { around }
+}
+
 /// A vehicle's limits on the jump grid, for the time home.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Cruise {
@@ -472,6 +495,41 @@ mod tests {
         );
         assert!(w.blocked);
         assert_eq!(w.length, 800.0);
+    }
+
+    #[test]
+    fn where_moving_areas_reach_closes_the_gap_the_way_goes_around_them_as_they_are() {
+        // Two squares from the south and the north edge, 100 m apart: the
+        // gap is open as they are (5 m margin each side) but closed by their
+        // reach (60 m each), so `way_home` gives the blocked straight line.
+        let south = square(400.0, -10.0, 600.0, 560.0);
+        let north = square(400.0, 660.0, 600.0, 1010.0);
+        let (from, home) = ((300.0, 300.0), (800.0, 300.0));
+        let bounds = ((0.0, 0.0), (1000.0, 1000.0));
+        let areas = [(south.clone(), 60.0), (north.clone(), 60.0)];
+        let straight = way_home(from, home, &areas, 5.0, 10.0, bounds);
+        assert!(straight.blocked);
+        let w = way_home_or_around_now(from, home, &areas, 5.0, 10.0, bounds);
+        assert!(!w.blocked);
+        let now = [(south.clone(), 0.0), (north.clone(), 0.0)];
+        assert_eq!(w, way_home(from, home, &now, 5.0, 10.0, bounds));
+        for k in 1..w.points.len() {
+            for a in [&south, &north] {
+                let o = Obstacle::new(a.clone());
+                assert!(o.segment_clear(w.points[k - 1], w.points[k], 5.0));
+            }
+        }
+        // A way that exists is kept, and one blocked as the areas are now
+        // too stays the first answer.
+        let far = [(south.clone(), 0.0)];
+        assert_eq!(
+            way_home_or_around_now((100.0, 500.0), home, &far, 5.0, 10.0, bounds),
+            way_home((100.0, 500.0), home, &far, 5.0, 10.0, bounds)
+        );
+        let wall = [(square(480.0, -10.0, 520.0, 1010.0), 30.0)];
+        let w = way_home_or_around_now((100.0, 500.0), home, &wall, 5.0, 10.0, bounds);
+        assert_eq!(w, way_home((100.0, 500.0), home, &wall, 5.0, 10.0, bounds));
+        assert!(w.blocked);
     }
 
     #[test]
