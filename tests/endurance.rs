@@ -231,6 +231,35 @@ fn paper_dynamic_on_batteries_returns_and_relaunches_without_violation() {
     check_batteries_rotors(&m, &out);
 }
 
+/// Moving areas over and near home: a returning rotor flies its way home
+/// and lands once home is clear. Until 2026-12-21 seed 418's UAV 2 waited,
+/// flying its mission, while an area stood within about 108 m of home,
+/// and ran out of battery away from home at 300 s; seed 406's UAV 3 was
+/// led straight through an area by a way the areas' reach had blocked,
+/// and ran out too. (Seed 401's UAV 5 still does: pushed 360 m south by
+/// the area moving off its home; see the README's "Endurance".)
+#[test]
+fn moving_areas_near_home_do_not_keep_a_returning_rotor_from_landing() {
+    let m = common::resolved("paper-dynamic", Some("endurance"), 320.0);
+    for (seed, id) in [(406, 3), (418, 2)] {
+        let out = m.simulation(seed).unwrap().run();
+        assert_eq!(out.summary.constraint_violations, 0, "{:?}", out.events);
+        let landings: Vec<bool> = out
+            .events
+            .iter()
+            .filter_map(|e| match e.kind {
+                EventKind::Landed { uav, emergency, .. } if uav == id => Some(emergency),
+                _ => None,
+            })
+            .collect();
+        assert!(!landings.is_empty(), "seed {seed}: UAV {id} never landed");
+        assert!(
+            landings.iter().all(|e| !e),
+            "seed {seed}: UAV {id} landed away from home"
+        );
+    }
+}
+
 /// [`check_batteries`] for missions where only some vehicles have one.
 fn check_batteries_rotors(m: &Mission, out: &RunOutput) {
     assert_eq!(out.summary.constraint_violations, 0, "{:?}", out.events);

@@ -346,10 +346,12 @@ impl Simulation {
     /// straight line to it keeps the margin from every area it knows, else
     /// the next corner; at the largest `j`, slowing only for the landing,
     /// turning at the smallest `j` when more than 30 degrees off (beyond
-    /// what the grid's headings at its `j` can fly). Within four steps of
-    /// home while a moving area is within its reach of home, none: it
-    /// flies as its planner would until home is clear.
-    pub(super) fn return_goal(&self, i: usize) -> Option<Track> {
+    /// what the grid's headings at its `j` can fly). With a moving area
+    /// over home or near it, the same: the planner keeps it clear of the
+    /// area at every predicted step, and it lands as soon as home is clear
+    /// (waiting away from home until an area had moved off cost more
+    /// landings away from home than it saved: the README's "Endurance").
+    pub(super) fn return_goal(&self, i: usize) -> Track {
         let (areas, _) = self.known_areas(i);
         let way = self.way_home(i, &areas);
         let u = &self.uavs[i];
@@ -361,19 +363,6 @@ impl Simulation {
         let visible = areas
             .iter()
             .all(|(g, extra)| g.segment_distance(at, ahead) > margin + extra);
-        let home = way.points[way.points.len() - 1];
-        let reach = hi as f64 * r;
-        // A moving area over home: it flies its mission near home (the
-        // planner keeps it clear of moving areas) rather than be pushed
-        // against the area's edge by one.
-        let near_home = baseline::dist(at, home) <= 4.0 * reach;
-        let held = near_home
-            && areas
-                .iter()
-                .any(|(g, extra)| *extra > 0.0 && g.distance(home) <= margin + extra + reach);
-        if held {
-            return None;
-        }
         let goal = if visible { ahead } else { way.next() };
         let bearing = (goal.1 - at.1).atan2(goal.0 - at.0).to_degrees();
         let off = crate::engine::motion::normalize_heading(bearing - u.pose.heading);
@@ -384,7 +373,7 @@ impl Simulation {
         let off = (off.abs() - 22.5 / u.j_flown.max(1) as f64).max(0.0);
         let j = baseline::cruise_jump(way.length, off, r, lo, hi, false);
         let d = baseline::dist(at, goal);
-        Some((goal, None, j, baseline::horizon(d, j, r)))
+        (goal, None, j, baseline::horizon(d, j, r))
     }
 
     /// Every battery's flights, in fleet order.

@@ -29,9 +29,10 @@ impl Simulation {
     /// was feasible even at the smallest `j`.
     pub(super) fn decide(&mut self, i: usize) -> bool {
         let started = Instant::now();
-        self.track[i] = match self.returning(i).then(|| self.return_goal(i)) {
-            Some(Some(home)) => Some(home),
-            _ => self.route_goal(i),
+        self.track[i] = if self.returning(i) {
+            Some(self.return_goal(i))
+        } else {
+            self.route_goal(i)
         };
         self.refresh_field(i);
         let mut cov = std::mem::take(&mut self.cov);
