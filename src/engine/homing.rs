@@ -162,7 +162,9 @@ pub fn corners(shape: &Geometry, clearance: f64) -> Vec<Point> {
 /// within the rectangle from `bounds.0` (south-west) to `bounds.1`
 /// (module docs). Each area comes with the distance it is kept at beyond
 /// `margin` (and its corners pushed out beyond `clearance`): a moving
-/// area's reach over the time a plan looks ahead.
+/// area's reach over the time a plan looks ahead. When that reach leaves
+/// no way, the way around the areas as they are now; when there is none
+/// either, the straight line, `blocked`.
 pub fn way_home(
     from: Point,
     home: Point,
@@ -239,6 +241,19 @@ pub fn way_home(
         }
     }
     if !best[1].is_finite() {
+        // The moving areas' reach leaves no way (a vehicle inside the reach
+        // of one moving its way, or two closing a gap): the way around the
+        // areas where they are now. Aiming straight at home, a returning
+        // vehicle would be led through the area and pushed along its edge
+        // as it moves; the planner still keeps it clear of where the areas
+        // move at every predicted step.
+        if areas.iter().any(|(_, extra)| *extra != 0.0) {
+            let now: Vec<(Geometry, f64)> = areas.iter().map(|(g, _)| (g.clone(), 0.0)).collect();
+            let around = way_home(from, home, &now, margin, clearance, bounds);
+            if !around.blocked {
+                return around;
+            }
+        }
         return Way {
             points: vec![from, home],
             length: dist(from, home),
@@ -257,29 +272,6 @@ pub fn way_home(
         length: best[1],
         blocked: false,
     }
-}
-
-/// [`way_home`], or, when the moving areas' reach leaves no way (a vehicle
-/// inside the reach of one moving its way, or two closing a gap), the way
-/// around the areas where they are now. Without it a returning vehicle
-/// would aim straight at home through the area and be pushed along its
-/// edge as it moves; the planner still keeps it clear of where the areas
-/// move at every predicted step. Blocked either way: the first answer.
-pub fn way_home_or_around_now(
-    from: Point,
-    home: Point,
-    areas: &[(Geometry, f64)],
-    margin: f64,
-    clearance: f64,
-    bounds: (Point, Point),
-) -> Way {
-    let reached = way_home(from, home, areas, margin, clearance, bounds);
-    if !reached.blocked || areas.iter().all(|(_, extra)| *extra == 0.0) {
-        return reached;
-    }
-    let now: Vec<(Geometry, f64)> = areas.iter().map(|(g, _)| (g.clone(), 0.0)).collect();
-    let around = way_home(from, home, &now, margin, clearance, bounds);
-    if around.blocked { reached } else { around }
 }
 
 /// A vehicle's limits on the jump grid, for the time home.
@@ -501,35 +493,35 @@ mod tests {
     fn where_moving_areas_reach_closes_the_gap_the_way_goes_around_them_as_they_are() {
         // Two squares from the south and the north edge, 100 m apart: the
         // gap is open as they are (5 m margin each side) but closed by their
-        // reach (60 m each), so `way_home` gives the blocked straight line.
+        // reach (60 m each), so no way keeps the reach: the way is the one
+        // around the squares as they are, through the gap.
         let south = square(400.0, -10.0, 600.0, 560.0);
         let north = square(400.0, 660.0, 600.0, 1010.0);
         let (from, home) = ((300.0, 300.0), (800.0, 300.0));
         let bounds = ((0.0, 0.0), (1000.0, 1000.0));
         let areas = [(south.clone(), 60.0), (north.clone(), 60.0)];
-        let straight = way_home(from, home, &areas, 5.0, 10.0, bounds);
-        assert!(straight.blocked);
-        let w = way_home_or_around_now(from, home, &areas, 5.0, 10.0, bounds);
+        let w = way_home(from, home, &areas, 5.0, 10.0, bounds);
         assert!(!w.blocked);
         let now = [(south.clone(), 0.0), (north.clone(), 0.0)];
         assert_eq!(w, way_home(from, home, &now, 5.0, 10.0, bounds));
+        let (mut closest, obstacles) = (
+            f64::INFINITY,
+            [Obstacle::new(south.clone()), Obstacle::new(north.clone())],
+        );
         for k in 1..w.points.len() {
-            for a in [&south, &north] {
-                let o = Obstacle::new(a.clone());
+            for o in &obstacles {
                 assert!(o.segment_clear(w.points[k - 1], w.points[k], 5.0));
+                closest = closest.min(o.shape.segment_distance(w.points[k - 1], w.points[k]));
             }
         }
-        // A way that exists is kept, and one blocked as the areas are now
-        // too stays the first answer.
-        let far = [(south.clone(), 0.0)];
-        assert_eq!(
-            way_home_or_around_now((100.0, 500.0), home, &far, 5.0, 10.0, bounds),
-            way_home((100.0, 500.0), home, &far, 5.0, 10.0, bounds)
-        );
+        // Within the reach: not a way that keeps it.
+        assert!(closest < 65.0, "{closest}");
+        // A wall blocked as it is now too: the straight line, blocked.
         let wall = [(square(480.0, -10.0, 520.0, 1010.0), 30.0)];
-        let w = way_home_or_around_now((100.0, 500.0), home, &wall, 5.0, 10.0, bounds);
-        assert_eq!(w, way_home((100.0, 500.0), home, &wall, 5.0, 10.0, bounds));
+        let w = way_home((100.0, 500.0), home, &wall, 5.0, 10.0, bounds);
         assert!(w.blocked);
+        assert_eq!(w.points, vec![(100.0, 500.0), home]);
+        assert_eq!(w.length, 700f64.hypot(200.0));
     }
 
     #[test]

@@ -179,15 +179,14 @@ impl Simulation {
         areas.iter().all(|(g, extra)| g.distance(at) > room + extra)
     }
 
-    /// UAV `i`'s way home from where it is
-    /// ([`homing::way_home_or_around_now`]).
+    /// UAV `i`'s way home from where it is.
     fn way_home(&self, i: usize, areas: &[(crate::engine::threat::Geometry, f64)]) -> Way {
         let u = &self.uavs[i];
         let b = u.battery.as_ref().expect("a battery");
         let r = self.grid.cell;
         let margin = self.config.safety.denied_margin;
         let inset = (self.config.safety.border_cells as f64 + 0.5) * r;
-        homing::way_home_or_around_now(
+        homing::way_home(
             self.grid.centre(u.pose.cx, u.pose.cy),
             b.launch,
             areas,
