@@ -14,7 +14,13 @@
 //!
 //! Ends inside an area's margin (a vehicle that has just skirted one, a
 //! launch point beside one) keep to their own clearance: a segment from an
-//! end may come as close to an area as that end already is.
+//! end may come as close to an area as that end already is. A vehicle
+//! inside the distance a moving area is kept at (its reach beyond the
+//! margin) has that reach shrunk to where the vehicle is, for the whole
+//! way: kept at the full reach, the area's corners lie outside a ring the
+//! vehicle is deep inside, few of them can be seen from it without
+//! passing closer to the area, and the way led back to one behind it or
+//! the long way round, flipping between the two as the area moved.
 //!
 //! Cost: Dijkstra over `V` corners with each edge tested when its first end
 //! is settled, `V^2` segment tests over the areas at most. The stepper
@@ -182,11 +188,14 @@ pub fn way_home(
         from: f64,
         home: f64,
     }
+    // A reach the vehicle is inside shrinks to a metre short of where it
+    // is (module docs): it then stands just outside what is kept.
+    let reach = |o: &Obstacle, extra: f64| extra.min((o.distance(from) - margin - 1.0).max(0.0));
     let kept: Vec<Kept> = areas
         .iter()
         .map(|(g, extra)| {
             let o = Obstacle::new(g.clone());
-            let m = margin + extra;
+            let m = margin + reach(&o, *extra);
             Kept {
                 margin: m,
                 from: m.min(o.distance(from) - 1e-6),
@@ -198,9 +207,9 @@ pub fn way_home(
     let ((x0, y0), (x1, y1)) = bounds;
     let inside = |p: Point| p.0 >= x0 && p.1 >= y0 && p.0 <= x1 && p.1 <= y1;
     let mut nodes = vec![from, home];
-    for (a, extra) in areas {
+    for (k, (a, _)) in kept.iter().zip(areas) {
         nodes.extend(
-            corners(a, clearance + extra)
+            corners(a, clearance + k.margin - margin)
                 .into_iter()
                 .filter(|&p| inside(p) && kept.iter().all(|k| k.o.point_clear(p, k.margin))),
         );
@@ -399,6 +408,53 @@ mod tests {
         // By hand: 2 * hypot(90, 110) + 220.
         let want = 2.0 * 90f64.hypot(110.0) + 220.0;
         assert!((w.length - want).abs() < 1e-9, "{} vs {want}", w.length);
+    }
+
+    #[test]
+    fn a_reach_the_vehicle_is_inside_shrinks_to_where_it_is() {
+        // A moving circle (radius 50 at (500, 300)) kept at the margin 20
+        // plus a reach of 56 m; the vehicle 100 m from its centre on its
+        // far side from home, 50 m from its edge: deep inside the 76 m
+        // kept.
+        let c = Geometry::Circle {
+            x: 500.0,
+            y: 300.0,
+            radius: 50.0,
+        };
+        let a = 150f64.to_radians();
+        let from = (500.0 + 100.0 * a.cos(), 300.0 + 100.0 * a.sin());
+        let home = (1000.0, 300.0);
+        let bounds = ((10.0, 10.0), (1990.0, 790.0));
+        let way = |extra: f64| way_home(from, home, &[(c.clone(), extra)], 20.0, 24.0, bounds);
+        let w = way(56.0);
+        assert!(!w.blocked);
+        // The reach shrinks to a metre short of the vehicle's 50 m: the
+        // same way as an area kept at 49 m (to rounding).
+        let shrunk = way(50.0 - 20.0 - 1.0);
+        assert_eq!(w.points.len(), shrunk.points.len());
+        for (p, q) in w.points.iter().zip(&shrunk.points) {
+            assert!(dist(*p, *q) < 1e-9, "{p:?} {q:?}");
+        }
+        assert!((w.length - shrunk.length).abs() < 1e-9);
+        // Kept at the full reach, the way's first corner was behind the
+        // vehicle, farther from home (by hand: (405, 395), 602 m from home
+        // against the vehicle's 589 m); now it is ahead, and every corner
+        // keeps the vehicle's own distance from the area.
+        let to_home = |p: Point| dist(p, home);
+        assert!(to_home(w.next()) < to_home(from), "{:?}", w.points);
+        let o = Obstacle::new(c.clone());
+        for p in &w.points[1..w.points.len() - 1] {
+            assert!(o.distance(*p) >= 49.0, "{p:?}");
+        }
+        // From outside the kept distance (140 m from the centre, 90 m
+        // from the edge) the reach is whole: every corner is pushed out
+        // by the clearance and the reach, 80 m from the edge.
+        let outside = (500.0 + 140.0 * a.cos(), 300.0 + 140.0 * a.sin());
+        let w = way_home(outside, home, &[(c, 56.0)], 20.0, 24.0, bounds);
+        assert!(w.points.len() > 2, "{:?}", w.points);
+        for p in &w.points[1..w.points.len() - 1] {
+            assert!(o.distance(*p) >= 80.0 - 1e-9, "{p:?}");
+        }
     }
 
     #[test]
