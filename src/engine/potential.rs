@@ -31,19 +31,31 @@
 //! boundary. The operator `beta u - alpha laplacian(u)` on the open
 //! blocks (the five-point Laplacian with only open neighbours) is no
 //! longer diagonalised by the cosine transform: it is solved by conjugate
-//! gradients with a Jacobi (diagonal) preconditioner. The operator is
+//! gradients preconditioned by one multigrid V-cycle. The operator is
 //! symmetric positive definite and its condition number is at most
 //! `1 + 8 alpha / (beta h^2)` (the screening keeps it bounded whatever
-//! the area's size: 177 with HEDAC's defaults, 75 m over 16 m blocks), so
-//! about `sqrt` of it times `ln(1 / tolerance) / 2` iterations suffice,
-//! each `O(nx ny)`. It stops at a relative residual of
+//! the area's size: 177 with HEDAC's defaults, 75 m over 16 m blocks);
+//! with the diagonal alone for a preconditioner that took about `sqrt`
+//! of it times `ln(1 / tolerance) / 2` iterations (107 a solve on
+//! lake-search). The V-cycle's levels have blocks of twice the side, a
+//! block open when it holds an open one and a face between two only
+//! where their open blocks share one; a damped Jacobi sweep before and
+//! after, the residual restricted as a quarter of the open children's
+//! sum and the correction handed back to each of them, and eight sweeps
+//! on the coarsest level, where `alpha / h^2 <= beta / 4` or a side is
+//! under four blocks. It is symmetric and positive definite (tested), and
+//! takes the iterations to 11 a solve on lake-search, each about five
+//! times the work of one before. It stops at a relative residual of
 //! [`RELATIVE_RESIDUAL`], and starts from the vehicle's previous potential
 //! ([`Potential::solve_from`]: its source changed only where the map has
-//! looked since). Closed blocks hold 0, and a rectangle without an
-//! outline takes the cosine path unchanged, bit for bit. On lake-search
-//! (225 x 162 blocks of 20 m) a 3600 s HEDAC run takes about 35 s
-//! against 28 s with the rectangle's cosine solve, which leaked across
-//! the lake.
+//! looked since). Closed blocks hold 0, as does a part of the area that a
+//! wall cuts off and that holds no source (the coarse levels join what a
+//! wall parts, so the iteration would leave it a residue of the
+//! tolerance's order). A rectangle without an outline takes the cosine
+//! path unchanged, bit for bit. On lake-search (225 x 162 blocks of 20 m)
+//! the guided MPC's hour took 25.7-30.5 s with the diagonal and takes
+//! 13.2-14.7 s (three interleaved runs each, 2026-12-21); HEDAC's, 28-43
+//! s and 27-30 s (most of its time is elsewhere).
 //!
 //! **Reading it.** [`Field::at`] interpolates bilinearly between block
 //! centres (clamped at the edges), so the potential is continuous across
@@ -98,12 +110,240 @@ pub struct Potential {
 struct Mask {
     /// Per block, whether it holds a searched cell.
     open: Arc<Vec<bool>>,
+    /// The operator on the blocks, then the multigrid preconditioner's
+    /// coarser levels, each of blocks twice the side of the one before.
+    levels: Vec<Level>,
+    /// Per open block, the connected part of the area it lies in (open
+    /// blocks joined by faces), and how many parts there are.
+    part: Vec<u32>,
+    parts: usize,
+}
+
+/// Labels the connected parts of the open blocks of `level` (faces join
+/// them); closed blocks get `u32::MAX`. Returns the labels and their count.
+fn label_parts(level: &Level) -> (Vec<u32>, usize) {
+    let mut part = vec![u32::MAX; level.open.len()];
+    let mut parts = 0;
+    let mut stack = Vec::new();
+    for start in 0..part.len() {
+        if !level.open[start] || part[start] != u32::MAX {
+            continue;
+        }
+        part[start] = parts as u32;
+        stack.push(start);
+        while let Some(i) = stack.pop() {
+            let f = level.faces[i];
+            let near = [
+                (f & 1 != 0).then(|| i - 1),
+                (f & 2 != 0).then(|| i + 1),
+                (f & 4 != 0).then(|| i - level.nx),
+                (f & 8 != 0).then(|| i + level.nx),
+            ];
+            for j in near.into_iter().flatten() {
+                if part[j] == u32::MAX {
+                    part[j] = parts as u32;
+                    stack.push(j);
+                }
+            }
+        }
+        parts += 1;
+    }
+    (part, parts)
+}
+
+/// One level of the multigrid preconditioner: the masked operator on
+/// blocks of some side, a block open when it holds an open block of the
+/// level below.
+#[derive(Clone, Debug)]
+struct Level {
+    nx: usize,
+    ny: usize,
+    /// `alpha / h^2` at this level's side.
+    k: f64,
+    open: Vec<bool>,
     /// Per block, its open neighbours: bit 0 west, 1 east, 2 south, 3
     /// north (none for a closed block).
     faces: Vec<u8>,
-    /// Per block, the operator's diagonal `beta + (alpha / h^2) faces`
-    /// (`beta + 4 alpha / h^2` on a closed block, which is decoupled).
+    /// Per block, the operator's diagonal `beta + k faces` (`beta + 4 k`
+    /// on a closed block, which is decoupled).
     diagonal: Vec<f64>,
+    /// Per block, a Jacobi sweep's [`SMOOTHING`] over the diagonal (0 on
+    /// a closed block, which stays 0).
+    relax: Vec<f64>,
+}
+
+/// The damping of the preconditioner's Jacobi sweeps (4/5, the best
+/// smoother of its kind for the five-point Laplacian).
+const SMOOTHING: f64 = 0.8;
+
+/// Jacobi sweeps on the coarsest level, where the screening dominates the
+/// Laplacian (`alpha / h^2 <= beta / 4`: the level's condition number is
+/// at most 3) or the grid is down to a few blocks.
+const COARSEST_SWEEPS: usize = 8;
+
+impl Level {
+    /// The level of blocks `open` with a face wherever two open blocks
+    /// meet.
+    fn new(open: Vec<bool>, nx: usize, ny: usize, beta: f64, k: f64) -> Level {
+        let mut faces = vec![0u8; nx * ny];
+        for y in 0..ny {
+            for x in 0..nx {
+                let i = y * nx + x;
+                if open[i] {
+                    faces[i] = (x > 0 && open[i - 1]) as u8
+                        | ((x + 1 < nx && open[i + 1]) as u8) << 1
+                        | ((y > 0 && open[i - nx]) as u8) << 2
+                        | ((y + 1 < ny && open[i + nx]) as u8) << 3;
+                }
+            }
+        }
+        Level::with_faces(open, faces, nx, ny, beta, k)
+    }
+
+    fn with_faces(
+        open: Vec<bool>,
+        faces: Vec<u8>,
+        nx: usize,
+        ny: usize,
+        beta: f64,
+        k: f64,
+    ) -> Level {
+        let diagonal = faces
+            .iter()
+            .zip(&open)
+            .map(|(f, &o)| beta + k * if o { f.count_ones() } else { 4 } as f64)
+            .collect::<Vec<f64>>();
+        let relax = diagonal
+            .iter()
+            .zip(&open)
+            .map(|(d, &o)| if o { SMOOTHING / d } else { 0.0 })
+            .collect();
+        Level {
+            nx,
+            ny,
+            k,
+            open,
+            faces,
+            diagonal,
+            relax,
+        }
+    }
+
+    /// The level of blocks twice the side, or `None` when this one is
+    /// the coarsest ([`COARSEST_SWEEPS`]). A coarse block is open when it
+    /// holds an open block, and two coarse blocks share a face only where
+    /// two open blocks of theirs do: what a wall parts here stays parted
+    /// there, and a potential with no source beyond a wall stays 0.
+    fn coarser(&self, beta: f64) -> Option<Level> {
+        if self.k <= beta / 4.0 || self.nx < 4 || self.ny < 4 {
+            return None;
+        }
+        let (nx, ny) = (self.nx.div_ceil(2), self.ny.div_ceil(2));
+        let mut open = vec![false; nx * ny];
+        let mut faces = vec![0u8; nx * ny];
+        for (i, c) in self.open_children(nx) {
+            let f = self.faces[i];
+            open[c] = true;
+            // East and north faces that cross into another coarse block;
+            // the west and south ones are the same faces seen from there.
+            if f & 2 != 0 && self.parent(i + 1, nx) != c {
+                faces[c] |= 2;
+                faces[c + 1] |= 1;
+            }
+            if f & 8 != 0 && self.parent(i + self.nx, nx) != c {
+                faces[c] |= 8;
+                faces[c + nx] |= 4;
+            }
+        }
+        Some(Level::with_faces(open, faces, nx, ny, beta, self.k / 4.0))
+    }
+
+    /// The block of the coarser level (`nx` wide) that holds block `i`.
+    fn parent(&self, i: usize, nx: usize) -> usize {
+        (i / self.nx / 2) * nx + (i % self.nx) / 2
+    }
+
+    /// Every open block with the block of the coarser level (`nx` wide)
+    /// that holds it, in order, without a division per block.
+    fn open_children(&self, nx: usize) -> impl Iterator<Item = (usize, usize)> + '_ {
+        (0..self.ny).flat_map(move |y| {
+            (0..self.nx)
+                .map(move |x| (y * self.nx + x, (y / 2) * nx + x / 2))
+                .filter(|&(i, _)| self.open[i])
+        })
+    }
+
+    /// `out = A u` (a closed block's row is its diagonal alone); returns
+    /// `u . A u`.
+    fn apply(&self, u: &[f64], out: &mut [f64]) -> f64 {
+        let nx = self.nx;
+        let mut uau = 0.0;
+        for (i, ((o, &f), &d)) in out
+            .iter_mut()
+            .zip(&self.faces)
+            .zip(&self.diagonal)
+            .enumerate()
+        {
+            let mut near = 0.0;
+            if f & 1 != 0 {
+                near += u[i - 1];
+            }
+            if f & 2 != 0 {
+                near += u[i + 1];
+            }
+            if f & 4 != 0 {
+                near += u[i - nx];
+            }
+            if f & 8 != 0 {
+                near += u[i + nx];
+            }
+            *o = d * u[i] - self.k * near;
+            uau += u[i] * *o;
+        }
+        uau
+    }
+
+    /// One damped Jacobi sweep on `A z = r`, in place (`scratch` holds `A
+    /// z`); closed blocks stay 0.
+    fn sweep(&self, r: &[f64], z: &mut [f64], scratch: &mut [f64]) {
+        self.apply(z, scratch);
+        for (((z, r), a), w) in z.iter_mut().zip(r).zip(&*scratch).zip(&self.relax) {
+            *z += w * (r - a);
+        }
+    }
+}
+
+/// `z = M r` for the V-cycle `M` over `levels` (finest first): a Jacobi
+/// sweep from zero, the residual averaged onto the coarser level (a
+/// quarter of its open children's sum), solved there likewise, added back
+/// to the open children, and a Jacobi sweep. Pre- and post-sweeps are the
+/// same symmetric sweep and restriction is a multiple of the
+/// prolongation's transpose, so `M` is symmetric; damped at 4/5 below the
+/// sweeps' limit of 1, it is positive definite: a preconditioner for
+/// conjugate gradients.
+fn v_cycle(levels: &[&Level], r: &[f64], z: &mut [f64]) {
+    let l = levels[0];
+    let mut scratch = vec![0.0; r.len()];
+    for ((z, r), w) in z.iter_mut().zip(r).zip(&l.relax) {
+        *z = w * r;
+    }
+    let Some(&coarse) = levels.get(1) else {
+        for _ in 1..COARSEST_SWEEPS {
+            l.sweep(r, z, &mut scratch);
+        }
+        return;
+    };
+    l.apply(z, &mut scratch);
+    let mut rc = vec![0.0; coarse.nx * coarse.ny];
+    for (i, c) in l.open_children(coarse.nx) {
+        rc[c] += 0.25 * (r[i] - scratch[i]);
+    }
+    let mut zc = vec![0.0; rc.len()];
+    v_cycle(&levels[1..], &rc, &mut zc);
+    for (i, c) in l.open_children(coarse.nx) {
+        z[i] += zc[c];
+    }
+    l.sweep(r, z, &mut scratch);
 }
 
 /// Where conjugate gradients stop on an outlined area: the residual's
@@ -197,28 +437,23 @@ impl Potential {
             self.mask = None;
             return self;
         }
-        let (nx, ny) = (self.nx, self.ny);
         let k = self.params.alpha / (self.h * self.h);
-        let mut faces = vec![0u8; nx * ny];
-        let mut diagonal = vec![self.params.beta + 4.0 * k; nx * ny];
-        for y in 0..ny {
-            for x in 0..nx {
-                let i = y * nx + x;
-                if !open[i] {
-                    continue;
-                }
-                let f = (x > 0 && open[i - 1]) as u8
-                    | ((x + 1 < nx && open[i + 1]) as u8) << 1
-                    | ((y > 0 && open[i - nx]) as u8) << 2
-                    | ((y + 1 < ny && open[i + nx]) as u8) << 3;
-                faces[i] = f;
-                diagonal[i] = self.params.beta + k * f.count_ones() as f64;
-            }
+        let mut levels = vec![Level::new(
+            open.clone(),
+            self.nx,
+            self.ny,
+            self.params.beta,
+            k,
+        )];
+        while let Some(next) = levels.last().and_then(|l| l.coarser(self.params.beta)) {
+            levels.push(next);
         }
+        let (part, parts) = label_parts(&levels[0]);
         self.mask = Some(Mask {
             open: Arc::new(open),
-            faces,
-            diagonal,
+            levels,
+            part,
+            parts,
         });
         self
     }
@@ -291,37 +526,11 @@ impl Potential {
     /// Laplacian over open neighbours only (zero flux elsewhere); a closed
     /// block's row is its diagonal alone. Returns `u . A u`.
     fn apply_open(&self, u: &[f64], mask: &Mask, out: &mut [f64]) -> f64 {
-        let nx = self.nx;
-        let k = self.params.alpha / (self.h * self.h);
-        let mut uau = 0.0;
-        for (i, ((o, &f), &d)) in out
-            .iter_mut()
-            .zip(&mask.faces)
-            .zip(&mask.diagonal)
-            .enumerate()
-        {
-            let mut near = 0.0;
-            if f & 1 != 0 {
-                near += u[i - 1];
-            }
-            if f & 2 != 0 {
-                near += u[i + 1];
-            }
-            if f & 4 != 0 {
-                near += u[i - nx];
-            }
-            if f & 8 != 0 {
-                near += u[i + nx];
-            }
-            *o = d * u[i] - k * near;
-            uau += u[i] * *o;
-        }
-        uau
+        mask.levels[0].apply(u, out)
     }
 
-    /// Conjugate gradients with a Jacobi preconditioner on the open blocks
-    /// (the module's doc), from `start` or zero; three passes over the
-    /// blocks an iteration.
+    /// Conjugate gradients preconditioned by a multigrid V-cycle on the
+    /// open blocks (the module's doc), from `start` or zero.
     fn solve_open(&self, source: &[f64], mask: &Mask, start: Option<&[f64]>) -> Field {
         let n = source.len();
         let open = &mask.open;
@@ -339,7 +548,9 @@ impl Potential {
                 *r -= a;
             }
         }
-        let mut z: Vec<f64> = r.iter().zip(&mask.diagonal).map(|(r, d)| r / d).collect();
+        let levels: Vec<&Level> = mask.levels.iter().collect();
+        let mut z = vec![0.0; n];
+        v_cycle(&levels, &r, &mut z);
         let mut p = z.clone();
         let mut rz: f64 = r.iter().zip(&z).map(|(r, z)| r * z).sum();
         let mut rr: f64 = r.iter().map(|r| r * r).sum();
@@ -350,14 +561,14 @@ impl Potential {
         while rr > goal && iterations < 10_000 {
             let pap = self.apply_open(&p, mask, &mut ap);
             let step = rz / pap;
-            let (mut next, mut sq) = (0.0, 0.0);
+            let mut sq = 0.0;
             for k in 0..n {
                 u[k] += step * p[k];
                 r[k] -= step * ap[k];
-                z[k] = r[k] / mask.diagonal[k];
-                next += r[k] * z[k];
                 sq += r[k] * r[k];
             }
+            v_cycle(&levels, &r, &mut z);
+            let next: f64 = r.iter().zip(&z).map(|(r, z)| r * z).sum();
             let keep = next / rz;
             (rz, rr) = (next, sq);
             for (p, z) in p.iter_mut().zip(&z) {
@@ -365,8 +576,17 @@ impl Potential {
             }
             iterations += 1;
         }
-        for (v, &o) in u.iter_mut().zip(open.iter()) {
-            if !o {
+        // A part of the area with no source holds exactly 0 (the coarse
+        // levels join what a wall parts, so the iteration leaves it some
+        // residue of the tolerance's order), as does every closed block.
+        let mut sourced = vec![false; mask.parts];
+        for (&p, &b) in mask.part.iter().zip(&b) {
+            if p != u32::MAX && b != 0.0 {
+                sourced[p as usize] = true;
+            }
+        }
+        for (v, &p) in u.iter_mut().zip(&mask.part) {
+            if p == u32::MAX || !sourced[p as usize] {
                 *v = 0.0;
             }
         }
@@ -691,6 +911,7 @@ mod tests {
     fn the_masked_solution_satisfies_the_masked_equation() {
         let p = walled(12);
         let mask = p.mask.clone().unwrap();
+        let fine = &mask.levels[0];
         let source: Vec<f64> = (0..800).map(|i| ((i * 53) % 17) as f64 / 9.0).collect();
         let f = p.solve(&source);
         let mut back = vec![0.0; 800];
@@ -708,12 +929,53 @@ mod tests {
         let (i, k) = (19, 5625.0 / 100.0);
         let by_hand = (1.0 + 2.0 * k) * f.values[i] - k * (f.values[i - 1] + f.values[i + 40]);
         assert!((back[i] - by_hand).abs() < 1e-9);
-        assert_eq!(mask.faces[i], 0b1001);
+        assert_eq!(fine.faces[i], 0b1001);
         // The condition number bounds the work: 1 + 8 alpha / (beta h^2)
-        // = 451 here, some 21 x ln(1e8) / 2 = 195 iterations at most.
-        assert!(f.iterations > 10 && f.iterations < 195, "{}", f.iterations);
+        // = 451 here, some 21 x ln(1e8) / 2 = 195 iterations at most with
+        // the diagonal alone for a preconditioner; the V-cycle takes 15.
+        assert!(f.iterations > 5 && f.iterations < 30, "{}", f.iterations);
         // From the solution itself, nothing is left to do.
         assert_eq!(p.solve_from(&source, Some(&f)).iterations, 0);
+    }
+
+    #[test]
+    fn the_v_cycle_is_symmetric_and_positive() {
+        // Conjugate gradients need a symmetric positive definite
+        // preconditioner: a . M b = b . M a, and a . M a > 0, on the open
+        // blocks of the walled area (four levels: 40 x 20 down to 5 x 3).
+        let p = walled(12);
+        let mask = p.mask.clone().unwrap();
+        let levels: Vec<&Level> = mask.levels.iter().collect();
+        assert_eq!(levels.len(), 4);
+        assert_eq!((levels[3].nx, levels[3].ny), (5, 3));
+        let on_open = |v: Vec<f64>| -> Vec<f64> {
+            v.iter()
+                .zip(mask.open.iter())
+                .map(|(v, &o)| if o { *v } else { 0.0 })
+                .collect()
+        };
+        let a = on_open((0..800).map(|i| ((i * 53) % 17) as f64 - 8.0).collect());
+        let b = on_open(
+            (0..800)
+                .map(|i| ((i * 29) % 13) as f64 / 3.0 - 2.0)
+                .collect(),
+        );
+        let (mut ma, mut mb) = (vec![0.0; 800], vec![0.0; 800]);
+        v_cycle(&levels, &a, &mut ma);
+        v_cycle(&levels, &b, &mut mb);
+        let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(x, y)| x * y).sum::<f64>();
+        let (amb, bma) = (dot(&a, &mb), dot(&b, &ma));
+        assert!(
+            (amb - bma).abs() <= 1e-12 * amb.abs().max(1.0),
+            "{amb} {bma}"
+        );
+        assert!(dot(&a, &ma) > 0.0 && dot(&b, &mb) > 0.0);
+        // Closed blocks stay out of it.
+        assert!(
+            ma.iter()
+                .zip(mask.open.iter())
+                .all(|(v, &o)| o || *v == 0.0)
+        );
     }
 
     #[test]
