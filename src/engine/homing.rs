@@ -188,17 +188,18 @@ pub fn way_home(
         from: f64,
         home: f64,
     }
-    // A reach the vehicle is inside shrinks to a metre short of where it
-    // is (module docs): it then stands just outside what is kept.
-    let reach = |o: &Obstacle, extra: f64| extra.min((o.distance(from) - margin - 1.0).max(0.0));
     let kept: Vec<Kept> = areas
         .iter()
         .map(|(g, extra)| {
             let o = Obstacle::new(g.clone());
-            let m = margin + reach(&o, *extra);
+            let d = o.distance(from);
+            // A reach the vehicle is inside shrinks to a metre short of
+            // where it is (module docs): it then stands just outside what
+            // is kept.
+            let m = margin + extra.min((d - margin - 1.0).max(0.0));
             Kept {
                 margin: m,
-                from: m.min(o.distance(from) - 1e-6),
+                from: m.min(d - 1e-6),
                 home: m.min(o.distance(home) - 1e-6),
                 o,
             }

@@ -313,7 +313,8 @@ impl Level {
     }
 }
 
-/// `z = M r` for the V-cycle `M` over `levels` (finest first): a Jacobi
+/// `z = M r` for the V-cycle `M` over `levels` (finest first; `work` their
+/// buffers, [`Work::for_levels`]): a Jacobi
 /// sweep from zero, the residual averaged onto the coarser level (a
 /// quarter of its open children's sum), solved there likewise, added back
 /// to the open children, and a Jacobi sweep. Pre- and post-sweeps are the
@@ -321,29 +322,51 @@ impl Level {
 /// prolongation's transpose, so `M` is symmetric; damped at 4/5 below the
 /// sweeps' limit of 1, it is positive definite: a preconditioner for
 /// conjugate gradients.
-fn v_cycle(levels: &[&Level], r: &[f64], z: &mut [f64]) {
-    let l = levels[0];
-    let mut scratch = vec![0.0; r.len()];
+fn v_cycle(levels: &[Level], work: &mut [Work], r: &[f64], z: &mut [f64]) {
+    let (l, (w, below)) = (&levels[0], work.split_first_mut().expect("a level's work"));
     for ((z, r), w) in z.iter_mut().zip(r).zip(&l.relax) {
         *z = w * r;
     }
-    let Some(&coarse) = levels.get(1) else {
+    let Some(coarse) = levels.get(1) else {
         for _ in 1..COARSEST_SWEEPS {
-            l.sweep(r, z, &mut scratch);
+            l.sweep(r, z, &mut w.scratch);
         }
         return;
     };
-    l.apply(z, &mut scratch);
-    let mut rc = vec![0.0; coarse.nx * coarse.ny];
+    l.apply(z, &mut w.scratch);
+    w.rc.fill(0.0);
     for (i, c) in l.open_children(coarse.nx) {
-        rc[c] += 0.25 * (r[i] - scratch[i]);
+        w.rc[c] += 0.25 * (r[i] - w.scratch[i]);
     }
-    let mut zc = vec![0.0; rc.len()];
-    v_cycle(&levels[1..], &rc, &mut zc);
+    v_cycle(&levels[1..], below, &w.rc, &mut w.zc);
     for (i, c) in l.open_children(coarse.nx) {
-        z[i] += zc[c];
+        z[i] += w.zc[c];
     }
-    l.sweep(r, z, &mut scratch);
+    l.sweep(r, z, &mut w.scratch);
+}
+
+/// One level's buffers for [`v_cycle`], made once a solve: `A z` on the
+/// level, and the residual and correction on the level below it (empty
+/// on the coarsest).
+struct Work {
+    scratch: Vec<f64>,
+    rc: Vec<f64>,
+    zc: Vec<f64>,
+}
+
+impl Work {
+    fn for_levels(levels: &[Level]) -> Vec<Work> {
+        (0..levels.len())
+            .map(|k| {
+                let below = levels.get(k + 1).map_or(0, |c| c.nx * c.ny);
+                Work {
+                    scratch: vec![0.0; levels[k].nx * levels[k].ny],
+                    rc: vec![0.0; below],
+                    zc: vec![0.0; below],
+                }
+            })
+            .collect()
+    }
 }
 
 /// Where conjugate gradients stop on an outlined area: the residual's
@@ -548,9 +571,10 @@ impl Potential {
                 *r -= a;
             }
         }
-        let levels: Vec<&Level> = mask.levels.iter().collect();
+        let levels = &mask.levels[..];
+        let mut work = Work::for_levels(levels);
         let mut z = vec![0.0; n];
-        v_cycle(&levels, &r, &mut z);
+        v_cycle(levels, &mut work, &r, &mut z);
         let mut p = z.clone();
         let mut rz: f64 = r.iter().zip(&z).map(|(r, z)| r * z).sum();
         let mut rr: f64 = r.iter().map(|r| r * r).sum();
@@ -567,7 +591,7 @@ impl Potential {
                 r[k] -= step * ap[k];
                 sq += r[k] * r[k];
             }
-            v_cycle(&levels, &r, &mut z);
+            v_cycle(levels, &mut work, &r, &mut z);
             let next: f64 = r.iter().zip(&z).map(|(r, z)| r * z).sum();
             let keep = next / rz;
             (rz, rr) = (next, sq);
@@ -945,7 +969,8 @@ mod tests {
         // blocks of the walled area (four levels: 40 x 20 down to 5 x 3).
         let p = walled(12);
         let mask = p.mask.clone().unwrap();
-        let levels: Vec<&Level> = mask.levels.iter().collect();
+        let levels = &mask.levels[..];
+        let mut work = Work::for_levels(levels);
         assert_eq!(levels.len(), 4);
         assert_eq!((levels[3].nx, levels[3].ny), (5, 3));
         let on_open = |v: Vec<f64>| -> Vec<f64> {
@@ -961,8 +986,8 @@ mod tests {
                 .collect(),
         );
         let (mut ma, mut mb) = (vec![0.0; 800], vec![0.0; 800]);
-        v_cycle(&levels, &a, &mut ma);
-        v_cycle(&levels, &b, &mut mb);
+        v_cycle(levels, &mut work, &a, &mut ma);
+        v_cycle(levels, &mut work, &b, &mut mb);
         let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(x, y)| x * y).sum::<f64>();
         let (amb, bma) = (dot(&a, &mb), dot(&b, &ma));
         assert!(
