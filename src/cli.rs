@@ -564,9 +564,15 @@ fn bench_decision(a: BenchArgs) -> Result<(), CliError> {
     {
         return Err(CliError::Input("--jumps must lie in 1..=32".into()));
     }
+    if a.solvers.is_empty() || a.solvers.iter().any(|s| s != "exact" && s != "ga") {
+        return Err(CliError::Input(
+            "--solvers must name exact, ga or both".into(),
+        ));
+    }
     spec.horizons = a.horizons;
     spec.jumps = a.jumps;
-    let pb = bar((2 * spec.horizons.len() * spec.jumps.len()) as u64);
+    spec.solvers = a.solvers;
+    let pb = bar((spec.solvers.len() * spec.horizons.len() * spec.jumps.len()) as u64);
     let out = bench::run(&spec, &|done, _| pb.set_position(done as u64))?;
     pb.finish_and_clear();
     println!(

@@ -184,6 +184,18 @@ fn bench_decision_writes_rows() {
     }
     assert_eq!(rows[0]["solver"], "exact");
     assert_eq!(rows[3]["solver"], "ga");
+    // One solver alone.
+    let out = bin()
+        .args(["bench-decision", "--repeats", "1", "--horizons", "4"])
+        .args(["--jumps", "2", "--solvers", "ga", "--out"])
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let b: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let rows = b["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 1);
+    assert_eq!(rows[0]["solver"], "ga");
 }
 
 #[test]
@@ -381,6 +393,12 @@ fn bad_input_exits_3() {
                 .map(Into::into)
                 .to_vec(),
             "--horizons",
+        ),
+        (
+            ["bench-decision", "--solvers", "simplex"]
+                .map(Into::into)
+                .to_vec(),
+            "--solvers",
         ),
         (
             ["scenarios", "nowhere"].map(Into::into).to_vec(),

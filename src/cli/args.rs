@@ -271,6 +271,9 @@ pub struct BenchArgs {
     /// planner: with `--variant guided`, both planners on the same states.
     #[arg(long)]
     pub as_mpc: bool,
+    /// Comma-separated solvers to time: `exact`, `ga` or both.
+    #[arg(long, value_delimiter = ',', default_values_t = vec!["exact".to_string(), "ga".to_string()])]
+    pub solvers: Vec<String>,
 }
 
 #[derive(Args, Debug)]

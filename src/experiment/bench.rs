@@ -47,6 +47,8 @@ pub struct BenchSpec {
     /// Time the paper's MPC on the mission's states instead of the
     /// mission's own planner (the same states, the other planner).
     pub as_paper_mpc: bool,
+    /// Which solvers to time (`exact`, `ga`), in this order.
+    pub solvers: Vec<String>,
 }
 
 impl BenchSpec {
@@ -66,6 +68,7 @@ impl BenchSpec {
             repeats: 3,
             ga: Default::default(),
             as_paper_mpc: false,
+            solvers: vec!["exact".into(), "ga".into()],
         })
     }
 }
@@ -99,7 +102,10 @@ pub fn run(spec: &BenchSpec, progress: &dyn Fn(usize, usize)) -> Result<BenchOut
             sim.clone()
         });
     }
-    let solvers = [("exact", Solver::Exact), ("ga", Solver::Ga(spec.ga))];
+    let solvers: Vec<(&str, Solver)> = [("exact", Solver::Exact), ("ga", Solver::Ga(spec.ga))]
+        .into_iter()
+        .filter(|(name, _)| spec.solvers.iter().any(|s| s == name))
+        .collect();
     let total = solvers.len() * spec.horizons.len() * spec.jumps.len();
     let mut rows = Vec::new();
     for (name, solver) in &solvers {

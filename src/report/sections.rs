@@ -210,6 +210,7 @@ pub(super) fn decision_time(s: &Study) -> Result<Section, ReportError> {
             repeats: 3,
             ga: Default::default(),
             as_paper_mpc: false,
+            solvers: vec!["exact".into(), "ga".into()],
         },
         &|_, _| {},
     )?;
