@@ -20,9 +20,12 @@
 //! `lambda(k) = (4 / h^2) sin^2(pi k / 2N)`. The solve transforms the
 //! source, divides each mode by `beta + alpha (lambda_x + lambda_y)` and
 //! transforms back: exact for the discrete equation, no iteration, no
-//! warm start needed. The transforms are dense products with precomputed
-//! cosine tables, `O(nx ny (nx + ny))`: on the paper's areas at 16 m
-//! blocks (100 x 50) about 1.5 million multiply-adds, a millisecond.
+//! warm start needed. Each axis's transforms are FFTs of its length
+//! (`rustdct` on `rustfft`'s scalar planner, the same bits on every CPU),
+//! `O(nx ny log(nx ny))` a solve: the dense products with cosine tables
+//! they replaced were `O(nx ny (nx + ny))`, 7.8 million multiply-adds a
+//! solve for the 125 x 125 blocks of a 4 km square at 32 m, most of a
+//! hundred-vehicle guided run.
 //!
 //! **Outlined areas** ([`Potential::with_area`]). A block is open when it
 //! holds a searched cell; zero flux holds across every face between an
@@ -67,6 +70,11 @@
 use std::f64::consts::PI;
 use std::sync::Arc;
 
+use rustdct::algorithm::Type2And3ConvertToFft;
+use rustdct::rustfft::FftPlannerScalar;
+use rustdct::rustfft::Length;
+use rustdct::{Dct2, Dct3, RequiredScratch};
+
 use super::grid::Grid;
 
 /// Parameters of one potential.
@@ -94,10 +102,11 @@ pub struct Potential {
     ny: usize,
     /// Block side, metres.
     h: f64,
-    /// Orthonormal DCT-II matrices, row `k`, column `i`.
-    cos_x: Vec<f64>,
-    cos_y: Vec<f64>,
-    /// `1 / (beta + alpha (lambda_x + lambda_y))` by mode, row-major.
+    /// Cosine transforms along a row (`nx` points) and a column (`ny`).
+    cos_x: Cosine,
+    cos_y: Cosine,
+    /// `1 / (beta + alpha (lambda_x + lambda_y))` by mode, row-major,
+    /// times the transforms' scale `4 / (nx ny)`.
     inverse: Vec<f64>,
     /// An outlined area's open blocks and their operator (`None`: every
     /// block is open).
@@ -388,9 +397,49 @@ pub struct Field {
     pub iterations: u32,
 }
 
+/// The unnormalised cosine transforms of one length `n` by an FFT of that
+/// length (`rustdct`'s conversion to a complex FFT, `O(n log n)`): DCT-II
+/// `X_k = sum_i x_i cos(pi k (i + 1/2) / n)` and DCT-III `x_i = X_0 / 2 +
+/// sum_{k >= 1} X_k cos(pi k (i + 1/2) / n)`, so DCT-III after DCT-II is
+/// `n / 2` times the identity. The FFT is `rustfft`'s scalar planner's,
+/// chosen by the length alone: the same arithmetic, so the same bits, on
+/// every CPU (its default planner picks AVX or SSE code by what the CPU
+/// has, which would make runs differ between machines).
+#[derive(Clone)]
+struct Cosine(Arc<Type2And3ConvertToFft<f64>>);
+
+impl Cosine {
+    fn new(n: usize) -> Cosine {
+        let fft = FftPlannerScalar::<f64>::new().plan_fft_forward(n);
+        Cosine(Arc::new(Type2And3ConvertToFft::new(fft)))
+    }
+
+    fn scratch(&self) -> usize {
+        self.0.get_scratch_len()
+    }
+}
+
+impl std::fmt::Debug for Cosine {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Cosine({})", self.0.len())
+    }
+}
+
+/// `a` (`rows` rows of `cols`) transposed.
+fn transpose(a: &[f64], rows: usize, cols: usize) -> Vec<f64> {
+    let mut t = vec![0.0; a.len()];
+    for (r, row) in a.chunks_exact(cols).enumerate() {
+        for (c, &v) in row.iter().enumerate() {
+            t[c * rows + r] = v;
+        }
+    }
+    t
+}
+
 /// The orthonormal DCT-II matrix of size `n`: `C[k][i] = s_k cos(pi k (i +
 /// 1/2) / n)`, `s_0 = sqrt(1/n)`, else `sqrt(2/n)`. Its transpose is its
-/// inverse.
+/// inverse. (The tests' dense reference for the fast transforms.)
+#[cfg(test)]
 fn dct_matrix(n: usize) -> Vec<f64> {
     let mut c = vec![0.0; n * n];
     for k in 0..n {
@@ -422,10 +471,14 @@ impl Potential {
         let h = factor as f64 * grid.cell;
         let lx: Vec<f64> = (0..nx).map(|k| lambda(k, nx, h)).collect();
         let ly: Vec<f64> = (0..ny).map(|k| lambda(k, ny, h)).collect();
+        // The orthonormal transform's scale `s_k` forward and back is
+        // `s_k^2 = 2 / n` for every mode once DCT-III's halved `X_0` is
+        // counted: `4 / (nx ny)` over both axes, folded in here.
+        let scale = 4.0 / (nx * ny) as f64;
         let mut inverse = Vec::with_capacity(nx * ny);
         for &y in &ly {
             for &x in &lx {
-                inverse.push(1.0 / (params.beta + params.alpha * (x + y)));
+                inverse.push(scale / (params.beta + params.alpha * (x + y)));
             }
         }
         Potential {
@@ -435,8 +488,8 @@ impl Potential {
             nx,
             ny,
             h,
-            cos_x: dct_matrix(nx),
-            cos_y: dct_matrix(ny),
+            cos_x: Cosine::new(nx),
+            cos_y: Cosine::new(ny),
             inverse,
             mask: None,
             params,
@@ -524,15 +577,27 @@ impl Potential {
             let start = previous.filter(|f| f.values.len() == source.len());
             return self.solve_open(source, mask, start.map(|f| f.values.as_slice()));
         }
-        // Forward: S_hat = C_y S C_x^T, then divide, then back:
-        // U = C_y^T U_hat C_x.
-        let mut modes = self.rows(source, &self.cos_x, false);
-        modes = self.columns(&modes, &self.cos_y, false);
-        for (m, inv) in modes.iter_mut().zip(&self.inverse) {
-            *m *= inv;
+        // Forward along the rows, then along the columns (a transposed
+        // copy, so each column is contiguous), where each mode is divided
+        // and transformed back; then back along the rows.
+        let (nx, ny) = (self.nx, self.ny);
+        let mut scratch = vec![0.0; self.cos_x.scratch().max(self.cos_y.scratch())];
+        let mut rows = source.to_vec();
+        for row in rows.chunks_exact_mut(nx) {
+            self.cos_x.0.process_dct2_with_scratch(row, &mut scratch);
         }
-        let back = self.columns(&modes, &self.cos_y, true);
-        let values = self.rows(&back, &self.cos_x, true);
+        let mut columns = transpose(&rows, ny, nx);
+        for (kx, column) in columns.chunks_exact_mut(ny).enumerate() {
+            self.cos_y.0.process_dct2_with_scratch(column, &mut scratch);
+            for (ky, m) in column.iter_mut().enumerate() {
+                *m *= self.inverse[ky * nx + kx];
+            }
+            self.cos_y.0.process_dct3_with_scratch(column, &mut scratch);
+        }
+        let mut values = transpose(&columns, nx, ny);
+        for row in values.chunks_exact_mut(nx) {
+            self.cos_x.0.process_dct3_with_scratch(row, &mut scratch);
+        }
         let max = values.iter().copied().fold(0.0, f64::max);
         Field {
             nx: self.nx,
@@ -625,72 +690,6 @@ impl Potential {
             iterations,
         }
     }
-
-    /// Transforms every row: `out[y][k] = sum_i C[k][i] a[y][i]` (or with
-    /// the transpose, `sum_k C[k][i] a[y][k]`, for the inverse).
-    fn rows(&self, a: &[f64], c: &[f64], inverse: bool) -> Vec<f64> {
-        let n = self.nx;
-        let mut out = vec![0.0; a.len()];
-        for (row, dst) in a.chunks_exact(n).zip(out.chunks_exact_mut(n)) {
-            if inverse {
-                for (k, &v) in row.iter().enumerate() {
-                    let ck = &c[k * n..(k + 1) * n];
-                    for (d, &w) in dst.iter_mut().zip(ck) {
-                        *d += w * v;
-                    }
-                }
-            } else {
-                // Four outputs at a time: four independent sums, each in
-                // the order `Iterator::sum` adds (from -0.0, i ascending),
-                // so the result is bit for bit the one-at-a-time dot
-                // product's, without its chain of dependent additions.
-                let mut quads = dst.chunks_exact_mut(4);
-                for (q, d4) in quads.by_ref().enumerate() {
-                    let k = 4 * q;
-                    let (c0, c1, c2, c3) = (
-                        &c[k * n..(k + 1) * n],
-                        &c[(k + 1) * n..(k + 2) * n],
-                        &c[(k + 2) * n..(k + 3) * n],
-                        &c[(k + 3) * n..(k + 4) * n],
-                    );
-                    let mut acc = [-0.0f64; 4];
-                    for (i, &v) in row.iter().enumerate() {
-                        acc[0] += c0[i] * v;
-                        acc[1] += c1[i] * v;
-                        acc[2] += c2[i] * v;
-                        acc[3] += c3[i] * v;
-                    }
-                    d4.copy_from_slice(&acc);
-                }
-                let done = n - n % 4;
-                for (k, d) in quads.into_remainder().iter_mut().enumerate() {
-                    let k = done + k;
-                    let ck = &c[k * n..(k + 1) * n];
-                    *d = ck.iter().zip(row).map(|(w, v)| w * v).sum();
-                }
-            }
-        }
-        out
-    }
-
-    /// Transforms every column likewise, with the `ny`-point matrix.
-    fn columns(&self, a: &[f64], c: &[f64], inverse: bool) -> Vec<f64> {
-        let (nx, ny) = (self.nx, self.ny);
-        let mut out = vec![0.0; a.len()];
-        for k in 0..ny {
-            for i in 0..ny {
-                let w = c[k * ny + i];
-                // Forward: out[k] += C[k][i] a[i]; inverse: out[i] += C[k][i] a[k].
-                let (from, to) = if inverse { (k, i) } else { (i, k) };
-                let src = &a[from * nx..(from + 1) * nx];
-                let dst = &mut out[to * nx..(to + 1) * nx];
-                for (d, &s) in dst.iter_mut().zip(src) {
-                    *d += w * s;
-                }
-            }
-        }
-        out
-    }
 }
 
 impl Field {
@@ -746,23 +745,60 @@ mod tests {
         }
     }
 
+    /// The solve by dense orthonormal cosine matrices: `U = C_y^T (C_y S
+    /// C_x^T / (beta + alpha (lambda_x + lambda_y))) C_x`.
+    fn dense_solve(
+        source: &[f64],
+        nx: usize,
+        ny: usize,
+        h: f64,
+        alpha: f64,
+        beta: f64,
+    ) -> Vec<f64> {
+        let (cx, cy) = (dct_matrix(nx), dct_matrix(ny));
+        let mut modes = vec![0.0; nx * ny];
+        for ky in 0..ny {
+            for kx in 0..nx {
+                let mut m = 0.0;
+                for y in 0..ny {
+                    for x in 0..nx {
+                        m += cy[ky * ny + y] * cx[kx * nx + x] * source[y * nx + x];
+                    }
+                }
+                modes[ky * nx + kx] = m / (beta + alpha * (lambda(kx, nx, h) + lambda(ky, ny, h)));
+            }
+        }
+        let mut u = vec![0.0; nx * ny];
+        for y in 0..ny {
+            for x in 0..nx {
+                for ky in 0..ny {
+                    for kx in 0..nx {
+                        u[y * nx + x] += cy[ky * ny + y] * cx[kx * nx + x] * modes[ky * nx + kx];
+                    }
+                }
+            }
+        }
+        u
+    }
+
     #[test]
-    fn the_forward_transform_is_the_plain_dot_product_bit_for_bit() {
-        // 13 blocks a row: three quads and a remainder of one.
-        let p = Potential::new(&Grid::new(130.0, 30.0, 10.0), params(900.0, 1.0, 10.0));
-        assert_eq!((p.nx, p.ny), (13, 3));
-        let a: Vec<f64> = (0..39)
-            .map(|k| ((k * 7919) % 101) as f64 / 7.0 - 5.0)
-            .collect();
-        let got = p.rows(&a, &p.cos_x, false);
-        for (y, row) in a.chunks_exact(13).enumerate() {
-            for k in 0..13 {
-                let ck = &p.cos_x[k * 13..(k + 1) * 13];
-                let want: f64 = ck.iter().zip(row).map(|(w, v)| w * v).sum();
-                assert_eq!(
-                    got[y * 13 + k].to_bits(),
-                    want.to_bits(),
-                    "row {y} mode {k}"
+    fn the_fast_transforms_solve_as_the_dense_matrices_do() {
+        // Prime, odd, even and one-block sides (the FFT's lengths take
+        // different factorisations), an irregular source.
+        for (nx, ny) in [(13, 3), (12, 5), (1, 4), (7, 1), (16, 9)] {
+            let h = 10.0;
+            let grid = Grid::new(nx as f64 * h, ny as f64 * h, h);
+            let p = Potential::new(&grid, params(900.0, 0.7, h));
+            assert_eq!((p.nx, p.ny), (nx, ny));
+            let source: Vec<f64> = (0..nx * ny)
+                .map(|k| ((k * 7919) % 101) as f64 / 7.0)
+                .collect();
+            let want = dense_solve(&source, nx, ny, h, 900.0, 0.7);
+            let got = p.solve(&source);
+            for (k, (a, b)) in got.values.iter().zip(&want).enumerate() {
+                assert!(
+                    (a - b).abs() < 1e-12 * b.abs().max(1.0),
+                    "{nx}x{ny} block {k}: {a} {b}"
                 );
             }
         }

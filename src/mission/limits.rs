@@ -17,8 +17,10 @@ pub const PREDICTING_MAP_BYTES_PER_CELL: f64 = 41.0;
 pub const MAX_FLEET: usize = 128;
 /// Prediction horizon `m`.
 pub const MAX_HORIZON: usize = 12;
-/// Blocks a side of a potential's grid (`engine::potential`: the dense
-/// transforms cost `nx ny (nx + ny)`).
+/// Blocks a side of a potential's grid (`engine::potential`: a solve
+/// costs `nx ny log(nx ny)` on a rectangle, conjugate-gradient iterations
+/// of `nx ny` each on an outlined area, and every searcher keeps its
+/// field).
 pub const MAX_POTENTIAL_BLOCKS: usize = 256;
 /// Simulated duration, seconds.
 pub const MAX_DURATION: f64 = 7_200.0;

@@ -449,8 +449,8 @@ impl Mission {
         Ok(())
     }
 
-    /// A potential's parameters, and its block grid small enough for the
-    /// dense cosine transforms (`engine::potential`).
+    /// A potential's parameters, and its block grid small enough to solve
+    /// every few seconds per searcher (`engine::potential`).
     fn check_potential(&self, name: &str, p: PotentialParams) -> Check {
         within(&format!("{name}.alpha"), p.alpha, 1e-3, 1e10)?;
         within(&format!("{name}.beta"), p.beta, 1e-6, 1e6)?;
