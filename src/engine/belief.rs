@@ -516,6 +516,33 @@ pub struct Belief {
     /// Row length of the grid when targets drift (a detection's
     /// neighbourhood counts towards confirmation); 0 otherwise.
     near: usize,
+    /// The cells whose planner value may have changed since the last
+    /// [`Belief::take_changed`].
+    changed: Changed,
+}
+
+/// One bit a cell (cell `i` is bit `i % 64` of word `i / 64`): the cells
+/// whose planner value `(1 - zeta) p` may have changed since the map's
+/// last [`Belief::take_changed`]. Empty (nothing recorded) until the first
+/// take, and in every copy of a map: the changes recorded are this map's
+/// since its own last take, so a copy, whose consumer has no sums of it,
+/// starts from the whole map.
+#[derive(Debug, Default)]
+struct Changed(Vec<u64>);
+
+impl Clone for Changed {
+    fn clone(&self) -> Self {
+        Changed::default()
+    }
+}
+
+impl Changed {
+    #[inline]
+    fn mark(&mut self, index: usize) {
+        if let Some(w) = self.0.get_mut(index >> 6) {
+            *w |= 1 << (index & 63);
+        }
+    }
 }
 
 /// A predicting map's state at its last prediction.
@@ -645,6 +672,7 @@ impl BeliefTemplate {
             repeated_looks: 0,
             predicted: None,
             near: 0,
+            changed: Changed::default(),
         }
     }
 }
@@ -679,6 +707,23 @@ impl Belief {
         let chi = if self.chi.is_empty() { 0 } else { 8 };
         let predicted = if self.predicted.is_some() { 20 } else { 0 };
         per + chi + predicted
+    }
+
+    /// The cells whose planner value `(1 - zeta) p` may have changed since
+    /// the last call, as bits (cell `i` is bit `i % 64` of word `i / 64`;
+    /// a set bit may also be a cell that kept its value), recording again
+    /// from now on. `None` when nothing was recorded: on the first call
+    /// and in a copy of the map (whoever keeps sums over it starts from
+    /// the whole map). Every change of a cell's planner value goes through
+    /// a look ([`Belief::observe`]), a detection's neighbourhood, a
+    /// prediction or a new prior, each of which records it.
+    pub fn take_changed(&mut self) -> Option<Vec<u64>> {
+        let words = self.cells.len().div_ceil(64);
+        if self.changed.0.len() != words {
+            self.changed.0 = vec![0; words];
+            return None;
+        }
+        Some(std::mem::replace(&mut self.changed.0, vec![0; words]))
     }
 
     /// `(1 - zeta) p` of a cell as the metrics count it.
@@ -734,6 +779,7 @@ impl Belief {
             if self.cells[j].state & CONFIRMATION == PLAIN
                 && self.near_mass(model, j, None) >= model.delta_p
             {
+                self.changed.mark(j);
                 let cell = &mut self.cells[j];
                 cell.planned *= model.tentative_weight;
                 cell.state = TENTATIVE | (cell.state & COMMON);
@@ -773,6 +819,7 @@ impl Belief {
         }
         let before = cell.planned;
         (cell.looks, cell.planned) = (looks + 1, p);
+        self.changed.mark(index);
         self.sum_p += p - before;
         self.sum_chi += uncertainty_after(looks as u32 + 1) - uncertainty_after(looks as u32);
         true
@@ -843,6 +890,7 @@ impl Belief {
         } else {
             (p, PLAIN)
         };
+        self.changed.mark(index);
         let cell = &mut self.cells[index];
         cell.planned = planned;
         cell.state = state | (cell.state & COMMON);
@@ -1362,6 +1410,59 @@ mod tests {
             assert!(!a.is_tentative(&m, i), "cell {i}");
             assert_eq!(a.revenue().p(i), a.probability(&m, i));
         }
+    }
+
+    #[test]
+    fn every_change_of_a_planner_value_is_recorded() {
+        // A 6 x 4 map: the floor (the memoised common cells) and a blob;
+        // misses (the fast path), detections (tentative, confirmed), a
+        // detection's neighbourhood (drifting targets), a new prior.
+        let m = model();
+        let prior: Vec<f64> = (0..24)
+            .map(|i| log_odds(if i == 9 || i == 10 { 0.3 } else { 0.01 }))
+            .collect();
+        let mut b = Belief::new(Arc::new(prior.clone()), &m);
+        b.confirm_near(6);
+        assert_eq!(
+            b.take_changed(),
+            None,
+            "nothing recorded before the first take"
+        );
+        let values =
+            |b: &Belief| -> Vec<u64> { (0..b.len()).map(|i| b.revenue().p(i).to_bits()).collect() };
+        let check = |b: &mut Belief, before: Vec<u64>, what: &str| {
+            let after = values(b);
+            let bits = b.take_changed().expect("recording");
+            for i in 0..b.len() {
+                if before[i] != after[i] {
+                    assert!(
+                        bits[i / 64] >> (i % 64) & 1 == 1,
+                        "{what}: cell {i} not recorded"
+                    );
+                }
+            }
+            assert!(before != after, "{what}: the case changes some value");
+        };
+        let before = values(&b);
+        b.observe(&m, 0, false);
+        b.observe(&m, 1, false);
+        check(&mut b, before, "misses");
+        let before = values(&b);
+        b.observe(&m, 9, true);
+        check(&mut b, before, "a first detection and its neighbourhood");
+        let before = values(&b);
+        b.observe(&m, 9, true);
+        check(&mut b, before, "a confirmation");
+        let before = values(&b);
+        let mut other = prior;
+        other[20] = log_odds(0.5);
+        b.set_prior(&m, Arc::new(other));
+        check(&mut b, before, "a new prior");
+        // Nothing changed since: nothing recorded.
+        assert!(b.take_changed().unwrap().iter().all(|&w| w == 0));
+        // A copy's consumer has no sums of it: it starts from the whole map.
+        let mut copy = b.clone();
+        assert_eq!(copy.take_changed(), None);
     }
 
     #[test]

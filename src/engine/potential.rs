@@ -542,25 +542,54 @@ impl Potential {
     /// Block means of a per-cell map given by `value(cell index)` (the
     /// objective's `(1 - zeta) p`, row-major: the undetected probability).
     pub fn coarsen(&self, value: impl Fn(usize) -> f64) -> Vec<f64> {
+        (0..self.nx * self.ny)
+            .map(|b| self.block_mean(b, &value))
+            .collect()
+    }
+
+    /// [`Potential::coarsen`] brought up to date: `means`, the block means
+    /// of the same map earlier, computed again in the blocks holding a cell
+    /// set in `changed` (one bit a cell, as [`Belief::take_changed`] gives
+    /// them). Bit for bit the whole map's coarsening, as a block's mean is
+    /// computed the same way either way; the work is the changed blocks'.
+    ///
+    /// [`Belief::take_changed`]: super::belief::Belief::take_changed
+    pub fn recoarsen(&self, value: impl Fn(usize) -> f64, changed: &[u64], means: &mut [f64]) {
+        assert_eq!(means.len(), self.nx * self.ny, "means per block");
         let f = self.factor;
-        let mut sum = vec![0.0; self.nx * self.ny];
-        for cy in 0..self.fine_ny {
+        let mut dirty = vec![false; means.len()];
+        for (w, &bits) in changed.iter().enumerate() {
+            let mut bits = bits;
+            while bits != 0 {
+                let i = w * 64 + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                let (cx, cy) = (i % self.fine_nx, i / self.fine_nx);
+                if cy < self.fine_ny {
+                    dirty[(cy / f) * self.nx + cx / f] = true;
+                }
+            }
+        }
+        for (b, m) in means.iter_mut().enumerate() {
+            if dirty[b] {
+                *m = self.block_mean(b, &value);
+            }
+        }
+    }
+
+    /// The mean of `value` over block `b`'s cells: row by row, each row's
+    /// cells summed in order (the last row and column of blocks may hold
+    /// fewer than `factor` a side).
+    fn block_mean(&self, b: usize, value: &impl Fn(usize) -> f64) -> f64 {
+        let f = self.factor;
+        let (bx, by) = (b % self.nx, b / self.nx);
+        let (x0, x1) = (bx * f, ((bx + 1) * f).min(self.fine_nx));
+        let (y0, y1) = (by * f, ((by + 1) * f).min(self.fine_ny));
+        let mut sum = 0.0;
+        for cy in y0..y1 {
             let row = cy * self.fine_nx;
-            let out = &mut sum[(cy / f) * self.nx..(cy / f + 1) * self.nx];
-            for (bx, o) in out.iter_mut().enumerate() {
-                let (a, b) = (bx * f, ((bx + 1) * f).min(self.fine_nx));
-                *o += (row + a..row + b).map(&value).sum::<f64>();
-            }
+            sum += (row + x0..row + x1).map(value).sum::<f64>();
         }
-        // Cells per block: full blocks f^2, the last column and row less.
-        let width = |b: usize, n: usize| (n - b * f).min(f) as f64;
-        for by in 0..self.ny {
-            let h = width(by, self.fine_ny);
-            for bx in 0..self.nx {
-                sum[by * self.nx + bx] /= h * width(bx, self.fine_nx);
-            }
-        }
-        sum
+        sum / ((y1 - y0) as f64 * (x1 - x0) as f64)
     }
 
     /// Solves for a source given per block (row-major, `nx * ny`).
@@ -924,6 +953,31 @@ mod tests {
         assert_eq!(p.shape(), (3, 1, 16.0));
         let cells: Vec<f64> = (0..30).map(|i| (i % 10) as f64).collect();
         assert_eq!(p.coarsen(|i| cells[i]), vec![1.5, 5.5, 8.5]);
+    }
+
+    #[test]
+    fn recoarsening_the_changed_blocks_is_coarsening_the_whole_map() {
+        // 3-cell blocks over 10 x 7 cells: partial last column and row.
+        let p = Potential::new(&Grid::new(100.0, 70.0, 10.0), params(900.0, 1.0, 30.0));
+        assert_eq!(p.shape(), (4, 3, 30.0));
+        let mut map: Vec<f64> = (0..70).map(|k| ((k * 37) % 11) as f64 / 13.0).collect();
+        let mut means = p.coarsen(|k| map[k]);
+        let mut changed = vec![0u64; 2];
+        for k in [0, 9, 33, 64, 69] {
+            map[k] += 0.1 * k as f64 + 0.01;
+            changed[k / 64] |= 1 << (k % 64);
+        }
+        p.recoarsen(|k| map[k], &changed, &mut means);
+        let whole = p.coarsen(|k| map[k]);
+        assert_eq!(
+            means.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            whole.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
+        // Only the changed blocks are computed again: a change left out of
+        // `changed` stays out of the means.
+        map[40] += 1.0;
+        p.recoarsen(|k| map[k], &[0, 0], &mut means);
+        assert_eq!(means, whole);
     }
 
     #[test]

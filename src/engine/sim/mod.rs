@@ -116,6 +116,16 @@ pub struct RunTiming {
     pub times: DecisionTimes,
 }
 
+/// A searcher's potential: the step it was solved at, the field and the
+/// block means of the map it was solved from (kept up to date from the
+/// map's changed cells, [`Potential::recoarsen`]).
+#[derive(Clone, Debug)]
+pub(super) struct Solved {
+    pub(super) at: u32,
+    pub(super) field: Arc<Field>,
+    pub(super) source: Vec<f64>,
+}
+
 /// One run of a mission.
 #[derive(Clone)]
 pub struct Simulation {
@@ -140,8 +150,8 @@ pub struct Simulation {
     cov: Coverage,
     /// The potential's solver, for the planners that read one.
     potential: Option<Potential>,
-    /// Each searcher's latest potential and the step it was solved at.
-    fields: Vec<Option<(u32, Arc<Field>)>>,
+    /// Each searcher's latest potential.
+    fields: Vec<Option<Solved>>,
     /// The drift, when targets drift.
     drifting: Option<Box<Drifting>>,
     /// Events of the decisions before the first step (a vehicle that must

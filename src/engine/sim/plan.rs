@@ -82,17 +82,34 @@ impl Simulation {
         }
         let p = self.potential.as_ref().expect("reads_potential");
         let every = ((p.params.every / self.config.dt).round() as u32).max(1);
-        if let Some((at, _)) = &self.fields[i]
-            && self.step >= *at
-            && self.step - at < every
+        if let Some(s) = &self.fields[i]
+            && self.step >= s.at
+            && self.step - s.at < every
         {
             return;
         }
+        // The map's block means, again only where it changed since the
+        // last solve (the same values as from the whole map).
+        let changed = self.uavs[i].belief.take_changed();
         let revenue = self.uavs[i].belief.revenue();
-        let source = p.coarsen(|k| revenue.p(k));
-        let previous = self.fields[i].as_ref().map(|(_, f)| f.as_ref());
-        let field = p.solve_from(&source, previous);
-        self.fields[i] = Some((self.step, Arc::new(field)));
+        let (source, warm) = match (changed, self.fields[i].take()) {
+            (
+                Some(bits),
+                Some(Solved {
+                    field, mut source, ..
+                }),
+            ) => {
+                p.recoarsen(|k| revenue.p(k), &bits, &mut source);
+                (source, Some(field))
+            }
+            (_, previous) => (p.coarsen(|k| revenue.p(k)), previous.map(|s| s.field)),
+        };
+        let field = p.solve_from(&source, warm.as_deref());
+        self.fields[i] = Some(Solved {
+            at: self.step,
+            field: Arc::new(field),
+            source,
+        });
     }
 
     /// HEDAC's speed and horizon: the surveys' speed rule
@@ -111,7 +128,8 @@ impl Simulation {
         let turn =
             baseline::turning_jump(lo, hi, r, baseline::track_spacing(sensor.width, r)).min(cruise);
         let (x, y) = self.grid.centre(u.pose.cx, u.pose.cy);
-        let off = self.fields[i].as_ref().map_or(0.0, |(_, f)| {
+        let off = self.fields[i].as_ref().map_or(0.0, |s| {
+            let f = &s.field;
             let (gx, gy) = f.gradient(x, y);
             if gx == 0.0 && gy == 0.0 {
                 0.0
@@ -503,7 +521,7 @@ impl Simulation {
             None => Vec::new(),
         };
         // Only the searchers that read a potential have one.
-        let field = self.fields[i].as_ref().map(|(_, f)| f.clone());
+        let field = self.fields[i].as_ref().map(|s| s.field.clone());
         // What a straight step adds to the footprint, in cells: the
         // potential (a mean per cell) times it stands for a step's search.
         let step_cells = || {
