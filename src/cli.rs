@@ -503,7 +503,7 @@ fn bench_scale(a: BenchScaleArgs) -> Result<(), CliError> {
     }
     if let Some(dir) = &a.missions {
         for size in &sizes {
-            let mission = scale::mission(*size, a.duration, a.seed)?;
+            let mission = scale::mission(*size, a.duration, a.seed, &a.planner)?;
             let path = dir.join(format!("scale-{}x{}.json", size.uavs, size.cells));
             write_json(&path, &mission)?;
             println!("{}", path.display());
@@ -511,7 +511,7 @@ fn bench_scale(a: BenchScaleArgs) -> Result<(), CliError> {
         return Ok(());
     }
     let pb = bar(0);
-    let out = scale::run(&sizes, a.duration, a.seed, &|k, step, total| {
+    let out = scale::run(&sizes, a.duration, a.seed, &a.planner, &|k, step, total| {
         if step == 1 {
             pb.set_length(total as u64);
             pb.set_message(format!("{} UAVs, {} cells", sizes[k].uavs, sizes[k].cells));
@@ -520,8 +520,8 @@ fn bench_scale(a: BenchScaleArgs) -> Result<(), CliError> {
     })?;
     pb.finish_and_clear();
     println!(
-        "bench-scale: {} s simulated per size, seed {}, one thread",
-        a.duration, a.seed
+        "bench-scale: {} s simulated per size, seed {}, planner {}, one thread",
+        a.duration, a.seed, a.planner
     );
     println!(
         "{:>5} {:>9} {:>6} {:>9} {:>8} {:>9} {:>10} {:>10} {:>7}",

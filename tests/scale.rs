@@ -11,7 +11,7 @@ use uavsearch::mission::Mission;
 
 #[test]
 fn a_hundred_rotors_on_a_million_cells_validate_and_step() {
-    let m = scale::mission(Size::ISSUE[2], 3600.0, 0).expect("valid");
+    let m = scale::mission(Size::ISSUE[2], 3600.0, 0, "mpc").expect("valid");
     assert_eq!(m.fleet.len(), 100);
     let mut sim = m.simulation(0).expect("builds");
     assert_eq!(sim.grid().len(), 1_000_000);
@@ -25,6 +25,22 @@ fn a_hundred_rotors_on_a_million_cells_validate_and_step() {
     let s = sim.summary();
     assert_eq!(s.constraint_violations, 0);
     assert!(s.final_coverage > 0.0, "the fleet looked");
+}
+
+#[test]
+fn new_missions_default_planner_steps_a_hundred_rotors_on_a_million_cells() {
+    // The guided MPC: every rotor solves its potential (125 x 125 blocks)
+    // at the first step and again from its map's changed blocks 5 s on.
+    let m = scale::mission(Size::ISSUE[2], 3600.0, 0, "guided_mpc").expect("valid");
+    let mut sim = m.simulation(0).expect("builds");
+    for _ in 0..6 {
+        let r = sim.step();
+        assert!(r.record.uavs.iter().all(|u| u.active));
+    }
+    assert_eq!(sim.summary().constraint_violations, 0);
+    // An unknown planner is refused with its field.
+    let e = scale::mission(Size::ISSUE[0], 60.0, 0, "simplex").unwrap_err();
+    assert!(e.to_string().contains("planner"), "{e}");
 }
 
 /// 40 rotors packed into 400 m x 400 m: links and near misses galore.

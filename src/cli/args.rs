@@ -239,6 +239,10 @@ pub struct BenchScaleArgs {
     pub duration: f64,
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// The rotors' planner: `mpc` (the paper's, the README's table),
+    /// `guided_mpc` (new missions' default), `hedac`, ...
+    #[arg(long, default_value = "mpc")]
+    pub planner: String,
     /// Write the table as JSON.
     #[arg(long)]
     pub out: Option<PathBuf>,

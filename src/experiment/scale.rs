@@ -70,8 +70,15 @@ impl std::str::FromStr for Size {
 }
 
 /// The mission of one size: `duration` seconds, priors and starts from
-/// `seed` (the mission is a plain document, validated as any other).
-pub fn mission(size: Size, duration: f64, seed: u64) -> Result<Mission, MissionError> {
+/// `seed`, flown by `planner` (`mpc`, `guided_mpc`, `hedac`, ...; the
+/// mission is a plain document, validated as any other, so an unknown
+/// planner is refused with its field).
+pub fn mission(
+    size: Size,
+    duration: f64,
+    seed: u64,
+    planner: &str,
+) -> Result<Mission, MissionError> {
     let side = size.side();
     let k = (size.uavs as f64).sqrt().ceil().max(1.0) as usize;
     let spacing = side / k as f64;
@@ -103,9 +110,7 @@ pub fn mission(size: Size, duration: f64, seed: u64) -> Result<Mission, MissionE
             size.uavs
         ),
         "duration": duration,
-        // The figures are the paper's MPC's (the guided MPC's potential
-        // would add a block average of every rotor's map each re-solve).
-        "planner": "mpc",
+        "planner": planner,
         "area": {"width": side, "height": side, "cell": CELL},
         "comms": {"mode": "range", "history": 100},
         "vehicle_types": {"rotor": {
@@ -171,11 +176,12 @@ pub fn run(
     sizes: &[Size],
     duration: f64,
     seed: u64,
+    planner: &str,
     progress: &dyn Fn(usize, u32, u32),
 ) -> Result<ScaleOutput, MissionError> {
     let mut rows = Vec::new();
     for (k, &size) in sizes.iter().enumerate() {
-        let mission = mission(size, duration, seed)?;
+        let mission = mission(size, duration, seed, planner)?;
         let reset = reset_peak();
         let start = std::time::Instant::now();
         let mut sim = mission.simulation(seed)?;
