@@ -117,9 +117,8 @@ pub struct Potential {
 /// The open blocks of an outlined area and the masked operator's parts.
 #[derive(Clone, Debug)]
 struct Mask {
-    /// Per block, whether it holds a searched cell.
-    open: Arc<Vec<bool>>,
-    /// The operator on the blocks, then the multigrid preconditioner's
+    /// The operator on the blocks (its `open`: per block, whether it
+    /// holds a searched cell), then the multigrid preconditioner's
     /// coarser levels, each of blocks twice the side of the one before.
     levels: Vec<Level>,
     /// Per open block, the connected part of the area it lies in (open
@@ -169,7 +168,8 @@ struct Level {
     ny: usize,
     /// `alpha / h^2` at this level's side.
     k: f64,
-    open: Vec<bool>,
+    /// Shared with the fields solved on the finest level.
+    open: Arc<Vec<bool>>,
     /// Per block, its open neighbours: bit 0 west, 1 east, 2 south, 3
     /// north (none for a closed block).
     faces: Vec<u8>,
@@ -231,7 +231,7 @@ impl Level {
             nx,
             ny,
             k,
-            open,
+            open: Arc::new(open),
             faces,
             diagonal,
             relax,
@@ -514,19 +514,12 @@ impl Potential {
             return self;
         }
         let k = self.params.alpha / (self.h * self.h);
-        let mut levels = vec![Level::new(
-            open.clone(),
-            self.nx,
-            self.ny,
-            self.params.beta,
-            k,
-        )];
+        let mut levels = vec![Level::new(open, self.nx, self.ny, self.params.beta, k)];
         while let Some(next) = levels.last().and_then(|l| l.coarser(self.params.beta)) {
             levels.push(next);
         }
         let (part, parts) = label_parts(&levels[0]);
         self.mask = Some(Mask {
-            open: Arc::new(open),
             levels,
             part,
             parts,
@@ -650,7 +643,7 @@ impl Potential {
     /// open blocks (the module's doc), from `start` or zero.
     fn solve_open(&self, source: &[f64], mask: &Mask, start: Option<&[f64]>) -> Field {
         let n = source.len();
-        let open = &mask.open;
+        let open = &mask.levels[0].open;
         let b: Vec<f64> = source
             .iter()
             .zip(open.iter())
@@ -1033,7 +1026,7 @@ mod tests {
         let norm = source.iter().map(|s| s * s).sum::<f64>().sqrt();
         let mut residual = 0.0;
         for (k, (a, s)) in back.iter().zip(&source).enumerate() {
-            let want = if mask.open[k] { *s } else { 0.0 };
+            let want = if mask.levels[0].open[k] { *s } else { 0.0 };
             residual += (a - want) * (a - want);
         }
         assert!(residual.sqrt() <= RELATIVE_RESIDUAL * norm, "{residual}");
@@ -1065,7 +1058,7 @@ mod tests {
         assert_eq!((levels[3].nx, levels[3].ny), (5, 3));
         let on_open = |v: Vec<f64>| -> Vec<f64> {
             v.iter()
-                .zip(mask.open.iter())
+                .zip(mask.levels[0].open.iter())
                 .map(|(v, &o)| if o { *v } else { 0.0 })
                 .collect()
         };
@@ -1088,7 +1081,7 @@ mod tests {
         // Closed blocks stay out of it.
         assert!(
             ma.iter()
-                .zip(mask.open.iter())
+                .zip(mask.levels[0].open.iter())
                 .all(|(v, &o)| o || *v == 0.0)
         );
     }
