@@ -21,7 +21,8 @@
 //! source, divides each mode by `beta + alpha (lambda_x + lambda_y)` and
 //! transforms back: exact for the discrete equation, no iteration, no
 //! warm start needed. Each axis's transforms are FFTs of its length
-//! (`rustdct` on `rustfft`'s scalar planner, the same bits on every CPU),
+//! (`rustfft`'s scalar planner, two real rows a complex FFT, the same bits
+//! on every CPU),
 //! `O(nx ny log(nx ny))` a solve: the dense products with cosine tables
 //! they replaced were `O(nx ny (nx + ny))`, 7.8 million multiply-adds a
 //! solve for the 125 x 125 blocks of a 4 km square at 32 m, most of a
@@ -70,10 +71,8 @@
 use std::f64::consts::PI;
 use std::sync::Arc;
 
-use rustdct::algorithm::Type2And3ConvertToFft;
-use rustdct::rustfft::FftPlannerScalar;
-use rustdct::rustfft::Length;
-use rustdct::{Dct2, Dct3, RequiredScratch};
+use rustfft::num_complex::Complex;
+use rustfft::{Fft, FftPlannerScalar};
 
 use super::grid::Grid;
 
@@ -397,43 +396,168 @@ pub struct Field {
     pub iterations: u32,
 }
 
-/// The unnormalised cosine transforms of one length `n` by an FFT of that
-/// length (`rustdct`'s conversion to a complex FFT, `O(n log n)`): DCT-II
-/// `X_k = sum_i x_i cos(pi k (i + 1/2) / n)` and DCT-III `x_i = X_0 / 2 +
-/// sum_{k >= 1} X_k cos(pi k (i + 1/2) / n)`, so DCT-III after DCT-II is
-/// `n / 2` times the identity. The FFT is `rustfft`'s scalar planner's,
-/// chosen by the length alone: the same arithmetic, so the same bits, on
-/// every CPU (its default planner picks AVX or SSE code by what the CPU
-/// has, which would make runs differ between machines).
+/// The unnormalised cosine transforms of one length `n`, two real rows at
+/// a time by one complex FFT of that length: DCT-II `X_k = sum_i x_i
+/// cos(pi k (i + 1/2) / n)` and DCT-III `x_i = X_0 / 2 + sum_{k >= 1} X_k
+/// cos(pi k (i + 1/2) / n)`, so DCT-III after DCT-II is `n / 2` times the
+/// identity.
+///
+/// Each transform is Makhoul's: DCT-II reorders the row (even entries,
+/// then the odd ones reversed), takes its FFT `V` and keeps `Re(V_k
+/// w_k)`, `w_k = e^(-i pi k / 2n)`; DCT-III builds the Hermitian sequence
+/// `(X_k + i X_(n-k)) w_k / 2` (`X_0 / 2` first), whose FFT is real and is
+/// the row reordered. A row is real, so one complex FFT carries two:
+/// DCT-II transforms `a + i b` and separates the halves by the FFT's
+/// symmetry (`V_a = (Z_k + conj Z_(n-k)) / 2`, `V_b = (Z_k - conj
+/// Z_(n-k)) / 2i`); DCT-III's two Hermitian sequences give a real and an
+/// imaginary part. Half the FFTs of one row at a time.
+///
+/// The FFT is `rustfft`'s scalar planner's, chosen by the length alone:
+/// the same arithmetic, so the same bits, on every CPU (its default
+/// planner picks AVX or SSE code by what the CPU has, which would make
+/// runs differ between machines).
 #[derive(Clone)]
-struct Cosine(Arc<Type2And3ConvertToFft<f64>>);
+struct Cosine {
+    fft: Arc<dyn Fft<f64>>,
+    /// `w_k = e^(-i pi k / 2n)`, and halved (DCT-III's).
+    twiddles: Vec<Complex<f64>>,
+    half_twiddles: Vec<Complex<f64>>,
+    /// The row's entry at each place of the reordered sequence: the even
+    /// entries in order, then the odd ones reversed.
+    order: Vec<usize>,
+}
+
+/// The buffers of [`Cosine`]'s transforms, reused across rows.
+#[derive(Default)]
+struct CosineWork {
+    buffer: Vec<Complex<f64>>,
+    scratch: Vec<Complex<f64>>,
+}
 
 impl Cosine {
     fn new(n: usize) -> Cosine {
         let fft = FftPlannerScalar::<f64>::new().plan_fft_forward(n);
-        Cosine(Arc::new(Type2And3ConvertToFft::new(fft)))
+        let twiddles: Vec<Complex<f64>> = (0..n)
+            .map(|k| Complex::from_polar(1.0, -PI * k as f64 / (2 * n) as f64))
+            .collect();
+        let half_twiddles = twiddles.iter().map(|w| w * 0.5).collect();
+        let order = (0..n).step_by(2).chain((1..n).step_by(2).rev()).collect();
+        Cosine {
+            fft,
+            twiddles,
+            half_twiddles,
+            order,
+        }
     }
 
-    fn scratch(&self) -> usize {
-        self.0.get_scratch_len()
+    fn len(&self) -> usize {
+        self.order.len()
+    }
+
+    fn prepare(&self, work: &mut CosineWork) {
+        let n = self.len();
+        work.buffer.resize(n, Complex::default());
+        work.scratch
+            .resize(self.fft.get_inplace_scratch_len(), Complex::default());
+    }
+
+    /// DCT-II of `a` and of `b` (a row of zeros when absent), in place.
+    fn dct2(&self, a: &mut [f64], b: Option<&mut [f64]>, work: &mut CosineWork) {
+        let n = self.len();
+        self.prepare(work);
+        match &b {
+            Some(b) => {
+                for (z, &i) in work.buffer.iter_mut().zip(&self.order) {
+                    *z = Complex::new(a[i], b[i]);
+                }
+            }
+            None => {
+                for (z, &i) in work.buffer.iter_mut().zip(&self.order) {
+                    *z = Complex::new(a[i], 0.0);
+                }
+            }
+        }
+        self.fft
+            .process_with_scratch(&mut work.buffer, &mut work.scratch);
+        // `Z_0` and its mirror are one entry (`w_0 = 1`): `Re` and `Im`.
+        let (z, w) = (&work.buffer, &self.twiddles);
+        a[0] = z[0].re;
+        for k in 1..n {
+            a[k] = 0.5 * ((z[k] + z[n - k].conj()) * w[k]).re;
+        }
+        if let Some(b) = b {
+            b[0] = z[0].im;
+            for k in 1..n {
+                b[k] = 0.5 * ((z[k] - z[n - k].conj()) * w[k]).im;
+            }
+        }
+    }
+
+    /// DCT-III of `a` and of `b` (a row of zeros when absent), in place.
+    fn dct3(&self, a: &mut [f64], b: Option<&mut [f64]>, work: &mut CosineWork) {
+        let n = self.len();
+        self.prepare(work);
+        let w = &self.half_twiddles;
+        let z = &mut work.buffer;
+        // `a`'s Hermitian sequence plus `i` times `b`'s.
+        match &b {
+            Some(b) => {
+                z[0] = Complex::new(0.5 * a[0], 0.5 * b[0]);
+                for k in 1..n {
+                    let ha = Complex::new(a[k], a[n - k]) * w[k];
+                    let hb = Complex::new(b[k], b[n - k]) * w[k];
+                    z[k] = Complex::new(ha.re - hb.im, ha.im + hb.re);
+                }
+            }
+            None => {
+                z[0] = Complex::new(0.5 * a[0], 0.0);
+                for k in 1..n {
+                    z[k] = Complex::new(a[k], a[n - k]) * w[k];
+                }
+            }
+        }
+        self.fft
+            .process_with_scratch(&mut work.buffer, &mut work.scratch);
+        for (z, &i) in work.buffer.iter().zip(&self.order) {
+            a[i] = z.re;
+        }
+        if let Some(b) = b {
+            for (z, &i) in work.buffer.iter().zip(&self.order) {
+                b[i] = z.im;
+            }
+        }
     }
 }
 
 impl std::fmt::Debug for Cosine {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "Cosine({})", self.0.len())
+        write!(f, "Cosine({})", self.len())
     }
 }
 
-/// `a` (`rows` rows of `cols`) transposed.
-fn transpose(a: &[f64], rows: usize, cols: usize) -> Vec<f64> {
-    let mut t = vec![0.0; a.len()];
+/// `f` on the rows of `data` (rows of `n`) two at a time, with the row's
+/// index; an odd last row alone.
+fn row_pairs(data: &mut [f64], n: usize, mut f: impl FnMut(usize, &mut [f64], Option<&mut [f64]>)) {
+    let mut pairs = data.chunks_exact_mut(2 * n);
+    let mut row = 0;
+    for pair in &mut pairs {
+        let (a, b) = pair.split_at_mut(n);
+        f(row, a, Some(b));
+        row += 2;
+    }
+    let rest = pairs.into_remainder();
+    if !rest.is_empty() {
+        f(row, rest, None);
+    }
+}
+
+/// `a` (`rows` rows of `cols`) transposed into `t`.
+fn transpose(a: &[f64], rows: usize, cols: usize, t: &mut [f64]) {
     for (r, row) in a.chunks_exact(cols).enumerate() {
         for (c, &v) in row.iter().enumerate() {
             t[c * rows + r] = v;
         }
     }
-    t
 }
 
 /// The orthonormal DCT-II matrix of size `n`: `C[k][i] = s_k cos(pi k (i +
@@ -603,23 +727,26 @@ impl Potential {
         // copy, so each column is contiguous), where each mode is divided
         // and transformed back; then back along the rows.
         let (nx, ny) = (self.nx, self.ny);
-        let mut scratch = vec![0.0; self.cos_x.scratch().max(self.cos_y.scratch())];
+        let mut work = CosineWork::default();
         let mut rows = source.to_vec();
-        for row in rows.chunks_exact_mut(nx) {
-            self.cos_x.0.process_dct2_with_scratch(row, &mut scratch);
-        }
-        let mut columns = transpose(&rows, ny, nx);
-        for (kx, column) in columns.chunks_exact_mut(ny).enumerate() {
-            self.cos_y.0.process_dct2_with_scratch(column, &mut scratch);
-            for (ky, m) in column.iter_mut().enumerate() {
+        row_pairs(&mut rows, nx, |_, a, b| self.cos_x.dct2(a, b, &mut work));
+        let mut columns = vec![0.0; rows.len()];
+        transpose(&rows, ny, nx, &mut columns);
+        row_pairs(&mut columns, ny, |kx, a, mut b| {
+            self.cos_y.dct2(a, b.as_deref_mut(), &mut work);
+            for (ky, m) in a.iter_mut().enumerate() {
                 *m *= self.inverse[ky * nx + kx];
             }
-            self.cos_y.0.process_dct3_with_scratch(column, &mut scratch);
-        }
-        let mut values = transpose(&columns, nx, ny);
-        for row in values.chunks_exact_mut(nx) {
-            self.cos_x.0.process_dct3_with_scratch(row, &mut scratch);
-        }
+            if let Some(b) = b.as_deref_mut() {
+                for (ky, m) in b.iter_mut().enumerate() {
+                    *m *= self.inverse[ky * nx + kx + 1];
+                }
+            }
+            self.cos_y.dct3(a, b, &mut work);
+        });
+        let mut values = rows;
+        transpose(&columns, nx, ny, &mut values);
+        row_pairs(&mut values, nx, |_, a, b| self.cos_x.dct3(a, b, &mut work));
         let max = values.iter().copied().fold(0.0, f64::max);
         Field {
             nx: self.nx,
@@ -801,6 +928,46 @@ mod tests {
             }
         }
         u
+    }
+
+    #[test]
+    fn the_cosine_transforms_two_rows_at_a_time_are_their_definitions() {
+        // Lengths 1 to 12 (odd, even, prime): each row of a pair and a
+        // row alone against the sums that define DCT-II and DCT-III.
+        for n in 1..=12 {
+            let cos = |k: usize, i: usize| (PI * k as f64 * (i as f64 + 0.5) / n as f64).cos();
+            let dct2 = |x: &[f64]| -> Vec<f64> {
+                (0..n)
+                    .map(|k| (0..n).map(|i| x[i] * cos(k, i)).sum())
+                    .collect()
+            };
+            let dct3 = |x: &[f64]| -> Vec<f64> {
+                (0..n)
+                    .map(|i| x[0] / 2.0 + (1..n).map(|k| x[k] * cos(k, i)).sum::<f64>())
+                    .collect()
+            };
+            let a: Vec<f64> = (0..n).map(|i| ((i * 37 + 3) % 11) as f64 - 4.5).collect();
+            let b: Vec<f64> = (0..n).map(|i| ((i * 53 + 1) % 7) as f64 * 0.3).collect();
+            let close = |got: &[f64], want: &[f64], what: &str| {
+                for (k, (g, w)) in got.iter().zip(want).enumerate() {
+                    assert!((g - w).abs() < 1e-12, "n {n} {what} {k}: {g} {w}");
+                }
+            };
+            let c = Cosine::new(n);
+            let mut work = CosineWork::default();
+            type Transform = fn(&Cosine, &mut [f64], Option<&mut [f64]>, &mut CosineWork);
+            type Definition<'d> = &'d dyn Fn(&[f64]) -> Vec<f64>;
+            let kinds: [(&str, Transform, Definition); 2] =
+                [("dct2", Cosine::dct2, &dct2), ("dct3", Cosine::dct3, &dct3)];
+            for (what, fast, slow) in kinds {
+                let (mut pa, mut pb, mut alone) = (a.clone(), b.clone(), b.clone());
+                fast(&c, &mut pa, Some(&mut pb), &mut work);
+                fast(&c, &mut alone, None, &mut work);
+                close(&pa, &slow(&a), what);
+                close(&pb, &slow(&b), what);
+                close(&alone, &slow(&b), what);
+            }
+        }
     }
 
     #[test]
