@@ -564,7 +564,8 @@ fn bench_decision(a: BenchArgs) -> Result<(), CliError> {
     {
         return Err(CliError::Input("--jumps must lie in 1..=32".into()));
     }
-    if a.solvers.is_empty() || a.solvers.iter().any(|s| s != "exact" && s != "ga") {
+    let known = &crate::experiment::bench::SOLVERS;
+    if a.solvers.is_empty() || a.solvers.iter().any(|s| !known.contains(&s.as_str())) {
         return Err(CliError::Input(
             "--solvers must name exact, ga or both".into(),
         ));

@@ -14,6 +14,9 @@ use serde::{Deserialize, Serialize};
 use crate::engine::config::Solver;
 use crate::mission::{Mission, MissionError};
 
+/// The solvers the study can time, in the order it times them.
+pub const SOLVERS: [&str; 2] = ["exact", "ga"];
+
 /// One row of the study.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BenchRow {
@@ -68,7 +71,7 @@ impl BenchSpec {
             repeats: 3,
             ga: Default::default(),
             as_paper_mpc: false,
-            solvers: vec!["exact".into(), "ga".into()],
+            solvers: SOLVERS.map(String::from).to_vec(),
         })
     }
 }
