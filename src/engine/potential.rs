@@ -419,8 +419,8 @@ pub struct Field {
 #[derive(Clone)]
 struct Cosine {
     fft: Arc<dyn Fft<f64>>,
-    /// `w_k = e^(-i pi k / 2n)`, and halved (DCT-III's).
-    twiddles: Vec<Complex<f64>>,
+    /// `w_k / 2`, `w_k = e^(-i pi k / 2n)`: both transforms halve
+    /// (exactly, a power of two).
     half_twiddles: Vec<Complex<f64>>,
     /// The row's entry at each place of the reordered sequence: the even
     /// entries in order, then the odd ones reversed.
@@ -437,14 +437,12 @@ struct CosineWork {
 impl Cosine {
     fn new(n: usize) -> Cosine {
         let fft = FftPlannerScalar::<f64>::new().plan_fft_forward(n);
-        let twiddles: Vec<Complex<f64>> = (0..n)
-            .map(|k| Complex::from_polar(1.0, -PI * k as f64 / (2 * n) as f64))
+        let half_twiddles = (0..n)
+            .map(|k| Complex::from_polar(1.0, -PI * k as f64 / (2 * n) as f64) * 0.5)
             .collect();
-        let half_twiddles = twiddles.iter().map(|w| w * 0.5).collect();
         let order = (0..n).step_by(2).chain((1..n).step_by(2).rev()).collect();
         Cosine {
             fft,
-            twiddles,
             half_twiddles,
             order,
         }
@@ -480,15 +478,15 @@ impl Cosine {
         self.fft
             .process_with_scratch(&mut work.buffer, &mut work.scratch);
         // `Z_0` and its mirror are one entry (`w_0 = 1`): `Re` and `Im`.
-        let (z, w) = (&work.buffer, &self.twiddles);
+        let (z, w) = (&work.buffer, &self.half_twiddles);
         a[0] = z[0].re;
         for k in 1..n {
-            a[k] = 0.5 * ((z[k] + z[n - k].conj()) * w[k]).re;
+            a[k] = ((z[k] + z[n - k].conj()) * w[k]).re;
         }
         if let Some(b) = b {
             b[0] = z[0].im;
             for k in 1..n {
-                b[k] = 0.5 * ((z[k] - z[n - k].conj()) * w[k]).im;
+                b[k] = ((z[k] - z[n - k].conj()) * w[k]).im;
             }
         }
     }
@@ -732,15 +730,17 @@ impl Potential {
         row_pairs(&mut rows, nx, |_, a, b| self.cos_x.dct2(a, b, &mut work));
         let mut columns = vec![0.0; rows.len()];
         transpose(&rows, ny, nx, &mut columns);
-        row_pairs(&mut columns, ny, |kx, a, mut b| {
-            self.cos_y.dct2(a, b.as_deref_mut(), &mut work);
-            for (ky, m) in a.iter_mut().enumerate() {
+        // Column `kx`'s modes divided by their `beta + alpha lambda`.
+        let divide = |column: &mut [f64], kx: usize| {
+            for (ky, m) in column.iter_mut().enumerate() {
                 *m *= self.inverse[ky * nx + kx];
             }
+        };
+        row_pairs(&mut columns, ny, |kx, a, mut b| {
+            self.cos_y.dct2(a, b.as_deref_mut(), &mut work);
+            divide(a, kx);
             if let Some(b) = b.as_deref_mut() {
-                for (ky, m) in b.iter_mut().enumerate() {
-                    *m *= self.inverse[ky * nx + kx + 1];
-                }
+                divide(b, kx + 1);
             }
             self.cos_y.dct3(a, b, &mut work);
         });
