@@ -671,22 +671,38 @@ impl Potential {
     /// [`Belief::take_changed`]: super::belief::Belief::take_changed
     pub fn recoarsen(&self, value: impl Fn(usize) -> f64, changed: &[u64], means: &mut [f64]) {
         assert_eq!(means.len(), self.nx * self.ny, "means per block");
-        let f = self.factor;
         let mut dirty = vec![false; means.len()];
         for (w, &bits) in changed.iter().enumerate() {
-            let mut bits = bits;
-            while bits != 0 {
-                let i = w * 64 + bits.trailing_zeros() as usize;
-                bits &= bits - 1;
-                let (cx, cy) = (i % self.fine_nx, i / self.fine_nx);
-                if cy < self.fine_ny {
-                    dirty[(cy / f) * self.nx + cx / f] = true;
-                }
+            if bits != 0 {
+                self.mark_blocks(w * 64, bits, &mut dirty);
             }
         }
         for (b, m) in means.iter_mut().enumerate() {
             if dirty[b] {
                 *m = self.block_mean(b, &value);
+            }
+        }
+    }
+
+    /// Marks in `dirty` the blocks holding a cell whose bit is set in
+    /// `bits`, the 64 cells from `first` on. The word is cut where it
+    /// crosses a block's side or a row's end, and a piece with a bit set
+    /// marks its block: a few divisions a word, not two a set bit.
+    fn mark_blocks(&self, first: usize, bits: u64, dirty: &mut [bool]) {
+        let f = self.factor;
+        let (mut cx, mut cy) = (first % self.fine_nx, first / self.fine_nx);
+        let mut at = 0;
+        while at < 64 && cy < self.fine_ny {
+            let side = ((cx / f + 1) * f).min(self.fine_nx);
+            let n = (side - cx).min(64 - at);
+            let piece = (bits >> at) & (u64::MAX >> (64 - n));
+            if piece != 0 {
+                dirty[(cy / f) * self.nx + cx / f] = true;
+            }
+            at += n;
+            cx += n;
+            if cx == self.fine_nx {
+                (cx, cy) = (0, cy + 1);
             }
         }
     }
@@ -1113,6 +1129,40 @@ mod tests {
         assert_eq!(p.shape(), (3, 1, 16.0));
         let cells: Vec<f64> = (0..30).map(|i| (i % 10) as f64).collect();
         assert_eq!(p.coarsen(|i| cells[i]), vec![1.5, 5.5, 8.5]);
+    }
+
+    #[test]
+    fn a_words_changed_cells_mark_their_blocks_and_only_those() {
+        // Rows shorter than a word (several rows a word), longer ones, and
+        // sides that are not a multiple of the block.
+        for (w, h, cell, block) in [
+            (50.0, 70.0, 10.0, 30.0),
+            (1000.0, 90.0, 10.0, 80.0),
+            (130.0, 400.0, 10.0, 40.0),
+            (20.0, 20.0, 10.0, 10.0),
+        ] {
+            let p = Potential::new(&Grid::new(w, h, cell), params(900.0, 1.0, block));
+            let cells = p.fine_nx * p.fine_ny;
+            let mut state = 0x9E37_79B9_7F4A_7C15u64;
+            for _ in 0..20 {
+                let mut words = vec![0u64; cells.div_ceil(64)];
+                let mut want = vec![false; p.nx * p.ny];
+                for _ in 0..(cells / 9).max(1) {
+                    state = state
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    let i = (state >> 33) as usize % cells;
+                    words[i / 64] |= 1 << (i % 64);
+                    let (cx, cy) = (i % p.fine_nx, i / p.fine_nx);
+                    want[(cy / p.factor) * p.nx + cx / p.factor] = true;
+                }
+                let mut got = vec![false; p.nx * p.ny];
+                for (k, &bits) in words.iter().enumerate() {
+                    p.mark_blocks(k * 64, bits, &mut got);
+                }
+                assert_eq!(got, want, "{w} x {h} m, {block} m blocks");
+            }
+        }
     }
 
     #[test]
