@@ -226,6 +226,49 @@ fn exact_is_the_best_of_all_sequences_and_ga_never_beats_it() {
 }
 
 #[test]
+fn the_relaxed_steps_read_from_the_window_what_the_map_holds() {
+    // With no cell covered, a relaxed step after the first pays every cell
+    // it adds, as the exact step does: the window's sums must be the map's
+    // bit for bit, also where the footprint leaves the grid (starts near a
+    // corner) and on states reached by every path of the horizon.
+    for seed in 0..40 {
+        let mut c = case(seed);
+        if seed % 2 == 1 {
+            c.start = Pose::new(3, 56, c.start.heading, c.start.j);
+        }
+        let p = c.problem();
+        let mut cov = Coverage::default();
+        p.begin(&mut cov);
+        p.end(&mut cov);
+        let mut levels = vec![vec![p.root()]];
+        let mut steps = Vec::new();
+        for q in 1..=c.m {
+            let mut next = Vec::new();
+            for &from in &levels[q - 1] {
+                for u in [-1i8, 0, 1] {
+                    let to = p.child(from, u);
+                    if p.feasible(q, from, to) {
+                        next.push(to);
+                        steps.push((q, from, u, to));
+                    }
+                }
+            }
+            levels.push(next);
+        }
+        p.fill_window(&mut cov, levels.iter().skip(2).flatten().copied());
+        for &(q, from, u, to) in steps.iter().filter(|s| s.0 >= 2) {
+            let relaxed = p.peek_feasible(&cov, q, from, u, to, true);
+            let exact = p.peek_feasible(&cov, q, from, u, to, false);
+            assert_eq!(
+                relaxed.to_bits(),
+                exact.to_bits(),
+                "seed {seed}, step {q} to {to:?}"
+            );
+        }
+    }
+}
+
+#[test]
 fn a_sequence_that_hovers_over_covered_cells_earns_nothing_for_them() {
     // At j = 1 with a 20 m footprint, consecutive footprints overlap: the
     // second look at a cell in the same sequence is not paid again.

@@ -230,10 +230,24 @@ pub fn orbits(j: i32, cell: f64) -> Vec<[OrbitPath; 2]> {
         .collect()
 }
 
-/// Reusable per-cell coverage counters (one per grid cell).
+/// Reusable per-cell coverage counters (one per grid cell), and the
+/// relaxed pass's window.
 #[derive(Clone, Debug, Default)]
 pub struct Coverage {
     counts: Vec<u8>,
+    window: Window,
+}
+
+/// Every cell's relaxed revenue `w1 p + w2 chi` over the box of cells a
+/// decision's steps after the first can add ([`Problem::fill_window`]),
+/// row-major: the relaxed pass reads each cell many times (the distinct
+/// states' steps overlap), and reads it here, made once, contiguous.
+#[derive(Clone, Debug, Default)]
+struct Window {
+    x0: i32,
+    y0: i32,
+    width: i32,
+    values: Vec<f64>,
 }
 
 impl Coverage {
@@ -414,6 +428,13 @@ impl<'a> Problem<'a> {
     /// run's first index and length.
     #[inline]
     fn for_runs(&self, spans: &[Span], at: Node, mut f: impl FnMut(usize, usize)) {
+        let nx = self.grid.nx as usize;
+        self.for_rows(spans, at, |x, y, len| f(y as usize * nx + x as usize, len));
+    }
+
+    /// [`Problem::for_runs`] with each run's first cell as `(x, y)`.
+    #[inline]
+    fn for_rows(&self, spans: &[Span], at: Node, mut f: impl FnMut(i32, i32, usize)) {
         let (nx, ny) = (self.grid.nx, self.grid.ny);
         for s in spans {
             let y = at.cy + s.dy;
@@ -423,8 +444,47 @@ impl<'a> Problem<'a> {
             let x0 = (at.cx + s.dx).max(0);
             let x1 = (at.cx + s.dx + s.len as i32).min(nx);
             if x0 < x1 {
-                f(y as usize * nx as usize + x0 as usize, (x1 - x0) as usize);
+                f(x0, y, (x1 - x0) as usize);
             }
+        }
+    }
+
+    /// Makes the window the relaxed steps after the first read
+    /// ([`Problem::peek_feasible`]): each cell's `w1 p + w2 chi`, the same
+    /// product and sum as the step's own loop, over the grid's part of the
+    /// box around `nodes` (the steps' destinations) that their added
+    /// spans reach. Call after [`Problem::begin`], before those peeks.
+    pub fn fill_window(&self, cov: &mut Coverage, nodes: impl Iterator<Item = Node>) {
+        let Reward::Search { revenue, table, .. } = &self.reward else {
+            return;
+        };
+        let mut bounds = [i32::MAX, i32::MIN, i32::MAX, i32::MIN];
+        for n in nodes {
+            bounds = [
+                bounds[0].min(n.cx),
+                bounds[1].max(n.cx),
+                bounds[2].min(n.cy),
+                bounds[3].max(n.cy),
+            ];
+        }
+        let w = &mut cov.window;
+        w.values.clear();
+        let [dx0, dx1, dy0, dy1] = table.added_reach;
+        let x0 = bounds[0].saturating_add(dx0).max(0);
+        let x1 = bounds[1].saturating_add(dx1).min(self.grid.nx);
+        let y0 = bounds[2].saturating_add(dy0).max(0);
+        let y1 = bounds[3].saturating_add(dy1).min(self.grid.ny);
+        (w.x0, w.y0, w.width) = (x0, y0, (x1 - x0).max(0));
+        if x0 >= x1 || y0 >= y1 {
+            return;
+        }
+        let [a, b, _] = self.weights;
+        let nx = self.grid.nx as usize;
+        for y in y0..y1 {
+            let start = y as usize * nx + x0 as usize;
+            revenue.each(start, w.width as usize, |_, p, chi| {
+                w.values.push(a * p + b * chi)
+            });
         }
     }
 
@@ -448,17 +508,24 @@ impl<'a> Problem<'a> {
             Reward::Search { revenue, table, .. } => {
                 let spans = self.spans_for(table, q, from, u, to);
                 let counts = &cov.counts;
-                let exact = q == 1 || !relaxed;
-                self.for_runs(spans, to, |start, len| {
-                    if exact {
+                if q == 1 || !relaxed {
+                    self.for_runs(spans, to, |start, len| {
                         let seen = &counts[start..start + len];
                         revenue.each(start, len, |k, p, chi| {
                             gain += ((seen[k] == 0) as u8 as f64) * (a * p + b * chi);
                         });
-                    } else {
-                        revenue.each(start, len, |_, p, chi| gain += a * p + b * chi);
-                    }
-                });
+                    });
+                } else {
+                    // The same values summed in the same order, from the
+                    // window ([`Problem::fill_window`]).
+                    let w = &cov.window;
+                    self.for_rows(spans, to, |x, y, len| {
+                        let at = ((y - w.y0) * w.width + (x - w.x0)) as usize;
+                        for v in &w.values[at..at + len] {
+                            gain += v;
+                        }
+                    });
+                }
             }
             // The other rewards do not read coverage.
             _ => return self.uncovered_gain(q, to),

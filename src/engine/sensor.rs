@@ -108,6 +108,9 @@ pub struct JumpTable {
     /// ring heading `n_prev` by action `u` that the footprint at `n_prev`
     /// (before the move) did not hold, relative to the new cell.
     pub added: Vec<[Vec<Span>; 3]>,
+    /// The box every span of `added` lies in, relative to the new cell:
+    /// `[dx_min, dx_end, dy_min, dy_end]` (`dx_end` and `dy_end` one past).
+    pub added_reach: [i32; 4],
 }
 
 /// Index of ring number `n` in a [`JumpTable`]'s vectors.
@@ -151,6 +154,13 @@ impl JumpTable {
                 (dx as f64 / l, dy as f64 / l)
             })
             .collect();
+        let mut added_reach = [i32::MAX, i32::MIN, i32::MAX, i32::MIN];
+        for s in added.iter().flatten().flatten() {
+            added_reach[0] = added_reach[0].min(s.dx);
+            added_reach[1] = added_reach[1].max(s.dx + s.len as i32);
+            added_reach[2] = added_reach[2].min(s.dy);
+            added_reach[3] = added_reach[3].max(s.dy + 1);
+        }
         JumpTable {
             j,
             offsets,
@@ -159,6 +169,7 @@ impl JumpTable {
             cells,
             spans,
             added,
+            added_reach,
         }
     }
 

@@ -73,7 +73,7 @@ struct Level {
 /// ends near the border or a denied area are never priced. Every priced
 /// gain is the same pure function of the step as when all were priced, so
 /// the values, the search and its work are unchanged.
-fn relaxed_values(problem: &Problem, cov: &Coverage) -> Vec<Level> {
+fn relaxed_values(problem: &Problem, cov: &mut Coverage) -> Vec<Level> {
     let m = problem.m;
     let mut levels: Vec<Level> = (0..=m).map(|_| Level::default()).collect();
     levels[0].nodes.push(problem.root());
@@ -96,6 +96,12 @@ fn relaxed_values(problem: &Problem, cov: &Coverage) -> Vec<Level> {
             }
         }
     }
+    // Steps after the first read the window; they end at depths 2..=m.
+    problem.fill_window(
+        cov,
+        levels.iter().skip(2).flat_map(|l| l.nodes.iter().copied()),
+    );
+    let cov = &*cov;
     levels[m].to_go = vec![0.0; levels[m].nodes.len()];
     for q in (0..m).rev() {
         let (before, after) = levels.split_at_mut(q + 1);
