@@ -442,6 +442,14 @@ impl<'a> Revenue<'a> {
         self.cells.is_empty()
     }
 
+    /// [`Belief::prefetch`] of cell `i`.
+    #[inline]
+    pub fn prefetch(&self, i: usize) {
+        if let Some(cell) = self.cells.get(i) {
+            prefetch(cell);
+        }
+    }
+
     /// The planner's `(1 - zeta) p` of cell `i`.
     pub fn p(&self, i: usize) -> f64 {
         self.cells[i].planned
@@ -473,6 +481,22 @@ impl<'a> Revenue<'a> {
             }
         }
     }
+}
+
+/// Asks the CPU to bring the cache line holding `value` in (x86-64; a
+/// no-op elsewhere).
+#[inline(always)]
+fn prefetch<T>(value: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch is a hint: it never faults, reads nothing into the
+    // program and writes nothing; its address is a live reference's. SSE,
+    // which provides it, is part of every x86-64 CPU.
+    unsafe {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        _mm_prefetch::<_MM_HINT_T0>((value as *const T).cast());
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = value;
 }
 
 /// Cell `index` and its (up to eight) neighbours on a grid of `len`
@@ -1050,6 +1074,17 @@ impl Belief {
     /// `chi` of a cell.
     pub fn chi(&self, index: usize) -> f64 {
         self.chi_at(index)
+    }
+
+    /// Starts loading cell `index` into the cache (a hint; nothing read
+    /// or written changes): a footprint's rows lie a grid row apart, so
+    /// on a large map each is a cache miss, and asking for all of them
+    /// before the first look overlaps the waits instead of queueing them.
+    #[inline]
+    pub fn prefetch(&self, index: usize) {
+        if let Some(cell) = self.cells.get(index) {
+            prefetch(cell);
+        }
     }
 
     /// Looks at a cell.

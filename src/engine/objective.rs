@@ -230,6 +230,10 @@ pub fn orbits(j: i32, cell: f64) -> Vec<[OrbitPath; 2]> {
         .collect()
 }
 
+/// Rows of the window [`Problem::fill_window`] asks the memory for ahead
+/// of the one it reads.
+const AHEAD: i32 = 4;
+
 /// Reusable per-cell coverage counters (one per grid cell), and the
 /// relaxed pass's window.
 #[derive(Clone, Debug, Default)]
@@ -480,8 +484,15 @@ impl<'a> Problem<'a> {
         }
         let [a, b, _] = self.weights;
         let nx = self.grid.nx as usize;
+        // Each row starts a new stream of memory: ask for it rows ahead.
+        for y in y0..(y0 + AHEAD).min(y1) {
+            revenue.prefetch(y as usize * nx + x0 as usize);
+        }
         for y in y0..y1 {
             let start = y as usize * nx + x0 as usize;
+            if y + AHEAD < y1 {
+                revenue.prefetch(start + AHEAD as usize * nx);
+            }
             revenue.each(start, w.width as usize, |_, p, chi| {
                 w.values.push(a * p + b * chi)
             });

@@ -164,6 +164,14 @@ impl Simulation {
             Some(d) => d,
             None => self.draw(i, pose, self.step, &cells),
         };
+        for &(dx, dy) in &cells {
+            let (x, y) = (pose.cx + dx, pose.cy + dy);
+            if self.grid.contains(x, y) {
+                let idx = self.grid.index(x, y);
+                self.uavs[i].belief.prefetch(idx);
+                self.observer.global.prefetch(idx);
+            }
+        }
         for (dx, dy) in cells {
             let (x, y) = (pose.cx + dx, pose.cy + dy);
             if !self.searchable(x, y) {
@@ -239,6 +247,12 @@ impl Simulation {
             .into_owned();
         // A late record is applied where its water is now (`drifting`).
         let (sx, sy) = self.carried(rec.step, pose);
+        for &(dx, dy) in &cells {
+            let (x, y) = (pose.cx + dx + sx, pose.cy + dy + sy);
+            if self.grid.contains(x, y) {
+                self.uavs[r].belief.prefetch(self.grid.index(x, y));
+            }
+        }
         for (dx, dy) in cells {
             let (x, y) = (pose.cx + dx, pose.cy + dy);
             if !self.searchable(x, y) {
