@@ -478,10 +478,12 @@ impl<'a> Problem<'a> {
         let x1 = bounds[1].saturating_add(dx1).min(self.grid.nx);
         let y0 = bounds[2].saturating_add(dy0).max(0);
         let y1 = bounds[3].saturating_add(dy1).min(self.grid.ny);
-        (w.x0, w.y0, w.width) = (x0, y0, (x1 - x0).max(0));
+        // No state past the first step (or no added cell): nothing to read.
         if x0 >= x1 || y0 >= y1 {
+            (w.x0, w.y0, w.width) = (0, 0, 0);
             return;
         }
+        (w.x0, w.y0, w.width) = (x0, y0, x1 - x0);
         let [a, b, _] = self.weights;
         let nx = self.grid.nx as usize;
         // Each row starts a new stream of memory: ask for it rows ahead.
