@@ -445,9 +445,7 @@ impl<'a> Revenue<'a> {
     /// [`Belief::prefetch`] of cell `i`.
     #[inline]
     pub fn prefetch(&self, i: usize) {
-        if let Some(cell) = self.cells.get(i) {
-            prefetch(cell);
-        }
+        prefetch_cell(self.cells, i);
     }
 
     /// The planner's `(1 - zeta) p` of cell `i`.
@@ -480,6 +478,14 @@ impl<'a> Revenue<'a> {
                 }
             }
         }
+    }
+}
+
+/// [`prefetch`] of cell `i` when there is one.
+#[inline(always)]
+fn prefetch_cell(cells: &[Cell], i: usize) {
+    if let Some(cell) = cells.get(i) {
+        prefetch(cell);
     }
 }
 
@@ -1082,9 +1088,7 @@ impl Belief {
     /// before the first look overlaps the waits instead of queueing them.
     #[inline]
     pub fn prefetch(&self, index: usize) {
-        if let Some(cell) = self.cells.get(index) {
-            prefetch(cell);
-        }
+        prefetch_cell(&self.cells, index);
     }
 
     /// Looks at a cell.

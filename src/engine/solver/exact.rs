@@ -97,10 +97,13 @@ fn relaxed_values(problem: &Problem, cov: &mut Coverage) -> Vec<Level> {
         }
     }
     // Steps after the first read the window; they end at depths 2..=m.
-    problem.fill_window(
-        cov,
-        levels.iter().skip(2).flat_map(|l| l.nodes.iter().copied()),
-    );
+    // When no state reaches the horizon nothing is priced, so none is made.
+    if !levels[m].nodes.is_empty() {
+        problem.fill_window(
+            cov,
+            levels.iter().skip(2).flat_map(|l| l.nodes.iter().copied()),
+        );
+    }
     let cov = &*cov;
     levels[m].to_go = vec![0.0; levels[m].nodes.len()];
     for q in (0..m).rev() {
