@@ -555,20 +555,29 @@ fn bench_decision(a: BenchArgs) -> Result<(), CliError> {
     let mut spec = bench::BenchSpec::paper(&a.variant)?;
     spec.repeats = a.repeats.max(1);
     spec.as_paper_mpc = a.as_mpc;
-    if a.horizons.iter().any(|m| !(1..=12).contains(m)) {
-        return Err(CliError::Input("--horizons must lie in 1..=12".into()));
+    if let Some(m) = a.horizons.iter().find(|m| !(1..=12).contains(*m)) {
+        return Err(CliError::Input(format!(
+            "--horizons must lie in 1..=12 (got {m})"
+        )));
     }
-    if a.jumps
-        .iter()
-        .any(|j| !(1..=crate::engine::motion::MAX_JUMP).contains(j))
-    {
-        return Err(CliError::Input("--jumps must lie in 1..=32".into()));
+    let max_jump = crate::engine::motion::MAX_JUMP;
+    if let Some(j) = a.jumps.iter().find(|j| !(1..=max_jump).contains(*j)) {
+        return Err(CliError::Input(format!(
+            "--jumps must lie in 1..={max_jump} (got {j})"
+        )));
     }
     let known = &crate::experiment::bench::SOLVERS;
-    if a.solvers.is_empty() || a.solvers.iter().any(|s| !known.contains(&s.as_str())) {
-        return Err(CliError::Input(
-            "--solvers must name exact, ga or both".into(),
-        ));
+    if a.solvers.is_empty() {
+        return Err(CliError::Input(format!(
+            "--solvers must name at least one of {}",
+            known.join(", ")
+        )));
+    }
+    if let Some(s) = a.solvers.iter().find(|s| !known.contains(&s.as_str())) {
+        return Err(CliError::Input(format!(
+            "--solvers: unknown solver {s:?} (known: {})",
+            known.join(", ")
+        )));
     }
     spec.horizons = a.horizons;
     spec.jumps = a.jumps;

@@ -392,13 +392,19 @@ fn bad_input_exits_3() {
             ["bench-decision", "--horizons", "13"]
                 .map(Into::into)
                 .to_vec(),
-            "--horizons",
+            "--horizons must lie in 1..=12 (got 13)",
         ),
         (
-            ["bench-decision", "--solvers", "simplex"]
+            ["bench-decision", "--jumps", "4,33"]
                 .map(Into::into)
                 .to_vec(),
-            "--solvers",
+            "--jumps must lie in 1..=32 (got 33)",
+        ),
+        (
+            ["bench-decision", "--solvers", "exact,simplex"]
+                .map(Into::into)
+                .to_vec(),
+            "unknown solver \"simplex\" (known: exact, ga)",
         ),
         (
             ["scenarios", "nowhere"].map(Into::into).to_vec(),
