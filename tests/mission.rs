@@ -222,8 +222,14 @@ fn variants_are_merge_patches_and_are_validated() {
 
 /// Replaces the value at a random path of `doc` with `v`.
 fn mutate(doc: &mut Value, path: &[usize], v: Value) {
+    let (pointer, _) = leaf_at(doc, path);
+    *doc.pointer_mut(&pointer).unwrap() = v;
+}
+
+/// The pointer and value a path leads to, as [`mutate`] walks it.
+fn leaf_at(doc: &Value, path: &[usize]) -> (String, Value) {
     let mut pointer = String::new();
-    let mut cur = &*doc;
+    let mut cur = doc;
     for &k in path {
         let (seg, next) = match cur {
             Value::Object(o) if !o.is_empty() => {
@@ -237,7 +243,7 @@ fn mutate(doc: &mut Value, path: &[usize], v: Value) {
         pointer.push_str(&seg);
         cur = next;
     }
-    *doc.pointer_mut(&pointer).unwrap() = v;
+    (pointer, cur.clone())
 }
 
 fn any_json() -> impl Strategy<Value = Value> {
@@ -264,19 +270,88 @@ proptest! {
     ) {
         let mut doc = base();
         mutate(&mut doc, &path, v);
-        match Mission::from_json(&doc.to_string()) {
-            Err(e) => prop_assert!(!e.message.is_empty()),
-            Ok(m) => {
-                let cells = (m.area.width / m.area.cell).ceil() * (m.area.height / m.area.cell).ceil();
-                prop_assert!(cells <= limits::MAX_CELLS as f64);
-                prop_assert!(m.fleet.len() <= limits::MAX_FLEET);
-                prop_assert!(m.duration <= limits::MAX_DURATION);
-                prop_assert!(m.steps() <= limits::MAX_STEPS);
-                let mut short = m.clone();
-                short.duration = short.dt;
-                let mut sim = short.simulation(0).unwrap();
-                sim.step();
+        validated_or_refused(&doc)?;
+    }
+}
+
+/// What [`Mission::from_json`] makes of `doc`: an error with a message,
+/// or a mission within every stated limit whose variants validate or say
+/// why not, and whose first step runs.
+fn validated_or_refused(doc: &Value) -> Result<(), TestCaseError> {
+    match Mission::from_json(&doc.to_string()) {
+        Err(e) => prop_assert!(!e.message.is_empty()),
+        Ok(m) => {
+            let cells = (m.area.width / m.area.cell).ceil() * (m.area.height / m.area.cell).ceil();
+            prop_assert!(cells <= limits::MAX_CELLS as f64);
+            prop_assert!(m.fleet.len() <= limits::MAX_FLEET);
+            prop_assert!(m.duration <= limits::MAX_DURATION);
+            prop_assert!(m.steps() <= limits::MAX_STEPS);
+            for name in m.variants.keys() {
+                if let Err(e) = m.with_variant(name) {
+                    prop_assert!(!e.message.is_empty());
+                }
+            }
+            let mut short = m.clone();
+            short.duration = short.dt;
+            let mut sim = short.simulation(0).unwrap();
+            sim.step();
+        }
+    }
+    Ok(())
+}
+
+/// The other built-in documents, each with what the homogeneous one lacks
+/// (moving denied areas and the endurance variant, drift with a field, a
+/// lon/lat area with holes, segments and a raster variant), shortened where
+/// setting up a run would cost seconds in a debug build.
+fn other_bases() -> Vec<Value> {
+    let mut dynamic = scenarios::document("paper-dynamic").unwrap();
+    let endurance = dynamic["variants"]["endurance"].clone();
+    merge(&mut dynamic, &endurance);
+    let mut sea = scenarios::document("sea-drift").unwrap();
+    sea["drift"]["prior_age"] = json!(40.0);
+    let lake = scenarios::document("lake-search").unwrap();
+    vec![dynamic, sea, lake]
+}
+
+/// A JSON merge patch (RFC 7386), as variants apply.
+fn merge(doc: &mut Value, patch: &Value) {
+    match (doc, patch) {
+        (Value::Object(d), Value::Object(p)) => {
+            for (k, v) in p {
+                if v.is_null() {
+                    d.remove(k);
+                } else {
+                    merge(d.entry(k.clone()).or_insert(Value::Null), v);
+                }
             }
         }
+        (d, p) => *d = p.clone(),
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(96))]
+
+    /// The same on the documents with drift, endurance and geography: an
+    /// error with a message or a mission within the limits that steps.
+    #[test]
+    fn validation_never_panics_on_drift_endurance_and_geography(
+        which in 0usize..3, path in prop::collection::vec(0usize..16, 1..8), v in any_json(),
+        scale in prop_oneof![Just(None), (-3.0f64..30.0).prop_map(Some)]
+    ) {
+        let mut doc = other_bases().swap_remove(which);
+        match scale {
+            // Scaling the number the path leads to (when it leads to one)
+            // keeps most documents valid and moves the engine's inputs.
+            Some(f) => {
+                let (pointer, leaf) = leaf_at(&doc, &path);
+                if let Some(x) = leaf.as_f64() {
+                    *doc.pointer_mut(&pointer).unwrap() = json!(x * f);
+                }
+            }
+            None => mutate(&mut doc, &path, v),
+        }
+        validated_or_refused(&doc)?;
     }
 }
