@@ -3,7 +3,7 @@
 use proptest::prelude::*;
 use serde_json::{Value, json};
 
-use uavsearch::mission::{Mission, limits, scenarios};
+use uavsearch::mission::{Mission, limits, merge_patch, scenarios};
 
 fn base() -> Value {
     let mut doc = scenarios::document("paper-homogeneous").unwrap();
@@ -222,12 +222,12 @@ fn variants_are_merge_patches_and_are_validated() {
 
 /// Replaces the value at a random path of `doc` with `v`.
 fn mutate(doc: &mut Value, path: &[usize], v: Value) {
-    let (pointer, _) = leaf_at(doc, path);
-    *doc.pointer_mut(&pointer).unwrap() = v;
+    *doc.pointer_mut(&pointer_at(doc, path)).unwrap() = v;
 }
 
-/// The pointer and value a path leads to, as [`mutate`] walks it.
-fn leaf_at(doc: &Value, path: &[usize]) -> (String, Value) {
+/// The JSON pointer a path of indices leads to: at each level the key or
+/// element the index picks (modulo the length), down to a leaf.
+fn pointer_at(doc: &Value, path: &[usize]) -> String {
     let mut pointer = String::new();
     let mut cur = doc;
     for &k in path {
@@ -243,7 +243,7 @@ fn leaf_at(doc: &Value, path: &[usize]) -> (String, Value) {
         pointer.push_str(&seg);
         cur = next;
     }
-    (pointer, cur.clone())
+    pointer
 }
 
 fn any_json() -> impl Strategy<Value = Value> {
@@ -300,33 +300,25 @@ fn validated_or_refused(doc: &Value) -> Result<(), TestCaseError> {
     Ok(())
 }
 
-/// The other built-in documents, each with what the homogeneous one lacks
-/// (moving denied areas and the endurance variant, drift with a field, a
-/// lon/lat area with holes, segments and a raster variant), shortened where
-/// setting up a run would cost seconds in a debug build.
-fn other_bases() -> Vec<Value> {
-    let mut dynamic = scenarios::document("paper-dynamic").unwrap();
-    let endurance = dynamic["variants"]["endurance"].clone();
-    merge(&mut dynamic, &endurance);
-    let mut sea = scenarios::document("sea-drift").unwrap();
-    sea["drift"]["prior_age"] = json!(40.0);
-    let lake = scenarios::document("lake-search").unwrap();
-    vec![dynamic, sea, lake]
-}
-
-/// A JSON merge patch (RFC 7386), as variants apply.
-fn merge(doc: &mut Value, patch: &Value) {
-    match (doc, patch) {
-        (Value::Object(d), Value::Object(p)) => {
-            for (k, v) in p {
-                if v.is_null() {
-                    d.remove(k);
-                } else {
-                    merge(d.entry(k.clone()).or_insert(Value::Null), v);
-                }
-            }
+/// One of the other built-in documents, each with what the homogeneous
+/// one lacks: 0 moving denied areas and the endurance variant, 1 drift
+/// with a field (its prior aged 40 s, not 30 minutes, so that setting up
+/// a run stays cheap in a debug build), 2 a lon/lat area with holes,
+/// segments and a raster variant.
+fn other_base(which: usize) -> Value {
+    match which {
+        0 => {
+            let mut dynamic = scenarios::document("paper-dynamic").unwrap();
+            let endurance = dynamic["variants"]["endurance"].clone();
+            merge_patch(&mut dynamic, &endurance);
+            dynamic
         }
-        (d, p) => *d = p.clone(),
+        1 => {
+            let mut sea = scenarios::document("sea-drift").unwrap();
+            sea["drift"]["prior_age"] = json!(40.0);
+            sea
+        }
+        _ => scenarios::document("lake-search").unwrap(),
     }
 }
 
@@ -340,13 +332,13 @@ proptest! {
         which in 0usize..3, path in prop::collection::vec(0usize..16, 1..8), v in any_json(),
         scale in prop_oneof![Just(None), (-3.0f64..30.0).prop_map(Some)]
     ) {
-        let mut doc = other_bases().swap_remove(which);
+        let mut doc = other_base(which);
         match scale {
             // Scaling the number the path leads to (when it leads to one)
             // keeps most documents valid and moves the engine's inputs.
             Some(f) => {
-                let (pointer, leaf) = leaf_at(&doc, &path);
-                if let Some(x) = leaf.as_f64() {
+                let pointer = pointer_at(&doc, &path);
+                if let Some(x) = doc.pointer(&pointer).and_then(Value::as_f64) {
                     *doc.pointer_mut(&pointer).unwrap() = json!(x * f);
                 }
             }
