@@ -292,7 +292,18 @@ fn simulate(a: SimulateArgs) -> Result<(), CliError> {
     let m = experiment::resolve(&mission, a.variant.as_deref(), a.duration)?;
     let started = std::time::Instant::now();
     let pb = bar(m.steps() as u64);
-    let out = m.simulation(a.seed)?.run_observed(|sim| {
+    let sim = m.simulation(a.seed)?;
+    // Moving areas' positions go into --out, one list per record.
+    let track_areas = a.out.is_some() && sim.world().areas.iter().any(|a| !a.is_static());
+    let mut areas = Vec::new();
+    let mut note_areas = |sim: &crate::engine::sim::Simulation| {
+        if track_areas {
+            areas.push(crate::server::frame::areas(sim));
+        }
+    };
+    note_areas(&sim);
+    let out = sim.run_observed(|sim| {
+        note_areas(sim);
         if sim.step_index() % 50 == 0 {
             pb.set_position(sim.step_index() as u64);
         }
@@ -304,7 +315,11 @@ fn simulate(a: SimulateArgs) -> Result<(), CliError> {
         std::fs::write(p, crate::server::export::series_csv(&out.series)).map_err(write_err(p))?;
     }
     if let Some(p) = &a.out {
-        write_json(p, &crate::protocol::RunDocument::from(out))?;
+        let doc = crate::protocol::RunDocument {
+            areas,
+            ..crate::protocol::RunDocument::from(out)
+        };
+        write_json(p, &doc)?;
     }
     Ok(())
 }

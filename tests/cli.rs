@@ -13,6 +13,18 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
+/// Runs `cmd` (which writes `--out path`) to success and reads what it
+/// wrote.
+fn written_json(cmd: &mut Command, path: &std::path::Path) -> serde_json::Value {
+    let out = cmd.arg("--out").arg(path).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
 #[test]
 fn simulate_writes_json_and_csv_and_prints_a_summary() {
     let dir = scratch("simulate");
@@ -90,11 +102,64 @@ fn simulate_writes_json_and_csv_and_prints_a_summary() {
         assert!(uav.get(key).is_some(), "uavs.{key}");
     }
     assert_eq!(uav["type"], "fixed_wing");
+    // paper-homogeneous's areas stay where the mission puts them.
+    assert!(run.get("areas").is_none());
     let csv = std::fs::read_to_string(&csv).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines.len(), 62);
     assert!(lines[0].starts_with("step,t,uncertainty,residual_probability"));
     assert_eq!(lines[0].split(',').count(), lines[5].split(',').count());
+}
+
+#[test]
+fn simulate_out_holds_where_moving_areas_were_at_every_record() {
+    let dir = scratch("areas");
+    let json = dir.join("run.json");
+    let run = written_json(
+        bin()
+            .args(["simulate", "--scenario", "paper-dynamic", "--variant", "S1"])
+            .args(["--seed", "4", "--duration", "40"]),
+        &json,
+    );
+    let series = run["series"].as_array().unwrap();
+    let areas = run["areas"].as_array().unwrap();
+    assert_eq!(areas.len(), series.len());
+    // The engine's own world, stepped to each record's time.
+    let mission = uavsearch::mission::scenarios::scenario("paper-dynamic").unwrap();
+    let m = uavsearch::experiment::resolve(&mission, Some("S1"), Some(40.0)).unwrap();
+    let sim = m.simulation(4).unwrap();
+    let world = &sim.world().areas;
+    let cm = |v: f64| (v * 100.0).round() / 100.0;
+    for (record, at) in series.iter().zip(areas) {
+        let t = record["t"].as_f64().unwrap();
+        let at = at.as_array().unwrap();
+        assert_eq!(at.len(), world.len(), "t = {t}");
+        for (a, truth) in at.iter().zip(world) {
+            assert_eq!(a["id"], truth.id);
+            let shape = &a["shape"];
+            match truth.geometry_at(t) {
+                uavsearch::engine::threat::Geometry::Circle { x, y, radius } => {
+                    assert_eq!(shape["kind"], "circle", "area {}", truth.id);
+                    for (k, v) in [("x", x), ("y", y), ("radius", radius)] {
+                        assert_eq!(
+                            shape[k].as_f64(),
+                            Some(cm(v)),
+                            "area {} {k} at {t}",
+                            truth.id
+                        );
+                    }
+                }
+                uavsearch::engine::threat::Geometry::Polygon { points } => {
+                    let got: Vec<[f64; 2]> =
+                        serde_json::from_value(shape["points"].clone()).unwrap();
+                    let want: Vec<[f64; 2]> = points.iter().map(|p| [cm(p[0]), cm(p[1])]).collect();
+                    assert_eq!(got, want, "area {} at {t}", truth.id);
+                }
+            }
+        }
+    }
+    // They moved: the first record's areas are not the last one's.
+    assert_ne!(areas[0], areas[areas.len() - 1]);
 }
 
 #[test]
@@ -154,8 +219,8 @@ fn experiment_writes_mean_curves_and_summaries() {
 fn bench_decision_writes_rows() {
     let dir = scratch("bench");
     let json = dir.join("bench.json");
-    let out = bin()
-        .args([
+    let b = written_json(
+        bin().args([
             "bench-decision",
             "--repeats",
             "1",
@@ -163,17 +228,9 @@ fn bench_decision_writes_rows() {
             "4",
             "--jumps",
             "2,8",
-        ])
-        .arg("--out")
-        .arg(&json)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        ]),
+        &json,
     );
-    let b: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     let rows = b["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 4);
     for r in rows {
@@ -185,14 +242,12 @@ fn bench_decision_writes_rows() {
     assert_eq!(rows[0]["solver"], "exact");
     assert_eq!(rows[3]["solver"], "ga");
     // One solver alone.
-    let out = bin()
-        .args(["bench-decision", "--repeats", "1", "--horizons", "4"])
-        .args(["--jumps", "2", "--solvers", "ga", "--out"])
-        .arg(&json)
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let b: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let b = written_json(
+        bin()
+            .args(["bench-decision", "--repeats", "1", "--horizons", "4"])
+            .args(["--jumps", "2", "--solvers", "ga"]),
+        &json,
+    );
     let rows = b["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 1);
     assert_eq!(rows[0]["solver"], "ga");

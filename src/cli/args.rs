@@ -171,7 +171,8 @@ pub struct SimulateArgs {
     /// Override the mission's duration, seconds.
     #[arg(long)]
     pub duration: Option<f64>,
-    /// Write the summary, series and events as JSON.
+    /// Write the summary, series and events as JSON (with where the denied
+    /// areas were at every step, when one moves).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Write the per-step series as CSV.

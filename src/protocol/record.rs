@@ -6,6 +6,7 @@
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
+use super::frames::AreaState;
 use crate::engine::metrics::{DecisionTimes, Event, StepRecord, Summary, UavStep};
 use crate::engine::sim::RunOutput;
 
@@ -127,6 +128,11 @@ pub struct RunDocument {
     pub summary: TimedSummary,
     pub series: Vec<TimedRecord>,
     pub events: Vec<Event>,
+    /// Where the denied areas were at each record of `series` (one list
+    /// per record, as the stream's frames give them), when one of them
+    /// moves; absent when every area stays where the mission puts it.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub areas: Vec<Vec<AreaState>>,
 }
 
 impl From<RunOutput> for RunDocument {
@@ -144,6 +150,7 @@ impl From<RunOutput> for RunDocument {
                 .map(|(r, ms)| TimedRecord::new(r, ms))
                 .collect(),
             events: out.events,
+            areas: Vec::new(),
         }
     }
 }

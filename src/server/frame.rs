@@ -104,8 +104,9 @@ fn cm(v: f64) -> f64 {
     (v * 100.0).round() / 100.0
 }
 
-/// The denied areas where they are now, to the centimetre.
-fn areas(sim: &Simulation) -> Vec<AreaState> {
+/// The denied areas where they are now, to the centimetre (the stream's
+/// frames and `simulate --out`).
+pub fn areas(sim: &Simulation) -> Vec<AreaState> {
     let t = sim.time();
     sim.world()
         .areas
