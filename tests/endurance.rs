@@ -71,19 +71,13 @@ fn check_batteries(m: &Mission, out: &RunOutput, label: &str) {
                 } => {
                     assert!(*endurance >= 0.0);
                     assert!(!emergency, "{label}: UAV {id} landed away from home");
-                    // Within (lo + 1) r sqrt 2 of home, `lo` the type's
-                    // smallest jump.
-                    let t = &m.vehicle_types[&e.vehicle_type];
-                    let (lo, _) = uavsearch::engine::motion::usable_jumps(
-                        t.speed_min,
-                        t.speed_max,
-                        t.accel_max,
-                        m.area.cell,
-                        m.dt,
-                    )
-                    .unwrap();
-                    let d = (x - launch.0).hypot(y - launch.1);
-                    let radius = (lo as f64 + 1.0) * m.area.cell * 2f64.sqrt();
+                    // Within the landing radius of home: its launch point
+                    // or a landing site.
+                    let d = std::iter::once(launch)
+                        .chain(m.landing_sites.iter().map(|p| (p.x, p.y)))
+                        .map(|h| (x - h.0).hypot(y - h.1))
+                        .fold(f64::INFINITY, f64::min);
+                    let radius = landing_radius(m, &e.vehicle_type);
                     assert!(
                         d <= radius + 1e-9,
                         "{label}: landed {d} m from home, radius {radius}"
@@ -180,6 +174,137 @@ fn rotors_come_home_round_the_wall_swap_and_fly_again() {
     }
 }
 
+/// The landing radius of vehicle type `name`: `(lo + 1) r sqrt 2`, `lo`
+/// its smallest jump.
+fn landing_radius(m: &Mission, name: &str) -> f64 {
+    let t = &m.vehicle_types[name];
+    let (lo, _) = uavsearch::engine::motion::usable_jumps(
+        t.speed_min,
+        t.speed_max,
+        t.accel_max,
+        m.area.cell,
+        m.dt,
+    )
+    .unwrap();
+    (lo as f64 + 1.0) * m.area.cell * 2f64.sqrt()
+}
+
+/// Each landing of UAV `id`: where, and whether an emergency.
+fn landings(out: &RunOutput, id: u32) -> Vec<((f64, f64), bool)> {
+    out.events
+        .iter()
+        .filter_map(|e| match e.kind {
+            EventKind::Landed {
+                uav,
+                x,
+                y,
+                emergency,
+                ..
+            } if uav == id => Some(((x, y), emergency)),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn a_landing_site_beyond_the_wall_takes_the_returns_from_beyond_it() {
+    // The walled mission's rotors search east of the wall and land west
+    // of it; a landing site east of it is the quicker place from there.
+    let mut m = common::walled(220.0, 700.0);
+    let site = (1000.0, 400.0);
+    m.landing_sites = vec![uavsearch::mission::Point {
+        x: site.0,
+        y: site.1,
+    }];
+    m.validate().unwrap();
+    let radius = landing_radius(&m, "rotor");
+    let mut at_site = 0;
+    for seed in [1, 2, 3] {
+        let out = m.simulation(seed).unwrap().run();
+        let label = format!("seed {seed}");
+        check_batteries(&m, &out, &label);
+        for (k, e) in out.events.iter().enumerate() {
+            let EventKind::ReturnStarted { uav, .. } = e.kind else {
+                continue;
+            };
+            let from = &out.series[e.step as usize].uavs[uav as usize - 1];
+            if from.x <= 760.0 {
+                continue;
+            }
+            // A return from beyond the wall lands at the site.
+            let landed = out.events[k..].iter().find_map(|l| match l.kind {
+                EventKind::Landed { uav: u, x, y, .. } if u == uav => Some((x, y)),
+                _ => None,
+            });
+            if let Some((x, y)) = landed {
+                let d = (x - site.0).hypot(y - site.1);
+                assert!(
+                    d <= radius + 1e-9,
+                    "{label}: UAV {uav} turned home at ({}, {}) and landed at ({x}, {y}), {d} m from the site",
+                    from.x,
+                    from.y
+                );
+                at_site += 1;
+            }
+        }
+        // A vehicle that landed at the site takes off from there.
+        for (k, e) in out.events.iter().enumerate() {
+            let EventKind::Relaunched { uav } = e.kind else {
+                continue;
+            };
+            let before = &out.series[e.step as usize - 1].uavs[uav as usize - 1];
+            let landed_at = out.events[..k]
+                .iter()
+                .rev()
+                .find_map(|l| match l.kind {
+                    EventKind::Landed { uav: u, x, y, .. } if u == uav => Some((x, y)),
+                    _ => None,
+                })
+                .expect("landed before it took off");
+            assert_eq!((before.x, before.y), landed_at, "{label}: UAV {uav}");
+        }
+    }
+    assert!(at_site >= 3, "only {at_site} landings at the site");
+}
+
+#[test]
+fn a_rotor_whose_home_an_area_stands_over_lands_at_a_landing_site() {
+    // The third rotor's launch point under a standing area it knows from
+    // the start: without somewhere else to land it runs its battery down
+    // beside it; with a landing site it lands there.
+    let mut m = common::walled(160.0, 400.0);
+    m.fleet[2].launch = Some(uavsearch::mission::Point { x: 300.0, y: 400.0 });
+    m.denied_areas.push(
+        serde_json::from_value(
+            json!({"shape": {"kind": "circle", "x": 300, "y": 400, "radius": 40}}),
+        )
+        .unwrap(),
+    );
+    m.validate().unwrap();
+    let without = m.simulation(1).unwrap().run();
+    let l = landings(&without, 3);
+    assert!(
+        !l.is_empty() && l.iter().all(|(_, emergency)| *emergency),
+        "{l:?}"
+    );
+    let site = (300.0, 200.0);
+    m.landing_sites = vec![uavsearch::mission::Point {
+        x: site.0,
+        y: site.1,
+    }];
+    m.validate().unwrap();
+    let out = m.simulation(1).unwrap().run();
+    assert_eq!(out.summary.constraint_violations, 0, "{:?}", out.events);
+    let l = landings(&out, 3);
+    assert_eq!(l.len(), 1, "{l:?}");
+    let ((x, y), emergency) = l[0];
+    assert!(!emergency);
+    assert!(
+        (x - site.0).hypot(y - site.1) <= landing_radius(&m, "rotor") + 1e-9,
+        "{l:?}"
+    );
+}
+
 #[test]
 fn the_time_home_estimate_covers_the_flight_home() {
     // Each return's estimate against the time the flight home took.
@@ -229,6 +354,21 @@ fn paper_dynamic_on_batteries_returns_and_relaunches_without_violation() {
     let m = common::resolved("paper-dynamic", Some("endurance"), 500.0);
     let out = m.simulation(11).unwrap().run();
     check_batteries_rotors(&m, &out);
+    // With the two pads: the same, and some rotors land on them.
+    let m = common::resolved("paper-dynamic", Some("endurance-sites"), 500.0);
+    assert_eq!(m.landing_sites.len(), 2);
+    let out = m.simulation(11).unwrap().run();
+    check_batteries_rotors(&m, &out);
+    let radius = landing_radius(&m, "rotor");
+    let on_pads = (1..=5)
+        .flat_map(|id| landings(&out, id))
+        .filter(|((x, y), _)| {
+            m.landing_sites
+                .iter()
+                .any(|p| (x - p.x).hypot(y - p.y) <= radius + 1e-9)
+        })
+        .count();
+    assert!(on_pads >= 2, "{on_pads} landings on the pads");
 }
 
 /// Moving areas over and near home: a returning rotor flies its way home
@@ -336,6 +476,36 @@ fn bad_batteries_are_refused_with_the_field_named() {
         // 60 s batteries (40 s above the reserve: 800 m at 20 m/s).
         v["vehicle_types"]["rotor"]["endurance"] = json!(60);
         merge(&mut v["fleet"][2], &patch);
+        assert_refused(&v, &patch, field);
+    }
+    // Landing sites: out of the area, not numbers, too many, or where
+    // nothing lands.
+    let many: Vec<_> = (0..33).map(|k| json!({"x": 10 + k, "y": 10})).collect();
+    let site_cases = [
+        (
+            json!({"landing_sites": [{"x": 100, "y": 100}, {"x": 1700, "y": 100}]}),
+            "landing_sites[1]",
+        ),
+        (json!({"landing_sites": [{"x": 100}]}), "landing_sites"),
+        (json!({"landing_sites": many}), "landing_sites"),
+        (
+            json!({
+                "landing_sites": [{"x": 100, "y": 100}],
+                "vehicle_types": {
+                    "rotor": {"endurance": null, "reserve": null},
+                    "relay": {"endurance": null, "reserve": null}
+                },
+                "fleet": [
+                    {"type": "rotor", "x": 100, "y": 350},
+                    {"type": "relay", "x": 150, "y": 300}
+                ]
+            }),
+            "landing_sites",
+        ),
+    ];
+    for (patch, field) in site_cases {
+        let mut v = doc.clone();
+        merge(&mut v, &patch);
         assert_refused(&v, &patch, field);
     }
 }

@@ -301,7 +301,8 @@ fn validated_or_refused(doc: &Value) -> Result<(), TestCaseError> {
 }
 
 /// One of the other built-in documents, each with what the homogeneous
-/// one lacks: 0 moving denied areas and the endurance variant, 1 drift
+/// one lacks: 0 moving denied areas and the endurance variant with its
+/// landing sites (`endurance-sites`), 1 drift
 /// with a field (its prior aged 40 s, not 30 minutes, so that setting up
 /// a run stays cheap in a debug build), 2 a lon/lat area with holes,
 /// segments and a raster variant.
@@ -309,7 +310,7 @@ fn other_base(which: usize) -> Value {
     match which {
         0 => {
             let mut dynamic = scenarios::document("paper-dynamic").unwrap();
-            let endurance = dynamic["variants"]["endurance"].clone();
+            let endurance = dynamic["variants"]["endurance-sites"].clone();
             merge_patch(&mut dynamic, &endurance);
             dynamic
         }

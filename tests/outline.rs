@@ -507,6 +507,20 @@ fn positions_may_be_given_in_lon_lat_and_are_projected_into_the_frame() {
         .with_variant("east")
         .unwrap();
     assert_eq!((v.fleet[0].x, v.fleet[0].y), at(10.035, 46.003));
+    // Landing sites too (for a type with an endurance); one outside the
+    // boundary, in its notch, is refused by name.
+    let mut sites = doc.clone();
+    sites["vehicle_types"]["rotor"]["endurance"] = json!(900);
+    sites["landing_sites"] = json!([{"x": 100.0, "y": 100.0}, {"lon": 10.026, "lat": 46.002}]);
+    let m = Mission::from_json(&sites.to_string()).unwrap_or_else(|e| panic!("{e:?}"));
+    assert_eq!(
+        (m.landing_sites[1].x, m.landing_sites[1].y),
+        at(10.026, 46.002)
+    );
+    sites["landing_sites"][0] = json!({"lon": 10.02, "lat": 46.025});
+    let (f, msg) = error_of(&sites);
+    assert_eq!(f, "landing_sites[0]");
+    assert!(msg.contains("boundary"), "{msg}");
 
     let mut both = doc.clone();
     both["fleet"][0]["x"] = json!(10.0);

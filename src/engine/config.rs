@@ -50,6 +50,9 @@ pub struct Config {
     pub vehicle_types: Vec<VehicleType>,
     /// One entry per UAV; UAV ids are 1-based in this order.
     pub fleet: Vec<FleetEntry>,
+    /// Where a vehicle with an endurance may land besides its own
+    /// `launch`, metres.
+    pub landing_sites: Vec<(f64, f64)>,
     pub comms: Comms,
     pub solver: Solver,
     pub planner: Planner,

@@ -284,6 +284,39 @@ pub fn way_home(
     }
 }
 
+/// How much quicker another place to land must be before a returning
+/// vehicle turns to it from the one it is flying to: without it, two
+/// places about as far could take turns as a moving area shifts the ways.
+pub const SWITCH_SHARE: f64 = 0.2;
+
+/// Which of the places to land a vehicle heads for, given each one's way
+/// as `(blocked, seconds)`: the quickest of those whose way keeps clear
+/// (of all when none does), the first on a tie; a vehicle already heading
+/// for `aim` keeps it unless that way became blocked while another is
+/// clear, or another is more than [`SWITCH_SHARE`] quicker.
+pub fn choose_home(ways: &[(bool, f64)], aim: Option<usize>) -> usize {
+    let rank = |&(blocked, t): &(bool, f64)| (blocked, t);
+    let best = (0..ways.len())
+        .min_by(|&a, &b| {
+            let (ra, rb) = (rank(&ways[a]), rank(&ways[b]));
+            ra.0.cmp(&rb.0).then(ra.1.total_cmp(&rb.1)).then(a.cmp(&b))
+        })
+        .expect("a vehicle has somewhere to land");
+    match aim {
+        Some(k) if k < ways.len() => {
+            let (kept, best_way) = (ways[k], ways[best]);
+            let lost_its_way = kept.0 && !best_way.0;
+            let much_quicker = best_way.0 == kept.0 && best_way.1 < (1.0 - SWITCH_SHARE) * kept.1;
+            if lost_its_way || much_quicker {
+                best
+            } else {
+                k
+            }
+        }
+        _ => best,
+    }
+}
+
 /// A vehicle's limits on the jump grid, for the time home.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Cruise {
@@ -608,6 +641,28 @@ mod tests {
         assert_eq!(along(&w, 600.0), (300.0, 500.0));
         assert_eq!(along(&w, 5000.0), (300.0, 1000.0));
         assert_eq!(along(&w, 0.0), (0.0, 0.0));
+    }
+
+    #[test]
+    fn the_quickest_clear_way_is_chosen_and_kept_within_the_switch_share() {
+        // The quickest clear way, a blocked one never before a clear one.
+        assert_eq!(
+            choose_home(&[(false, 90.0), (false, 40.0), (true, 10.0)], None),
+            1
+        );
+        assert_eq!(choose_home(&[(true, 30.0), (true, 20.0)], None), 1);
+        // A tie: the first (the vehicle's own launch point).
+        assert_eq!(choose_home(&[(false, 40.0), (false, 40.0)], None), 0);
+        // Heading for 0 at 50 s: 41 s elsewhere is within 20 % (40 s is
+        // the line), 39 s is not.
+        assert_eq!(choose_home(&[(false, 50.0), (false, 41.0)], Some(0)), 0);
+        assert_eq!(choose_home(&[(false, 50.0), (false, 39.0)], Some(0)), 1);
+        // Its way blocked while another is clear: it turns, however far.
+        assert_eq!(choose_home(&[(true, 5.0), (false, 400.0)], Some(0)), 1);
+        // Every way blocked: the same rule among them.
+        assert_eq!(choose_home(&[(true, 50.0), (true, 45.0)], Some(0)), 0);
+        // An aim past the end (sites gone) falls back to the best.
+        assert_eq!(choose_home(&[(false, 50.0)], Some(3)), 0);
     }
 
     #[test]

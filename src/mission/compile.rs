@@ -76,6 +76,7 @@ impl Mission {
                     turnaround: e.turnaround.unwrap_or(DEFAULT_TURNAROUND),
                 })
                 .collect(),
+            landing_sites: self.landing_sites.iter().map(|p| (p.x, p.y)).collect(),
             comms: config::Comms {
                 ideal: self.comms.mode == CommsMode::Ideal,
                 history: self.comms.history,

@@ -32,6 +32,8 @@ pub const MAX_DT: f64 = 10.0;
 /// Priors, denied areas, vertices per polygon, explicit targets.
 pub const MAX_PRIORS: usize = 1_000;
 pub const MAX_DENIED_AREAS: usize = 256;
+/// Landing sites besides the vehicles' own launch points.
+pub const MAX_LANDING_SITES: usize = 32;
 pub const MAX_POLYGON_POINTS: usize = 64;
 pub const MAX_TARGETS: usize = 1_000;
 /// History length `H` of a message package.

@@ -113,6 +113,11 @@ pub struct Mission {
     pub vehicle_types: BTreeMap<String, VehicleType>,
     /// One entry per UAV; UAV ids are 1-based in this order.
     pub fleet: Vec<FleetEntry>,
+    /// Where a vehicle with an `endurance` may also land (a pad, a ship, a
+    /// shore base), besides its own `launch`: it turns home for the
+    /// quickest of them and relaunches where it landed.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub landing_sites: Vec<Point>,
     #[serde(default)]
     pub comms: Comms,
     #[serde(default)]

@@ -403,6 +403,20 @@ impl Mission {
                 }
             }
         }
+        for (k, p) in self.landing_sites.iter().enumerate() {
+            let barred = self.vehicle_types.iter().find(|(_, t)| {
+                t.endurance.is_some() && !outline.flies(&grid, p.x, p.y, t.altitude)
+            });
+            if let Some((name, _)) = barred {
+                return Err(MissionError::new(
+                    format!("landing_sites[{k}]"),
+                    format!(
+                        "({:.1}, {:.1}) m is outside the area's boundary or in a hole vehicle type {name:?} may not fly over",
+                        p.x, p.y
+                    ),
+                ));
+            }
+        }
         if let super::Targets::Explicit { positions } = &self.targets {
             for (i, p) in positions.iter().enumerate() {
                 if !outline.searches(&grid, p.x, p.y) {
@@ -613,6 +627,9 @@ pub(super) fn resolve_positions(doc: &mut serde_json::Value) -> Result<bool, Mis
     for i in each(doc, "/fleet") {
         points.push(format!("/fleet/{i}"));
         points.push(format!("/fleet/{i}/launch"));
+    }
+    for i in each(doc, "/landing_sites") {
+        points.push(format!("/landing_sites/{i}"));
     }
     for i in each(doc, "/targets/positions") {
         points.push(format!("/targets/positions/{i}"));

@@ -26,7 +26,9 @@
 //!   base mission is the heterogeneous one (S3); `S1` and `S2` drop the
 //!   fixed-wing, with ideal and range-limited communication; `endurance`
 //!   is S3 with the rotors on batteries of 300 s (60 s reserve) that land
-//!   where they started and fly again after a 60 s swap.
+//!   where they started and fly again after a 60 s swap;
+//!   `endurance-sites` gives them two more pads, at (1000, 60) and
+//!   (1000, 740).
 //!
 //! - `sea-drift`: a person in the water, 8 x 4 km of sea in 20 m cells.
 //!   Last seen 30 minutes before the search starts at a position known to
@@ -228,6 +230,12 @@ fn dynamic() -> Value {
             "endurance": {
                 "vehicle_types": {"rotor": {"endurance": 300, "reserve": 60}},
                 "fleet": on_batteries
+            },
+            // The same with two more pads, mid-way along the long edges.
+            "endurance-sites": {
+                "vehicle_types": {"rotor": {"endurance": 300, "reserve": 60}},
+                "fleet": on_batteries,
+                "landing_sites": [{"x": 1000, "y": 60}, {"x": 1000, "y": 740}]
             }
         }))
     })

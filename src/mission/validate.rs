@@ -95,6 +95,7 @@ impl Mission {
         self.check_targets()?;
         self.check_denied_areas()?;
         self.check_vehicles(cells as usize)?;
+        self.check_landing_sites()?;
         self.check_drift()?;
         let outline = self.check_boundary()?;
         self.check_segments(outline.as_ref())?;
@@ -405,6 +406,25 @@ impl Mission {
             non_negative(&format!("{f}.lost_at"), t)?;
         }
         self.check_battery(&f, e)
+    }
+
+    /// The landing sites: in the area, at most [`MAX_LANDING_SITES`], and
+    /// only when a vehicle type has an endurance (nothing else lands).
+    fn check_landing_sites(&self) -> Check {
+        if self.landing_sites.is_empty() {
+            return Ok(());
+        }
+        at_most("landing_sites", self.landing_sites.len(), MAX_LANDING_SITES)?;
+        if !self.vehicle_types.values().any(|t| t.endurance.is_some()) {
+            return Err(MissionError::new(
+                "landing_sites",
+                "no vehicle type has an endurance: nothing lands",
+            ));
+        }
+        for (k, p) in self.landing_sites.iter().enumerate() {
+            self.inside(&format!("landing_sites[{k}]"), p.x, p.y)?;
+        }
+        Ok(())
     }
 
     /// A fleet entry's landing, relaunch and turnaround: only for a type

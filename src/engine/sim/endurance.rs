@@ -4,6 +4,11 @@
 //! home under the same limits (sensing on the way), lands, and takes off
 //! again `turnaround` seconds later when its fleet entry says so.
 //!
+//! Home is the vehicle's launch point or one of the mission's landing
+//! sites, whichever is quickest ([`homing::choose_home`]: a place an area
+//! stands over counts as blocked while it does, and a returning vehicle
+//! keeps the place it flies to unless another becomes much quicker); it
+//! lands at any of them it reaches and takes off from where it landed.
 //! The time home is [`homing::Cruise::time_home`] of the shortest way
 //! around the known areas ([`homing::way_home`]). A vehicle keeps
 //! searching one more step only if, after that step, what remains would
@@ -55,6 +60,9 @@ pub(super) struct Battery {
     relaunch_at: Option<f64>,
     /// The last time home computed: step, seconds, known areas then.
     estimate: Option<(u32, f64, usize)>,
+    /// Where a returning vehicle is heading: 0 its launch point, `k + 1`
+    /// the mission's landing site `k`.
+    aim: Option<usize>,
 }
 
 impl Battery {
@@ -77,6 +85,7 @@ impl Battery {
             },
             relaunch_at: None,
             estimate: None,
+            aim: None,
         }
     }
 
@@ -179,16 +188,87 @@ impl Simulation {
         areas.iter().all(|(g, extra)| g.distance(at) > room + extra)
     }
 
-    /// UAV `i`'s way home from where it is.
-    fn way_home(&self, i: usize, areas: &[(crate::engine::threat::Geometry, f64)]) -> Way {
+    /// Where UAV `i` may land: its launch point, then the mission's
+    /// landing sites.
+    fn homes(&self, i: usize) -> impl Iterator<Item = (f64, f64)> + '_ {
+        let b = self.uavs[i].battery.as_ref().expect("a battery");
+        std::iter::once(b.launch).chain(self.config.landing_sites.iter().copied())
+    }
+
+    /// UAV `i`'s way home from where it is, to the place
+    /// [`homing::choose_home`] picks (staying with `aim`), and the time it
+    /// needs: the place's index in [`Self::homes`], the way, the seconds.
+    /// Places are tried nearest first, and one whose straight line alone
+    /// takes longer than a clear way already found is not routed: no way
+    /// there can be quicker than its straight line.
+    fn way_home(
+        &self,
+        i: usize,
+        areas: &[(crate::engine::threat::Geometry, f64)],
+        aim: Option<usize>,
+    ) -> (usize, Way, f64) {
+        let cruise = self.cruise(i);
+        let homes: Vec<(f64, f64)> = self.homes(i).collect();
+        if homes.len() == 1 {
+            let way = self.way_to(i, homes[0], areas);
+            let need = cruise.time_home(&way);
+            return (0, way, need);
+        }
         let u = &self.uavs[i];
-        let b = u.battery.as_ref().expect("a battery");
+        let at = self.grid.centre(u.pose.cx, u.pose.cy);
+        let straight: Vec<f64> = homes
+            .iter()
+            .map(|&h| {
+                cruise.time_home(&Way {
+                    points: vec![at, h],
+                    length: baseline::dist(at, h),
+                    blocked: false,
+                })
+            })
+            .collect();
+        let mut order: Vec<usize> = (0..homes.len()).collect();
+        order.sort_by(|&a, &b| straight[a].total_cmp(&straight[b]).then(a.cmp(&b)));
+        // A place an area stands over (within the margin and its reach, as
+        // the way keeps it) is as good as blocked while it does; one not
+        // routed can never be chosen.
+        let margin = self.config.safety.denied_margin;
+        let mut ways: Vec<Option<(Way, f64)>> = vec![None; homes.len()];
+        let mut ranked = vec![(true, f64::INFINITY); homes.len()];
+        let mut best_clear = f64::INFINITY;
+        for k in order {
+            if aim != Some(k) && straight[k] > best_clear {
+                continue;
+            }
+            let way = self.way_to(i, homes[k], areas);
+            let need = cruise.time_home(&way);
+            let occupied = areas
+                .iter()
+                .any(|(g, extra)| g.distance(homes[k]) <= margin + extra);
+            ranked[k] = (way.blocked || occupied, need);
+            if !ranked[k].0 {
+                best_clear = best_clear.min(need);
+            }
+            ways[k] = Some((way, need));
+        }
+        let k = homing::choose_home(&ranked, aim);
+        let (way, need) = ways[k].take().expect("the chosen place was routed");
+        (k, way, need)
+    }
+
+    /// UAV `i`'s way to `home` from where it is.
+    fn way_to(
+        &self,
+        i: usize,
+        home: (f64, f64),
+        areas: &[(crate::engine::threat::Geometry, f64)],
+    ) -> Way {
+        let u = &self.uavs[i];
         let r = self.grid.cell;
         let margin = self.config.safety.denied_margin;
         let inset = (self.config.safety.border_cells as f64 + 0.5) * r;
         homing::way_home(
             self.grid.centre(u.pose.cx, u.pose.cy),
-            b.launch,
+            home,
             areas,
             margin,
             margin + r,
@@ -259,14 +339,17 @@ impl Simulation {
                 );
                 continue;
             }
-            let home = b.launch;
+            // A returning vehicle lands at any place to land it reaches.
             let arrived = b.state == FlightState::Returning
-                && (at.0 - home.0).hypot(at.1 - home.1) <= cruise.landing_radius();
+                && std::iter::once(b.launch)
+                    .chain(self.config.landing_sites.iter().copied())
+                    .any(|home| (at.0 - home.0).hypot(at.1 - home.1) <= cruise.landing_radius());
             // The failsafe: another step would empty the battery in the
             // air, so it lands where it is and stays down.
             let emergency = !arrived && left < dt;
             if arrived || emergency {
                 b.state = FlightState::Landed;
+                b.aim = None;
                 b.totals.landings += 1;
                 b.totals.emergency_landings += emergency as u32;
                 b.totals.least_endurance_landed = Some(
@@ -318,14 +401,14 @@ impl Simulation {
                 return;
             }
         }
-        let way = self.way_home(i, &areas);
-        let need = cruise.time_home(&way);
+        let (k, _, need) = self.way_home(i, &areas, None);
         let step = self.step;
         let id = self.uavs[i].id;
         let b = self.uavs[i].battery.as_mut().expect("checked");
         b.estimate = Some((step, need, areas.len()));
         if after(need) < reserve {
             b.state = FlightState::Returning;
+            b.aim = Some(k);
             b.totals.returns += 1;
             self.event(
                 events,
@@ -350,9 +433,13 @@ impl Simulation {
     /// area at every predicted step, and it lands as soon as home is clear
     /// (waiting away from home until an area had moved off cost more
     /// landings away from home than it saved: the README's "Endurance").
-    pub(super) fn return_goal(&self, i: usize) -> Track {
+    pub(super) fn return_goal(&mut self, i: usize) -> Track {
         let (areas, _) = self.known_areas(i);
-        let way = self.way_home(i, &areas);
+        let aim = self.uavs[i].battery.as_ref().and_then(|b| b.aim);
+        let (k, way, _) = self.way_home(i, &areas, aim);
+        if let Some(b) = self.uavs[i].battery.as_mut() {
+            b.aim = Some(k);
+        }
         let u = &self.uavs[i];
         let (lo, hi) = self.types[u.kind].jumps;
         let r = self.grid.cell;

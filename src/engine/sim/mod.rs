@@ -307,6 +307,22 @@ fn outline_clearances(
             }
         }
     }
+    for (k, &(x, y)) in config.landing_sites.iter().enumerate() {
+        let (cx, cy) = grid.cell_of(x, y);
+        let barred = types.iter().find(|t| {
+            t.spec.endurance.is_some()
+                && t.clearance.as_ref().expect("set above").at(grid, cx, cy) == 0
+        });
+        if let Some(t) = barred {
+            return Err(ConfigError {
+                field: format!("landing_sites[{k}]"),
+                message: format!(
+                    "({x}, {y}) is outside the area or in a hole that vehicle type {:?} may not fly over",
+                    t.spec.name
+                ),
+            });
+        }
+    }
     Ok(())
 }
 

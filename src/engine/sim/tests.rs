@@ -37,6 +37,7 @@ fn config() -> Config {
         targets: Targets::Explicit(vec![(60.0, 60.0)]),
         denied_areas: Vec::new(),
         drift: None,
+        landing_sites: Vec::new(),
         vehicle_types: vec![VehicleType {
             name: "rotor".into(),
             role: Role::Rotor,
