@@ -292,6 +292,7 @@ export class MapView {
     x.setTransform(dpr, 0, 0, dpr, 0, 0);
     this.drawHeat(x, w, hgt);
     this.drawAreas(x, scene.areas);
+    this.drawHomes(x, scene.homes);
     this.drawTargets(x, scene.targets, scene.found);
     const rec = scene.records[scene.step];
     if (!rec) return;
@@ -363,6 +364,19 @@ export class MapView {
       const [px, py] = this.toScreen(...this.draw.c);
       x.setLineDash([5, 4]); x.beginPath(); x.arc(px, py, this.draw.r * S, 0, 2 * Math.PI); x.stroke(); x.setLineDash([]);
     }
+  }
+
+  // Where vehicles on batteries land: a white square with an H.
+  drawHomes(x, homes) {
+    if (!homes || !homes.length) return;
+    x.font = 'bold 11px system-ui'; x.textAlign = 'center'; x.textBaseline = 'middle';
+    for (const p of homes) {
+      const [px, py] = this.toScreen(p.x, p.y);
+      x.fillStyle = '#ffffff'; x.strokeStyle = '#000'; x.lineWidth = 1;
+      x.fillRect(px - 7, py - 7, 14, 14); x.strokeRect(px - 7, py - 7, 14, 14);
+      x.fillStyle = '#000'; x.fillText('H', px, py + 0.5);
+    }
+    this.homesDrawn = homes.length;
   }
 
   // True targets (rings), then confirmed ones (stars). Leaves the text

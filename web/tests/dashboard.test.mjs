@@ -407,6 +407,26 @@ await check('a run is deleted from its page after a confirmation; a running one 
   }
 });
 
+await check('the places where vehicles on batteries land are on the map', async () => {
+  const id = (await api('POST', '/api/runs', { scenario: 'paper-dynamic', variant: 'endurance-sites', seed: 2, duration: 20 })).id;
+  await waitRun(id);
+  await page.goto(`${base}/runs/${id}`);
+  await page.waitForFunction(() => window.uavsearch.view.done && window.uavsearch.view.step === 20);
+  // The five rotors' launch points and the two pads, each drawn once.
+  const homes = await view(() => window.uavsearch.view.homes);
+  assert.equal(homes.length, 7, JSON.stringify(homes));
+  assert.ok(homes.some((p) => p.x === 1000 && p.y === 740));
+  await page.waitForFunction(() => window.uavsearch.view.map.homesDrawn === 7);
+  assert.ok(await page.locator('div.legend span', { hasText: 'landing place' }).isVisible());
+  await page.screenshot({ path: path.join(shots, 'run-landing-places.png') });
+  const plain = (await api('POST', '/api/runs', { scenario: 'paper-dynamic', variant: 'S3', seed: 2, duration: 20 })).id;
+  await waitRun(plain);
+  await page.goto(`${base}/runs/${plain}`);
+  await page.waitForFunction(() => window.uavsearch.view.done && window.uavsearch.view.step === 20);
+  assert.equal(await view(() => window.uavsearch.view.homes.length), 0);
+  assert.equal(await page.locator('div.legend span', { hasText: 'landing place' }).isVisible(), false);
+});
+
 await check('no console errors', async () => {
   // Chromium logs every 4xx answer as a console error; the editor's 422
   // above is the answer under test, not a fault.

@@ -88,11 +88,12 @@ export class RunView {
   buildLegend() {
     this.layerBtn = h('button', { type: 'button', class: 'secondary', id: 'layer', onclick: () => this.toggleLayer() }, 'Show uncertainty');
     this.legendRamp = h('span', {}, ramp(LUT_P), ' existence probability 0-1');
+    this.legendHomes = h('span', { hidden: true }, 'H landing place');
     return h('div', { class: 'legend' }, this.legendRamp,
       h('span', {}, h('i', { style: 'background:rgba(213,94,0,.35);border:1px solid #d55e00' }), 'denied area'),
       h('span', {}, '◯ true target'), h('span', {}, '★ confirmed'),
       h('span', {}, '▲ UAV (track, footprint, dashed: comm range)'),
-      h('span', {}, '— link up'), h('span', {}, '✕ lost'), this.layerBtn,
+      h('span', {}, '— link up'), h('span', {}, '✕ lost'), this.legendHomes, this.layerBtn,
       h('button', { type: 'button', class: 'secondary', onclick: () => { this.map.view = null; this.dirty = true; } }, 'Fit'));
   }
 
@@ -167,6 +168,8 @@ export class RunView {
       this.map.setTiles(f.tiles);
       this.types = f.mission.vehicle_types;
       this.fleet = f.mission.fleet;
+      this.homes = landingPlaces(f.mission);
+      this.legendHomes.hidden = this.homes.length === 0;
       this.duration = f.mission.duration || f.steps_total;
       this.slider.max = f.steps_total;
     }
@@ -303,8 +306,22 @@ export class RunView {
   render(charts = true) {
     this.map.render({
       targets: this.hello.targets, found: this.found, records: this.records, step: this.step,
-      areas: this.areas, links: this.links, plan: this.plan, types: this.types,
+      areas: this.areas, links: this.links, plan: this.plan, types: this.types, homes: this.homes,
     });
     if (charts) this.panels.renderCharts(this.records, this.step, this.duration, this.hello.targets.length);
   }
+}
+
+// Where the mission's vehicles on batteries land: each one's launch point
+// (its start when it gives none) and the mission's landing sites, once
+// each.
+export function landingPlaces(mission) {
+  const types = mission.vehicle_types || {};
+  const places = [];
+  const add = (x, y) => { if (!places.some((p) => p.x === x && p.y === y)) places.push({ x, y }); };
+  for (const e of mission.fleet || []) {
+    if (types[e.type] && types[e.type].endurance) add(e.launch ? e.launch.x : e.x, e.launch ? e.launch.y : e.y);
+  }
+  if (places.length) for (const p of mission.landing_sites || []) add(p.x, p.y);
+  return places;
 }
