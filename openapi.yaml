@@ -410,7 +410,7 @@ paths:
       description: >-
         The body is the file as it is: a GeoJSON FeatureCollection whose
         features carry `properties.role` (`area`, `hole`, `denied`,
-        `prior`, `start`, `target`; see the README's "Imports"). What the
+        `prior`, `start`, `landing`, `target`; see the README's "Imports"). What the
         file does not say (vehicle types, sensing, comms, duration, cell)
         comes from `base`. A file that is not a valid mission is a 422 whose
         `field` names the feature (`features[3].geometry`); nothing is

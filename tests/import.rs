@@ -140,6 +140,117 @@ fn bad_files_name_the_feature() {
     assert!(import(LAKE, Format::Kml, &base()).is_err());
 }
 
+/// A base whose rotors fly on batteries.
+fn on_batteries() -> Mission {
+    scenarios::scenario("paper-dynamic")
+        .unwrap()
+        .with_variant("endurance-sites")
+        .unwrap()
+}
+
+/// The fixture with `f` added at the end (feature 9).
+fn with_added(f: Value) -> String {
+    let mut doc: Value = serde_json::from_str(LAKE).unwrap();
+    doc["features"].as_array_mut().unwrap().push(f);
+    doc.to_string()
+}
+
+#[test]
+fn starts_carry_their_batteries_and_landing_features_are_the_landing_sites() {
+    let base = on_batteries();
+    let mut doc: Value = serde_json::from_str(LAKE).unwrap();
+    let props = &mut doc["features"][6]["properties"];
+    props["launch"] = json!([10.017, 46.001]);
+    props["relaunch"] = json!(true);
+    props["turnaround"] = json!(30);
+    doc["features"].as_array_mut().unwrap().push(json!({"type": "Feature",
+        "properties": {"role": "landing"}, "geometry": {"type": "Point", "coordinates": [10.025, 46.005]}}));
+    let m = import(doc.to_string(), Format::GeoJson, &base).unwrap();
+    let e = &m.fleet[0];
+    assert_eq!((e.relaunch, e.turnaround), (Some(true), Some(30.0)));
+    // 0.002 degrees of longitude east of the start (155 m at 46 N).
+    let launch = e.launch.unwrap();
+    assert!(
+        (launch.x - e.x - 154.8).abs() < 0.5 && (launch.y - e.y).abs() < 0.5,
+        "{launch:?}"
+    );
+    assert_eq!(m.fleet[1].launch, None);
+    assert_eq!(m.landing_sites.len(), 1);
+    // 0.025 degrees east of the area's west edge, 0.005 north of its south.
+    let site = m.landing_sites[0];
+    assert!(
+        (site.x - 1935.0).abs() < 3.0 && (site.y - 556.0).abs() < 3.0,
+        "{site:?}"
+    );
+    // Not the base's two pads, which lay in the base's own frame.
+    assert!(!base.landing_sites.is_empty());
+    m.simulation(1).unwrap();
+}
+
+#[test]
+fn bad_batteries_and_landing_sites_name_the_feature_and_property() {
+    let base = on_batteries();
+    let refused_on = |text: String| match import(&text, Format::GeoJson, &base) {
+        Err(e) => (e.field, e.message),
+        Ok(_) => panic!("accepted: {text}"),
+    };
+    let start = |extra: Value| {
+        let mut f = json!({"type": "Feature", "properties": {"role": "start", "type": "rotor"},
+            "geometry": {"type": "Point", "coordinates": [10.015, 46.001]}});
+        for (k, v) in extra.as_object().unwrap() {
+            f["properties"][k] = v.clone();
+        }
+        with_feature(6, f)
+    };
+    let landing = |lon: f64, lat: f64| {
+        json!({"type": "Feature", "properties": {"role": "landing"},
+        "geometry": {"type": "Point", "coordinates": [lon, lat]}})
+    };
+    for (extra, property) in [
+        (json!({"launch": [10.017]}), "launch"),
+        (json!({"launch": "somewhere"}), "launch"),
+        (json!({"launch": [300.0, 46.0]}), "launch"),
+        (json!({"relaunch": "yes"}), "relaunch"),
+        (json!({"turnaround": "long"}), "turnaround"),
+        // The mission's own checks, named back at the property: a launch
+        // in the notch, a turnaround below zero.
+        (json!({"launch": [10.015, 46.015]}), "launch"),
+        (json!({"turnaround": -5}), "turnaround"),
+    ] {
+        let (f, msg) = refused_on(start(extra.clone()));
+        assert_eq!(
+            f,
+            format!("features[6].properties.{property}"),
+            "{extra}: {msg}"
+        );
+    }
+    // KML gives the launch and the flag as text.
+    let m = import(
+        start(json!({"launch": "10.017, 46.001", "relaunch": "true"})),
+        Format::GeoJson,
+        &base,
+    )
+    .unwrap();
+    assert!(m.fleet[0].launch.is_some() && m.fleet[0].relaunch == Some(true));
+    // A landing site in the notch, or of a line.
+    let (f, msg) = refused_on(with_added(landing(10.015, 46.015)));
+    assert_eq!(f, "features[9].geometry", "{msg}");
+    let line = json!({"type": "Feature", "properties": {"role": "landing"},
+        "geometry": {"type": "LineString", "coordinates": [[10.01, 46.001], [10.02, 46.001]]}});
+    let (f, msg) = refused_on(with_added(line));
+    assert_eq!(f, "features[9].geometry");
+    assert!(msg.contains("Point"), "{msg}");
+    // On a base whose vehicles have no battery a landing site means
+    // nothing, and a relaunch nothing either.
+    let (f, msg) = refused(&with_added(landing(10.025, 46.005)));
+    assert_eq!(f, "features[9].geometry");
+    assert!(msg.contains("endurance"), "{msg}");
+    let mut doc: Value = serde_json::from_str(LAKE).unwrap();
+    doc["features"][6]["properties"]["relaunch"] = json!(true);
+    let (f, msg) = refused(&doc.to_string());
+    assert_eq!(f, "features[6].properties.relaunch", "{msg}");
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
 

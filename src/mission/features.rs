@@ -11,15 +11,15 @@
 //! | `hole` | each inner ring, with its `ceiling` |
 //! | `denied` | each denied area at t = 0: a Polygon, or a Point with `radius`; `speed`, `heading`, `ceiling` |
 //! | `prior` | each blob as a Point with `c`, `v`; each segment as a Polygon with `poa` |
-//! | `start` | each fleet entry: `type`, `heading` |
+//! | `start` | each fleet entry: `type`, `heading`, and when given `launch` (`[lon, lat]`), `relaunch`, `turnaround`, `lost_at` |
+//! | `landing` | each landing site |
 //! | `target` | each explicit true target |
 //!
 //! The collection's `name` is the mission's, and `targets` (a foreign
 //! member the import reads) keeps targets drawn from the prior map
 //! (`{"kind": "drawn", "count": n}`); targets drawn from the blobs come
-//! back from the blobs. What the features do not carry: the fleet
-//! entries' `lost_at`, `launch`, `relaunch` and `turnaround`, and the
-//! variants (the import clears them).
+//! back from the blobs. What the features do not carry: the variants
+//! (the import clears them).
 
 use serde_json::{Value, json};
 
@@ -131,10 +131,23 @@ pub fn collection(m: &Mission) -> Value {
         ));
     }
     for e in &m.fleet {
-        features.push(feature(
-            json!({"role": "start", "type": e.vehicle_type, "heading": e.heading}),
-            point(ll(e.x, e.y)),
-        ));
+        let mut props = json!({"role": "start", "type": e.vehicle_type, "heading": e.heading});
+        if let Some(l) = e.launch {
+            props["launch"] = json!(ll(l.x, l.y));
+        }
+        if let Some(r) = e.relaunch {
+            props["relaunch"] = json!(r);
+        }
+        if let Some(t) = e.turnaround {
+            props["turnaround"] = json!(t);
+        }
+        if let Some(t) = e.lost_at {
+            props["lost_at"] = json!(t);
+        }
+        features.push(feature(props, point(ll(e.x, e.y))));
+    }
+    for q in &m.landing_sites {
+        features.push(feature(json!({"role": "landing"}), point(ll(q.x, q.y))));
     }
     let mut collection = json!({"type": "FeatureCollection", "name": m.name});
     match &m.targets {
@@ -166,7 +179,11 @@ mod tests {
     /// priors, segments, denied areas, fleet and targets (to a micrometre
     /// where a position went through the projection and back).
     fn round_trip(name: &str) {
-        let m = scenario(name).unwrap();
+        round_trip_of(name, &scenario(name).unwrap());
+    }
+
+    fn round_trip_of(name: &str, m: &Mission) {
+        let m = m.clone();
         let fc = collection(&m);
         let text = serde_json::to_string(&fc).unwrap();
         let back = import(&text, Format::GeoJson, &m).unwrap();
@@ -199,7 +216,33 @@ mod tests {
                 near(p.x, q.x, 1e-6) && near(p.y, q.y, 1e-6),
                 "{name}: {p:?} {q:?}"
             );
-            assert_eq!((&p.vehicle_type, p.heading), (&q.vehicle_type, q.heading));
+            assert_eq!(
+                (
+                    &p.vehicle_type,
+                    p.heading,
+                    p.relaunch,
+                    p.turnaround,
+                    p.lost_at
+                ),
+                (
+                    &q.vehicle_type,
+                    q.heading,
+                    q.relaunch,
+                    q.turnaround,
+                    q.lost_at
+                )
+            );
+            match (p.launch, q.launch) {
+                (Some(a), Some(b)) => assert!(near(a.x, b.x, 1e-6) && near(a.y, b.y, 1e-6)),
+                (a, b) => assert_eq!(a, b, "{name}: launch"),
+            }
+        }
+        assert_eq!(back.landing_sites.len(), m.landing_sites.len());
+        for (p, q) in m.landing_sites.iter().zip(&back.landing_sites) {
+            assert!(
+                near(p.x, q.x, 1e-6) && near(p.y, q.y, 1e-6),
+                "{name}: {p:?} {q:?}"
+            );
         }
         assert_eq!(back.denied_areas.len(), m.denied_areas.len());
         for (p, q) in m.denied_areas.iter().zip(&back.denied_areas) {
@@ -252,6 +295,45 @@ mod tests {
     fn a_rectangle_imports_back_on_its_corners() {
         round_trip("paper-homogeneous");
         round_trip("paper-dynamic");
+    }
+
+    /// Batteries survive the map: the launch points, relaunch, turnaround
+    /// and scheduled losses ride on the starts, the pads are `landing`
+    /// features.
+    #[test]
+    fn a_fleet_on_batteries_and_its_landing_sites_import_back() {
+        let mut m = scenario("paper-dynamic")
+            .unwrap()
+            .with_variant("endurance-sites")
+            .unwrap();
+        m.fleet[0].launch = Some(crate::mission::Point { x: 150.0, y: 120.0 });
+        m.fleet[1].lost_at = Some(200.0);
+        m.fleet[2].turnaround = Some(45.0);
+        assert!(m.fleet.iter().any(|e| e.relaunch == Some(true)));
+        m.validate().unwrap();
+        round_trip_of("endurance-sites", &m);
+        let fc = collection(&m);
+        let f = fc["features"].as_array().unwrap();
+        let landing: Vec<&Value> = f
+            .iter()
+            .filter(|x| x["properties"]["role"] == "landing")
+            .collect();
+        assert_eq!(landing.len(), 2);
+        assert_eq!(landing[0]["geometry"]["type"], "Point");
+        let start = f
+            .iter()
+            .find(|x| x["properties"]["role"] == "start")
+            .unwrap();
+        assert!(start["properties"]["launch"].is_array());
+        // A collection with no landing feature keeps none of the base's
+        // (they would lie in the base's frame).
+        let mut fc2 = fc.clone();
+        fc2["features"]
+            .as_array_mut()
+            .unwrap()
+            .retain(|x| x["properties"]["role"] != "landing");
+        let back = import(fc2.to_string(), Format::GeoJson, &m).unwrap();
+        assert!(back.landing_sites.is_empty());
     }
 
     #[test]

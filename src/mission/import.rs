@@ -14,7 +14,8 @@
 //! | `hole` | Polygon (its outer ring) | `ceiling` (m, optional: vehicles above may cross) |
 //! | `denied` | Polygon, or Point with `radius` (m) | `speed`, `heading`, `ceiling` (optional) |
 //! | `prior` | Point with `c`, `v` (a blob, eq. 4), or Polygon with `poa` (a segment) | |
-//! | `start` | Point | `type` (a vehicle type of the base), `heading` (degrees, default 0) |
+//! | `start` | Point | `type` (a vehicle type of the base), `heading` (degrees, default 0); for a type with an endurance `launch` (`[lon, lat]`, or `"lon,lat"` from KML), `relaunch` (bool), `turnaround` (s); `lost_at` (s) |
+//! | `landing` | Point | (a landing site: where any vehicle on a battery may land) |
 //! | `target` | Point | (true positions, for simulation) |
 //!
 //! The collection may give `name` (the mission's) and `targets`
@@ -170,6 +171,9 @@ struct Origin {
     /// The mission field prefix, e.g. `fleet[2]`.
     field: String,
     feature: usize,
+    /// The feature's property the field came from (`launch`), when not
+    /// its geometry.
+    property: Option<&'static str>,
 }
 
 fn feature_error(i: usize, part: &str, message: impl Into<String>) -> MissionError {
@@ -234,6 +238,80 @@ fn ring_holds(ring: &[[f64; 2]], p: [f64; 2]) -> bool {
     inside
 }
 
+/// A `start` feature: a fleet entry in lon/lat.
+struct Start {
+    at: [f64; 2],
+    kind: String,
+    heading: f64,
+    /// The entry's `launch`, `relaunch`, `turnaround` and `lost_at`, as
+    /// the feature gave them (`launch` in lon/lat).
+    launch: Option<[f64; 2]>,
+    relaunch: Option<bool>,
+    turnaround: Option<f64>,
+    lost_at: Option<f64>,
+    feature: usize,
+}
+
+impl Start {
+    /// A start of `kind` at `at` with nothing more said.
+    fn plain(at: [f64; 2], kind: String, heading: f64, feature: usize) -> Self {
+        Start {
+            at,
+            kind,
+            heading,
+            launch: None,
+            relaunch: None,
+            turnaround: None,
+            lost_at: None,
+            feature,
+        }
+    }
+}
+
+/// A start's `launch`: `[lon, lat]`, or the `"lon,lat"` text a KML
+/// ExtendedData value gives.
+fn launch(props: &JsonObject, i: usize) -> Result<Option<[f64; 2]>, MissionError> {
+    let bad = || {
+        feature_error(
+            i,
+            "properties.launch",
+            "a launch point is [lon, lat] (or \"lon,lat\")",
+        )
+    };
+    let pair: Vec<f64> = match props.get("launch") {
+        None | Some(Value::Null) => return Ok(None),
+        Some(Value::Array(a)) => a
+            .iter()
+            .map(|v| v.as_f64().ok_or_else(bad))
+            .collect::<Result<_, _>>()?,
+        Some(Value::String(t)) => t
+            .split(',')
+            .map(|v| v.trim().parse::<f64>().map_err(|_| bad()))
+            .collect::<Result<_, _>>()?,
+        Some(_) => return Err(bad()),
+    };
+    if pair.len() != 2 {
+        return Err(bad());
+    }
+    lon_lat(&Position::from(pair), i)
+        .map(Some)
+        .map_err(|e| feature_error(i, "properties.launch", e.message))
+}
+
+/// A boolean property: `true`/`false`, or their text (KML).
+fn flag(props: &JsonObject, i: usize, key: &str) -> Result<Option<bool>, MissionError> {
+    match props.get(key) {
+        None | Some(Value::Null) => Ok(None),
+        Some(Value::Bool(b)) => Ok(Some(*b)),
+        Some(Value::String(t)) if t == "true" || t == "false" => Ok(Some(t == "true")),
+        Some(_) => Err(feature_error(
+            i,
+            &format!("properties.{key}"),
+            "must be true or false",
+        )),
+    }
+}
+
 /// What the features say, in lon/lat, before projection.
 #[derive(Default)]
 struct Parsed {
@@ -244,7 +322,8 @@ struct Parsed {
     denied: Vec<(Value, usize)>,
     blobs: Vec<([f64; 2], f64, f64, usize)>,
     segments: Vec<(Vec<[f64; 2]>, f64, usize)>,
-    starts: Vec<([f64; 2], String, f64, usize)>,
+    starts: Vec<Start>,
+    landings: Vec<([f64; 2], usize)>,
     targets: Vec<([f64; 2], usize)>,
     /// The collection's `targets`: how many to draw from the prior map
     /// when no feature places one.
@@ -265,10 +344,12 @@ fn parse_feature(
         feature_error(
             i,
             "properties.role",
-            "missing: one of area, hole, denied, prior, start, target",
+            "missing: one of area, hole, denied, prior, start, landing, target",
         )
     })?;
-    const ROLES: [&str; 6] = ["area", "hole", "denied", "prior", "start", "target"];
+    const ROLES: [&str; 7] = [
+        "area", "hole", "denied", "prior", "start", "landing", "target",
+    ];
     if !ROLES.contains(&role) {
         return Err(feature_error(
             i,
@@ -381,9 +462,19 @@ fn parse_feature(
                 ));
             }
             let heading = number(props, i, "heading")?.unwrap_or(0.0);
-            p.starts.push((lon_lat(coordinates, i)?, kind, heading, i));
+            p.starts.push(Start {
+                launch: launch(props, i)?,
+                relaunch: flag(props, i, "relaunch")?,
+                turnaround: number(props, i, "turnaround")?,
+                lost_at: number(props, i, "lost_at")?,
+                ..Start::plain(lon_lat(coordinates, i)?, kind, heading, i)
+            });
         }
         ("start", _) => return Err(wrong("a Point")),
+        ("landing", GeometryValue::Point { coordinates }) => {
+            p.landings.push((lon_lat(coordinates, i)?, i))
+        }
+        ("landing", _) => return Err(wrong("a Point")),
         ("target", GeometryValue::Point { coordinates }) => {
             p.targets.push((lon_lat(coordinates, i)?, i))
         }
@@ -509,16 +600,19 @@ fn assemble(
         origins.push(Origin {
             field: format!("{f}[0]"),
             feature: *i,
+            property: None,
         });
         for (h, &hf) in hole_features[k].iter().enumerate() {
             origins.push(Origin {
                 field: format!("{f}[{}]", h + 1),
                 feature: hf,
+                property: None,
             });
         }
         origins.push(Origin {
             field: f,
             feature: *i,
+            property: None,
         });
     }
     let to_positions = |rs: &[Vec<[f64; 2]>]| -> Vec<Vec<Vec<f64>>> {
@@ -566,6 +660,7 @@ fn assemble(
         origins.push(Origin {
             field: format!("priors[{k}]"),
             feature: *i,
+            property: None,
         });
     }
     doc["priors"] = json!(priors);
@@ -577,6 +672,7 @@ fn assemble(
             origins.push(Origin {
                 field: format!("segments[{k}]"),
                 feature: *i,
+                property: None,
             });
             json!({"lon_lat": ring, "poa": poa})
         })
@@ -606,19 +702,68 @@ fn assemble(
         origins.push(Origin {
             field: format!("denied_areas[{k}]"),
             feature: i,
+            property: None,
         });
     }
     doc["denied_areas"] = json!(denied);
     let mut fleet = Vec::new();
-    for (k, (q, kind, heading, i)) in p.starts.iter().enumerate() {
-        let (x, y) = local(*q, *i)?;
-        fleet.push(json!({"type": kind, "x": x, "y": y, "heading": heading}));
+    for (k, s) in p.starts.iter().enumerate() {
+        let (x, y) = local(s.at, s.feature)?;
+        let mut e = json!({"type": s.kind, "x": x, "y": y, "heading": s.heading});
+        if let Some(q) = s.launch {
+            let (x, y) = frame
+                .local(q[1], q[0])
+                .map_err(|err| feature_error(s.feature, "properties.launch", err.to_string()))?;
+            e["launch"] = json!({"x": x, "y": y});
+        }
+        if let Some(r) = s.relaunch {
+            e["relaunch"] = json!(r);
+        }
+        if let Some(t) = s.turnaround {
+            e["turnaround"] = json!(t);
+        }
+        if let Some(t) = s.lost_at {
+            e["lost_at"] = json!(t);
+        }
+        fleet.push(e);
+        // The entry's own fields name the property they came from; the
+        // rest of it, the feature's geometry.
+        for key in ["launch", "relaunch", "turnaround", "lost_at"] {
+            origins.push(Origin {
+                field: format!("fleet[{k}].{key}"),
+                feature: s.feature,
+                property: Some(key),
+            });
+        }
         origins.push(Origin {
             field: format!("fleet[{k}]"),
-            feature: *i,
+            feature: s.feature,
+            property: None,
         });
     }
     doc["fleet"] = json!(fleet);
+    // Landing sites are the features' own: none given, none kept (the
+    // base's are in the base's frame, not this area's).
+    let mut landings = Vec::new();
+    for (k, (q, i)) in p.landings.iter().enumerate() {
+        let (x, y) = local(*q, *i)?;
+        landings.push(json!({"x": x, "y": y}));
+        origins.push(Origin {
+            field: format!("landing_sites[{k}]"),
+            feature: *i,
+            property: None,
+        });
+    }
+    // What is wrong with them all (too many, no battery to land) is said
+    // at the first.
+    if let Some((_, i)) = p.landings.first() {
+        origins.push(Origin {
+            field: "landing_sites".into(),
+            feature: *i,
+            property: None,
+        });
+    }
+    doc["landing_sites"] = json!(landings);
     if let (true, Some(count)) = (p.targets.is_empty(), p.drawn) {
         doc["targets"] = json!({"kind": "drawn", "count": count});
     } else if p.targets.is_empty() && !p.blobs.is_empty() {
@@ -635,6 +780,7 @@ fn assemble(
             origins.push(Origin {
                 field: format!("targets.positions[{k}]"),
                 feature: *i,
+                property: None,
             });
         }
         doc["targets"] = json!({"kind": "explicit", "positions": positions});
@@ -657,10 +803,14 @@ fn translate(e: MissionError, origins: &[Origin], labels: &[String]) -> MissionE
             || e.field.starts_with(&format!("{}:", o.field))
     });
     match hit {
-        Some(o) => MissionError::new(
-            labels[o.feature].clone(),
-            format!("{} ({})", e.message, e.field),
-        ),
+        Some(o) => {
+            let label = &labels[o.feature];
+            let field = match (o.property, label.strip_suffix(".geometry")) {
+                (Some(key), Some(feature)) => format!("{feature}.properties.{key}"),
+                _ => label.clone(),
+            };
+            MissionError::new(field, format!("{} ({})", e.message, e.field))
+        }
         None => e,
     }
 }
@@ -845,7 +995,7 @@ fn plan_mission(text: &str, base: &Mission) -> Result<Mission, MissionError> {
     let step = 10.0 / (111_320.0 * home[1].to_radians().cos().max(1e-6));
     for (k, e) in base.fleet.iter().enumerate() {
         let i = label(&mut p, home_field.clone());
-        p.starts.push((
+        p.starts.push(Start::plain(
             [home[0] + k as f64 * step, home[1]],
             e.vehicle_type.clone(),
             e.heading,

@@ -10,11 +10,13 @@
 //! - **Role**: the `role` of the placemark's ExtendedData (`<Data
 //!   name="role"><value>hole</value></Data>`, or a SchemaData's
 //!   `SimpleData`), else the first word of its `name` that is a role
-//!   (`area`, `hole`, `denied`, `prior`, `start`, `target`; any case:
-//!   "Search area", "Hole: the lake", "denied town").
+//!   (`area`, `hole`, `denied`, `prior`, `start`, `landing`, `target`;
+//!   any case: "Search area", "Hole: the lake", "denied town", "Landing
+//!   pad").
 //! - **Properties**: every other ExtendedData value by its name
-//!   (`ceiling`, `radius`, `speed`, `heading`, `c`, `v`, `poa`, `type`),
-//!   numbers where they parse as one.
+//!   (`ceiling`, `radius`, `speed`, `heading`, `c`, `v`, `poa`, `type`,
+//!   a start's `launch` as `lon,lat`, `relaunch`, `turnaround`), numbers
+//!   where they parse as one.
 //!
 //! Errors name the placemark: `placemarks[3].geometry`.
 
@@ -30,7 +32,9 @@ use super::MissionError;
 /// against a file of nested folders (a stack overflow is no error).
 const MAX_DEPTH: usize = 64;
 
-const ROLES: [&str; 6] = ["area", "hole", "denied", "prior", "start", "target"];
+const ROLES: [&str; 7] = [
+    "area", "hole", "denied", "prior", "start", "landing", "target",
+];
 
 /// Checks that `text` is well-formed XML (every element closed, end
 /// names matching) nesting at most [`MAX_DEPTH`] deep: the `kml` reader

@@ -10,9 +10,9 @@
 //
 // A feature: { role, kind: 'polygon' | 'point', ring: [[lon, lat], ...]
 // (open: the first vertex is not repeated) or at: [lon, lat], props }.
-// Roles are the import's (area, hole, denied, prior, start, target); a
-// prior polygon is a segment, a prior point a blob; a denied point is a
-// circle with `props.radius` metres.
+// Roles are the import's (area, hole, denied, prior, start, landing,
+// target); a prior polygon is a segment, a prior point a blob; a denied
+// point is a circle with `props.radius` metres.
 import { OKABE_ITO } from './colors.js';
 import { cursorLabel, scaleBar } from './map.js';
 import { Tiles } from './tiles.js';
@@ -27,6 +27,7 @@ const STYLE = {
   prior: ['rgba(0,158,115,.18)', '#009e73'],
   start: ['#cc79a7', '#1d232b'],
   target: ['#ffffff', '#000000'],
+  landing: ['#ffffff', '#1d232b'],
 };
 
 // Twice the signed area of a ring (any planar coordinates).
@@ -202,7 +203,7 @@ export class EditorMap {
       const ll = this.toLonLat(px, py);
       if (['area', 'hole', 'denied', 'segment'].includes(tool)) { this.addVertex(tool, px, py, ll); return; }
       if (tool === 'circle') { this.circle = { at: ll, radius: 0 }; return; }
-      if (['blob', 'start', 'target'].includes(tool)) {
+      if (['blob', 'start', 'landing', 'target'].includes(tool)) {
         const role = tool === 'blob' ? 'prior' : tool;
         this.place({ role, kind: 'point', at: ll, props: {} });
         return;
@@ -371,7 +372,7 @@ export class EditorMap {
       this.tilesDrawn = this.tiles.draw(x, [corners[0][0], corners[1][1], corners[1][0], corners[0][1]], this.view.s, (lo, la) => this.screen([lo, la]));
     }
     // Areas first, then holes over them, then what lies in the area.
-    const order = ['area', 'hole', 'prior', 'denied', 'target', 'start'];
+    const order = ['area', 'hole', 'prior', 'denied', 'landing', 'target', 'start'];
     const byRole = order.flatMap((r) => [...this.features.entries()].filter(([, f]) => f.role === r));
     for (const [i, f] of byRole) this.drawFeature(x, f, i);
     const sel = this.features[this.selected];
@@ -427,6 +428,11 @@ export class EditorMap {
           x.fillStyle = '#1d232b'; x.font = '11px system-ui'; x.textAlign = 'center';
           x.fillText(f.props.type || '', sx, sy - 12);
         }
+      } else if (f.role === 'landing') {
+        // The run view's mark: a white square with an H.
+        x.fillRect(sx - 7, sy - 7, 14, 14); x.strokeRect(sx - 7, sy - 7, 14, 14);
+        x.fillStyle = edge; x.font = 'bold 11px system-ui'; x.textAlign = 'center'; x.textBaseline = 'middle';
+        x.fillText('H', sx, sy + 0.5); x.textBaseline = 'alphabetic';
       } else {
         x.beginPath(); x.arc(sx, sy, 7, 0, 2 * Math.PI); x.stroke();
       }

@@ -235,6 +235,42 @@ await check('a GeoJSON file refused at a feature is shown with that feature mark
   assert.equal(await page.evaluate(() => document.activeElement.id), 'prop-type');
 });
 
+// An RFC 7396 merge patch, as the server applies a variant.
+const merged = (doc, patch) => {
+  if (patch === null || typeof patch !== 'object' || Array.isArray(patch)) return patch;
+  const out = doc && typeof doc === 'object' && !Array.isArray(doc) ? { ...doc } : {};
+  for (const [k, v] of Object.entries(patch)) {
+    if (v === null) delete out[k]; else out[k] = merged(out[k], v);
+  }
+  return out;
+};
+
+await check('a fleet on batteries keeps its landing sites and relaunches; a landing site is added by a click', async () => {
+  const doc = await api('GET', '/api/scenarios/paper-dynamic');
+  const sites = merged(doc, doc.variants['endurance-sites']);
+  delete sites.variants;
+  sites.name = 'pads';
+  const { id } = await api('POST', '/api/missions', sites);
+  await page.goto(`${base}/editor?from=mission:${id}`);
+  await page.waitForFunction(() => window.uavsearch.view.features && window.uavsearch.view.features.length > 0);
+  let f = await features();
+  assert.equal(f.filter((x) => x.role === 'landing').length, 2);
+  const rotors = f.filter((x) => x.role === 'start' && x.props.type === 'rotor');
+  assert.ok(rotors.length === 5 && rotors.every((x) => x.props.relaunch === true), JSON.stringify(rotors));
+  await page.click('#tool-landing');
+  await click(0.3, 0.5);
+  f = await features();
+  assert.equal(f.filter((x) => x.role === 'landing').length, 3);
+  await page.click('#editor-save');
+  await page.waitForSelector('#editor-map-msg.okmsg');
+  const saved = await view(() => window.uavsearch.view.savedId);
+  const m = await api('GET', `/api/missions/${saved}`);
+  const { mission } = m;
+  assert.equal(mission.landing_sites.length, 3, JSON.stringify(mission.landing_sites));
+  assert.equal(mission.fleet.filter((e) => e.relaunch === true).length, 5);
+  await page.screenshot({ path: path.join(shots, 'editor-landing-sites.png') });
+});
+
 await check('no console errors', async () => {
   // Chromium logs the 422 answers under test as console errors.
   assert.deepEqual(errors.filter((e) => !e.includes('status of 422')), []);

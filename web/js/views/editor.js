@@ -20,6 +20,7 @@ const TOOLS = [
   ['blob', 'Prior point', 'Click where a target is believed to be (a blob of peak c and width v).'],
   ['segment', 'Segment', 'Click a search segment\'s vertices; close it, then give its POA.'],
   ['start', 'Start', 'Click where a vehicle starts; set its type and heading.'],
+  ['landing', 'Landing site', 'Click a place where vehicles on batteries may land (a pad, a ship, a shore base).'],
   ['target', 'Target', 'Click a true target position (simulation only).'],
 ];
 
@@ -38,6 +39,7 @@ function fieldsOf(f) {
 function label(f) {
   if (f.role === 'prior') return f.kind === 'point' ? 'prior point' : 'segment';
   if (f.role === 'denied') return f.kind === 'point' ? 'no-fly circle' : 'no-fly polygon';
+  if (f.role === 'landing') return 'landing site';
   return f.role;
 }
 
@@ -118,7 +120,7 @@ export class EditorView {
       selected: () => { this.fillProps(); this.fillList(); },
       tool: () => this.tool,
       placed: (f) => this.withDefaults(f),
-      done: () => { if (!['blob', 'start', 'target'].includes(this.tool)) this.setTool('select'); },
+      done: () => { if (!['blob', 'start', 'landing', 'target'].includes(this.tool)) this.setTool('select'); },
     });
     const drop = h('div', { class: 'drop', id: 'editor-drop' }, 'Drop a GeoJSON, QGroundControl .plan, KML or raster (GeoTIFF, .asc) file anywhere on this page to import it onto the source.');
     main.append(
