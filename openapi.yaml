@@ -341,7 +341,7 @@ paths:
           description: >-
             A FeatureCollection in lon/lat by the area's projection, the roles
             the import reads (`area`, `hole`, `denied`, `prior`, `start`,
-            `target`); `name`, and `targets` when they are drawn from the
+            `landing`, `target`); `name`, and `targets` when they are drawn from the
             prior map. Imported back onto the mission it gives the mission.
           content:
             application/geo+json:
@@ -472,7 +472,7 @@ paths:
           description: >-
             A FeatureCollection in lon/lat by the area's projection, the roles
             the import reads (`area`, `hole`, `denied`, `prior`, `start`,
-            `target`); `name`, and `targets` when they are drawn from the
+            `landing`, `target`); `name`, and `targets` when they are drawn from the
             prior map. Imported back onto the mission it gives the mission.
           content:
             application/geo+json:

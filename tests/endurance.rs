@@ -486,7 +486,7 @@ fn bad_batteries_are_refused_with_the_field_named() {
             json!({"landing_sites": [{"x": 100, "y": 100}, {"x": 1700, "y": 100}]}),
             "landing_sites[1]",
         ),
-        (json!({"landing_sites": [{"x": 100}]}), "landing_sites"),
+        (json!({"landing_sites": [{"x": 100}]}), "landing_sites[0]"),
         (json!({"landing_sites": many}), "landing_sites"),
         (
             json!({
@@ -513,12 +513,7 @@ fn bad_batteries_are_refused_with_the_field_named() {
 /// The document `v` (patched by `patch`) is refused at `field`.
 fn assert_refused(v: &serde_json::Value, patch: &serde_json::Value, field: &str) {
     let e = Mission::from_json(&v.to_string()).unwrap_err();
-    assert!(
-        e.field.starts_with(field),
-        "{patch}: {} ({})",
-        e.field,
-        e.message
-    );
+    assert_eq!(e.field, field, "{patch}: {}", e.message);
 }
 
 fn merge(v: &mut serde_json::Value, patch: &serde_json::Value) {
@@ -617,4 +612,80 @@ fn an_operators_command_leaves_a_landed_vehicle_on_the_ground() {
         );
     }
     assert_eq!(sim.summary().constraint_violations, 0);
+}
+
+/// The walled mission's area cut in two (no wall): part A, x in [0, 700],
+/// where the rotors 1 and 2 and the relay start, and part B, x in [900,
+/// 1600], where rotor 3 does; a landing site in B by A's east edge, 300
+/// m from where A's rotors search and 600 m from their launch points.
+fn two_parts() -> serde_json::Value {
+    let mut doc = serde_json::to_value(common::walled(220.0, 500.0)).unwrap();
+    let rect = |x0: f64, x1: f64| {
+        serde_json::json!([[[x0, 0.0], [x1, 0.0], [x1, 800.0], [x0, 800.0], [x0, 0.0]]])
+    };
+    doc["area"]["boundary"] = serde_json::json!({
+        "geometry": {"type": "MultiPolygon", "coordinates": [rect(0.0, 700.0), rect(900.0, 1600.0)]},
+        "units": "metres"
+    });
+    doc["denied_areas"] = serde_json::json!([]);
+    doc["priors"] = serde_json::json!([{"x": 600, "y": 400, "c": 0.5, "v": 80}, {"x": 1300, "y": 250, "c": 0.5, "v": 80}]);
+    doc["targets"] = serde_json::json!({"kind": "explicit", "positions": [{"x": 610, "y": 420}, {"x": 1320, "y": 240}]});
+    doc["fleet"][2] = serde_json::json!({"type": "rotor", "x": 1500, "y": 400, "relaunch": true, "turnaround": 30});
+    doc["landing_sites"] = serde_json::json!([{"x": 950, "y": 400}]);
+    doc
+}
+
+#[test]
+fn a_landing_site_in_another_part_of_the_area_is_never_chosen_from_this_one() {
+    let m = Mission::from_json(&two_parts().to_string()).unwrap_or_else(|e| panic!("{e:?}"));
+    let mut from_a = 0;
+    for seed in [1, 2] {
+        let out = m.simulation(seed).unwrap().run();
+        let label = format!("seed {seed}");
+        check_batteries(&m, &out, &label);
+        // Rotors 1 and 2 and the relay land in their own part, at home.
+        for id in [1, 2, 4] {
+            for ((x, y), emergency) in landings(&out, id) {
+                assert!(
+                    !emergency && x < 700.0,
+                    "{label}: UAV {id} landed at ({x}, {y})"
+                );
+                from_a += 1;
+            }
+        }
+    }
+    assert!(from_a >= 4, "only {from_a} landings from part A");
+}
+
+#[test]
+fn places_to_land_out_of_reach_on_an_outlined_area_are_refused() {
+    let refused = |doc: &serde_json::Value| {
+        let e = Mission::from_json(&doc.to_string()).unwrap_err();
+        (e.field, e.message)
+    };
+    // No vehicle on a battery starts in part B: the site there is out of
+    // every one's reach.
+    let mut doc = two_parts();
+    doc["fleet"][2] = serde_json::json!({"type": "rotor", "x": 120, "y": 400, "relaunch": true});
+    let (f, msg) = refused(&doc);
+    assert_eq!(f, "landing_sites[0]", "{msg}");
+    assert!(msg.contains("out of reach"), "{msg}");
+    // A launch point in the other part than the start.
+    let mut doc = two_parts();
+    doc["fleet"][0]["launch"] = serde_json::json!({"x": 1000, "y": 400});
+    let (f, msg) = refused(&doc);
+    assert_eq!(f, "fleet[0].launch", "{msg}");
+    assert!(msg.contains("another part"), "{msg}");
+    // A site inside the area but at its very edge, four border cells
+    // kept, the rotors alone: the nearest cell a rotor may fly in has its
+    // centre at (36, 404), 35.2 m from (1, 400), beyond the 22.6 m a rotor
+    // lands within. From (16, 400) it is 20.4 m.
+    let mut doc = two_parts();
+    doc["safety"]["border_cells"] = serde_json::json!(4);
+    doc["fleet"].as_array_mut().unwrap().truncate(3);
+    doc["landing_sites"] = serde_json::json!([{"x": 1, "y": 400}]);
+    let (f, msg) = refused(&doc);
+    assert_eq!(f, "landing_sites[0]", "{msg}");
+    doc["landing_sites"] = serde_json::json!([{"x": 16, "y": 400}]);
+    Mission::from_json(&doc.to_string()).unwrap_or_else(|e| panic!("{e:?}"));
 }

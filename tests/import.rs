@@ -473,6 +473,17 @@ fn a_qgroundcontrol_plan_gives_the_area_the_denied_areas_and_the_start() {
     doc["mission"]["items"] = json!([{"type": "SimpleItem"}, {"type": "ComplexItem", "complexItemType": "survey", "polygon": fence}]);
     let survey = import(doc.to_string(), Format::Plan, &base()).unwrap();
     assert_eq!(survey.area.width, m.area.width);
+    // On a base on batteries the entries keep relaunch and turnaround
+    // (not a launch point, which lay in the base's frame).
+    let batteries = on_batteries();
+    let m = import(PLAN, Format::Plan, &batteries).unwrap();
+    for (e, b) in m.fleet.iter().zip(&batteries.fleet) {
+        assert_eq!(
+            (e.relaunch, e.turnaround, e.launch),
+            (b.relaunch, b.turnaround, None)
+        );
+    }
+    assert!(m.fleet.iter().any(|e| e.relaunch == Some(true)));
 }
 
 #[test]

@@ -186,6 +186,81 @@ impl Clearance {
 }
 
 impl Clearance {
+    /// The parts of where a vehicle may be keeping `border` cells: per
+    /// cell 0 where it may not be, else the label (1, 2, ...) of its part,
+    /// the cells it can reach by steps to any of the eight neighbours
+    /// (a jump between diagonal neighbours samples only their two cells),
+    /// labelled in the row-major order of each part's first cell.
+    pub fn parts(&self, grid: &Grid, border: i32) -> Vec<u32> {
+        let (nx, ny) = (grid.nx, grid.ny);
+        let mut label = vec![0u32; grid.len()];
+        let mut next = 0;
+        let mut stack = Vec::new();
+        for start in 0..grid.len() {
+            let (sx, sy) = ((start % nx as usize) as i32, (start / nx as usize) as i32);
+            if label[start] != 0 || !self.allows(grid, sx, sy, border) {
+                continue;
+            }
+            next += 1;
+            label[start] = next;
+            stack.push((sx, sy));
+            while let Some((x, y)) = stack.pop() {
+                for (dx, dy) in [
+                    (-1, -1),
+                    (0, -1),
+                    (1, -1),
+                    (-1, 0),
+                    (1, 0),
+                    (-1, 1),
+                    (0, 1),
+                    (1, 1),
+                ] {
+                    let (qx, qy) = (x + dx, y + dy);
+                    if qx < 0 || qy < 0 || qx >= nx || qy >= ny {
+                        continue;
+                    }
+                    let q = grid.index(qx, qy);
+                    if label[q] == 0 && self.allows(grid, qx, qy, border) {
+                        label[q] = next;
+                        stack.push((qx, qy));
+                    }
+                }
+            }
+        }
+        label
+    }
+}
+
+/// The part (of [`Clearance::parts`]) of the labelled cell whose centre
+/// is nearest the point `(x, y)` and at most `within` metres from it, the
+/// lowest index on a tie; `None` when there is none.
+pub fn part_near(parts: &[u32], grid: &Grid, x: f64, y: f64, within: f64) -> Option<u32> {
+    let (cx, cy) = grid.cell_of(x, y);
+    let reach = (within / grid.cell).ceil() as i32 + 1;
+    let mut best: Option<(f64, usize)> = None;
+    for qy in cy - reach..=cy + reach {
+        for qx in cx - reach..=cx + reach {
+            if !grid.contains(qx, qy) {
+                continue;
+            }
+            let q = grid.index(qx, qy);
+            if parts[q] == 0 {
+                continue;
+            }
+            let (px, py) = grid.centre(qx, qy);
+            let d = (px - x).hypot(py - y);
+            if d > within {
+                continue;
+            }
+            if best.is_none_or(|(bd, bq)| d < bd || (d == bd && q < bq)) {
+                best = Some((d, q));
+            }
+        }
+    }
+    best.map(|(_, q)| parts[q])
+}
+
+impl Clearance {
     /// True when every cell `at + offset` is [`Clearance::allows`]ed, the
     /// offsets lying within the box `(min dx, max dx, min dy, max dy)`.
     pub fn allows_all(
@@ -355,6 +430,67 @@ mod tests {
 
     fn square(x0: f64, y0: f64, x1: f64, y1: f64) -> Ring {
         vec![[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
+    }
+
+    #[test]
+    fn parts_by_hand_and_the_part_near_a_point() {
+        // 20 x 6 cells of 1 m: two squares, [1, 7] and [11, 19] along x,
+        // [0, 6] along y; at border 1 each keeps the cells 2..=5 and
+        // 12..=17 in x, 1..=4 in y (the grid's edge is 0 away).
+        let grid = Grid::new(20.0, 6.0, 1.0);
+        let outline = Outline {
+            parts: vec![
+                Part {
+                    shell: square(1.0, 0.0, 7.0, 6.0),
+                    holes: vec![],
+                },
+                Part {
+                    shell: square(11.0, 0.0, 19.0, 6.0),
+                    holes: vec![],
+                },
+            ],
+        };
+        let c = AreaMask::new(&grid, &outline).clearance(&grid, 40.0);
+        let parts = c.parts(&grid, 1);
+        let label = |x: i32, y: i32| parts[grid.index(x, y)];
+        assert_eq!(
+            (label(2, 1), label(5, 4), label(12, 1), label(17, 4)),
+            (1, 1, 2, 2)
+        );
+        assert_eq!(
+            (label(1, 1), label(6, 1), label(2, 0), label(9, 3)),
+            (0, 0, 0, 0)
+        );
+        assert_eq!(parts.iter().filter(|&&l| l == 1).count(), 4 * 4);
+        assert_eq!(parts.iter().filter(|&&l| l == 2).count(), 6 * 4);
+        // The part near a point: (1.2, 3.0) is 1.39 m from the centres
+        // (2.5, 2.5) and (2.5, 3.5), within 1.5 m; nothing within 1 m.
+        assert_eq!(part_near(&parts, &grid, 1.2, 3.0, 1.5), Some(1));
+        assert_eq!(part_near(&parts, &grid, 1.2, 3.0, 1.0), None);
+        // Between the squares, the nearer: from (8.5, 2.5) 3 m to (5.5,
+        // 2.5) and 4 m to (12.5, 2.5); from (10, 2.5) 4.5 and 2.5 m.
+        assert_eq!(part_near(&parts, &grid, 8.5, 2.5, 5.0), Some(1));
+        assert_eq!(part_near(&parts, &grid, 10.0, 2.5, 5.0), Some(2));
+        assert_eq!(part_near(&parts, &grid, 8.5, 2.5, 2.0), None);
+        // A corner touching a corner joins two squares into one part.
+        let touching = Outline {
+            parts: vec![
+                Part {
+                    shell: square(0.0, 0.0, 4.0, 3.0),
+                    holes: vec![],
+                },
+                Part {
+                    shell: square(4.0, 3.0, 8.0, 6.0),
+                    holes: vec![],
+                },
+            ],
+        };
+        let grid = Grid::new(8.0, 6.0, 1.0);
+        let parts = AreaMask::new(&grid, &touching)
+            .clearance(&grid, 40.0)
+            .parts(&grid, 0);
+        assert_eq!((parts[grid.index(3, 2)], parts[grid.index(4, 3)]), (1, 1));
+        assert_eq!(parts[grid.index(4, 2)], 0);
     }
 
     #[test]

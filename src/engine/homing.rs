@@ -290,11 +290,13 @@ pub fn way_home(
 pub const SWITCH_SHARE: f64 = 0.2;
 
 /// Which of the places to land a vehicle heads for, given each one's way
-/// as `(blocked, seconds)`: the quickest of those whose way keeps clear
-/// (of all when none does), the first on a tie; a vehicle already heading
-/// for `aim` keeps it unless that way became blocked while another is
-/// clear, or another is more than [`SWITCH_SHARE`] quicker.
-pub fn choose_home(ways: &[(bool, f64)], aim: Option<usize>) -> usize {
+/// as `(blocked, seconds)` and the seconds of flight it has `left`: the
+/// quickest of those whose way keeps clear (of all when none does), the
+/// first on a tie; a vehicle already heading for `aim` keeps it unless
+/// that way became blocked while another is clear, another is more than
+/// [`SWITCH_SHARE`] quicker, or what is left no longer covers the way
+/// kept and does cover the quickest.
+pub fn choose_home(ways: &[(bool, f64)], aim: Option<usize>, left: f64) -> usize {
     let rank = |&(blocked, t): &(bool, f64)| (blocked, t);
     let best = (0..ways.len())
         .min_by(|&a, &b| {
@@ -307,7 +309,8 @@ pub fn choose_home(ways: &[(bool, f64)], aim: Option<usize>) -> usize {
             let (kept, best_way) = (ways[k], ways[best]);
             let lost_its_way = kept.0 && !best_way.0;
             let much_quicker = best_way.0 == kept.0 && best_way.1 < (1.0 - SWITCH_SHARE) * kept.1;
-            if lost_its_way || much_quicker {
+            let out_of_reach = best_way.0 == kept.0 && kept.1 > left && best_way.1 <= left;
+            if lost_its_way || much_quicker || out_of_reach {
                 best
             } else {
                 k
@@ -647,22 +650,52 @@ mod tests {
     fn the_quickest_clear_way_is_chosen_and_kept_within_the_switch_share() {
         // The quickest clear way, a blocked one never before a clear one.
         assert_eq!(
-            choose_home(&[(false, 90.0), (false, 40.0), (true, 10.0)], None),
+            choose_home(
+                &[(false, 90.0), (false, 40.0), (true, 10.0)],
+                None,
+                f64::INFINITY
+            ),
             1
         );
-        assert_eq!(choose_home(&[(true, 30.0), (true, 20.0)], None), 1);
+        assert_eq!(
+            choose_home(&[(true, 30.0), (true, 20.0)], None, f64::INFINITY),
+            1
+        );
         // A tie: the first (the vehicle's own launch point).
-        assert_eq!(choose_home(&[(false, 40.0), (false, 40.0)], None), 0);
+        assert_eq!(
+            choose_home(&[(false, 40.0), (false, 40.0)], None, f64::INFINITY),
+            0
+        );
         // Heading for 0 at 50 s: 41 s elsewhere is within 20 % (40 s is
         // the line), 39 s is not.
-        assert_eq!(choose_home(&[(false, 50.0), (false, 41.0)], Some(0)), 0);
-        assert_eq!(choose_home(&[(false, 50.0), (false, 39.0)], Some(0)), 1);
+        assert_eq!(
+            choose_home(&[(false, 50.0), (false, 41.0)], Some(0), f64::INFINITY),
+            0
+        );
+        assert_eq!(
+            choose_home(&[(false, 50.0), (false, 39.0)], Some(0), f64::INFINITY),
+            1
+        );
         // Its way blocked while another is clear: it turns, however far.
-        assert_eq!(choose_home(&[(true, 5.0), (false, 400.0)], Some(0)), 1);
+        assert_eq!(
+            choose_home(&[(true, 5.0), (false, 400.0)], Some(0), f64::INFINITY),
+            1
+        );
         // Every way blocked: the same rule among them.
-        assert_eq!(choose_home(&[(true, 50.0), (true, 45.0)], Some(0)), 0);
+        assert_eq!(
+            choose_home(&[(true, 50.0), (true, 45.0)], Some(0), f64::INFINITY),
+            0
+        );
         // An aim past the end (sites gone) falls back to the best.
-        assert_eq!(choose_home(&[(false, 50.0)], Some(3)), 0);
+        assert_eq!(choose_home(&[(false, 50.0)], Some(3), f64::INFINITY), 0);
+        // What is left decides: 180 s do not cover the kept 200 s but do
+        // the other 170 s (less than 20 % quicker), so it turns; with
+        // 210 s left it keeps its place, and with 160 s, which covers
+        // neither, too.
+        let ways = [(false, 200.0), (false, 170.0)];
+        assert_eq!(choose_home(&ways, Some(0), 180.0), 1);
+        assert_eq!(choose_home(&ways, Some(0), 210.0), 0);
+        assert_eq!(choose_home(&ways, Some(0), 160.0), 0);
     }
 
     #[test]

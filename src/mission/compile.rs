@@ -15,6 +15,12 @@ impl Mission {
     /// The engine's configuration of this mission (validated first).
     pub fn compile(&self) -> Result<config::Config, MissionError> {
         self.validate()?;
+        self.compile_checked()
+    }
+
+    /// [`Mission::compile`] of a mission whose own checks have passed
+    /// (the validation's last check compiles it this way).
+    pub(super) fn compile_checked(&self) -> Result<config::Config, MissionError> {
         let names: Vec<&String> = self.vehicle_types.keys().collect();
         Ok(config::Config {
             width: self.area.width,

@@ -995,12 +995,19 @@ fn plan_mission(text: &str, base: &Mission) -> Result<Mission, MissionError> {
     let step = 10.0 / (111_320.0 * home[1].to_radians().cos().max(1e-6));
     for (k, e) in base.fleet.iter().enumerate() {
         let i = label(&mut p, home_field.clone());
-        p.starts.push(Start::plain(
-            [home[0] + k as f64 * step, home[1]],
-            e.vehicle_type.clone(),
-            e.heading,
-            i,
-        ));
+        // The entry's battery and loss, not its launch point (in the
+        // base's frame): it lands where it starts.
+        p.starts.push(Start {
+            relaunch: e.relaunch,
+            turnaround: e.turnaround,
+            lost_at: e.lost_at,
+            ..Start::plain(
+                [home[0] + k as f64 * step, home[1]],
+                e.vehicle_type.clone(),
+                e.heading,
+                i,
+            )
+        });
     }
     assemble(p, "imported plan", "a QGroundControl plan", base)
 }

@@ -12,10 +12,12 @@
 //!   `SimpleData`), else the first word of its `name` that is a role
 //!   (`area`, `hole`, `denied`, `prior`, `start`, `landing`, `target`;
 //!   any case: "Search area", "Hole: the lake", "denied town", "Landing
-//!   pad").
+//!   pad"; `landing` only when no other role word is in the name, so
+//!   "Landing strip denied" is a denied area).
 //! - **Properties**: every other ExtendedData value by its name
 //!   (`ceiling`, `radius`, `speed`, `heading`, `c`, `v`, `poa`, `type`,
-//!   a start's `launch` as `lon,lat`, `relaunch`, `turnaround`), numbers
+//!   a start's `launch` as `lon,lat`, `relaunch`, `turnaround`,
+//!   `lost_at`), numbers
 //!   where they parse as one.
 //!
 //! Errors name the placemark: `placemarks[3].geometry`.
@@ -216,11 +218,20 @@ pub(super) fn collection(text: &str) -> Result<(Value, Vec<String>), MissionErro
         let mut props = Map::new();
         extended(&p.children, &mut props);
         let label = p.name.clone().unwrap_or_default();
+        // The first role word of the name; "landing" only when no other
+        // is there ("Landing strip denied" is a denied area).
+        let words: Vec<String> = label
+            .split(|c: char| !c.is_ascii_alphabetic())
+            .map(str::to_ascii_lowercase)
+            .filter(|w| ROLES.contains(&w.as_str()))
+            .collect();
+        let named = words
+            .iter()
+            .find(|w| *w != "landing")
+            .or(words.first())
+            .cloned();
         if !props.contains_key("role")
-            && let Some(word) = label
-                .split(|c: char| !c.is_ascii_alphabetic())
-                .map(str::to_ascii_lowercase)
-                .find(|w| ROLES.contains(&w.as_str()))
+            && let Some(word) = named
         {
             props.insert("role".into(), json!(word));
         }
@@ -307,5 +318,25 @@ mod tests {
             f[1]["geometry"],
             json!({"type": "Point", "coordinates": [1.5, 1.5]})
         );
+    }
+
+    #[test]
+    fn landing_is_the_role_only_when_the_name_has_no_other() {
+        let mark = |name: &str| {
+            format!(
+                "<Placemark><name>{name}</name><Point><coordinates>1.5,1.5</coordinates></Point></Placemark>"
+            )
+        };
+        let text = format!(
+            r#"<?xml version="1.0" encoding="UTF-8"?><kml xmlns="http://www.opengis.net/kml/2.2"><Document>{}{}{}</Document></kml>"#,
+            mark("Landing pad 2"),
+            mark("Landing strip denied"),
+            mark("start by the landing")
+        );
+        let (fc, _) = collection(&text).unwrap();
+        let roles: Vec<&str> = (0..3)
+            .map(|i| fc["features"][i]["properties"]["role"].as_str().unwrap())
+            .collect();
+        assert_eq!(roles, ["landing", "denied", "start"]);
     }
 }

@@ -101,6 +101,13 @@ impl Mission {
         self.check_segments(outline.as_ref())?;
         self.check_raster(outline.as_ref())?;
         self.check_comms_and_solver()?;
+        // On an outlined area, the places vehicles on batteries land must
+        // be in reach (in the part of the area they fly in, not at its
+        // very edge): the engine's own check, on the grid.
+        if outline.is_some() && self.vehicle_types.values().any(|t| t.endurance.is_some()) {
+            crate::engine::sim::check_places(&self.compile_checked()?)
+                .map_err(|e| MissionError::new(e.field, e.message))?;
+        }
         at_most("variants", self.variants.len(), MAX_VARIANTS)?;
         for (name, v) in &self.variants {
             if !v.is_object() {

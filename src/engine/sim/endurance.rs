@@ -40,6 +40,10 @@ const LOOKAHEAD_STEPS: f64 = 3.0;
 /// the terminal circle's: about a plan's horizon.
 const MOVING_STEPS: f64 = 6.0;
 
+/// The most places to land routed for one vehicle's time home: the
+/// nearest by straight line (and the one it flies to).
+const MAX_ROUTED: usize = 6;
+
 /// Steps after which the way home is computed again even when the bound
 /// says there is time: the bound covers the way's length, not corners it
 /// may gain.
@@ -226,8 +230,24 @@ impl Simulation {
                 })
             })
             .collect();
-        let mut order: Vec<usize> = (0..homes.len()).collect();
+        // On an outlined area a place in another part than the vehicle's
+        // is out of its reach whatever the way says (the way knows the
+        // denied areas, not the outline).
+        let parts = self.types[u.kind].parts.as_deref();
+        let part_of = |p: (f64, f64), within: f64| {
+            parts.and_then(|l| crate::engine::area::part_near(l, &self.grid, p.0, p.1, within))
+        };
+        let own = part_of(at, cruise.landing_radius());
+        let beyond = |k: usize| {
+            parts.is_some() && own.is_some() && part_of(homes[k], cruise.landing_radius()) != own
+        };
+        let mut order: Vec<usize> = (0..homes.len()).filter(|&k| !beyond(k)).collect();
         order.sort_by(|&a, &b| straight[a].total_cmp(&straight[b]).then(a.cmp(&b)));
+        // Routed at most: the nearest few by straight line, and the aim.
+        order.truncate(MAX_ROUTED);
+        if let Some(k) = aim.filter(|k| *k < homes.len() && !order.contains(k) && !beyond(*k)) {
+            order.push(k);
+        }
         // A place an area stands over (within the margin and its reach, as
         // the way keeps it) is as good as blocked while it does; one not
         // routed can never be chosen.
@@ -250,9 +270,21 @@ impl Simulation {
             }
             ways[k] = Some((way, need));
         }
-        let k = homing::choose_home(&ranked, aim);
-        let (way, need) = ways[k].take().expect("the chosen place was routed");
-        (k, way, need)
+        let left = self.uavs[i]
+            .battery
+            .as_ref()
+            .map_or(f64::INFINITY, |b| b.left());
+        let k = homing::choose_home(&ranked, aim, left);
+        match ways[k].take() {
+            Some((way, need)) => (k, way, need),
+            // Nothing routed (every place out of reach): the launch point,
+            // which validation put in the vehicle's part at the start.
+            None => {
+                let way = self.way_to(i, homes[0], areas);
+                let need = cruise.time_home(&way);
+                (0, way, need)
+            }
+        }
     }
 
     /// UAV `i`'s way to `home` from where it is.

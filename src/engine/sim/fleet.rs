@@ -25,6 +25,10 @@ pub(super) struct VehicleRuntime {
     pub(super) orbits: Vec<OnceLock<Vec<[OrbitPath; 2]>>>,
     /// Where it may fly on an outlined area, at its altitude.
     pub(super) clearance: Option<Arc<Clearance>>,
+    /// For a type with an endurance on an outlined area, the parts of
+    /// that clearance ([`Clearance::parts`] at the border margin): a place
+    /// to land in another part than the vehicle's is out of its reach.
+    pub(super) parts: Option<Arc<Vec<u32>>>,
 }
 
 impl VehicleRuntime {
@@ -58,6 +62,7 @@ impl VehicleRuntime {
             scored_tables: tables(),
             orbits: (0..=MAX_JUMP).map(|_| OnceLock::new()).collect(),
             clearance: None,
+            parts: None,
         })
     }
 

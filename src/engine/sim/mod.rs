@@ -20,7 +20,7 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use super::area::{AreaMask, Clearance};
+use super::area::{self, AreaMask, Clearance};
 use super::baseline::{self, Planner, Point, Route};
 use super::belief::{
     Belief, BeliefTemplate, Confirmation, P_CEILING, Pos, Prior, SensorModel, added_map, log_odds,
@@ -271,6 +271,23 @@ pub(super) fn drawn_from(config: &Config, prior: &[f64]) -> Option<Vec<f64>> {
         .then(|| prior.iter().map(|&l| 1.0 / (1.0 + (-l).exp())).collect())
 }
 
+/// The checks a run makes of where its vehicles start and land on an
+/// outlined area ([`outline_clearances`]), without building the run: for
+/// the mission's validation, so that a stored mission never fails them.
+pub fn check_places(config: &Config) -> Result<(), ConfigError> {
+    let Some(outline) = &config.outline else {
+        return Ok(());
+    };
+    let grid = Grid::new(config.width, config.height, config.cell);
+    let area = AreaMask::new(&grid, outline);
+    let mut types = config
+        .vehicle_types
+        .iter()
+        .map(|t| VehicleRuntime::new(t, grid.cell, config.dt))
+        .collect::<Result<Vec<_>, _>>()?;
+    outline_clearances(&area, &grid, config, &mut types)
+}
+
 /// Each vehicle type's clearance on an outlined area (one map per
 /// altitude), and a check that every vehicle starts and lands where it
 /// may fly.
@@ -281,6 +298,8 @@ fn outline_clearances(
     types: &mut [VehicleRuntime],
 ) -> Result<(), ConfigError> {
     let mut by_altitude: Vec<(u64, Arc<Clearance>)> = Vec::new();
+    let mut parts_by_altitude: Vec<(u64, Arc<Vec<u32>>)> = Vec::new();
+    let border = config.safety.border_cells;
     for t in types.iter_mut() {
         let alt = t.spec.altitude;
         let c = match by_altitude.iter().find(|(a, _)| *a == alt.to_bits()) {
@@ -291,6 +310,17 @@ fn outline_clearances(
                 c
             }
         };
+        if t.spec.endurance.is_some() {
+            let parts = match parts_by_altitude.iter().find(|(a, _)| *a == alt.to_bits()) {
+                Some((_, p)) => p.clone(),
+                None => {
+                    let p = Arc::new(c.parts(grid, border));
+                    parts_by_altitude.push((alt.to_bits(), p.clone()));
+                    p
+                }
+            };
+            t.parts = Some(parts);
+        }
         t.clearance = Some(c);
     }
     for (i, e) in config.fleet.iter().enumerate() {
@@ -319,6 +349,61 @@ fn outline_clearances(
                 message: format!(
                     "({x}, {y}) is outside the area or in a hole that vehicle type {:?} may not fly over",
                     t.spec.name
+                ),
+            });
+        }
+    }
+    // Where vehicles on batteries land must be in reach: a launch point
+    // in its vehicle's part of the area, a landing site in the part of
+    // some vehicle that may land there.
+    let part_of = |t: &VehicleRuntime, x: f64, y: f64, within: f64| {
+        t.parts
+            .as_ref()
+            .and_then(|p| area::part_near(p, grid, x, y, within))
+    };
+    // A vehicle lands within its landing radius of the place
+    // ([`homing::Cruise::landing_radius`]); it starts anywhere it may
+    // fly, the border margin included.
+    let landing =
+        |t: &VehicleRuntime| (t.jumps.0 as f64 + 1.0) * grid.cell * std::f64::consts::SQRT_2;
+    let start_reach = (border as f64 + 3.0) * grid.cell * std::f64::consts::SQRT_2;
+    for (i, e) in config.fleet.iter().enumerate() {
+        let t = &types[e.kind];
+        if t.parts.is_none() {
+            continue;
+        }
+        let start = part_of(t, e.x, e.y, start_reach);
+        let launch = part_of(t, e.launch.0, e.launch.1, landing(t));
+        if start.is_some() && launch != start {
+            return Err(ConfigError {
+                field: format!("fleet[{i}].launch"),
+                message: format!(
+                    "({}, {}) is out of the vehicle's reach from its start: {}",
+                    e.launch.0,
+                    e.launch.1,
+                    match launch {
+                        None => "too near the area's edge or a hole to land at",
+                        Some(_) => "in another part of the area than its start",
+                    }
+                ),
+            });
+        }
+    }
+    for (k, &(x, y)) in config.landing_sites.iter().enumerate() {
+        let reached = config.fleet.iter().any(|e| {
+            let t = &types[e.kind];
+            t.parts.is_some() && {
+                let site = part_of(t, x, y, landing(t));
+                site.is_some() && site == part_of(t, e.x, e.y, start_reach)
+            }
+        });
+        let any_battery = config.fleet.iter().any(|e| types[e.kind].parts.is_some());
+        if any_battery && !reached {
+            return Err(ConfigError {
+                field: format!("landing_sites[{k}]"),
+                message: format!(
+                    "({x}, {y}) is out of reach of every vehicle on a battery: too near the \
+                     area's edge or a hole to land at, or in a part of the area where none starts"
                 ),
             });
         }
