@@ -257,6 +257,15 @@ await check('a fleet on batteries keeps its landing sites and relaunches; a land
   assert.equal(f.filter((x) => x.role === 'landing').length, 2);
   const rotors = f.filter((x) => x.role === 'start' && x.props.type === 'rotor');
   assert.ok(rotors.length === 5 && rotors.every((x) => x.props.relaunch === true), JSON.stringify(rotors));
+  // A rotor's start shows its battery's fields; turned into the relay
+  // (no battery) it loses them, and the save is not refused for them.
+  const k = f.findIndex((x) => x.role === 'start' && x.props.type === 'rotor');
+  await view((i) => window.uavsearch.view.map.select(i), k);
+  assert.ok(await page.isChecked('#prop-relaunch'));
+  assert.equal(await page.inputValue('#prop-turnaround'), '60');
+  await page.selectOption('#prop-type', 'fixed_wing');
+  assert.equal(await page.locator('#prop-relaunch').count(), 0);
+  assert.deepEqual(Object.keys((await features())[k].props).sort(), ['heading', 'type']);
   await page.click('#tool-landing');
   await click(0.3, 0.5);
   f = await features();
@@ -267,7 +276,8 @@ await check('a fleet on batteries keeps its landing sites and relaunches; a land
   const m = await api('GET', `/api/missions/${saved}`);
   const { mission } = m;
   assert.equal(mission.landing_sites.length, 3, JSON.stringify(mission.landing_sites));
-  assert.equal(mission.fleet.filter((e) => e.relaunch === true).length, 5);
+  assert.equal(mission.fleet.filter((e) => e.relaunch === true).length, 4);
+  assert.equal(mission.fleet.filter((e) => e.type === 'fixed_wing').length, 2);
   await page.screenshot({ path: path.join(shots, 'editor-landing-sites.png') });
 });
 

@@ -24,15 +24,21 @@ const TOOLS = [
   ['target', 'Target', 'Click a true target position (simulation only).'],
 ];
 
-// The fields of each kind of feature: [key, label, kind, required].
-function fieldsOf(f) {
+// The fields of each kind of feature: [key, label, kind, required];
+// `batteries`: the names of the vehicle types with an endurance.
+function fieldsOf(f, batteries = new Set()) {
   if (f.role === 'hole') return [['ceiling', 'Ceiling (m; blank: never flown over)', 'number']];
   if (f.role === 'denied') {
     const motion = [['ceiling', 'Ceiling (m)', 'number'], ['speed', 'Speed (m/s)', 'number'], ['heading', 'Heading (deg)', 'number']];
     return f.kind === 'point' ? [['radius', 'Radius (m)', 'number', true], ...motion] : motion;
   }
   if (f.role === 'prior') return f.kind === 'point' ? [['c', 'Peak c', 'number', true], ['v', 'Width v (m)', 'number', true]] : [['poa', 'POA', 'number', true]];
-  if (f.role === 'start') return [['type', 'Vehicle type', 'type'], ['heading', 'Heading (deg, from east)', 'number']];
+  if (f.role === 'start') {
+    const own = [['type', 'Vehicle type', 'type'], ['heading', 'Heading (deg, from east)', 'number']];
+    return batteries.has(f.props.type)
+      ? [...own, ['relaunch', 'Relaunch after landing', 'bool'], ['turnaround', 'Turnaround (s; blank: 60)', 'number']]
+      : own;
+  }
   return [];
 }
 
@@ -90,6 +96,7 @@ export class EditorView {
     this.tool = 'select';
     this.features = [];
     this.types = [];
+    this.batteries = new Set();
     this.savedId = null;
     this.errorIndex = -1;
     this.build();
@@ -194,6 +201,7 @@ export class EditorView {
         ? await Promise.all([api('GET', `/api/scenarios/${name}/features.geojson`), api('GET', `/api/scenarios/${name}`)])
         : await Promise.all([api('GET', `/api/missions/${name}/features.geojson`), api('GET', `/api/missions/${name}`).then((r) => r.mission)]);
       this.types = Object.keys(doc.vehicle_types || {});
+      this.batteries = new Set(this.types.filter((t) => doc.vehicle_types[t].endurance));
       this.defaultType = (doc.fleet && doc.fleet[0] && doc.fleet[0].type) || this.types[0];
       this.name.value = kind === 'scenario' ? `${fc.name} (edited)` : fc.name;
       this.drawn.value = fc.targets ? fc.targets.count : '';
@@ -254,18 +262,30 @@ export class EditorView {
       this.props.replaceChildren(h('p', { class: 'msg' }, 'Nothing selected: pick a tool to draw, or click a feature.'));
       return;
     }
-    const inputs = fieldsOf(f).map(([key, text, kind, required]) => {
+    const inputs = fieldsOf(f, this.batteries).map(([key, text, kind, required]) => {
       const id = `prop-${key}`;
       let input;
       if (kind === 'type') {
         input = h('select', { id }, ...this.types.map((t) => h('option', { value: t }, t)));
         input.value = f.props.type;
+      } else if (kind === 'bool') {
+        input = h('input', { id, type: 'checkbox' });
+        input.checked = f.props[key] === true;
       } else {
         input = h('input', { id, type: 'number', step: 'any', required, value: f.props[key] === undefined ? '' : f.props[key] });
       }
       input.addEventListener('input', () => {
-        if (kind === 'type') f.props.type = input.value;
-        else if (input.value === '') delete f.props[key];
+        if (kind === 'type') {
+          f.props.type = input.value;
+          // A type without a battery never lands: what it had of one goes.
+          if (!this.batteries.has(input.value)) for (const k of ['launch', 'relaunch', 'turnaround']) delete f.props[k];
+          this.map.edited();
+          this.fillProps();
+          return;
+        }
+        if (kind === 'bool') {
+          if (input.checked) f.props[key] = true; else delete f.props[key];
+        } else if (input.value === '') delete f.props[key];
         else f.props[key] = Number(input.value);
         this.map.edited();
       });
