@@ -86,10 +86,31 @@ fn check_batteries(m: &Mission, out: &RunOutput, label: &str) {
                 }
                 EventKind::Relaunched { .. } => {
                     let waited = ev.t - landed_at.expect("landed first");
-                    assert!(
-                        waited + 1e-9 >= turnaround && waited < turnaround + dt + 1e-9,
-                        "{label}: waited {waited}"
-                    );
+                    assert!(waited + 1e-9 >= turnaround, "{label}: waited {waited}");
+                    // Longer only while another vehicle was in the air
+                    // close by (the near-miss distance and a step at full
+                    // speed) or a denied area near: at every step of the
+                    // extra wait, the record shows which.
+                    let first = ((landed_at.unwrap() + turnaround) / dt).ceil() as usize;
+                    for step in first..ev.step as usize {
+                        let r = &out.series[step];
+                        let me = &r.uavs[k];
+                        let busy = r.uavs.iter().enumerate().any(|(j, o)| {
+                            j != k
+                                && o.active
+                                && o.flight.is_none_or(|f| f.state != FlightState::Landed)
+                                && (o.x - me.x).hypot(o.y - me.y) <= sky_room(m, &e.vehicle_type)
+                        });
+                        // (Moving areas near the pad keep it down too;
+                        // where the vehicle knew them the record does not
+                        // say, so with moving areas the wait is not
+                        // checked.)
+                        let areas_move = m.denied_areas.iter().any(|d| d.motion.is_some());
+                        assert!(
+                            busy || areas_move,
+                            "{label}: UAV {id} waited {waited} s, at step {step} with nobody near"
+                        );
+                    }
                 }
                 _ => {}
             }
@@ -174,19 +195,29 @@ fn rotors_come_home_round_the_wall_swap_and_fly_again() {
     }
 }
 
-/// The landing radius of vehicle type `name`: `(lo + 1) r sqrt 2`, `lo`
-/// its smallest jump.
-fn landing_radius(m: &Mission, name: &str) -> f64 {
+/// The smallest and largest usable jumps of vehicle type `name`.
+fn jumps(m: &Mission, name: &str) -> (i32, i32) {
     let t = &m.vehicle_types[name];
-    let (lo, _) = uavsearch::engine::motion::usable_jumps(
+    uavsearch::engine::motion::usable_jumps(
         t.speed_min,
         t.speed_max,
         t.accel_max,
         m.area.cell,
         m.dt,
     )
-    .unwrap();
-    (lo as f64 + 1.0) * m.area.cell * 2f64.sqrt()
+    .unwrap()
+}
+
+/// The landing radius of vehicle type `name`: `(lo + 1) r sqrt 2`, `lo`
+/// its smallest jump.
+fn landing_radius(m: &Mission, name: &str) -> f64 {
+    (jumps(m, name).0 as f64 + 1.0) * m.area.cell * 2f64.sqrt()
+}
+
+/// How far another vehicle in the air keeps one of type `name` on the
+/// ground: the near-miss distance and one step at its largest `j`.
+fn sky_room(m: &Mission, name: &str) -> f64 {
+    m.safety.near_miss + jumps(m, name).1 as f64 * m.area.cell * 2f64.sqrt()
 }
 
 /// Each landing of UAV `id`: where, and whether an emergency.
@@ -369,6 +400,52 @@ fn paper_dynamic_on_batteries_returns_and_relaunches_without_violation() {
         })
         .count();
     assert!(on_pads >= 2, "{on_pads} landings on the pads");
+}
+
+/// Rotors that land on one pad take off one after another: on seeds 404
+/// and 408, where before 2026-12-22 two took off from a pad together (a
+/// near miss at 0-10 m there), every near miss lies away from the pads,
+/// and two rotors were on one pad at once at least once.
+#[test]
+fn rotors_sharing_a_pad_take_off_one_after_another() {
+    let m = common::resolved("paper-dynamic", Some("endurance-sites"), 300.0);
+    let radius = landing_radius(&m, "rotor");
+    let pad = |x: f64, y: f64| {
+        m.landing_sites
+            .iter()
+            .position(|p| (x - p.x).hypot(y - p.y) <= radius + 1e-9)
+    };
+    let mut shared = 0;
+    for seed in [404, 408] {
+        let out = m.simulation(seed).unwrap().run();
+        check_batteries_rotors(&m, &out);
+        for e in &out.events {
+            if let EventKind::NearMiss { a, b, distance } = e.kind {
+                let u = &out.series[e.step as usize].uavs[a as usize - 1];
+                assert!(
+                    pad(u.x, u.y).is_none(),
+                    "seed {seed}: UAVs {a} and {b} {distance} m apart at a pad, step {}",
+                    e.step
+                );
+            }
+        }
+        // On the ground together on one pad: some record has two landed
+        // rotors within the landing radius of it.
+        shared += out
+            .series
+            .iter()
+            .filter(|r| {
+                let on: Vec<usize> = r
+                    .uavs
+                    .iter()
+                    .filter(|u| u.flight.is_some_and(|f| f.state == FlightState::Landed))
+                    .filter_map(|u| pad(u.x, u.y))
+                    .collect();
+                (0..m.landing_sites.len()).any(|k| on.iter().filter(|&&p| p == k).count() >= 2)
+            })
+            .count();
+    }
+    assert!(shared > 0, "no two rotors were ever on one pad together");
 }
 
 /// Moving areas over and near home: a returning rotor flies its way home

@@ -297,11 +297,10 @@ pub const SWITCH_SHARE: f64 = 0.2;
 /// [`SWITCH_SHARE`] quicker, or what is left no longer covers the way
 /// kept and does cover the quickest.
 pub fn choose_home(ways: &[(bool, f64)], aim: Option<usize>, left: f64) -> usize {
-    let rank = |&(blocked, t): &(bool, f64)| (blocked, t);
     let best = (0..ways.len())
         .min_by(|&a, &b| {
-            let (ra, rb) = (rank(&ways[a]), rank(&ways[b]));
-            ra.0.cmp(&rb.0).then(ra.1.total_cmp(&rb.1)).then(a.cmp(&b))
+            let ((ba, ta), (bb, tb)) = (ways[a], ways[b]);
+            ba.cmp(&bb).then(ta.total_cmp(&tb)).then(a.cmp(&b))
         })
         .expect("a vehicle has somewhere to land");
     match aim {

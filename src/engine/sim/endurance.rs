@@ -189,7 +189,27 @@ impl Simulation {
             + 2.0 * c.hi as f64 * c.cell * std::f64::consts::SQRT_2;
         let at = self.grid.centre(u.pose.cx, u.pose.cy);
         let (areas, _) = self.known_areas(i);
-        areas.iter().all(|(g, extra)| g.distance(at) > room + extra)
+        areas.iter().all(|(g, extra)| g.distance(at) > room + extra) && self.sky_clear(i)
+    }
+
+    /// True when no other vehicle of UAV `i`'s altitude band is in the air
+    /// within the near-miss distance plus one step at full speed of where
+    /// `i` stands (those that took off earlier in this step included):
+    /// vehicles sharing a pad take off one after another, and none lifts
+    /// off under one coming in.
+    fn sky_clear(&self, i: usize) -> bool {
+        let c = self.cruise(i);
+        let room = self.config.safety.near_miss + c.hi as f64 * c.cell * std::f64::consts::SQRT_2;
+        let band = self.config.collision.altitude_band;
+        let alt = |k: usize| self.types[self.uavs[k].kind].spec.altitude;
+        let at = self.grid.centre(self.uavs[i].pose.cx, self.uavs[i].pose.cy);
+        (0..self.uavs.len()).all(|k| {
+            let u = &self.uavs[k];
+            k == i || !u.active || self.landed(k) || (alt(k) - alt(i)).abs() > band || {
+                let p = self.grid.centre(u.pose.cx, u.pose.cy);
+                (p.0 - at.0).hypot(p.1 - at.1) > room
+            }
+        })
     }
 
     /// Where UAV `i` may land: its launch point, then the mission's
