@@ -39,6 +39,12 @@ use serde_json::{Value, json};
 use super::outline::{Boundary, BoundaryGeometry, BoundaryUnits};
 use super::{Area, Mission, MissionError, from_value, limits};
 
+/// The roles a feature may have (`properties.role`; a KML placemark's
+/// ExtendedData or a word of its name).
+pub(super) const ROLES: [&str; 7] = [
+    "area", "hole", "denied", "prior", "start", "landing", "target",
+];
+
 /// Most features of an imported file.
 pub const MAX_FEATURES: usize = 10_000;
 
@@ -344,12 +350,9 @@ fn parse_feature(
         feature_error(
             i,
             "properties.role",
-            "missing: one of area, hole, denied, prior, start, landing, target",
+            format!("missing: one of {}", ROLES.join(", ")),
         )
     })?;
-    const ROLES: [&str; 7] = [
-        "area", "hole", "denied", "prior", "start", "landing", "target",
-    ];
     if !ROLES.contains(&role) {
         return Err(feature_error(
             i,

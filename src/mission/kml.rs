@@ -29,14 +29,11 @@ use kml::types::{Element, Geometry, LinearRing, Placemark};
 use serde_json::{Map, Value, json};
 
 use super::MissionError;
+use super::import::ROLES;
 
 /// Deepest element nesting read: a guard for the recursive reader
 /// against a file of nested folders (a stack overflow is no error).
 const MAX_DEPTH: usize = 64;
-
-const ROLES: [&str; 7] = [
-    "area", "hole", "denied", "prior", "start", "landing", "target",
-];
 
 /// Checks that `text` is well-formed XML (every element closed, end
 /// names matching) nesting at most [`MAX_DEPTH`] deep: the `kml` reader

@@ -351,6 +351,11 @@ impl Simulation {
                 .is_some_and(|b| b.landed() && b.relaunch_at.is_some_and(|when| t + 1e-9 >= when));
             let clear = due && self.launch_clear(i);
             let at = self.grid.centre(self.uavs[i].pose.cx, self.uavs[i].pose.cy);
+            // A returning vehicle lands at any place to land it reaches.
+            let at_home = self.returning(i)
+                && self
+                    .homes(i)
+                    .any(|home| (at.0 - home.0).hypot(at.1 - home.1) <= cruise.landing_radius());
             let b = self.uavs[i].battery.as_mut().expect("checked");
             match b.state {
                 FlightState::Landed => {
@@ -391,11 +396,7 @@ impl Simulation {
                 );
                 continue;
             }
-            // A returning vehicle lands at any place to land it reaches.
-            let arrived = b.state == FlightState::Returning
-                && std::iter::once(b.launch)
-                    .chain(self.config.landing_sites.iter().copied())
-                    .any(|home| (at.0 - home.0).hypot(at.1 - home.1) <= cruise.landing_radius());
+            let arrived = at_home;
             // The failsafe: another step would empty the battery in the
             // air, so it lands where it is and stays down.
             let emergency = !arrived && left < dt;

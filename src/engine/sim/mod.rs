@@ -361,11 +361,18 @@ fn outline_clearances(
             .as_ref()
             .and_then(|p| area::part_near(p, grid, x, y, within))
     };
-    // A vehicle lands within its landing radius of the place
-    // ([`homing::Cruise::landing_radius`]); it starts anywhere it may
-    // fly, the border margin included.
-    let landing =
-        |t: &VehicleRuntime| (t.jumps.0 as f64 + 1.0) * grid.cell * std::f64::consts::SQRT_2;
+    // A vehicle lands within its landing radius of the place; it starts
+    // anywhere it may fly, the border margin included.
+    let landing = |t: &VehicleRuntime| {
+        let (lo, hi) = t.jumps;
+        super::homing::Cruise {
+            lo,
+            hi,
+            cell: grid.cell,
+            dt: config.dt,
+        }
+        .landing_radius()
+    };
     let start_reach = (border as f64 + 3.0) * grid.cell * std::f64::consts::SQRT_2;
     for (i, e) in config.fleet.iter().enumerate() {
         let t = &types[e.kind];
@@ -389,6 +396,7 @@ fn outline_clearances(
             });
         }
     }
+    let any_battery = config.fleet.iter().any(|e| types[e.kind].parts.is_some());
     for (k, &(x, y)) in config.landing_sites.iter().enumerate() {
         let reached = config.fleet.iter().any(|e| {
             let t = &types[e.kind];
@@ -397,7 +405,6 @@ fn outline_clearances(
                 site.is_some() && site == part_of(t, e.x, e.y, start_reach)
             }
         });
-        let any_battery = config.fleet.iter().any(|e| types[e.kind].parts.is_some());
         if any_battery && !reached {
             return Err(ConfigError {
                 field: format!("landing_sites[{k}]"),
