@@ -766,3 +766,115 @@ fn places_to_land_out_of_reach_on_an_outlined_area_are_refused() {
     doc["landing_sites"] = serde_json::json!([{"x": 16, "y": 400}]);
     Mission::from_json(&doc.to_string()).unwrap_or_else(|e| panic!("{e:?}"));
 }
+
+/// The walled mission with its wall a hole in the area (a lake from
+/// x = 600 to 700 m, y = 200 to 780 m: no way across, the 20 m by the
+/// north edge too narrow to fly keeping two border cells) and the
+/// targets and launch points in the north, so that the straight line
+/// home (1,200 m from where the rotors search) crosses the lake and the
+/// way round its foot is some 30 % longer.
+fn lake() -> Mission {
+    let mut doc = serde_json::to_value(common::walled(220.0, 700.0)).unwrap();
+    doc["area"]["boundary"] = json!({
+        "geometry": {"type": "Polygon", "coordinates": [
+            [[0.0, 0.0], [1600.0, 0.0], [1600.0, 800.0], [0.0, 800.0], [0.0, 0.0]],
+            [[600.0, 200.0], [700.0, 200.0], [700.0, 780.0], [600.0, 780.0], [600.0, 200.0]]
+        ]},
+        "units": "metres"
+    });
+    doc["denied_areas"] = json!([]);
+    doc["priors"] =
+        json!([{"x": 1300, "y": 650, "c": 0.5, "v": 80}, {"x": 1250, "y": 500, "c": 0.5, "v": 80}]);
+    doc["targets"] =
+        json!({"kind": "explicit", "positions": [{"x": 1320, "y": 640}, {"x": 1230, "y": 510}]});
+    for (k, (x, y)) in [(100, 700), (100, 600), (120, 650), (150, 550)]
+        .into_iter()
+        .enumerate()
+    {
+        doc["fleet"][k]["x"] = json!(x);
+        doc["fleet"][k]["y"] = json!(y);
+    }
+    doc["fleet"][2]["launch"] = json!({"x": 100, "y": 650});
+    Mission::from_json(&doc.to_string()).unwrap_or_else(|e| panic!("{e:?}"))
+}
+
+/// The shortest way from `a` to `b` keeping out of the lake of [`lake`]
+/// by its foot, each leg measured along its longer axis (as the time home
+/// flies it): the straight line, or through the foot's corners.
+fn round_the_lake(a: (f64, f64), b: (f64, f64)) -> f64 {
+    let (c1, c2) = ((700.0, 200.0), (600.0, 200.0));
+    let dry = |p: (f64, f64), q: (f64, f64)| {
+        (0..=1000).all(|k| {
+            let t = k as f64 / 1000.0;
+            let (x, y) = (p.0 + t * (q.0 - p.0), p.1 + t * (q.1 - p.1));
+            !(x > 600.0 + 1e-6 && x < 700.0 - 1e-6 && y > 200.0 + 1e-6)
+        })
+    };
+    // A step at `j` reaches the square ring of `j` cells: a leg takes
+    // the larger of its two axes' lengths at the axis speed.
+    let d = |p: (f64, f64), q: (f64, f64)| (p.0 - q.0).abs().max((p.1 - q.1).abs());
+    [
+        vec![a, b],
+        vec![a, c2, b],
+        vec![a, c1, b],
+        vec![a, c1, c2, b],
+    ]
+    .into_iter()
+    .filter(|w| w.windows(2).all(|s| dry(s[0], s[1])))
+    .map(|w| w.windows(2).map(|s| d(s[0], s[1])).sum::<f64>())
+    .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn the_way_home_goes_round_a_hole_in_the_area_and_its_time_covers_the_flight() {
+    // Until 2026-12-22 the way home knew the denied areas, not the
+    // outline: the time home was the straight line's across the lake,
+    // and the rotors came home late or not at all.
+    let m = lake();
+    let mut east = 0;
+    let mut worst = f64::INFINITY;
+    for seed in [1, 2, 7] {
+        let out = m.simulation(seed).unwrap().run();
+        let label = format!("lake seed {seed}");
+        check_batteries(&m, &out, &label);
+        for (k, e) in out.events.iter().enumerate() {
+            let EventKind::ReturnStarted { uav, needed, .. } = e.kind else {
+                continue;
+            };
+            let from = &out.series[e.step as usize].uavs[uav as usize - 1];
+            if from.x <= 700.0 {
+                continue;
+            }
+            east += 1;
+            // Round the lake's foot from where it turned, by hand: the
+            // shortest of the lines through none, one or both of the
+            // foot's corners (no margin) that keep out of the lake, at
+            // the rotor's speed along an axis.
+            let entry = &m.fleet[uav as usize - 1];
+            let launch = entry.launch.map_or((entry.x, entry.y), |p| (p.x, p.y));
+            let round = round_the_lake((from.x, from.y), launch);
+            let (_, hi) = jumps(&m, &m.fleet[uav as usize - 1].vehicle_type);
+            let speed = hi as f64 * m.area.cell / m.dt;
+            assert!(
+                needed >= round / speed,
+                "{label}: UAV {uav} from ({}, {}) needs {needed} s, round the lake {} s",
+                from.x,
+                from.y,
+                round / speed
+            );
+            let landed = out.events[k..]
+                .iter()
+                .find(|l| matches!(l.kind, EventKind::Landed { uav: u, .. } if u == uav));
+            if let Some(l) = landed {
+                worst = worst.min(needed - (l.t - e.t));
+            }
+        }
+    }
+    assert!(east >= 2, "only {east} returns from beyond the lake");
+    assert!(worst.is_finite(), "no return from beyond the lake landed");
+    assert!(
+        worst >= 0.0,
+        "a flight home took {} s longer than estimated",
+        -worst
+    );
+}

@@ -45,6 +45,12 @@ pub struct Way {
     /// True when no path keeps clear of the areas: `points` is then the
     /// straight line.
     pub blocked: bool,
+    /// How many corners' turn and climb [`Cruise::time_home`] charges:
+    /// `None`, one at every inner point (a way around the denied areas,
+    /// bending at few corners); a way around the outline, whose many
+    /// small bends round a shore are flown as a curve, says how many
+    /// ([`bends`]).
+    pub corners: Option<f64>,
 }
 
 impl Way {
@@ -268,6 +274,7 @@ pub fn way_home(
             points: vec![from, home],
             length: dist(from, home),
             blocked: true,
+            corners: None,
         };
     }
     let mut points = vec![home];
@@ -281,6 +288,7 @@ pub fn way_home(
         points,
         length: best[1],
         blocked: false,
+        corners: None,
     }
 }
 
@@ -352,7 +360,9 @@ impl Cruise {
     /// turn and climb (`4 lo + hi - lo` steps).
     pub fn time_home(&self, way: &Way) -> f64 {
         let (lo, hi) = (self.lo as f64, self.hi as f64);
-        let corners = way.points.len().saturating_sub(2) as f64;
+        let corners = way
+            .corners
+            .unwrap_or(way.points.len().saturating_sub(2) as f64);
         let steps =
             4.0 * lo + (hi - lo) + hi.max(1.0).log2().ceil() + 2.0 + corners * (4.0 * lo + hi - lo);
         // Along a leg (dx, dy), a step covers the ring's `j r` on the
@@ -379,6 +389,22 @@ impl Cruise {
     pub fn landing_radius(&self) -> f64 {
         (self.lo as f64 + 1.0) * self.cell * std::f64::consts::SQRT_2
     }
+}
+
+/// The corners a way through `points` counts for its time home when its
+/// bends are flown as curves: its turns added up, a right angle's turn
+/// counting one corner (a hairpin two), as a way around the denied areas
+/// counts each corner whatever its angle.
+pub fn bends(points: &[Point]) -> f64 {
+    points
+        .windows(3)
+        .map(|w| {
+            let a = (w[1].1 - w[0].1).atan2(w[1].0 - w[0].0);
+            let b = (w[2].1 - w[1].1).atan2(w[2].0 - w[1].0);
+            let turn = (b - a).rem_euclid(std::f64::consts::TAU);
+            turn.min(std::f64::consts::TAU - turn) / std::f64::consts::FRAC_PI_2
+        })
+        .sum()
 }
 
 /// The time home `steps` steps from now at most, from `now` seconds home
@@ -638,6 +664,7 @@ mod tests {
             points: vec![(0.0, 0.0), (300.0, 400.0), (300.0, 1000.0)],
             length: 1100.0,
             blocked: false,
+            corners: None,
         };
         assert_eq!(along(&w, 250.0), (150.0, 200.0));
         assert_eq!(along(&w, 600.0), (300.0, 500.0));
@@ -698,6 +725,25 @@ mod tests {
     }
 
     #[test]
+    fn bends_add_up_the_turns_a_right_angle_one_corner() {
+        let square = [(0.0, 0.0), (100.0, 0.0), (100.0, 100.0), (0.0, 100.0)];
+        assert!((bends(&square) - 2.0).abs() < 1e-12);
+        // A hairpin is two; a straight line and a lone leg none.
+        assert!((bends(&[(0.0, 0.0), (100.0, 0.0), (0.0, 0.0)]) - 2.0).abs() < 1e-12);
+        assert_eq!(bends(&[(0.0, 0.0), (50.0, 0.0), (100.0, 0.0)]), 0.0);
+        assert_eq!(bends(&[(0.0, 0.0), (50.0, 0.0)]), 0.0);
+        // Twelve bends of 15 degrees round half a dodecagon's circle: a
+        // half turn, two corners, however many points.
+        let arc: Vec<Point> = (0..=13)
+            .map(|k| {
+                let a = (k as f64 * 15.0).to_radians();
+                (a.cos() * 100.0, a.sin() * 100.0)
+            })
+            .collect();
+        assert!((bends(&arc) - 2.0).abs() < 1e-9, "{}", bends(&arc));
+    }
+
+    #[test]
     fn time_home_by_hand() {
         // lo 1, hi 8, 10 m cells, 1 s: 80 m/s; 800 m take 11 s with the
         // allowance; steps 4 + 7 + 3 + 2 = 16.
@@ -712,6 +758,7 @@ mod tests {
             points: vec![(0.0, 0.0), (800.0, 0.0)],
             length: 800.0,
             blocked: false,
+            corners: None,
         };
         assert!((c.time_home(&straight) - (11.0 + 16.0)).abs() < 1e-9);
         // A diagonal of 800 sqrt 2 m flies 800 m a side: the same time.
@@ -719,6 +766,7 @@ mod tests {
             points: vec![(0.0, 0.0), (800.0, 800.0)],
             length: 800.0 * std::f64::consts::SQRT_2,
             blocked: false,
+            corners: None,
         };
         assert!((c.time_home(&diagonal) - (11.0 + 16.0)).abs() < 1e-9);
         // One corner (legs of 400 and 400 along x): 800 m at 80 m/s with
@@ -727,8 +775,19 @@ mod tests {
             points: vec![(0.0, 0.0), (400.0, 300.0), (800.0, 0.0)],
             length: 1000.0,
             blocked: false,
+            corners: None,
         };
         assert!((c.time_home(&bent) - (11.0 + 16.0 + 11.0)).abs() < 1e-9);
+        // The same way counted by its bends: a turn of 2 atan(3/4), 73.7
+        // degrees, is 0.82 of a corner.
+        let turn = 2.0 * (3.0f64 / 4.0).atan();
+        let by_bends = bends(&bent.points);
+        assert!((by_bends - turn / std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        let curved = Way {
+            corners: Some(by_bends),
+            ..bent.clone()
+        };
+        assert!((c.time_home(&curved) - (11.0 + 16.0 + 11.0 * by_bends)).abs() < 1e-9);
         assert!((c.growth_per_step() - 1.1 * std::f64::consts::SQRT_2).abs() < 1e-12);
         assert!(
             (needed_after(27.0, 2, &c) - (27.0 + 2.2 * std::f64::consts::SQRT_2)).abs() < 1e-12

@@ -18,6 +18,7 @@
 //! | [`world`] | sec. VII | true targets and denied areas |
 //! | [`drift`] | — | targets that drift and the maps that predict it |
 //! | [`homing`] | — | the way home around known denied areas, and its time |
+//! | [`geodesic`] | — | the way home around the area's outline |
 //! | [`baseline`] | — | lawnmower and expanding-square planners |
 //! | [`config`] | — | what a run is made of (from `mission::Mission::compile`) |
 //! | [`sim`] | — | the stepper |
@@ -30,6 +31,7 @@ pub mod comms;
 pub mod config;
 pub mod drift;
 pub mod expert;
+pub mod geodesic;
 pub mod grid;
 pub mod homing;
 pub mod metrics;

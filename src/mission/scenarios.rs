@@ -61,9 +61,11 @@
 //!   and a fixed-wing relay start along the road at the trail's foot;
 //!   an hour of search, decisions every 2 s. Variants: `lawnmower`,
 //!   `expanding-square`, `hedac` (its potential flows around the lake),
-//!   and `raster`, the same knowledge as a probability
+//!   `raster`, the same knowledge as a probability
 //!   raster from another tool (`data/lake-search-prior.tif`, EPSG:4326)
-//!   instead of the segments.
+//!   instead of the segments, and `endurance`, the rotors on 20-minute
+//!   batteries (2 minutes' reserve) swapped in 2 minutes where they
+//!   started, whose way home goes round the lake.
 
 use serde_json::{Value, json};
 
@@ -354,6 +356,13 @@ fn lake_search() -> Value {
     // fanning out (two rotors side by side with one heading and one map
     // plan alike and stay together: see the README's note on starts).
     let at = |k: f64, kind: &str| json!({"type": kind, "lon": 14.0700 + 0.0005 * k, "lat": 46.3495, "heading": 30.0 + 30.0 * k});
+    // The rotors on 20-minute batteries, swapped at their starts.
+    let on_batteries = |k: f64| {
+        let mut e = at(k, "rotor");
+        e["relaunch"] = json!(true);
+        e["turnaround"] = json!(120);
+        e
+    };
     let raster = base64::engine::general_purpose::STANDARD.encode(LAKE_SEARCH_RASTER);
     json!({
         "name": "lake-search",
@@ -389,7 +398,11 @@ fn lake_search() -> Value {
             "lawnmower": {"planner": "lawnmower"},
             "expanding-square": {"planner": "expanding_square"},
             "hedac": {"planner": "hedac"},
-            "raster": {"segments": [], "raster": {"format": "geotiff", "data": raster}}
+            "raster": {"segments": [], "raster": {"format": "geotiff", "data": raster}},
+            "endurance": {
+                "vehicle_types": {"rotor": {"endurance": 1200, "reserve": 120}},
+                "fleet": [on_batteries(0.0), on_batteries(1.0), on_batteries(2.0), on_batteries(3.0), at(4.0, "fixed_wing")]
+            }
         }
     })
 }

@@ -29,6 +29,7 @@
 
 use super::*;
 use crate::engine::config::{Endurance, FleetEntry};
+use crate::engine::geodesic::{self, Fields};
 use crate::engine::homing::{self, Cruise, Way};
 use crate::engine::metrics::{FlightState, FlightStep, FlightTotals};
 
@@ -125,6 +126,36 @@ impl Battery {
     /// True when it takes off again after a landing.
     pub(super) fn relaunches(&self) -> bool {
         self.relaunch
+    }
+}
+
+/// The way home from `at` to `home` on an outlined area: `way` (around
+/// the denied areas) unless the outline makes the flight longer, then the
+/// way around the outline ([`Fields::way`]; it does not know the denied
+/// areas, the planner keeps clear of them on the way). The field's
+/// distance tells first, without building that way: when it is within
+/// [`geodesic::FIELD_SLACK`] and a node's diagonal of `way`'s length, the
+/// outline does not stand in the way.
+fn around_outline(fields: &Fields, at: Point, home: Point, way: Way) -> Way {
+    let Some(k) = fields.place(home) else {
+        return way;
+    };
+    let Some(d) = fields.distance(k, at) else {
+        return way;
+    };
+    if d <= way.length * (1.0 + geodesic::FIELD_SLACK)
+        + fields.node_side() * std::f64::consts::SQRT_2
+    {
+        return way;
+    }
+    match fields.way(k, at) {
+        Some(points) if geodesic::length(&points) > way.length => Way {
+            length: geodesic::length(&points),
+            corners: Some(homing::bends(&points)),
+            points,
+            blocked: way.blocked,
+        },
+        _ => way,
     }
 }
 
@@ -247,6 +278,7 @@ impl Simulation {
                     points: vec![at, h],
                     length: baseline::dist(at, h),
                     blocked: false,
+                    corners: None,
                 })
             })
             .collect();
@@ -318,8 +350,9 @@ impl Simulation {
         let r = self.grid.cell;
         let margin = self.config.safety.denied_margin;
         let inset = (self.config.safety.border_cells as f64 + 0.5) * r;
-        homing::way_home(
-            self.grid.centre(u.pose.cx, u.pose.cy),
+        let at = self.grid.centre(u.pose.cx, u.pose.cy);
+        let way = homing::way_home(
+            at,
             home,
             areas,
             margin,
@@ -328,7 +361,11 @@ impl Simulation {
                 (inset, inset),
                 (self.config.width - inset, self.config.height - inset),
             ),
-        )
+        );
+        match self.types[u.kind].fields.as_deref() {
+            Some(fields) => around_outline(fields, at, home, way),
+            None => way,
+        }
     }
 
     /// After the flight: every vehicle in the air burns `dt`; one with

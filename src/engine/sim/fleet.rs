@@ -7,6 +7,7 @@ use std::sync::OnceLock;
 use super::*;
 use crate::engine::area::Clearance;
 use crate::engine::config::{Expert, FleetEntry, VehicleType};
+use crate::engine::geodesic::Fields;
 
 /// A vehicle type as the engine runs it.
 #[derive(Clone)]
@@ -29,6 +30,9 @@ pub(super) struct VehicleRuntime {
     /// that clearance ([`Clearance::parts`] at the border margin): a place
     /// to land in another part than the vehicle's is out of its reach.
     pub(super) parts: Option<Arc<Vec<u32>>>,
+    /// For the same types, the distances to every place to land around
+    /// the outline ([`Fields`]), shared by the types of one altitude.
+    pub(super) fields: Option<Arc<Fields>>,
 }
 
 impl VehicleRuntime {
@@ -63,6 +67,7 @@ impl VehicleRuntime {
             orbits: (0..=MAX_JUMP).map(|_| OnceLock::new()).collect(),
             clearance: None,
             parts: None,
+            fields: None,
         })
     }
 

@@ -31,6 +31,7 @@ use super::comms::{
 };
 use super::config::{Config, ConfigError, Objective, Role, Solver};
 use super::expert::{ExpertOutput, ExpertTable};
+use super::geodesic::Fields;
 use super::grid::Grid;
 use super::metrics::{DecisionTimes, Event, EventKind, StepRecord, Summary, Tally, UavStep};
 use super::motion::{MAX_JUMP, Pose};
@@ -288,6 +289,41 @@ pub fn check_places(config: &Config) -> Result<(), ConfigError> {
     outline_clearances(&area, &grid, config, &mut types)
 }
 
+/// The distance fields around the outline at type `k`'s altitude to
+/// every place a vehicle on a battery there may land: the launch points
+/// of those vehicles and the mission's landing sites, each once. A field
+/// starts within the largest landing radius of those vehicles' types.
+fn places_to_land(grid: &Grid, config: &Config, types: &[VehicleRuntime], k: usize) -> Fields {
+    let alt = types[k].spec.altitude.to_bits();
+    let at_altitude = |t: &VehicleRuntime| t.parts.is_some() && t.spec.altitude.to_bits() == alt;
+    let mut places: Vec<(f64, f64)> = Vec::new();
+    let mut reach: f64 = 0.0;
+    for e in &config.fleet {
+        let t = &types[e.kind];
+        if at_altitude(t) {
+            let (lo, hi) = t.jumps;
+            let cruise = super::homing::Cruise {
+                lo,
+                hi,
+                cell: grid.cell,
+                dt: config.dt,
+            };
+            reach = reach.max(cruise.landing_radius());
+            places.push(e.launch);
+        }
+    }
+    places.extend(config.landing_sites.iter().copied());
+    let mut seen = Vec::new();
+    places.retain(|p| {
+        let key = (p.0.to_bits(), p.1.to_bits());
+        let new = !seen.contains(&key);
+        seen.push(key);
+        new
+    });
+    let clearance = types[k].clearance.clone().expect("an outlined area's type");
+    Fields::new(grid, clearance, config.safety.border_cells, places, reach)
+}
+
 /// Each vehicle type's clearance on an outlined area (one map per
 /// altitude), and a check that every vehicle starts and lands where it
 /// may fly.
@@ -322,6 +358,22 @@ fn outline_clearances(
             t.parts = Some(parts);
         }
         t.clearance = Some(c);
+    }
+    let mut fields_by_altitude: Vec<(u64, Arc<Fields>)> = Vec::new();
+    for k in 0..types.len() {
+        if types[k].parts.is_none() {
+            continue;
+        }
+        let alt = types[k].spec.altitude;
+        let fields = match fields_by_altitude.iter().find(|(a, _)| *a == alt.to_bits()) {
+            Some((_, f)) => f.clone(),
+            None => {
+                let f = Arc::new(places_to_land(grid, config, types, k));
+                fields_by_altitude.push((alt.to_bits(), f.clone()));
+                f
+            }
+        };
+        types[k].fields = Some(fields);
     }
     for (i, e) in config.fleet.iter().enumerate() {
         let c = types[e.kind].clearance.as_ref().expect("set above");
