@@ -56,6 +56,7 @@ export function inRing(ring, [x, y]) {
 export class EditorMap {
   // `hooks`: changed() after any edit (the view refreshes its panels);
   // selected(i) when the selection changes; tool() the active tool;
+  // pick(lonLat) true when a click goes to a field waiting for it;
   // placed(feature) for a new feature (the view adds its defaults and
   // returns it to be kept); done() when a shape is finished.
   constructor(canvas, hooks) {
@@ -201,6 +202,9 @@ export class EditorMap {
       const [px, py] = pos(e);
       const tool = this.hooks.tool();
       const ll = this.toLonLat(px, py);
+      // A field waiting for a place on the map (a start's launch point)
+      // takes the click.
+      if (this.hooks.pick && this.hooks.pick(ll)) { this.edited(); return; }
       if (['area', 'hole', 'denied', 'segment'].includes(tool)) { this.addVertex(tool, px, py, ll); return; }
       if (tool === 'circle') { this.circle = { at: ll, radius: 0 }; return; }
       if (['blob', 'start', 'landing', 'target'].includes(tool)) {
@@ -413,6 +417,19 @@ export class EditorMap {
         x.beginPath(); x.arc(sx, sy, Math.max(r, 3), 0, 2 * Math.PI); x.fill(); x.stroke();
         x.beginPath(); x.arc(sx, sy, 2.5, 0, 2 * Math.PI); x.fillStyle = edge; x.fill();
       } else if (f.role === 'start') {
+        // Where it lands when not at its start: the landing mark, tied
+        // to the start by a dashed line.
+        if (Array.isArray(f.props.launch)) {
+          const [lx, ly] = this.screen(f.props.launch);
+          x.save();
+          x.setLineDash([3, 3]); x.strokeStyle = STYLE.landing[1]; x.lineWidth = 1;
+          x.beginPath(); x.moveTo(sx, sy); x.lineTo(lx, ly); x.stroke();
+          x.setLineDash([]); x.fillStyle = STYLE.landing[0];
+          x.fillRect(lx - 6, ly - 6, 12, 12); x.strokeRect(lx - 6, ly - 6, 12, 12);
+          x.fillStyle = STYLE.landing[1]; x.font = 'bold 10px system-ui'; x.textAlign = 'center'; x.textBaseline = 'middle';
+          x.fillText('H', lx, ly + 0.5);
+          x.restore();
+        }
         const th = ((f.props.heading || 0) * Math.PI) / 180;
         const col = OKABE_ITO[this.features.slice(0, i).filter((g) => g.role === 'start').length % 8];
         x.beginPath();

@@ -266,6 +266,30 @@ await check('a fleet on batteries keeps its landing sites and relaunches; a land
   await page.selectOption('#prop-type', 'fixed_wing');
   assert.equal(await page.locator('#prop-relaunch').count(), 0);
   assert.deepEqual(Object.keys((await features())[k].props).sort(), ['heading', 'type']);
+  // Another rotor's landing place: typed as "lat, lon", refused when it
+  // is not one (the feature keeps what it had), then picked on the map.
+  const k2 = (await features()).findIndex((x, i) => i !== k && x.role === 'start' && x.props.type === 'rotor');
+  await view((i) => window.uavsearch.view.map.select(i), k2);
+  assert.equal(await page.inputValue('#prop-launch'), '');
+  const [lon0, lat0] = await view((i) => window.uavsearch.view.features[i].at, k2);
+  await page.fill('#prop-launch', `${(lat0 + 0.001).toFixed(6)}, ${lon0.toFixed(6)}`);
+  let launch = (await features())[k2].props.launch;
+  assert.ok(Math.abs(launch[0] - lon0) < 1e-6 && Math.abs(launch[1] - lat0 - 0.001) < 1e-6, JSON.stringify(launch));
+  await page.fill('#prop-launch', 'north of the road');
+  assert.equal(await page.evaluate(() => document.getElementById('prop-launch').validity.valid), false);
+  assert.deepEqual((await features())[k2].props.launch, launch);
+  await page.click('#prop-launch-pick');
+  await click(0.15, 0.5);
+  const picked = await view(([fx, fy]) => {
+    const m = window.uavsearch.view.map;
+    const r = m.canvas.getBoundingClientRect();
+    return m.toLonLat(r.width * fx, r.height * fy);
+  }, [0.15, 0.5]);
+  launch = (await features())[k2].props.launch;
+  assert.ok(Math.abs(launch[0] - picked[0]) < 1e-4 && Math.abs(launch[1] - picked[1]) < 1e-4, `${launch} ${picked}`);
+  assert.equal(await page.inputValue('#prop-launch'), `${launch[1].toFixed(6)}, ${launch[0].toFixed(6)}`);
+  // The pick took the click: no feature was placed or selected by it.
+  assert.equal((await features()).length, f.length);
   await page.click('#tool-landing');
   await click(0.3, 0.5);
   f = await features();
@@ -277,6 +301,9 @@ await check('a fleet on batteries keeps its landing sites and relaunches; a land
   const { mission } = m;
   assert.equal(mission.landing_sites.length, 3, JSON.stringify(mission.landing_sites));
   assert.equal(mission.fleet.filter((e) => e.relaunch === true).length, 4);
+  // The picked landing place is the rotor's launch point, in the mission's metres.
+  const rotorsSaved = mission.fleet.filter((e) => e.type === 'rotor');
+  assert.equal(rotorsSaved.filter((e) => e.launch && Math.hypot(e.launch.x - e.x, e.launch.y - e.y) > 50).length, 1, JSON.stringify(rotorsSaved));
   assert.equal(mission.fleet.filter((e) => e.type === 'fixed_wing').length, 2);
   await page.screenshot({ path: path.join(shots, 'editor-landing-sites.png') });
 });

@@ -36,7 +36,8 @@ function fieldsOf(f, batteries = new Set()) {
   if (f.role === 'start') {
     const own = [['type', 'Vehicle type', 'type'], ['heading', 'Heading (deg, from east)', 'number']];
     return batteries.has(f.props.type)
-      ? [...own, ['relaunch', 'Relaunch after landing', 'bool'], ['turnaround', 'Turnaround (s; blank: 60)', 'number']]
+      ? [...own, ['launch', 'Lands at (lat, lon; blank: its start)', 'place'],
+        ['relaunch', 'Relaunch after landing', 'bool'], ['turnaround', 'Turnaround (s; blank: 60)', 'number']]
       : own;
   }
   return [];
@@ -94,6 +95,7 @@ const FORMATS = { geojson: 'geojson', json: 'geojson', plan: 'plan', kml: 'kml',
 export class EditorView {
   constructor() {
     this.tool = 'select';
+    this.picking = null;        // a field waiting for a click on the map
     this.features = [];
     this.types = [];
     this.batteries = new Set();
@@ -126,6 +128,13 @@ export class EditorView {
       changed: () => { this.savedId = null; this.runButton.disabled = true; this.fillList(); },
       selected: () => { this.fillProps(); this.fillList(); },
       tool: () => this.tool,
+      pick: (ll) => {
+        if (!this.picking) return false;
+        const take = this.picking;
+        this.picking = null;
+        take(ll);
+        return true;
+      },
       placed: (f) => this.withDefaults(f),
       done: () => { if (!['blob', 'start', 'landing', 'target'].includes(this.tool)) this.setTool('select'); },
     });
@@ -231,6 +240,7 @@ export class EditorView {
 
   setTool(id) {
     this.tool = id;
+    this.picking = null;
     if (this.map.drawing && !['area', 'hole', 'denied', 'segment'].includes(id)) this.map.drawing = null;
     for (const b of this.toolButtons) b.setAttribute('aria-pressed', String(b.id === `tool-${id}`));
     this.canvas.classList.toggle('drawing', id !== 'select');
@@ -271,6 +281,8 @@ export class EditorView {
       } else if (kind === 'bool') {
         input = h('input', { id, type: 'checkbox' });
         input.checked = f.props[key] === true;
+      } else if (kind === 'place') {
+        return this.placeField(f, key, text);
       } else {
         input = h('input', { id, type: 'number', step: 'any', required, value: f.props[key] === undefined ? '' : f.props[key] });
       }
@@ -295,6 +307,38 @@ export class EditorView {
     this.props.replaceChildren(
       h('p', {}, h('strong', {}, `#${this.map.selected} ${label(f)}`), ` — ${where}`),
       h('div', { class: 'row' }, ...inputs));
+  }
+
+  // A point of a feature's properties (`[lon, lat]`) as "lat, lon" text,
+  // or picked by the next click on the map.
+  placeField(f, key, text) {
+    const id = `prop-${key}`;
+    const shown = (p) => (Array.isArray(p) ? `${p[1].toFixed(6)}, ${p[0].toFixed(6)}` : '');
+    const input = h('input', { id, type: 'text', size: 22, placeholder: 'lat, lon', value: shown(f.props[key]) });
+    input.addEventListener('input', () => {
+      const t = input.value.trim();
+      const m = /^(-?\d+(?:\.\d+)?)\s*[,; ]\s*(-?\d+(?:\.\d+)?)$/.exec(t);
+      const lat = m && Number(m[1]); const lon = m && Number(m[2]);
+      if (t === '') {
+        delete f.props[key];
+      } else if (!m || Math.abs(lat) > 90 || Math.abs(lon) > 180) {
+        input.setCustomValidity('latitude, longitude in degrees, e.g. 46.3512, 14.0703');
+        input.reportValidity();
+        return;
+      } else {
+        f.props[key] = [lon, lat];
+      }
+      input.setCustomValidity('');
+      this.map.edited();
+    });
+    const pick = h('button', {
+      type: 'button', class: 'small secondary', id: `${id}-pick`,
+      onclick: () => {
+        this.picking = (ll) => { f.props[key] = [ll[0], ll[1]]; this.say(''); this.fillProps(); };
+        this.say('Click the map where this vehicle lands.');
+      },
+    }, 'pick on the map');
+    return h('label', {}, text, input, pick);
   }
 
   say(text, kind = '') {
