@@ -6,7 +6,7 @@ use serde_json::{Value, json};
 
 use uavsearch::engine::area::Outline;
 use uavsearch::engine::grid::Grid;
-use uavsearch::engine::metrics::StepRecord;
+use uavsearch::engine::metrics::{EventKind, StepRecord};
 use uavsearch::mission::{Mission, scenarios};
 
 /// paper-homogeneous, its rotors only (4), for `duration` s.
@@ -737,4 +737,56 @@ fn a_hole_is_a_border_for_the_expert_system() {
     let first = &records[1].uavs;
     assert_eq!((first[0].m, first[0].kw[2]), (10, 0.0), "{:?}", first[0]);
     assert_ne!((first[1].m, first[1].kw[2]), (10, 0.0), "{:?}", first[1]);
+}
+
+/// Rotors on batteries on the U-shaped area, two of them searching its
+/// east arm with their launch points in the west arm: the straight line
+/// home crosses the notch (outside the area), the way round its foot is
+/// about a third longer. Every flight home must take no longer than its
+/// estimate, and none may end in an emergency landing (until 2026-12-22
+/// the way home did not know the outline and both happened).
+#[test]
+fn rotors_on_batteries_come_home_round_the_notch_within_their_estimate() {
+    let mut doc = u_shaped();
+    doc["duration"] = json!(600.0);
+    doc["vehicle_types"]["rotor"]["endurance"] = json!(180.0);
+    doc["vehicle_types"]["rotor"]["reserve"] = json!(20.0);
+    doc["fleet"] = json!([
+        {"type": "rotor", "x": 200, "y": 100, "relaunch": true, "turnaround": 30},
+        {"type": "rotor", "x": 1300, "y": 700, "heading": 180, "launch": {"x": 300, "y": 700}, "relaunch": true, "turnaround": 30},
+        {"type": "rotor", "x": 1450, "y": 600, "heading": 180, "launch": {"x": 250, "y": 650}, "relaunch": true, "turnaround": 30}
+    ]);
+    let m = Mission::from_json(&doc.to_string()).unwrap_or_else(|e| panic!("{e:?}"));
+    let mut from_east = 0;
+    for seed in [1, 2] {
+        let out = m.simulation(seed).unwrap().run();
+        assert_eq!(out.summary.constraint_violations, 0, "seed {seed}");
+        for (k, e) in out.events.iter().enumerate() {
+            let EventKind::ReturnStarted { uav, needed, .. } = e.kind else {
+                continue;
+            };
+            let Some((t, emergency)) = out.events[k..].iter().find_map(|l| match l.kind {
+                EventKind::Landed {
+                    uav: u, emergency, ..
+                } if u == uav => Some((l.t, emergency)),
+                _ => None,
+            }) else {
+                continue;
+            };
+            let from = &out.series[e.step as usize].uavs[uav as usize - 1];
+            from_east += (from.x > 1100.0 && from.y > 350.0) as u32;
+            assert!(!emergency, "seed {seed}: UAV {uav} landed away from home");
+            assert!(
+                t - e.t <= needed,
+                "seed {seed}: UAV {uav} from ({}, {}) flew home in {} s, estimated {needed} s",
+                from.x,
+                from.y,
+                t - e.t
+            );
+        }
+    }
+    assert!(
+        from_east >= 2,
+        "only {from_east} returns from the east arm's north"
+    );
 }

@@ -391,10 +391,16 @@ impl Cruise {
     }
 }
 
+/// The turn beyond which a returning vehicle slows to turn
+/// ([`baseline::cruise_jump`](super::baseline::cruise_jump)'s 30 degrees).
+const SHARP: f64 = std::f64::consts::PI / 6.0;
+
 /// The corners a way through `points` counts for its time home when its
-/// bends are flown as curves: its turns added up, a right angle's turn
-/// counting one corner (a hairpin two), as a way around the denied areas
-/// counts each corner whatever its angle.
+/// gentle bends are flown as curves: a bend of more than 30 degrees counts
+/// one corner, as every corner of a way around the denied areas does (the
+/// vehicle slows to turn there, and climbs back), and a gentler one its
+/// share of a right angle, so that a shore's many small bends round a
+/// half circle count two corners, not one each.
 pub fn bends(points: &[Point]) -> f64 {
     points
         .windows(3)
@@ -402,7 +408,12 @@ pub fn bends(points: &[Point]) -> f64 {
             let a = (w[1].1 - w[0].1).atan2(w[1].0 - w[0].0);
             let b = (w[2].1 - w[1].1).atan2(w[2].0 - w[1].0);
             let turn = (b - a).rem_euclid(std::f64::consts::TAU);
-            turn.min(std::f64::consts::TAU - turn) / std::f64::consts::FRAC_PI_2
+            let turn = turn.min(std::f64::consts::TAU - turn);
+            if turn > SHARP {
+                1.0
+            } else {
+                turn / std::f64::consts::FRAC_PI_2
+            }
         })
         .sum()
 }
@@ -725,11 +736,20 @@ mod tests {
     }
 
     #[test]
-    fn bends_add_up_the_turns_a_right_angle_one_corner() {
+    fn bends_count_a_sharp_turn_one_corner_and_add_up_the_gentle_ones() {
+        // Sharp bends (over 30 degrees) are a corner each, a hairpin too.
         let square = [(0.0, 0.0), (100.0, 0.0), (100.0, 100.0), (0.0, 100.0)];
-        assert!((bends(&square) - 2.0).abs() < 1e-12);
-        // A hairpin is two; a straight line and a lone leg none.
-        assert!((bends(&[(0.0, 0.0), (100.0, 0.0), (0.0, 0.0)]) - 2.0).abs() < 1e-12);
+        assert_eq!(bends(&square), 2.0);
+        assert_eq!(bends(&[(0.0, 0.0), (100.0, 0.0), (0.0, 0.0)]), 1.0);
+        // A gentle one (20 degrees) its share of a right angle; a
+        // straight line and a lone leg none.
+        let a = 20f64.to_radians();
+        let gentle = [
+            (0.0, 0.0),
+            (100.0, 0.0),
+            (100.0 + a.cos() * 100.0, a.sin() * 100.0),
+        ];
+        assert!((bends(&gentle) - 20.0 / 90.0).abs() < 1e-12);
         assert_eq!(bends(&[(0.0, 0.0), (50.0, 0.0), (100.0, 0.0)]), 0.0);
         assert_eq!(bends(&[(0.0, 0.0), (50.0, 0.0)]), 0.0);
         // Twelve bends of 15 degrees round half a dodecagon's circle: a
@@ -779,15 +799,14 @@ mod tests {
         };
         assert!((c.time_home(&bent) - (11.0 + 16.0 + 11.0)).abs() < 1e-9);
         // The same way counted by its bends: a turn of 2 atan(3/4), 73.7
-        // degrees, is 0.82 of a corner.
-        let turn = 2.0 * (3.0f64 / 4.0).atan();
-        let by_bends = bends(&bent.points);
-        assert!((by_bends - turn / std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        // degrees, is one corner; given a quarter of one, the time has a
+        // quarter of its steps.
+        assert_eq!(bends(&bent.points), 1.0);
         let curved = Way {
-            corners: Some(by_bends),
+            corners: Some(0.25),
             ..bent.clone()
         };
-        assert!((c.time_home(&curved) - (11.0 + 16.0 + 11.0 * by_bends)).abs() < 1e-9);
+        assert!((c.time_home(&curved) - (11.0 + 16.0 + 11.0 * 0.25)).abs() < 1e-9);
         assert!((c.growth_per_step() - 1.1 * std::f64::consts::SQRT_2).abs() < 1e-12);
         assert!(
             (needed_after(27.0, 2, &c) - (27.0 + 2.2 * std::f64::consts::SQRT_2)).abs() < 1e-12
