@@ -143,7 +143,7 @@ impl Clearance {
         self.at(grid, cx, cy) as i32 > border
     }
 
-    /// True when a vehicle may fly from cell `from` to cell `to` (both in
+    /// True when a vehicle may fly from cell `from` to cell `to` (`to` in
     /// the grid) keeping `border` cells from where it may not be: `to` is
     /// [`Clearance::allows`]ed and so is every cell the straight flight
     /// between their centres passes, sampled every half cell, so a jump
@@ -160,7 +160,10 @@ impl Clearance {
         // Chebyshev length (rounded up) of one end: when both ends are
         // that far from any edge, nothing to sample.
         let reach = (to.0 - from.0).abs().max((to.1 - from.1).abs());
-        end.min(at(from)) > (reach + 1) / 2 + border || self.sampled(grid, from, to, reach, border)
+        // `from` is where the vehicle is: outside the grid only after a
+        // violation took it there (0, as every cell off the grid).
+        end.min(self.at(grid, from.0, from.1) as i32) > (reach + 1) / 2 + border
+            || self.sampled(grid, from, to, reach, border)
     }
 
     #[inline(never)]
@@ -176,11 +179,11 @@ impl Clearance {
         let n = 2 * reach;
         (1..n).all(|k| {
             let t = k as f64 / n as f64;
-            // Both ends are cells of the grid: the coordinates are
-            // positive, truncation is the floor.
+            // `from` may lie off the grid (after a violation): the floor,
+            // not truncation, names the cell.
             let x = from.0 as f64 + 0.5 + t * dx;
             let y = from.1 as f64 + 0.5 + t * dy;
-            self.allows(grid, x as i32, y as i32, border)
+            self.allows(grid, x.floor() as i32, y.floor() as i32, border)
         })
     }
 }
@@ -430,6 +433,28 @@ mod tests {
 
     fn square(x0: f64, y0: f64, x1: f64, y1: f64) -> Ring {
         vec![[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
+    }
+
+    #[test]
+    fn a_move_from_off_the_grid_is_refused_not_a_panic() {
+        // A vehicle a violation took off the grid plans from there: every
+        // move is checked, none indexes outside the map. Back into the
+        // square from 3 cells west of the grid: refused (the way passes
+        // cells off the grid); one step back whose one sample is the
+        // end's own cell: allowed.
+        let grid = Grid::new(20.0, 20.0, 1.0);
+        let outline = Outline {
+            parts: vec![Part {
+                shell: square(0.0, 0.0, 20.0, 20.0),
+                holes: vec![],
+            }],
+        };
+        let c = AreaMask::new(&grid, &outline).clearance(&grid, 40.0);
+        assert!(!c.allows_move(&grid, (-3, 5), (2, 5), 1));
+        assert!(!c.allows_move(&grid, (5, -1), (5, 3), 1));
+        assert!(c.allows_move(&grid, (-1, -1), (0, 0), 0));
+        // Inside, as before.
+        assert!(c.allows_move(&grid, (5, 5), (9, 9), 1));
     }
 
     #[test]

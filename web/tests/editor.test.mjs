@@ -290,6 +290,14 @@ await check('a fleet on batteries keeps its landing sites and relaunches; a land
   assert.equal(await page.inputValue('#prop-launch'), `${launch[1].toFixed(6)}, ${launch[0].toFixed(6)}`);
   // The pick took the click: no feature was placed or selected by it.
   assert.equal((await features()).length, f.length);
+  // A pick waits for its own start: another selected first, the click
+  // sets nothing.
+  await page.click('#prop-launch-pick');
+  await view((i) => window.uavsearch.view.map.select(i), k);
+  await click(0.6, 0.52);
+  assert.deepEqual((await features())[k2].props.launch, launch);
+  assert.equal((await features())[k].props.launch, undefined);
+  assert.equal(await view(() => window.uavsearch.view.picking), null);
   await page.click('#tool-landing');
   await click(0.3, 0.5);
   f = await features();

@@ -10,7 +10,9 @@
 //! keeps the place it flies to unless another becomes much quicker); it
 //! lands at any of them it reaches and takes off from where it landed.
 //! The time home is [`homing::Cruise::time_home`] of the shortest way
-//! around the known areas ([`homing::way_home`]). A vehicle keeps
+//! around the known areas ([`homing::way_home`]), or on an outlined area
+//! of the way around the outline when that takes longer
+//! ([`geodesic::Fields`]). A vehicle keeps
 //! searching one more step only if, after that step, what remains would
 //! still cover the time home from wherever the step can take it plus the
 //! reserve: the way's length grows by at most
@@ -132,11 +134,12 @@ impl Battery {
 /// The way home from `at` to `home` on an outlined area: `way` (around
 /// the denied areas) unless the outline makes the flight longer, then the
 /// way around the outline ([`Fields::way`]; it does not know the denied
-/// areas, the planner keeps clear of them on the way). The field's
-/// distance tells first, without building that way: when it is within
+/// areas, the planner keeps clear of them on the way), whichever of the
+/// two takes longer by [`Cruise::time_home`]. The field's distance tells
+/// first, without building that way: when it is within
 /// [`geodesic::FIELD_SLACK`] and a node's diagonal of `way`'s length, the
 /// outline does not stand in the way.
-fn around_outline(fields: &Fields, at: Point, home: Point, way: Way) -> Way {
+fn around_outline(fields: &Fields, cruise: &Cruise, at: Point, home: Point, way: Way) -> Way {
     let Some(k) = fields.place(home) else {
         return way;
     };
@@ -148,14 +151,19 @@ fn around_outline(fields: &Fields, at: Point, home: Point, way: Way) -> Way {
     {
         return way;
     }
-    match fields.way(k, at) {
-        Some(points) if geodesic::length(&points) > way.length => Way {
-            length: geodesic::length(&points),
-            corners: Some(homing::bends(&points)),
-            points,
-            blocked: way.blocked,
-        },
-        _ => way,
+    let Some(points) = fields.way(k, at) else {
+        return way;
+    };
+    let round = Way {
+        length: geodesic::length(&points),
+        corners: Some(homing::bends(&points)),
+        points,
+        blocked: way.blocked,
+    };
+    if cruise.time_home(&round) > cruise.time_home(&way) {
+        round
+    } else {
+        way
     }
 }
 
@@ -363,7 +371,7 @@ impl Simulation {
             ),
         );
         match self.types[u.kind].fields.as_deref() {
-            Some(fields) => around_outline(fields, at, home, way),
+            Some(fields) => around_outline(fields, &self.cruise(i), at, home, way),
             None => way,
         }
     }

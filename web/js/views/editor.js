@@ -126,7 +126,7 @@ export class EditorView {
     this.list = h('tbody', { id: 'feature-list' });
     this.map = new EditorMap(this.canvas, {
       changed: () => { this.savedId = null; this.runButton.disabled = true; this.fillList(); },
-      selected: () => { this.fillProps(); this.fillList(); },
+      selected: () => { this.picking = null; this.fillProps(); this.fillList(); },
       tool: () => this.tool,
       pick: (ll) => {
         if (!this.picking) return false;
@@ -135,6 +135,8 @@ export class EditorView {
         take(ll);
         return true;
       },
+      // (A pick waits for the selected feature only: selecting another,
+      // loading, clearing or changing its type drops it.)
       placed: (f) => this.withDefaults(f),
       done: () => { if (!['blob', 'start', 'landing', 'target'].includes(this.tool)) this.setTool('select'); },
     });
@@ -222,6 +224,7 @@ export class EditorView {
   }
 
   setFeatures(features) {
+    this.picking = null;
     this.features = features;
     this.errorIndex = -1;
     this.map.setFeatures(features);
@@ -288,6 +291,7 @@ export class EditorView {
       }
       input.addEventListener('input', () => {
         if (kind === 'type') {
+          this.picking = null;
           f.props.type = input.value;
           // A type without a battery never lands: what it had of one goes.
           if (!this.batteries.has(input.value)) for (const k of ['launch', 'relaunch', 'turnaround']) delete f.props[k];
@@ -323,7 +327,6 @@ export class EditorView {
         delete f.props[key];
       } else if (!m || Math.abs(lat) > 90 || Math.abs(lon) > 180) {
         input.setCustomValidity('latitude, longitude in degrees, e.g. 46.3512, 14.0703');
-        input.reportValidity();
         return;
       } else {
         f.props[key] = [lon, lat];
@@ -331,10 +334,16 @@ export class EditorView {
       input.setCustomValidity('');
       this.map.edited();
     });
+    input.addEventListener('change', () => input.reportValidity());
     const pick = h('button', {
       type: 'button', class: 'small secondary', id: `${id}-pick`,
       onclick: () => {
-        this.picking = (ll) => { f.props[key] = [ll[0], ll[1]]; this.say(''); this.fillProps(); };
+        this.picking = (ll) => {
+          if (this.features[this.map.selected] !== f) return;
+          f.props[key] = [ll[0], ll[1]];
+          this.say('');
+          this.fillProps();
+        };
         this.say('Click the map where this vehicle lands.');
       },
     }, 'pick on the map');
