@@ -183,13 +183,7 @@ impl Simulation {
     }
 
     fn cruise(&self, i: usize) -> Cruise {
-        let (lo, hi) = self.types[self.uavs[i].kind].jumps;
-        Cruise {
-            lo,
-            hi,
-            cell: self.grid.cell,
-            dt: self.config.dt,
-        }
+        self.types[self.uavs[i].kind].cruise(self.grid.cell, self.config.dt)
     }
 
     /// The denied areas UAV `i` knows of that affect its altitude, where
@@ -441,11 +435,10 @@ impl Simulation {
                 );
                 continue;
             }
-            let arrived = at_home;
             // The failsafe: another step would empty the battery in the
             // air, so it lands where it is and stays down.
-            let emergency = !arrived && left < dt;
-            if arrived || emergency {
+            let emergency = !at_home && left < dt;
+            if at_home || emergency {
                 b.state = FlightState::Landed;
                 b.aim = None;
                 b.totals.landings += 1;

@@ -71,6 +71,12 @@ impl VehicleRuntime {
         })
     }
 
+    /// Its limits on the jump grid, for the time home.
+    pub(super) fn cruise(&self, cell: f64, dt: f64) -> crate::engine::homing::Cruise {
+        let (lo, hi) = self.jumps;
+        crate::engine::homing::Cruise { lo, hi, cell, dt }
+    }
+
     pub(super) fn sensor_table(&self, j: i32, cell: f64) -> &JumpTable {
         self.sensor_tables[j as usize]
             .get_or_init(|| JumpTable::build(&self.sensor.unwrap_or(NO_FOOTPRINT), cell, j))

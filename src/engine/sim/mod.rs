@@ -301,14 +301,7 @@ fn places_to_land(grid: &Grid, config: &Config, types: &[VehicleRuntime], k: usi
     for e in &config.fleet {
         let t = &types[e.kind];
         if at_altitude(t) {
-            let (lo, hi) = t.jumps;
-            let cruise = super::homing::Cruise {
-                lo,
-                hi,
-                cell: grid.cell,
-                dt: config.dt,
-            };
-            reach = reach.max(cruise.landing_radius());
+            reach = reach.max(t.cruise(grid.cell, config.dt).landing_radius());
             places.push(e.launch);
         }
     }
@@ -415,16 +408,7 @@ fn outline_clearances(
     };
     // A vehicle lands within its landing radius of the place; it starts
     // anywhere it may fly, the border margin included.
-    let landing = |t: &VehicleRuntime| {
-        let (lo, hi) = t.jumps;
-        super::homing::Cruise {
-            lo,
-            hi,
-            cell: grid.cell,
-            dt: config.dt,
-        }
-        .landing_radius()
-    };
+    let landing = |t: &VehicleRuntime| t.cruise(grid.cell, config.dt).landing_radius();
     let start_reach = (border as f64 + 3.0) * grid.cell * std::f64::consts::SQRT_2;
     for (i, e) in config.fleet.iter().enumerate() {
         let t = &types[e.kind];
